@@ -1,0 +1,98 @@
+"""The mesh a FuzzyMesh run returns: numpy arrays in FreeCAD's (SMESH) conventions.
+
+Element types and node order (0-based here; FemMesh ids are these + 1):
+
+  tetra4   n0 n1 n2 n3, oriented as SMESH stores it: (n1-n0) x (n2-n0) . (n3-n0) < 0
+  tetra10  tetra4 + mid-side nodes of edges 01 12 02 03 13 23
+  tria3    n0 n1 n2 (counter-clockwise about the outward normal)
+  tria6    tria3 + mid-side nodes of 01 12 20
+  quad4    n0 n1 n2 n3
+  quad8    quad4 + mid-side nodes of 01 12 23 30
+"""
+import numpy as np
+
+from ..errors import InputError
+
+NODES_PER_ELEMENT = {"tetra4": 4, "tetra10": 10, "tria3": 3, "tria6": 6, "quad4": 4, "quad8": 8}
+LINEAR = {"tetra10": "tetra4", "tria6": "tria3", "quad8": "quad4"}
+TET_EDGES = np.array([[0, 1], [1, 2], [0, 2], [0, 3], [1, 3], [2, 3]])
+# faces of an SMESH-oriented tetra, each listed counter-clockwise seen from outside
+TET_FACES = np.array([[0, 1, 2], [0, 3, 1], [1, 3, 2], [0, 2, 3]])
+TRIA_EDGES = np.array([[0, 1], [1, 2], [2, 0]])
+QUAD_EDGES = np.array([[0, 1], [1, 2], [2, 3], [3, 0]])
+
+
+class Mesh:
+    """Nodes, elements and groups of one mesh.
+
+    nodes          (N, 3) float64
+    elements       (M, k) int32, 0-based, FreeCAD node order
+    element_type   one of NODES_PER_ELEMENT
+    boundary       (F, 3 or 6) int32 boundary faces of a solid mesh (tria3 / tria6), outward
+    boundary_face_ids  (F,) int32: the CAD face (0-based index in shape.Faces) of each boundary face
+    element_groups dict name -> int32 element indices (e.g. "Solid1")
+    node_groups    dict name -> int32 node indices (e.g. "Face3")
+    stats          dict of timings and counts filled by the pipeline
+    """
+
+    def __init__(self, nodes, elements, element_type, boundary=None, boundary_face_ids=None,
+                 element_groups=None, node_groups=None, stats=None):
+        if element_type not in NODES_PER_ELEMENT:
+            raise InputError("unknown element type %r" % element_type)
+        self.nodes = np.ascontiguousarray(nodes, dtype=np.float64).reshape(-1, 3)
+        self.elements = np.ascontiguousarray(elements, dtype=np.int32).reshape(
+            -1, NODES_PER_ELEMENT[element_type])
+        self.element_type = element_type
+        self.boundary = None if boundary is None else np.ascontiguousarray(boundary, dtype=np.int32)
+        self.boundary_face_ids = (None if boundary_face_ids is None
+                                  else np.ascontiguousarray(boundary_face_ids, dtype=np.int32))
+        self.element_groups = dict(element_groups or {})
+        self.node_groups = dict(node_groups or {})
+        self.stats = dict(stats or {})
+
+    def __repr__(self):
+        return "<Mesh %d nodes, %d %s>" % (len(self.nodes), len(self.elements), self.element_type)
+
+    @property
+    def is_solid(self):
+        return self.element_type.startswith("tetra")
+
+    @property
+    def order(self):
+        return 2 if self.element_type in LINEAR else 1
+
+    def corner_elements(self):
+        """Elements with their corner nodes only (tetra4 / tria3 / quad4 connectivity)."""
+        k = NODES_PER_ELEMENT[LINEAR.get(self.element_type, self.element_type)]
+        return self.elements[:, :k]
+
+    def volume(self):
+        """Total volume of a solid mesh (straight-sided), with compensated summation."""
+        if not self.is_solid:
+            raise InputError("volume() is for solid meshes; use area() for shells")
+        from .quality import tet_volumes
+        import math
+        return math.fsum(tet_volumes(self.nodes, self.corner_elements()))
+
+    def area(self):
+        from .quality import surface_areas
+        import math
+        return math.fsum(surface_areas(self.nodes, self.corner_elements()))
+
+    def quality(self):
+        """Quality figures as Gmsh and Netgen users know them (see core.quality)."""
+        from . import quality
+        return quality.summary(self)
+
+    def node_face_ids(self):
+        """For each node, the CAD face it lies on (-1 for interior or unknown)."""
+        out = np.full(len(self.nodes), -1, dtype=np.int32)
+        for name, idx in self.node_groups.items():
+            if name.startswith("Face"):
+                out[idx] = int(name[4:]) - 1
+        return out
+
+    def to_femmesh(self):
+        """A Fem.FemMesh (1-based ids) with volumes or faces, and boundary faces for solids."""
+        from ..fem.femmesh import to_femmesh
+        return to_femmesh(self)

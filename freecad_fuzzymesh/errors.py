@@ -1,0 +1,34 @@
+"""One exception hierarchy for FuzzyMesh.
+
+Every error a user can meet derives from :class:`FuzzyMeshError`.  Its message says what is
+wrong *and* what to do about it, because it ends up in FreeCAD's report view or a CLI's stderr.
+This module imports nothing, so the pure core can raise these errors too.
+"""
+
+
+class FuzzyMeshError(Exception):
+    """Base class of every FuzzyMesh error."""
+
+
+class InputError(FuzzyMeshError, ValueError):
+    """The shape, a pattern or a setting cannot be meshed as given."""
+
+
+class GeometryError(InputError):
+    """The shape is not what the requested mesh kind needs (open shell, wire, no solid...)."""
+
+
+class NativeError(FuzzyMeshError, RuntimeError):
+    """A C kernel reported a failure (status code), or could not be built."""
+
+
+class MemoryLimitError(NativeError, MemoryError):
+    """A request would exceed the memory cap; nothing was allocated."""
+
+
+class MeshingError(FuzzyMeshError, RuntimeError):
+    """A meshing stage failed on valid input."""
+
+
+class CancelledError(FuzzyMeshError):
+    """The user (or a progress callback) cancelled a meshing run."""

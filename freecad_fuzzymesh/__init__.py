@@ -1,0 +1,29 @@
+"""FuzzyMesh: finite-element meshes from FreeCAD shapes by fuzzy node patterns.
+
+The scripting API.  Importing this package does not import FreeCAD; the functions that need
+it import it when called.
+
+    import freecad_fuzzymesh as fm
+    mesh = fm.mesh_shape(shape, [fm.Uniform(spacing=4.0)], kind="solid", order=2)
+"""
+from .errors import (FuzzyMeshError, InputError, GeometryError, NativeError,  # noqa: F401
+                     MemoryLimitError, MeshingError, CancelledError)
+from .patterns import Pattern, Uniform  # noqa: F401
+from .core.mesh import Mesh  # noqa: F401
+
+__version__ = "0.1.0"
+
+
+def mesh_shape(shape, patterns, kind="solid", order=1, smoothing=5, target_nodes=None,
+               quads=False, gradation=None, progress=None):
+    """Mesh a FreeCAD ``Part.Shape``; return a :class:`Mesh` (see ``mesher.mesh_shape``)."""
+    from .mesher import mesh_shape as _mesh_shape
+    return _mesh_shape(shape, patterns, kind=kind, order=order, smoothing=smoothing,
+                       target_nodes=target_nodes, quads=quads, gradation=gradation,
+                       progress=progress)
+
+
+def make_mesh(doc, part_obj, patterns=None, name="FuzzyMesh", **settings):
+    """Make a FuzzyMesh FEM mesh document object for *part_obj* (see ``app.meshobject``)."""
+    from .app.meshobject import make_mesh as _make_mesh
+    return _make_mesh(doc, part_obj, patterns, name=name, **settings)

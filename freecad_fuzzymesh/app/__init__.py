@@ -1,0 +1,1 @@
+"""FuzzyMesh document objects (no FreeCADGui import here)."""

@@ -1,0 +1,174 @@
+"""The FuzzyMesh mesh document object: a FEM mesh object that meshes its shape on recompute.
+
+On FreeCAD 0.20 it is a ``Fem::FemMeshObjectPython`` (on 1.x the same type, which FEM treats
+as a shape-based mesh) with a ``Shape`` link, which FreeCAD's CalculiX writer reads to find
+the geometry of constraints.  Settings are properties with units; patterns are kept as plain
+dicts (JSON) beside the base spacing.  A failed or cancelled run keeps the last good mesh and
+reports the reason in ``Status``.
+"""
+import json
+import time
+
+import FreeCAD
+
+from ..errors import FuzzyMeshError, InputError
+
+TYPE = "Fem::FemMeshObjectPython"
+PROXY_TYPE = "FuzzyMesh::MeshObject"
+
+
+def _add(obj, typ, name, group, doc, value=None):
+    if name not in obj.PropertiesList:
+        obj.addProperty(typ, name, group, doc)
+        if value is not None:
+            setattr(obj, name, value)
+
+
+class MeshObjectProxy:
+    """Proxy of the FuzzyMesh mesh object (see module docstring)."""
+
+    Type = PROXY_TYPE
+
+    def __init__(self, obj):
+        obj.Proxy = self
+        self.add_properties(obj)
+
+    def add_properties(self, obj):
+        _add(obj, "App::PropertyLink", "Shape", "FuzzyMesh", "Part object to mesh")
+        _add(obj, "App::PropertyLength", "BaseSpacing", "FuzzyMesh",
+             "Node spacing of the uniform base pattern", 5.0)
+        _add(obj, "App::PropertyEnumeration", "MeshKind", "FuzzyMesh",
+             "Solid (tetrahedra) or Shell (triangles/quads on faces)")
+        if not obj.getEnumerationsOfProperty("MeshKind"):
+            obj.MeshKind = ["Solid", "Shell"]
+        _add(obj, "App::PropertyEnumeration", "ElementOrder", "FuzzyMesh", "1st or 2nd order")
+        if not obj.getEnumerationsOfProperty("ElementOrder"):
+            obj.ElementOrder = ["2nd", "1st"]
+        _add(obj, "App::PropertyBool", "Quads", "FuzzyMesh", "Shells: all-quad mesh", False)
+        _add(obj, "App::PropertyInteger", "Smoothing", "FuzzyMesh", "Laplacian iterations", 5)
+        _add(obj, "App::PropertyInteger", "TargetNodes", "FuzzyMesh",
+             "Scale the spacing to reach this node count (0: off)", 0)
+        _add(obj, "App::PropertyFloat", "Gradation", "FuzzyMesh",
+             "Largest spacing ratio between neighbouring elements (0: off)", 0.0)
+        _add(obj, "App::PropertyString", "PatternsData", "FuzzyMesh",
+             "Local node patterns as JSON (managed by the pattern objects and the API)", "[]")
+        _add(obj, "App::PropertyString", "Status", "FuzzyMesh", "Result of the last meshing run", "")
+        _add(obj, "App::PropertyInteger", "NodeCount", "FuzzyMesh", "Nodes of the last good mesh", 0)
+        _add(obj, "App::PropertyInteger", "ElementCount", "FuzzyMesh", "Elements of the last good mesh", 0)
+        for name in ("Status", "NodeCount", "ElementCount"):
+            obj.setEditorMode(name, 1)
+        obj.setEditorMode("PatternsData", 2)
+
+    # FreeCAD 0.20 pickles proxies through __getstate__/__setstate__, 1.x through dumps/loads
+    def __getstate__(self):
+        return {"Type": self.Type}
+
+    def __setstate__(self, state):
+        return None
+
+    def dumps(self):
+        return self.__getstate__()
+
+    def loads(self, state):
+        return None
+
+    def onDocumentRestored(self, obj):
+        self.add_properties(obj)
+
+    def execute(self, obj):
+        if obj.Shape is None:
+            obj.Status = "no shape linked: set the Shape property to a Part object"
+            return
+        try:
+            mesh = run(obj)
+        except FuzzyMeshError as exc:
+            obj.Status = "failed, last good mesh kept: %s" % exc
+            FreeCAD.Console.PrintError("FuzzyMesh %s: %s\n" % (obj.Label, exc))
+            return
+        apply_mesh(obj, mesh)
+
+
+def settings_of(obj):
+    return dict(kind=obj.MeshKind.lower(), order=2 if obj.ElementOrder == "2nd" else 1,
+                smoothing=int(obj.Smoothing), quads=bool(obj.Quads),
+                target_nodes=int(obj.TargetNodes) or None,
+                gradation=float(obj.Gradation) or None)
+
+
+def patterns_of(obj):
+    """The patterns of the object: the uniform base pattern, then the local ones."""
+    from .. import patterns as pat
+    out = [pat.Uniform(spacing=float(obj.BaseSpacing.getValueAs("mm")))]
+    data = json.loads(obj.PatternsData or "[]")
+    if data:
+        from_dict = getattr(pat, "pattern_from_dict", None)
+        if from_dict is None:
+            raise InputError("this FuzzyMesh version cannot read the stored local patterns")
+        out += [from_dict(d) for d in data]
+    for child in getattr(obj, "Group", []) or []:
+        to_pattern = getattr(getattr(child, "Proxy", None), "to_pattern", None)
+        if to_pattern is not None:
+            out.append(to_pattern(child))
+    return out
+
+
+def run(obj, progress=None):
+    """Mesh the object's shape with its settings and patterns; return the Mesh."""
+    from ..mesher import mesh_shape
+    shape = obj.Shape.Shape
+    return mesh_shape(shape, patterns_of(obj), progress=progress, **settings_of(obj))
+
+
+def apply_mesh(obj, mesh):
+    """Store *mesh* in the object (the one place the FemMesh property is written)."""
+    t = time.perf_counter()
+    obj.FemMesh = mesh.to_femmesh()
+    mesh.stats["t_femmesh"] = time.perf_counter() - t
+    obj.NodeCount = len(mesh.nodes)
+    obj.ElementCount = len(mesh.elements)
+    q = mesh.quality()
+    obj.Status = "ok: %d nodes, %d %s, %s" % (
+        len(mesh.nodes), len(mesh.elements), mesh.element_type,
+        ", ".join("%s %.3g" % (k, v) for k, v in q.items() if k in
+                  ("min_dihedral_deg", "min_sicn", "min_angle_deg", "inverted")))
+
+
+def make_mesh(doc, part_obj, patterns=None, name="FuzzyMesh", spacing=None, kind="solid",
+              order=2, smoothing=5, quads=False, target_nodes=None, gradation=None):
+    """Make a FuzzyMesh mesh object for *part_obj* in *doc*.
+
+    *patterns* is a list of patterns; a ``Uniform`` among them sets the base spacing (or give
+    ``spacing``), the others are kept as the object's local patterns.
+    """
+    from .. import patterns as pat
+    if part_obj is None or not hasattr(part_obj, "Shape"):
+        raise InputError("make_mesh needs a Part document object with a Shape, got %r" % (part_obj,))
+    base = spacing
+    local = []
+    for p in patterns or []:
+        if isinstance(p, pat.Uniform) and base is None:
+            base = p.spacing
+        else:
+            local.append(p)
+    if base is None:
+        raise InputError("give a base spacing: spacing=... or a Uniform(spacing=...) pattern")
+    pat.Uniform(base)  # validates
+    obj = doc.addObject(TYPE, name)
+    MeshObjectProxy(obj)
+    obj.Shape = part_obj
+    obj.BaseSpacing = float(base)
+    obj.MeshKind = kind.capitalize()
+    obj.ElementOrder = "2nd" if int(order) == 2 else "1st"
+    obj.Smoothing = int(smoothing)
+    obj.Quads = bool(quads)
+    obj.TargetNodes = int(target_nodes or 0)
+    obj.Gradation = float(gradation or 0.0)
+    obj.PatternsData = json.dumps([p.to_dict() for p in local])
+    if FreeCAD.GuiUp:
+        from ..gui import viewproviders
+        viewproviders.attach_mesh(obj.ViewObject)
+    return obj
+
+
+def is_fuzzymesh(obj):
+    return getattr(getattr(obj, "Proxy", None), "Type", None) == PROXY_TYPE

@@ -1,0 +1,1 @@
+"""FreeCAD geometry to FuzzyMesh: domains, node sampling on vertices, edges and faces."""

@@ -1,0 +1,1 @@
+"""FuzzyMesh meshes in the FEM workbench: Fem.FemMesh, groups, analysis helpers."""

@@ -1,0 +1,439 @@
+"""The meshing pipeline: Part.Shape + node patterns -> Mesh.
+
+    shape ──► cad.Domain ──► spacing field (fuzzy superposition of the patterns)
+          ──► nodes on vertices, edges, faces (cad.domain) and in the volume (core.nodes)
+          ──► Delaunay ──► mis-match removal (IN/OUT of element centroids, paper 3.4)
+          ──► Laplacian smoothing (paper 3.5) ──► second order on the geometry ──► Mesh
+"""
+import math
+import time
+
+import numpy as np
+
+from .errors import CancelledError, GeometryError, InputError, MemoryLimitError, MeshingError
+from .core.density import SpacingField
+from .core.mesh import Mesh, TET_EDGES, TET_FACES
+from .core import inout, nodes as core_nodes
+from .core import native
+
+MAX_NODES_DEFAULT = 20_000_000
+VOLUME_LATTICE = 0.5      # volume candidate lattice step, as a fraction of the smallest spacing
+
+
+def _progress(cb, fraction, text):
+    if cb is not None and cb(float(fraction), text) is False:
+        raise CancelledError("meshing cancelled during: %s" % text)
+
+
+def check_solid_shape(shape):
+    """The solids of *shape*, or a GeometryError that says what the shape is and what to do."""
+    import Part
+    if not isinstance(shape, Part.Shape):
+        raise InputError("expected a Part.Shape, got %s: pass part_object.Shape"
+                         % type(shape).__name__)
+    if shape.isNull():
+        raise GeometryError("the shape is empty (null): recompute its document object first")
+    solids = shape.Solids
+    if not solids:
+        kind = shape.ShapeType
+        if shape.Shells:
+            if all(s.isClosed() for s in shape.Shells):
+                raise GeometryError(
+                    "the shape is a closed %s but not a solid: make a solid of it "
+                    "(Part.Solid(shell), or Part workbench > Convert to solid) and mesh that"
+                    % kind.lower())
+            raise GeometryError(
+                "the shape is an open shell (%d free edges), which has no inside to fill with "
+                "tetrahedra: mesh it with kind='shell', or close it and make a solid"
+                % _free_edge_count(shape))
+        if shape.Faces:
+            raise GeometryError("the shape has faces but no solid: mesh it with kind='shell'")
+        raise GeometryError(
+            "the shape is a %s with no faces or solids (%d edges): a solid mesh needs a solid, "
+            "e.g. extrude or revolve the wire first" % (kind.lower(), len(shape.Edges)))
+    for i, solid in enumerate(solids):
+        if any(not sh.isClosed() for sh in solid.Shells) or solid.Volume <= 0:
+            raise GeometryError("solid %d is not closed (it is built from an open shell): "
+                                "close its boundary, or mesh it with kind='shell'" % (i + 1))
+    if len(solids) > 1 and shape.ShapeType == "CompSolid":
+        raise GeometryError("CompSolids are not supported yet: mesh each solid on its own")
+    return solids
+
+
+def _free_edge_count(shape):
+    counts = {}
+    for f in shape.Faces:
+        for e in f.Edges:
+            counts[e.hashCode()] = counts.get(e.hashCode(), 0) + 1
+    return sum(1 for c in counts.values() if c == 1)
+
+
+def build_field(patterns, gradation=None):
+    if patterns is None or (hasattr(patterns, "__len__") and len(patterns) == 0):
+        raise InputError("no node pattern given: pass at least [fm.Uniform(spacing=...)]")
+    if not isinstance(patterns, (list, tuple)):
+        patterns = [patterns]
+    cores = []
+    for p in patterns:
+        if not hasattr(p, "to_core"):
+            raise InputError("%r is not a node pattern: use fm.Uniform(spacing=...) and the other "
+                             "pattern classes" % (p,))
+        cores.append(p.to_core())
+    field = SpacingField(cores)
+    if gradation is not None:
+        from .core import gradation as grad
+        field = grad.limit(field, float(gradation))
+    return field
+
+
+def mesh_shape(shape, patterns, kind="solid", order=1, smoothing=5, target_nodes=None,
+               quads=False, gradation=None, progress=None, max_nodes=MAX_NODES_DEFAULT):
+    """Mesh *shape* with the spacing field of *patterns*; return a :class:`Mesh`.
+
+    kind      "solid" (tetrahedra) or "shell" (triangles, or quads with quads=True)
+    order     1 or 2 (mid-side nodes placed on the CAD geometry)
+    smoothing Laplacian iterations (paper, section 3.5)
+    progress  callable(fraction, text); returning False cancels (CancelledError)
+    """
+    if kind not in ("solid", "shell"):
+        raise InputError("kind must be 'solid' or 'shell', got %r" % (kind,))
+    if order not in (1, 2):
+        raise InputError("order must be 1 (linear) or 2 (quadratic), got %r" % (order,))
+    if int(smoothing) < 0:
+        raise InputError("smoothing must be a number of iterations >= 0, got %r" % (smoothing,))
+    if target_nodes is not None and (int(target_nodes) < 4 or int(target_nodes) > max_nodes):
+        raise InputError("target_nodes must be between 4 and %d, got %r" % (max_nodes, target_nodes))
+    field = build_field(patterns, gradation)
+    if kind == "shell":
+        from . import shell
+        return shell.mesh_shell(shape, field, order=order, quads=quads, smoothing=smoothing,
+                                progress=progress)
+    return _mesh_solid(shape, field, order, int(smoothing), target_nodes, progress, max_nodes)
+
+
+def estimate_nodes(volume, area, field):
+    """Rough node count for a uniform field at its smallest spacing (an upper bound)."""
+    h = field.min_spacing()
+    return 1.2 * volume / h ** 3 + 2.0 * area / h ** 2
+
+
+def _mesh_solid(shape, field, order, smoothing, target_nodes, progress, max_nodes):
+    from .cad.domain import Domain, VOLUME
+    t0 = time.perf_counter()
+    stats = {}
+    check_solid_shape(shape)
+    dom = Domain(shape)
+    est = estimate_nodes(shape.Volume, shape.Area, field)
+    if est > max_nodes and target_nodes is None:
+        raise MemoryLimitError(
+            "spacing %g would need about %.3g nodes (limit %d), more than memory allows: use a "
+            "larger spacing, local patterns for the fine zones, or target_nodes"
+            % (field.min_spacing(), est, max_nodes))
+    _progress(progress, 0.02, "boundary triangulation")
+    bverts, btris = dom.boundary_triangulation()
+    stats["t_boundary"] = time.perf_counter() - t0
+
+    attempt = 0
+    while True:
+        t1 = time.perf_counter()
+        _progress(progress, 0.05, "nodes on vertices, edges and faces")
+        ns = dom.sample(field)
+        stats["t_surface_nodes"] = time.perf_counter() - t1
+        t1 = time.perf_counter()
+        _progress(progress, 0.25, "volume nodes")
+        vol = volume_nodes(dom, field, ns, bverts, btris, max_nodes)
+        stats["t_volume_nodes"] = time.perf_counter() - t1
+        n_total = ns.n + len(vol)
+        if target_nodes is None or attempt >= 4 or abs(n_total / target_nodes - 1) < 0.02:
+            break
+        field = field.scaled((n_total / float(target_nodes)) ** (1.0 / 3.0))
+        attempt += 1
+    points = np.vstack([ns.points, vol])
+    kind = np.concatenate([ns.kind, np.full(len(vol), VOLUME, np.int8)])
+    entity = np.concatenate([ns.entity, np.full(len(vol), -1, np.int32)])
+    stats.update(nodes_vertex=int((ns.kind == 0).sum()), nodes_edge=int((ns.kind == 1).sum()),
+                 nodes_face=int((ns.kind == 2).sum()), nodes_volume=len(vol))
+
+    t1 = time.perf_counter()
+    _progress(progress, 0.45, "Delaunay tetrahedralisation")
+    tets = tetrahedralise(points)
+    stats["t_delaunay"] = time.perf_counter() - t1
+
+    t1 = time.perf_counter()
+    _progress(progress, 0.65, "mis-match element removal")
+    tets = remove_mismatch(points, tets, bverts, btris, field)
+    tets = peel_boundary_slivers(points, tets, kind != VOLUME)
+    stats["t_mismatch"] = time.perf_counter() - t1
+    if not len(tets):
+        raise MeshingError("no tetrahedron is inside the shape: the spacing %g is probably too "
+                           "coarse for its thinnest part; use a smaller spacing" % field.min_spacing())
+    # drop nodes no element uses
+    used = np.zeros(len(points), bool)
+    used[tets.ravel()] = True
+    remap = np.cumsum(used) - 1
+    points, kind, entity = points[used], kind[used], entity[used]
+    tets = remap[tets].astype(np.int32)
+
+    t1 = time.perf_counter()
+    _progress(progress, 0.75, "smoothing")
+    if smoothing:
+        points = laplacian_smooth(points, tets, kind == VOLUME, smoothing)
+    stats["t_smooth"] = time.perf_counter() - t1
+
+    bfaces = boundary_faces(tets)
+    node_faces = _node_face_sets(dom, kind, entity)
+    bface_ids = _classify_boundary_faces(bfaces, node_faces)
+    node_groups = {}
+    for fi in range(len(dom.faces)):
+        ids = np.unique(bfaces[bface_ids == fi])
+        node_groups["Face%d" % (fi + 1)] = ids.astype(np.int32)
+    stats["nodes_kind"] = kind
+    stats["nodes_entity"] = entity
+
+    etype = "tetra4"
+    elements = tets
+    boundary = bfaces
+    if order == 2:
+        _progress(progress, 0.85, "second-order nodes on the geometry")
+        t1 = time.perf_counter()
+        points, elements, boundary = make_second_order(dom, points, tets, bfaces, bface_ids,
+                                                       kind, entity)
+        etype = "tetra10"
+        stats["t_order2"] = time.perf_counter() - t1
+    stats["t_total"] = time.perf_counter() - t0
+    _progress(progress, 1.0, "done")
+    mesh = Mesh(points, elements, etype, boundary=boundary, boundary_face_ids=bface_ids,
+                element_groups={"Solid1": np.arange(len(elements), dtype=np.int32)},
+                node_groups=node_groups, stats=stats)
+    return mesh
+
+
+def volume_nodes(dom, field, ns, bverts, btris, max_nodes):
+    """Interior nodes: lattice candidates inside the boundary, accepted by the bucketing rule."""
+    hmin = field.min_spacing()
+    step = VOLUME_LATTICE * hmin
+    lo, hi = dom.lo + 0.25 * step, dom.hi - 0.25 * step
+    n = np.maximum(1, np.ceil((hi - lo) / step).astype(np.int64))
+    count = int(np.prod(n))
+    if count > 40 * max_nodes:
+        raise MemoryLimitError("the volume lattice would have %d candidates: use a larger spacing "
+                               "or local patterns" % count)
+    cands = []
+    # slab by slab along x to bound memory
+    gy = lo[1] + (np.arange(n[1]) + 0.5) * (hi[1] - lo[1]) / n[1]
+    gz = lo[2] + (np.arange(n[2]) + 0.5) * (hi[2] - lo[2]) / n[2]
+    YZ = np.stack(np.meshgrid(gy, gz, indexing="ij"), axis=-1).reshape(-1, 2)
+    rng = np.random.default_rng(12345)
+    for ix in range(n[0]):
+        x = lo[0] + (ix + 0.5) * (hi[0] - lo[0]) / n[0]
+        P = np.column_stack([np.full(len(YZ), x), YZ])
+        P += rng.uniform(-0.15 * step, 0.15 * step, P.shape)
+        P = P[inout.inside(bverts, btris, P)]
+        if len(P):
+            cands.append(P)
+    if not cands:
+        return np.zeros((0, 3))
+    C = np.vstack(cands)
+    H = field.spacing(C)
+    acc = core_nodes.accept(C, H, ns.points, ns.h, ratio=0.85)
+    return C[acc]
+
+
+def tetrahedralise(points):
+    """Delaunay tetrahedra, SMESH-oriented.
+
+    STAND-IN: scipy.spatial.Delaunay (Qhull) until the native kernel of core.delaunay lands.
+    """
+    from scipy.spatial import Delaunay
+    tets = Delaunay(points).simplices.astype(np.int32)
+    return orient_smesh(points, tets)
+
+
+def orient_smesh(points, tets):
+    p = points[tets]
+    det = np.einsum("ij,ij->i", np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]), p[:, 3] - p[:, 0])
+    flip = det > 0
+    tets = tets.copy()
+    tets[flip, 1], tets[flip, 2] = tets[flip, 2].copy(), tets[flip, 1].copy()
+    return tets
+
+
+def remove_mismatch(points, tets, bverts, btris, field):
+    """Keep tetrahedra whose centroid is inside the domain and whose volume is not ~0.
+
+    The paper's mis-match removal (section 3.4): Delaunay fills the convex hull, so elements
+    in indentations and holes are removed by an IN/OUT test of their centroids.
+    """
+    p = points[tets]
+    vol = -np.einsum("ij,ij->i", np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]), p[:, 3] - p[:, 0]) / 6
+    h = field.spacing(p.mean(axis=1))
+    flat = vol <= 1e-6 * h ** 3
+    inside = inout.inside(bverts, btris, p.mean(axis=1), votes=3)
+    return tets[inside & ~flat]
+
+
+def boundary_faces(tets):
+    """Faces used by exactly one tetrahedron, oriented outward (counter-clockwise)."""
+    f = tets[:, TET_FACES].reshape(-1, 3)
+    key = np.sort(f, axis=1)
+    _, inv, cnt = np.unique(key, axis=0, return_inverse=True, return_counts=True)
+    return f[cnt[inv] == 1].astype(np.int32)
+
+
+def tet_neighbourhood(tets, n):
+    """Node adjacency as a CSR (indptr, indices) from the tetrahedra's edges."""
+    e = tets[:, TET_EDGES].reshape(-1, 2)
+    e = np.unique(np.sort(e, axis=1), axis=0)
+    a = np.concatenate([e[:, 0], e[:, 1]])
+    b = np.concatenate([e[:, 1], e[:, 0]])
+    order = np.argsort(a, kind="stable")
+    a, b = a[order], b[order]
+    indptr = np.searchsorted(a, np.arange(n + 1))
+    return indptr, b
+
+
+def laplacian_smooth(points, tets, movable, iterations):
+    """Laplacian smoothing of the movable (volume) nodes (paper, section 3.5).
+
+    Each movable node goes to the mean of its neighbours; a move that inverts an element is
+    refused (the nodes of an inverted element go back, until no element is inverted).
+    """
+    from .core.quality import tet_volumes
+    P = points.copy()
+    indptr, nbr = tet_neighbourhood(tets, len(P))
+    deg = np.diff(indptr)
+    mov = movable & (deg > 0)
+    owner = np.repeat(np.arange(len(P)), deg)
+    for _ in range(iterations):
+        s = np.zeros_like(P)
+        np.add.at(s, owner, P[nbr])
+        old = P
+        P = P.copy()
+        P[mov] = s[mov] / deg[mov, None]
+        bad = tet_volumes(P, tets) <= 0
+        while bad.any():
+            back = np.unique(tets[bad])
+            P[back] = old[back]
+            bad = tet_volumes(P, tets) <= 0
+    return P
+
+
+def peel_boundary_slivers(points, tets, on_boundary, min_dihedral=12.0, passes=4):
+    """Remove flat tetrahedra that lie against the boundary with all four nodes on it.
+
+    Delaunay tetrahedra of surface nodes only are thin wedges between the chordal surface
+    and the nodes beneath; removing them keeps every boundary node on the shape and loses
+    only the wedge's volume.
+    """
+    from .core.quality import tet_dihedral_angles
+    for _ in range(passes):
+        f = tets[:, TET_FACES].reshape(-1, 3)
+        key = np.sort(f, axis=1)
+        _, inv, cnt = np.unique(key, axis=0, return_inverse=True, return_counts=True)
+        exposed = (cnt[inv] == 1).reshape(-1, 4).any(axis=1)
+        allb = on_boundary[tets].all(axis=1)
+        cand = np.where(exposed & allb)[0]
+        if not len(cand):
+            break
+        dmin = tet_dihedral_angles(points, tets[cand]).min(axis=1)
+        drop = cand[dmin < min_dihedral]
+        if not len(drop):
+            break
+        keep = np.ones(len(tets), bool)
+        keep[drop] = False
+        tets = tets[keep]
+    return tets
+
+
+def _node_face_sets(dom, kind, entity):
+    """For each node, the set of CAD faces it lies on (frozenset), empty for volume nodes."""
+    from .cad.domain import VERTEX, EDGE, FACE
+    vfaces = [set() for _ in dom.vertices]
+    for ei, fs in enumerate(dom.edge_faces):
+        for vi in dom.edge_vertices[ei]:
+            if vi >= 0:
+                vfaces[vi].update(fs)
+    out = []
+    for k, e in zip(kind, entity):
+        if k == FACE:
+            out.append(frozenset((int(e),)))
+        elif k == EDGE:
+            out.append(frozenset(dom.edge_faces[e]))
+        elif k == VERTEX:
+            out.append(frozenset(vfaces[e]))
+        else:
+            out.append(frozenset())
+    return out
+
+
+def _classify_boundary_faces(bfaces, node_faces):
+    ids = np.full(len(bfaces), -1, np.int32)
+    for i, (a, b, c) in enumerate(bfaces):
+        common = node_faces[a] & node_faces[b] & node_faces[c]
+        if common:
+            ids[i] = min(common)
+        else:
+            # a triangle across a CAD edge (tangent faces): the face most of its nodes are on
+            votes = {}
+            for n in (a, b, c):
+                for f in node_faces[n]:
+                    votes[f] = votes.get(f, 0) + 1
+            if votes:
+                ids[i] = max(sorted(votes), key=votes.get)
+    return ids
+
+
+def make_second_order(dom, points, tets, bfaces, bface_ids, kind, entity):
+    """tetra10 (and tria6 boundary faces) with mid-side nodes of boundary edges on the CAD shape."""
+    from .cad.domain import EDGE
+    e = tets[:, TET_EDGES].reshape(-1, 2)
+    key = np.sort(e, axis=1)
+    uniq, inv = np.unique(key, axis=0, return_inverse=True)
+    mids = 0.5 * (points[uniq[:, 0]] + points[uniq[:, 1]])
+    # boundary edges: the edges of boundary faces, each with its CAD face
+    be = bfaces[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2)
+    bkey = np.sort(be, axis=1)
+    bface_of_edge = np.repeat(bface_ids, 3)
+    pos = _row_lookup(uniq, bkey)
+    target_face = np.full(len(uniq), -1)
+    target_face[pos] = bface_of_edge
+    # both ends on the same CAD edge: project on the edge
+    a, b = uniq[:, 0], uniq[:, 1]
+    same_edge = (kind[a] == EDGE) & (kind[b] == EDGE) & (entity[a] == entity[b]) & (target_face >= 0)
+    import Part
+    for ei in np.unique(entity[a[same_edge]]):
+        sel = np.where(same_edge & (entity[a] == ei))[0]
+        if not isinstance(dom.edges[ei].Curve, Part.Line):
+            mids[sel] = dom.project_to_edge(int(ei), mids[sel])
+    on_face = (target_face >= 0) & ~same_edge
+    for fi in np.unique(target_face[on_face]):
+        sel = np.where(on_face & (target_face == fi))[0]
+        if not isinstance(dom.faces[fi].Surface, Part.Plane):
+            mids[sel] = dom.project_to_face(int(fi), mids[sel])
+    n0 = len(points)
+    straight = 0.5 * (points[uniq[:, 0]] + points[uniq[:, 1]])
+    points2 = np.vstack([points, mids])
+    tet10 = np.hstack([tets, (n0 + inv.reshape(-1, 6)).astype(np.int32)])
+    # curving must not invert an element: straighten the mid-nodes of those it would
+    from .core.quality import tet10_jacobian_ratios
+    for _ in range(4):
+        bad = (tet10_jacobian_ratios(points2, tet10).min(axis=1) <= 0.05)
+        if not bad.any():
+            break
+        m = np.unique(tet10[bad, 4:]) - n0
+        points2[n0 + m] = straight[m]
+    # boundary tria6: mid-nodes of 01 12 20
+    bmid = n0 + pos.reshape(-1, 3)
+    tria6 = np.hstack([bfaces, bmid]).astype(np.int32)
+    return points2, tet10.astype(np.int32), tria6
+
+
+def _row_lookup(table, rows):
+    """Index in *table* (sorted unique rows of 2 ints) of each row of *rows*."""
+    m = int(max(table.max(initial=0), rows.max(initial=0))) + 1
+    tk = table[:, 0].astype(np.int64) * m + table[:, 1]
+    rk = rows[:, 0].astype(np.int64) * m + rows[:, 1]
+    idx = np.searchsorted(tk, rk)
+    if len(rk) and (idx.max() >= len(tk) or not np.array_equal(tk[idx], rk)):
+        raise MeshingError("internal: a boundary edge is not an edge of the tetrahedra")
+    return idx

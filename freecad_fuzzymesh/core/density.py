@@ -1,45 +1,190 @@
 """Spacing field h(x) from node patterns by fuzzy superposition (paper, section 3.2).
 
-A numeric pattern has a membership mu(x) in [0, 1] and a spacing law h(x) inside its zone.
-At each point the pattern with the largest membership gives the spacing:
+Each numeric pattern k (see :mod:`.patterns`) has a membership mu_k(x) in [0, 1] (1 on its
+core, 0 from its extent on) and a spacing law h_k(x).  The patterns combine by the paper's rule:
 
-    h(x) = h_k(x)   where   k = argmax_j mu_j(x)
+1. **Spacing.**  At each point the pattern with the largest membership gives the spacing::
 
-(ties go to the finer spacing).  Spacing means node spacing, the distance between
-neighbouring nodes.
+       h(x) = s * h_k(x)     with  k = argmax_j mu_j(x)
+
+   where ``s`` is the field's scale factor (node-count control).  Ties go to the finer
+   spacing.  Global patterns (``Uniform``) have mu = 0 everywhere, so they give the spacing
+   only where no local pattern reaches; a local pattern takes part only where mu_k > 0.  With
+   several Uniform patterns the finest one is the base.  Without any, the base is the largest
+   outer spacing of the local patterns.
+
+2. **Explicit nodes.**  A node p of pattern A's layout (rings, rosette) is kept only where
+   mu_A(p) >= mu_B(p) for every other pattern B (the paper's rule for Fig. 4), and
+   mu_A(p) > 0.  Kept nodes of different patterns that end up closer than 0.7 x the finer
+   local spacing, min(h(p), h(q)), are then thinned: the node with the larger own membership
+   stays (the earlier pattern on a tie), which removes the "extra nodes" of Fig. 4(b).
+
+3. **Gradation** (optional, ``gradation=ratio``, see :mod:`.gradation`): the spacing is then
+   capped by a cone of slope ``ratio - 1`` grown out of every pattern's own law, so that it
+   never grows by more than ``ratio`` from one node to the next.
+
+Spacing means node spacing, the distance between neighbouring nodes.
 """
 import numpy as np
 
 from ..errors import InputError
 
 
-class SpacingField:
-    """The combined node spacing of a list of numeric patterns.
+def _points(P):
+    return np.ascontiguousarray(P, dtype=np.float64).reshape(-1, 3)
 
-    ``patterns`` are objects with ``membership(P) -> (N,)`` and ``spacing(P) -> (N,)``
-    taking (N, 3) float64 points.
+
+CHUNK = 65536          # points per pass: keeps the temporaries in cache
+
+
+def _lookup(d, step, vals, slope):
+    """Linear interpolation in a table sampled every ``step`` from 0, continued with
+    ``slope`` past its end."""
+    u = d * (1.0 / step)
+    last = len(vals) - 1
+    i = np.minimum(u.astype(np.int64), last - 1)
+    f = u - i
+    out = vals[i] * (1.0 - f)
+    out += vals[i + 1] * f
+    far = u > last
+    if far.any():
+        out[far] = vals[last] + slope * (d[far] - last * step)
+    return out
+
+
+def _cull(P, lo, hi):
+    """Indices of the points of P inside the box [lo, hi] (x first, then y and z on the
+    survivors: most points fail the first test)."""
+    x = P[:, 0]
+    m = x >= lo[0]
+    m &= x <= hi[0]
+    idx = np.flatnonzero(m)
+    if idx.size == 0:
+        return idx
+    y = P[idx, 1]
+    z = P[idx, 2]
+    m = y >= lo[1]
+    m &= y <= hi[1]
+    m &= z >= lo[2]
+    m &= z <= hi[2]
+    return idx[m]
+
+
+class SpacingField:
+    """The combined node spacing of a list of numeric patterns (rule in the module docstring).
+
+    ``patterns``: numeric patterns (``core.patterns``).  Local patterns whose outer spacing was
+    left open get the base spacing.  ``scale`` multiplies every spacing (extents stay).
+    ``gradation``: None, or the largest allowed growth ratio between neighbouring nodes (> 1).
+
+    ``spacing(P)``       (N,) node spacing at (N, 3) points
+    ``membership(P)``    (N,) largest membership (the paper's density curve, Fig. 4(d))
+    ``winner(P)``        (N,) index into ``patterns`` of the pattern that gives the spacing
+    ``explicit_nodes()`` (K, 3) layout nodes that survive the max-membership rule
+    ``scaled(f)``        the same field with every spacing times f
     """
 
-    def __init__(self, patterns, scale=1.0):
+    def __init__(self, patterns, scale=1.0, gradation=None):
         if not patterns:
             raise InputError("no node pattern given: add at least a Uniform(spacing=...) pattern")
-        self.patterns = list(patterns)
+        pats = list(patterns)
+        for p in pats:
+            if not hasattr(p, "membership") or not hasattr(p, "spacing"):
+                raise InputError("%r is not a numeric node pattern: pass pattern.to_core()" % (p,))
+        glob = [p for p in pats if getattr(p, "is_global", False)]
+        if glob:
+            base = min(p.h for p in glob)
+        else:
+            given = [p.ho for p in pats if getattr(p, "ho", None) is not None]
+            base = max(given) if given else None
+            if base is None:
+                raise InputError("no base spacing: add a Uniform(spacing=...) pattern, or give "
+                                 "the local patterns an outer_spacing")
+        self.base = float(base)
+        self.patterns = [p.resolved(self.base) for p in pats]
         self.scale = float(scale)
+        if not np.isfinite(self.scale) or self.scale <= 0:
+            raise InputError("the spacing scale factor must be positive, got %r" % (scale,))
+        if gradation is not None:
+            from .gradation import check_ratio
+            gradation = check_ratio(gradation)
+        self.gradation = gradation
+        self._local = [(k, p) for k, p in enumerate(self.patterns)
+                       if not getattr(p, "is_global", False)]
+        self._base_index = next((k for k, p in enumerate(self.patterns)
+                                 if getattr(p, "is_global", False) and p.h == self.base), -1)
+        self._tables = None
 
+    # ------------------------------------------------------------------ evaluation
     def __call__(self, points):
         return self.spacing(points)
 
+    def _graded_tables(self):
+        if self._tables is None:
+            from .gradation import cone_table
+            hmax = self.max_spacing()
+            self._tables = [cone_table(p, self.gradation, self.scale, hmax)
+                            for _, p in self._local]
+        return self._tables
+
+    def _evaluate(self, P, owner=False):
+        if len(P) <= CHUNK:
+            return self._evaluate_chunk(P, owner)
+        parts = [self._evaluate_chunk(P[s:s + CHUNK], owner) for s in range(0, len(P), CHUNK)]
+        mu = np.concatenate([p[0] for p in parts])
+        h = np.concatenate([p[1] for p in parts])
+        who = np.concatenate([p[2] for p in parts]) if owner else None
+        return mu, h, who
+
+    def _evaluate_chunk(self, P, owner):
+        n = len(P)
+        best_mu = np.zeros(n)
+        best_h = np.full(n, self.base)
+        who = np.full(n, self._base_index, dtype=np.int64) if owner else None
+        graded = self.gradation is not None
+        if graded:
+            tables = self._graded_tables()
+            cone = np.full(n, np.inf)
+        for j, (k, pat) in enumerate(self._local):
+            if graded:
+                lo, hi, step, vals, slope = tables[j]
+            else:
+                lo, hi = pat.lo, pat.hi
+            idx = _cull(P, lo, hi)
+            if idx.size == 0:
+                continue
+            d = pat.anchor.distance(P[idx])
+            if graded:
+                cone[idx] = np.minimum(cone[idx], _lookup(d, step, vals, slope))
+            f = pat.in_force(d)
+            if not f.all():
+                idx = idx[f]
+                d = d[f]
+                if idx.size == 0:
+                    continue
+            mu, h = pat.law_of_distance(d)
+            bm = best_mu[idx]
+            bh = best_h[idx]
+            take = (mu > bm) | ((mu == bm) & (h < bh))
+            if not take.all():
+                idx, mu, h = idx[take], mu[take], h[take]
+            best_mu[idx] = mu
+            best_h[idx] = h
+            if owner:
+                who[idx] = k
+        best_h *= self.scale
+        if graded:
+            np.minimum(best_h, cone, out=best_h)
+        return best_mu, best_h, who
+
     def spacing(self, points):
-        P = np.ascontiguousarray(points, dtype=np.float64).reshape(-1, 3)
-        best_mu = np.full(len(P), -1.0)
-        best_h = np.full(len(P), np.inf)
-        for pat in self.patterns:
-            mu = pat.membership(P)
-            h = pat.spacing(P)
-            take = (mu > best_mu) | ((mu == best_mu) & (h < best_h))
-            best_mu = np.where(take, mu, best_mu)
-            best_h = np.where(take, h, best_h)
-        return best_h * self.scale
+        return self._evaluate(_points(points))[1]
+
+    def membership(self, points):
+        return self._evaluate(_points(points))[0]
+
+    def winner(self, points):
+        return self._evaluate(_points(points), owner=True)[2]
 
     def min_spacing(self):
         return min(p.min_spacing() for p in self.patterns) * self.scale
@@ -48,4 +193,73 @@ class SpacingField:
         return max(p.max_spacing() for p in self.patterns) * self.scale
 
     def scaled(self, factor):
-        return SpacingField(self.patterns, self.scale * factor)
+        return SpacingField(self.patterns, self.scale * float(factor), self.gradation)
+
+    def graded(self, ratio):
+        return SpacingField(self.patterns, self.scale, ratio)
+
+    # ------------------------------------------------------------------ explicit layouts
+    def explicit_nodes(self, return_owner=False, min_distance=0.7):
+        """Layout nodes that survive the superposition, (K, 3) float64.
+
+        A node p of pattern A's layout is kept when mu_A(p) > 0 and mu_A(p) >= mu_B(p) for
+        every other pattern B (paper, section 3.2); then, of two kept nodes closer than
+        ``min_distance`` x min(h(p), h(q)), the one with the smaller own membership goes (the
+        later pattern on a tie).  With ``return_owner`` also the (K,) index into ``patterns``
+        of each node's pattern."""
+        X_all, mu_all, own_all = [], [], []
+        for k, pat in self._local:
+            X = pat.layout(self.scale)
+            if X is None or len(X) == 0:
+                continue
+            X = _points(X)
+            mu_own, _ = pat.law_of_distance(pat.anchor.distance(X))
+            keep = mu_own > 0
+            for k2, other in self._local:
+                if k2 == k:
+                    continue
+                idx = _cull(X, other.lo, other.hi)
+                if idx.size:
+                    mu_o = other.law_of_distance(other.anchor.distance(X[idx]))[0]
+                    keep[idx] &= mu_own[idx] >= mu_o
+            X_all.append(X[keep])
+            mu_all.append(mu_own[keep])
+            own_all.append(np.full(int(keep.sum()), k, dtype=np.int64))
+        if not X_all:
+            X = np.zeros((0, 3))
+            return (X, np.zeros(0, np.int64)) if return_owner else X
+        X = np.vstack(X_all)
+        mu = np.concatenate(mu_all)
+        own = np.concatenate(own_all)
+        if len(X) > 1 and min_distance > 0:
+            h = self.spacing(X)
+            order = np.lexsort((own, -mu))                 # larger mu first, then pattern order
+            X, mu, own, h = X[order], mu[order], own[order], h[order]
+            keep = _thin(X, min_distance * h)
+            X, own = X[keep], own[keep]
+        return (X, own) if return_owner else X
+
+
+def _thin(X, r):
+    """Greedy thinning in the given priority order: node i stays unless an earlier kept node
+    j lies closer than min(r_i, r_j)."""
+    n = len(X)
+    try:
+        from scipy.spatial import cKDTree
+        lists = cKDTree(X).query_ball_point(X, r)
+    except ImportError:                                          # pragma: no cover
+        lists = []
+        for i in range(n):
+            dd = np.sqrt(((X - X[i]) ** 2).sum(1))
+            lists.append(np.flatnonzero(dd < r[i]).tolist())
+    keep = np.ones(n, bool)
+    for i in range(n):
+        nb = lists[i]
+        if len(nb) <= 1:
+            continue
+        for j in nb:
+            if j < i and keep[j]:
+                if np.linalg.norm(X[i] - X[j]) < min(r[i], r[j]):
+                    keep[i] = False
+                    break
+    return keep

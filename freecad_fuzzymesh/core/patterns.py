@@ -369,7 +369,8 @@ class SampledFace(Anchor):
         ok = area > 0
         cen = (A + B + C)[ok] / 3.0
         nrm = cr[ok]
-        # circumscribing radius of each triangle about its centroid: the discs cover it
+        # radius of each triangle about its centroid: the discs cover the triangle (and reach
+        # past the face rim by at most one triangle size)
         rad = np.maximum.reduce([_norm_rows(A[ok] - cen), _norm_rows(B[ok] - cen),
                                  _norm_rows(C[ok] - cen)])
         vn = np.zeros_like(V)
@@ -378,7 +379,7 @@ class SampledFace(Anchor):
         used = np.unique(T[ok])
         X = np.vstack([cen, V[used]])
         N = np.vstack([nrm, vn[used]])
-        r = np.concatenate([0.5 * rad, np.zeros(len(used))])
+        r = np.concatenate([rad, np.zeros(len(used))])
         return cls(X, N, radii=r)
 
     def _query(self, P, k):

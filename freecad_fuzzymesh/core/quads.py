@@ -18,7 +18,7 @@ quadrilateral into four, which gives a mesh of quadrilaterals only:
 Edge mid-points are shared by the two elements on either side of an edge, so the result
 conforms wherever the triangles did.  Both splits halve every edge, so a caller who wants
 quadrilaterals of edge length h meshes the triangles at about twice that spacing
-(:data:`SPACING_FACTOR`, measured, see ``shell.py``).
+(``shell.SPACING_FACTOR``, measured there).
 
 Pairing is a maximum-weight matching on the dual graph (triangles are its vertices, shared
 edges its edges), with the quality of the quadrilateral two triangles would make as the
@@ -33,11 +33,6 @@ Everything works on numpy arrays: ``nodes`` (N, 3) float64, triangles (T, 3) and
 import numpy as np
 
 from ..errors import InputError, MeshingError
-
-# Node spacing of the triangle mesh, as a multiple of the wanted quad edge length h.  The
-# split halves edges, and a Delaunay mesh of nodes at spacing s has edges of about 1.1 s
-# on faces meshed by the bucketing method (measured on plates, cylinders and spheres).
-SPACING_FACTOR = 1.8
 
 TRI_EDGES = np.array([[0, 1], [1, 2], [2, 0]])
 QUAD_EDGES = np.array([[0, 1], [1, 2], [2, 3], [3, 0]])
@@ -357,8 +352,26 @@ def _node_min(values, owner, qidx, n):
     return out
 
 
+def element_quality(nodes, elements, normals=None):
+    """Min-corner scaled Jacobian of triangles (times 2/sqrt(3): 1 when equilateral) or quads."""
+    el = np.asarray(elements, dtype=np.int64)
+    if el.shape[1] == 4:
+        return quad_scaled_jacobians(nodes, el, normals).min(axis=1)
+    p = nodes[el]
+    n = np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]) if normals is None else normals
+    n = n / (np.linalg.norm(n, axis=1, keepdims=True) + 1e-300)
+    out = np.full(len(el), np.inf)
+    for k in range(3):
+        a = p[:, (k + 1) % 3] - p[:, k]
+        b = p[:, (k + 2) % 3] - p[:, k]
+        c = np.einsum("ij,ij->i", np.cross(a, b), n)
+        out = np.minimum(out, c / (np.linalg.norm(a, axis=1) * np.linalg.norm(b, axis=1) + 1e-300))
+    return out * (2.0 / np.sqrt(3.0))
+
+
 def smooth_quads(nodes, quads, fixed, project=None, iterations=5, relax=1.0, guard=0.6):
-    """Laplacian smoothing of a quad surface mesh (paper, section 3.5), on the surface.
+    """Laplacian smoothing of a quad (or triangle) surface mesh (paper, section 3.5), on the
+    surface.
 
     Each free node moves to the mean of the centroids of the quads around it (which, on a
     regular grid, is the Laplacian mean of its eight neighbours weighted 2:1 edge:diagonal),
@@ -368,7 +381,9 @@ def smooth_quads(nodes, quads, fixed, project=None, iterations=5, relax=1.0, gua
     element nor makes a poor one worse.
     """
     x = np.array(nodes, dtype=np.float64)
-    quads = np.asarray(quads, dtype=np.int64).reshape(-1, 4)
+    quads = np.asarray(quads, dtype=np.int64)
+    k = quads.shape[1] if quads.ndim == 2 else 4
+    quads = quads.reshape(-1, k)
     n = len(x)
     free = np.ones(n, dtype=bool)
     free[np.asarray(fixed, dtype=np.int64)] = False
@@ -379,9 +394,14 @@ def smooth_quads(nodes, quads, fixed, project=None, iterations=5, relax=1.0, gua
     if not len(ids) or not len(quads):
         return x
     owner = quads.ravel()
-    qidx = np.repeat(np.arange(len(quads)), 4)
+    qidx = np.repeat(np.arange(len(quads)), k)
     cnt = np.bincount(owner, minlength=n).astype(np.float64)
-    normals = quad_normals(x, quads)
+    if k == 4:
+        normals = quad_normals(x, quads)
+    else:
+        p = x[quads]
+        normals = np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
+        normals /= np.linalg.norm(normals, axis=1, keepdims=True) + 1e-300
     for _ in range(int(iterations)):
         cen = x[quads].mean(axis=1)
         acc = np.zeros_like(x)
@@ -391,9 +411,9 @@ def smooth_quads(nodes, quads, fixed, project=None, iterations=5, relax=1.0, gua
         new[ids] = x[ids] + relax * (target - x[ids])
         if project is not None:
             new[ids] = project(new[ids], ids)
-        before = _node_min(quad_scaled_jacobians(x, quads, normals).min(axis=1), owner, qidx, n)
+        before = _node_min(element_quality(x, quads, normals), owner, qidx, n)
         for _ in range(50):
-            after = _node_min(quad_scaled_jacobians(new, quads, normals).min(axis=1), owner, qidx, n)
+            after = _node_min(element_quality(new, quads, normals), owner, qidx, n)
             bad = ids[(after[ids] < before[ids] - 1e-9) & (after[ids] < guard)
                       & np.any(new[ids] != x[ids], axis=1)]
             if not len(bad):

@@ -1,0 +1,427 @@
+r"""Conforming triangles on the faces of a shape, each face meshed in its (u, v) domain.
+
+For every face:
+
+1. Boundary points.  The nodes of the face's edges (``NodeSet.edge_nodes``, shared with
+   the neighbouring faces) get (u, v) from the edge's curve on that face (its p-curve,
+   evaluated at the edge nodes' curve parameters).  A seam edge of a periodic face has two
+   p-curves, at u and u + period: its nodes appear twice in (u, v), as two local points
+   that stand for the same node.  A degenerated edge (a sphere's pole) is a segment in
+   (u, v) that stands for one vertex: it gets several local points, all that vertex.
+2. Interior points: the face nodes of the NodeSet, with the (u, v) they were sampled at.
+3. Delaunay triangulation in (u, v) scaled by the surface metric (u by sqrt(E), v by
+   sqrt(G), E and G of the first fundamental form averaged over the face), so that the
+   triangles are not stretched by the parametrisation.
+4. Boundary recovery by edge flips (Sloan's method, the paper's ref. 13): every boundary
+   segment missing from the triangulation is made an edge by flipping the edges that cross
+   it.  In two dimensions this always succeeds without new points, so the edge nodes stay
+   exactly those of the NodeSet and the neighbouring faces need no update:
+
+        before: segment a-b crosses c-d        after the flip: a-b is an edge
+              c                                      c
+             /|\                                    / \
+            / | \                                  /   \
+           a  |  b                                a-----b
+            \ | /                                  \   /
+             \|/                                    \ /
+              d                                      d
+
+5. Triangles outside the trimmed face (holes, the convex hull's extra triangles) are
+   removed by a flood fill that changes side each time it crosses a boundary segment.
+6. Edges are flipped where that raises the smallest 3-D angle of the two triangles (the
+   flip must stay valid in (u, v) and may not touch a boundary segment): a Delaunay-like
+   mesh on the surface itself, which the averaged metric of step 3 cannot give on
+   surfaces whose metric varies (spheres, tori).
+7. Local points are mapped back to node ids; triangles that collapse (two corners on a
+   pole) are dropped; triangles are oriented along the face's outward normal
+   (counter-clockwise in (u, v) is along S_u x S_v; reversed faces turn round).
+
+The result, over all faces, is a watertight surface mesh: closed and manifold when the
+shape's faces close a volume, which is what the solid pipeline needs as its boundary.
+"""
+import math
+
+import numpy as np
+
+from ..errors import MeshingError
+
+FACE_KIND = 2
+
+
+def _orient(p, a, b, c):
+    return (p[b][0] - p[a][0]) * (p[c][1] - p[a][1]) - (p[b][1] - p[a][1]) * (p[c][0] - p[a][0])
+
+
+class _Triangulation:
+    """A mutable 2-D triangulation: triangles (lists, CCW) and neighbours (opposite corner k)."""
+
+    def __init__(self, pts, tris, nbr):
+        self.p = pts
+        self.t = [list(x) for x in tris]
+        self.n = [list(x) for x in nbr]
+        self.vt = [set() for _ in range(len(pts))]
+        for i, tr in enumerate(self.t):
+            for v in tr:
+                self.vt[v].add(i)
+
+    def edge_tris(self, a, b):
+        return [t for t in self.vt[a] & self.vt[b]]
+
+    def has_edge(self, a, b):
+        return len(self.vt[a] & self.vt[b]) > 0
+
+    def flip(self, t, k):
+        """Flip the edge opposite corner k of triangle t; returns False if not convex."""
+        u = self.n[t][k]
+        if u < 0:
+            return False
+        tr, ur = self.t[t], self.t[u]
+        a, b, c = tr[k], tr[(k + 1) % 3], tr[(k + 2) % 3]
+        j = [i for i in range(3) if ur[i] != b and ur[i] != c][0]
+        d = ur[j]
+        p = self.p
+        if _orient(p, a, b, d) <= 0 or _orient(p, a, d, c) <= 0:
+            return False
+        n_ab = self.n[t][(k + 2) % 3]
+        n_ca = self.n[t][(k + 1) % 3]
+        # u = (d, c, b) from j: opposite c is edge (b, d), opposite b is edge (d, c)
+        jc = [i for i in range(3) if ur[i] == c][0]
+        jb = [i for i in range(3) if ur[i] == b][0]
+        n_bd = self.n[u][jc]
+        n_dc = self.n[u][jb]
+        self.t[t] = [a, b, d]
+        self.n[t] = [n_bd, u, n_ab]
+        self.t[u] = [a, d, c]
+        self.n[u] = [n_dc, n_ca, t]
+        if n_bd >= 0:
+            self.n[n_bd][self.n[n_bd].index(u)] = t
+        if n_ca >= 0:
+            self.n[n_ca][self.n[n_ca].index(t)] = u
+        self.vt[c].discard(t)
+        self.vt[b].discard(u)
+        self.vt[a].add(u)
+        self.vt[d].add(t)
+        return True
+
+    def flip_edge(self, a, b):
+        ts = self.edge_tris(a, b)
+        if len(ts) != 2:
+            return False
+        t = ts[0]
+        k = [i for i in range(3) if self.t[t][i] != a and self.t[t][i] != b][0]
+        return self.flip(t, k)
+
+    # ---------------------------------------------------------------- segment recovery
+    def _crosses(self, a, b, c, d):
+        """Segment c-d crosses segment a-b in their interiors."""
+        p = self.p
+        o1 = _orient(p, a, b, c)
+        o2 = _orient(p, a, b, d)
+        o3 = _orient(p, c, d, a)
+        o4 = _orient(p, c, d, b)
+        return o1 * o2 < 0 and o3 * o4 < 0
+
+    def crossing_edges(self, a, b):
+        out = set()
+        for t in self.vt[a]:
+            tr = self.t[t]
+            for k in range(3):
+                c, d = tr[(k + 1) % 3], tr[(k + 2) % 3]
+                if a in (c, d) or b in (c, d):
+                    continue
+                if self._crosses(a, b, c, d):
+                    out.add((min(c, d), max(c, d)))
+        if not out:
+            return []
+        # march from a towards b collecting the edges crossed
+        result = list(out)
+        frontier = list(out)
+        seen = set(out)
+        while frontier:
+            c, d = frontier.pop()
+            for t in self.edge_tris(c, d):
+                tr = self.t[t]
+                for k in range(3):
+                    e = (min(tr[(k + 1) % 3], tr[(k + 2) % 3]), max(tr[(k + 1) % 3], tr[(k + 2) % 3]))
+                    if e in seen or a in e or b in e:
+                        continue
+                    if self._crosses(a, b, e[0], e[1]):
+                        seen.add(e)
+                        result.append(e)
+                        frontier.append(e)
+        return result
+
+    def recover(self, a, b, max_iter=10000):
+        if self.has_edge(a, b):
+            return True
+        queue = self.crossing_edges(a, b)
+        it = 0
+        while queue and it < max_iter:
+            it += 1
+            c, d = queue.pop(0)
+            if not self.has_edge(c, d):
+                continue
+            ts = self.edge_tris(c, d)
+            if len(ts) != 2:
+                continue
+            t = ts[0]
+            k = [i for i in range(3) if self.t[t][i] not in (c, d)][0]
+            x = self.t[t][k]
+            if self.flip(t, k):
+                y = self.t[t][2]        # the flip made t = (x, c-or-d, y): new edge x-y
+                if self._crosses(a, b, x, y):
+                    queue.append((min(x, y), max(x, y)))
+            else:
+                queue.append((c, d))
+        return self.has_edge(a, b)
+
+
+def _scipy_delaunay(xy):
+    """STAND-IN: scipy.spatial.Delaunay until core.delaunay.delaunay_2d lands."""
+    from scipy.spatial import Delaunay
+    d = Delaunay(xy, qhull_options="Qbb Qc Qz Q12")
+    if len(d.coplanar):
+        raise MeshingError("%d face point(s) were left out of the triangulation (duplicates): "
+                           "the face's nodes are too close for its tolerance" % len(d.coplanar))
+    return d.simplices.astype(np.int64), d.neighbors.astype(np.int64)
+
+
+def _triangulate(xy):
+    tris, nbr = _scipy_delaunay(xy)
+    a, b, c = xy[tris[:, 0]], xy[tris[:, 1]], xy[tris[:, 2]]
+    cw = ((b[:, 0] - a[:, 0]) * (c[:, 1] - a[:, 1]) - (b[:, 1] - a[:, 1]) * (c[:, 0] - a[:, 0])) < 0
+    tris[cw] = tris[cw][:, [0, 2, 1]]
+    nbr[cw] = nbr[cw][:, [0, 2, 1]]
+    return tris, nbr
+
+
+def _min_angle(P, a, b, c):
+    """Smallest angle (as its cosine's complement: larger is better) of triangle abc in 3-D."""
+    pa, pb, pc = P[a], P[b], P[c]
+    best = math.pi
+    for x, y, z in ((pa, pb, pc), (pb, pc, pa), (pc, pa, pb)):
+        u = y - x
+        v = z - x
+        nu = math.sqrt(u @ u)
+        nv = math.sqrt(v @ v)
+        if nu == 0 or nv == 0:
+            return 0.0
+        best = min(best, math.acos(max(-1.0, min(1.0, (u @ v) / (nu * nv)))))
+    return best
+
+
+class FaceMesher:
+    """Triangles of the faces of a :class:`~freecad_fuzzymesh.cad.domain.Domain`."""
+
+    def __init__(self, dom, ns, improve=True):
+        self.dom = dom
+        self.ns = ns
+        self.improve = improve
+        self.emap = {e.hashCode(): i for i, e in enumerate(dom.edges)}
+        self.points = ns.points
+        self._edge_cache = {}
+
+    def edge_nodes(self, ei):
+        """Node ids and curve parameters along edge ei, ends matched to the parameters.
+
+        The end vertices are checked against the curve's end points, because a shape's
+        ``Edge.Vertexes`` are not always listed in parameter order.
+        """
+        if ei in self._edge_cache:
+            return self._edge_cache[ei]
+        ids, pars = self.ns.edge_nodes[ei]
+        ids = np.array(ids, dtype=np.int64)
+        if len(ids) >= 2 and ids[0] != ids[-1]:
+            e = self.dom.edges[ei]
+            p0 = e.valueAt(float(pars[0]))
+            p1 = e.valueAt(float(pars[-1]))
+            x0, x1 = self.points[ids[0]], self.points[ids[-1]]
+            d_keep = np.linalg.norm(x0 - (p0.x, p0.y, p0.z)) + np.linalg.norm(x1 - (p1.x, p1.y, p1.z))
+            d_swap = np.linalg.norm(x1 - (p0.x, p0.y, p0.z)) + np.linalg.norm(x0 - (p1.x, p1.y, p1.z))
+            if d_swap < d_keep:
+                ids[0], ids[-1] = ids[-1], ids[0]
+        self._edge_cache[ei] = (ids, np.asarray(pars, dtype=np.float64))
+        return self._edge_cache[ei]
+
+    def face_edge_occurrences(self, fi):
+        """(edge index, edge as it appears in the face, is_seam) for each edge of face fi."""
+        face = self.dom.faces[fi]
+        out = []
+        for e in face.Edges:
+            ei = self.emap.get(e.hashCode())
+            if ei is None:
+                raise MeshingError("an edge of face %d is not an edge of the shape" % (fi + 1))
+            seam = (not e.Degenerated) and e.isSeam(face)
+            out.append((ei, e, seam))
+        return out
+
+    def _pcurve_uv(self, face, edge, params):
+        r = face.curveOnSurface(edge)
+        if r is None:
+            s = face.Surface
+            return np.array([s.parameter(edge.valueAt(float(t))) for t in params])
+        c2 = r[0]
+        return np.array([[c2.value(float(t)).x, c2.value(float(t)).y] for t in params])
+
+    def _metric(self, face):
+        u0, u1, v0, v1 = face.ParameterRange
+        e = g = 0.0
+        n = 0
+        for u in np.linspace(u0, u1, 7):
+            for v in np.linspace(v0, v1, 7):
+                du, dv = face.derivative1At(float(u), float(v))
+                e += du.Length ** 2
+                g += dv.Length ** 2
+                n += 1
+        su = math.sqrt(e / n) or 1.0
+        sv = math.sqrt(g / n) or 1.0
+        return su, sv
+
+    def mesh_face(self, fi):
+        """Triangles (T, 3) of node ids on face fi, oriented along its outward normal."""
+        face = self.dom.faces[fi]
+        ns = self.ns
+        su, sv = self._metric(face)
+        u0, u1, v0, v1 = face.ParameterRange
+        span = max((u1 - u0) * su, (v1 - v0) * sv, 1e-300)
+        tol = 1e-7 * span
+        loc_uv, loc_gid, segs = [], [], []
+        index = {}
+
+        def local(gid, uv):
+            key_pts = index.setdefault(gid, [])
+            x = (uv[0] * su, uv[1] * sv)
+            for (q, li) in key_pts:
+                if abs(q[0] - x[0]) <= tol and abs(q[1] - x[1]) <= tol:
+                    return li
+            li = len(loc_uv)
+            loc_uv.append(uv)
+            loc_gid.append(gid)
+            key_pts.append((x, li))
+            return li
+
+        interior = np.nonzero((ns.kind == FACE_KIND) & (ns.entity == fi))[0]
+        h_face = float(np.median(ns.h[interior])) if len(interior) else None
+        for ei, e, seam in self.face_edge_occurrences(fi):
+            ids, pars = self.edge_nodes(ei)
+            versions = [e, e.reversed()] if seam else [e]
+            for ev in versions:
+                if e.Degenerated:
+                    # one vertex standing for a segment in (u, v): several local copies
+                    r = face.curveOnSurface(ev)
+                    t0, t1 = r[1], r[2]
+                    a = np.array([r[0].value(t0).x, r[0].value(t0).y])
+                    b = np.array([r[0].value(t1).x, r[0].value(t1).y])
+                    length = math.hypot((b[0] - a[0]) * su, (b[1] - a[1]) * sv)
+                    h = h_face if h_face else float(ns.h[ids[0]])
+                    k = max(3, int(round(length / h)))
+                    uvs = [a + (b - a) * s for s in np.linspace(0, 1, k + 1)]
+                    li = [local(int(ids[0]), uv) for uv in uvs]
+                else:
+                    uvs = self._pcurve_uv(face, ev, pars)
+                    li = [local(int(g), uv) for g, uv in zip(ids, uvs)]
+                segs.extend((li[m], li[m + 1]) for m in range(len(li) - 1) if li[m] != li[m + 1])
+        nb = len(loc_uv)
+        uv = np.array(loc_uv, dtype=np.float64).reshape(-1, 2)
+        if len(interior):
+            uv = np.vstack([uv, ns.uv[interior]])
+        gid = np.concatenate([np.array(loc_gid, dtype=np.int64), interior.astype(np.int64)])
+        if len(uv) < 3:
+            raise MeshingError("face %d has fewer than 3 nodes: use a smaller spacing" % (fi + 1))
+        xy = np.column_stack([(uv[:, 0] - u0) * su, (uv[:, 1] - v0) * sv])
+        tris, nbr = _triangulate(xy)
+        tri = _Triangulation([tuple(p) for p in xy.tolist()], tris.tolist(), nbr.tolist())
+        constrained = set()
+        for a, b in segs:
+            if not tri.recover(a, b):
+                raise MeshingError("boundary segment %d-%d of face %d could not be recovered: "
+                                   "the face's edge nodes cross in its parameter space; use a "
+                                   "smaller spacing near this face" % (gid[a], gid[b], fi + 1))
+            constrained.add((min(a, b), max(a, b)))
+        # all segments recovered, later recoveries may not have undone earlier ones
+        lost = [s for s in constrained if not tri.has_edge(*s)]
+        for a, b in lost:
+            tri.recover(a, b)
+        inside = self._classify(tri, constrained)
+        if self.improve:
+            self._improve(tri, constrained, inside, gid)
+        T = np.array([tri.t[i] for i in range(len(tri.t)) if inside[i]], dtype=np.int64).reshape(-1, 3)
+        G = gid[T]
+        ok = (G[:, 0] != G[:, 1]) & (G[:, 1] != G[:, 2]) & (G[:, 2] != G[:, 0])
+        G = G[ok]
+        if face.Orientation == "Reversed":
+            G = G[:, [0, 2, 1]]
+        return G.astype(np.int32)
+
+    @staticmethod
+    def _classify(tri, constrained):
+        nt = len(tri.t)
+        label = [-1] * nt
+        queue = []
+        for i in range(nt):
+            for k in range(3):
+                if tri.n[i][k] < 0:
+                    a, b = tri.t[i][(k + 1) % 3], tri.t[i][(k + 2) % 3]
+                    lab = 1 if (min(a, b), max(a, b)) in constrained else 0
+                    if label[i] < 0:
+                        label[i] = lab
+                        queue.append(i)
+        while queue:
+            i = queue.pop()
+            for k in range(3):
+                j = tri.n[i][k]
+                if j < 0 or label[j] >= 0:
+                    continue
+                a, b = tri.t[i][(k + 1) % 3], tri.t[i][(k + 2) % 3]
+                cross = (min(a, b), max(a, b)) in constrained
+                label[j] = label[i] ^ (1 if cross else 0)
+                queue.append(j)
+        return [lab == 1 for lab in label]
+
+    def _improve(self, tri, constrained, inside, gid, passes=8):
+        P = self.points
+        for _ in range(passes):
+            flips = 0
+            for t in range(len(tri.t)):
+                if not inside[t]:
+                    continue
+                for k in range(3):
+                    u = tri.n[t][k]
+                    if u < 0 or not inside[u] or u < t:
+                        continue
+                    tr = tri.t[t]
+                    a, b, c = tr[k], tr[(k + 1) % 3], tr[(k + 2) % 3]
+                    if (min(b, c), max(b, c)) in constrained:
+                        continue
+                    d = [v for v in tri.t[u] if v != b and v != c][0]
+                    ga, gb, gc, gd = gid[a], gid[b], gid[c], gid[d]
+                    if ga == gd:
+                        continue
+                    now = min(_min_angle(P, ga, gb, gc), _min_angle(P, gd, gc, gb))
+                    new = min(_min_angle(P, ga, gb, gd), _min_angle(P, ga, gd, gc))
+                    if new > now + 1e-9 and tri.flip(t, k):
+                        flips += 1
+                        break
+            if not flips:
+                break
+
+    def mesh(self, faces=None):
+        """dict face index -> (T, 3) int32 node ids, for all faces or the given ones."""
+        fs = range(len(self.dom.faces)) if faces is None else faces
+        return {fi: self.mesh_face(fi) for fi in fs}
+
+
+def mesh_faces(dom, ns, faces=None, improve=True):
+    """Triangles of each face: dict face index -> (T, 3) node ids (see module docstring)."""
+    return FaceMesher(dom, ns, improve=improve).mesh(faces)
+
+
+def edge_segments(mesher):
+    """dict (a, b) sorted node pair -> edge index, for consecutive nodes along each edge."""
+    out = {}
+    for ei in mesher.ns.edge_nodes:
+        ids, _ = mesher.edge_nodes(ei)
+        for a, b in zip(ids[:-1].tolist(), ids[1:].tolist()):
+            if a != b:
+                out[(min(a, b), max(a, b))] = ei
+    return out

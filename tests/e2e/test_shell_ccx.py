@@ -1,0 +1,131 @@
+"""Issue 7, done-when 1: a simply supported square plate, all-quad quad8 shell mesh, CalculiX.
+
+Plate 1000 x 1000 x 10 mm, E = 210000 MPa, nu = 0.3, uniform pressure q = 0.01 MPa.
+Kirchhoff: w_max = 0.00406 q a^4 / D with D = E t^3 / (12 (1 - nu^2)), 2.11 mm.
+Simply supported: z fixed on the four edges; in-plane, the tangential displacement of each
+edge is fixed too (x on the edges y = 0, a; y on x = 0, a), which removes the rigid modes
+without restraining the rotations the plate needs (w = 0 along an edge makes the slope
+along it zero, so its tangential displacement is zero through the thickness anyway).
+"""
+import os
+import shutil
+import sys
+
+import numpy as np
+import pytest
+
+if __name__ == "__main__":
+    sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)))))
+    from freecad_fuzzymesh import freecad_env
+    freecad_env.ensure()
+FreeCAD = pytest.importorskip("FreeCAD")
+import Part  # noqa: E402
+
+pytestmark = pytest.mark.skipif(shutil.which("ccx") is None, reason="CalculiX (ccx) not installed")
+
+A, T, E, NU, Q = 1000.0, 10.0, 210000.0, 0.3, 0.01
+D = E * T ** 3 / (12 * (1 - NU ** 2))
+W_KIRCHHOFF = 0.00406 * Q * A ** 4 / D
+
+
+def plate_analysis(doc, spacing=100.0, order=2):
+    import ObjectsFem
+    import freecad_fuzzymesh as fm
+    from freecad_fuzzymesh import shell
+    from freecad_fuzzymesh.fem import shellgroups
+    from freecad_fuzzymesh.mesher import build_field
+    part = doc.addObject("Part::Feature", "Plate")
+    part.Shape = Part.makePlane(A, A)
+    doc.recompute()
+    mesh = shell.mesh_shell(part.Shape, build_field([fm.Uniform(spacing)]), order=order,
+                            quads=True, smoothing=5)
+    analysis = ObjectsFem.makeAnalysis(doc, "Analysis")
+    solver = ObjectsFem.makeSolverCalculixCcxTools(doc, "CalculiXccxTools")
+    import tempfile
+    solver.WorkingDir = tempfile.mkdtemp(prefix="fuzzymesh_plate_")
+    solver.AnalysisType = "static"
+    solver.GeometricalNonlinearity = "linear"
+    solver.SplitInputWriter = False
+    analysis.addObject(solver)
+    analysis.addObject(ObjectsFem.makeElementGeometry2D(doc, T, "Thickness"))
+    mat = ObjectsFem.makeMaterialSolid(doc, "Material")
+    m = mat.Material
+    m["Name"] = "Steel"
+    m["YoungsModulus"] = "%g MPa" % E
+    m["PoissonRatio"] = "%g" % NU
+    mat.Material = m
+    analysis.addObject(mat)
+    edges = part.Shape.Edges
+    along_x = ["Edge%d" % (i + 1) for i, e in enumerate(edges)
+               if abs(e.Vertexes[0].Y - e.Vertexes[-1].Y) < 1e-9]
+    along_y = ["Edge%d" % (i + 1) for i, e in enumerate(edges) if "Edge%d" % (i + 1) not in along_x]
+    sx = doc.addObject("Fem::ConstraintDisplacement", "SupportAlongX")
+    sx.References = [(part, along_x)]
+    sx.zFix, sx.zFree, sx.xFix, sx.xFree = True, False, True, False
+    sy = doc.addObject("Fem::ConstraintDisplacement", "SupportAlongY")
+    sy.References = [(part, along_y)]
+    sy.zFix, sy.zFree, sy.yFix, sy.yFree = True, False, True, False
+    analysis.addObject(sx)
+    analysis.addObject(sy)
+    prs = ObjectsFem.makeConstraintPressure(doc, "ConstraintPressure")
+    prs.References = [(part, "Face1")]
+    prs.Pressure = Q
+    analysis.addObject(prs)
+    femmesh = mesh.to_femmesh()
+    shellgroups.add_analysis_groups(femmesh, analysis, mesh, part.Shape)
+    mobj = doc.addObject("Fem::FemMeshObject", "PlateMesh")
+    mobj.FemMesh = femmesh
+    analysis.addObject(mobj)
+    doc.recompute()
+    return analysis, mesh
+
+
+def solve_plate(spacing=100.0):
+    from freecad_fuzzymesh.fem.analysis import run_ccx
+    doc = FreeCAD.newDocument("plate")
+    try:
+        analysis, mesh = plate_analysis(doc, spacing)
+        res = run_ccx(analysis)
+        w = max(abs(d.z) for d in res.DisplacementVectors)
+        return w, mesh
+    finally:
+        FreeCAD.closeDocument(doc.Name)
+
+
+def test_pressure_groups_for_shell_mesh():
+    from freecad_fuzzymesh.fem import shellgroups
+    doc = FreeCAD.newDocument("plategroups")
+    try:
+        analysis, mesh = plate_analysis(doc, spacing=250.0)
+        fem = [m for m in analysis.Group if m.TypeId == "Fem::FemMeshObject"][0].FemMesh
+        names = {fem.getGroupName(g): g for g in fem.Groups}
+        g = names["ConstraintPressure_Faces"]
+        assert fem.getGroupElementType(g) == "Face"
+        assert len(fem.getGroupElements(g)) == len(mesh.elements)
+        gx = names["SupportAlongX_Nodes"]
+        ids = np.array(fem.getGroupElements(gx)) - 1
+        y = mesh.nodes[ids, 1]
+        assert np.all((np.abs(y) < 1e-6) | (np.abs(y - A) < 1e-6))
+        # every node on the two edges, corner and mid-side nodes alike
+        on = np.nonzero((np.abs(mesh.nodes[:, 1]) < 1e-6) | (np.abs(mesh.nodes[:, 1] - A) < 1e-6))[0]
+        assert set(on.tolist()) == set(ids.tolist())
+        assert shellgroups.analysis_of(
+            [m for m in analysis.Group if m.TypeId == "Fem::FemMeshObject"][0]) == analysis
+    finally:
+        FreeCAD.closeDocument(doc.Name)
+
+
+def test_simply_supported_plate_matches_kirchhoff():
+    w, mesh = solve_plate(60.0)
+    assert mesh.element_type == "quad8"
+    assert W_KIRCHHOFF == pytest.approx(2.11, abs=0.005)
+    assert w == pytest.approx(W_KIRCHHOFF, rel=0.03), (w, W_KIRCHHOFF)
+
+
+if __name__ == "__main__":
+    # figures: /usr/bin/python3 tests/e2e/test_shell_ccx.py
+    for h in (250.0, 100.0, 60.0, 40.0):
+        w, mesh = solve_plate(h)
+        print("spacing %5.0f mm: %5d nodes %4d %s  w_max %.4f mm  Kirchhoff %.4f mm  error %+.2f %%"
+              % (h, len(mesh.nodes), len(mesh.elements), mesh.element_type, w, W_KIRCHHOFF,
+                 100 * (w / W_KIRCHHOFF - 1)))

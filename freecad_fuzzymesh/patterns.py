@@ -150,6 +150,10 @@ class _Local(Pattern):
         self.spacing = _core.check_spacing(spacing)
         self.extent = _core.check_length(extent, "extent")
         self.core = _core.check_length(core, "core")
+        if self.extent == 0 and self.type_name != "Region":
+            raise InputError("%s: extent must be a positive length in mm (the distance from the "
+                             "anchor over which the spacing grades out to the base spacing)"
+                             % self.type_name)
         if self.extent < self.core:
             raise InputError("%s: extent %g is smaller than the core %g; the extent is the "
                              "distance from the anchor where the pattern ends: give extent >= "

@@ -330,9 +330,10 @@ class Cylinder(Anchor):
 class SampledFace(Anchor):
     """A face given by samples: points with unit normals and the radius of the disc each one
     stands for (from its area).  The distance to the face is the distance to the nearest of the
-    discs among the ``k`` nearest samples, exact for a plane and within the sample size for a
-    curved face.  ``from_triangulation(V, T)`` samples a triangulation at its triangle centroids
-    and vertices."""
+    discs among the 8 nearest samples, exact for a plane and within the sample size for a
+    curved face.  ``from_triangulation(V, T)`` samples a triangulation at its triangle
+    centroids, each disc covering its triangle (refine big triangles first, as
+    ``cad.anchors.face_anchor`` does, so that the discs stay small)."""
 
     kind = "sampled_face"
 
@@ -373,14 +374,7 @@ class SampledFace(Anchor):
         # past the face rim by at most one triangle size)
         rad = np.maximum.reduce([_norm_rows(A[ok] - cen), _norm_rows(B[ok] - cen),
                                  _norm_rows(C[ok] - cen)])
-        vn = np.zeros_like(V)
-        for k in range(3):
-            np.add.at(vn, T[ok, k], cr[ok])
-        used = np.unique(T[ok])
-        X = np.vstack([cen, V[used]])
-        N = np.vstack([nrm, vn[used]])
-        r = np.concatenate([rad, np.zeros(len(used))])
-        return cls(X, N, radii=r)
+        return cls(cen, nrm, radii=rad)
 
     def _query(self, P, k):
         k = min(k, len(self.X))
@@ -403,7 +397,7 @@ class SampledFace(Anchor):
     def distance(self, P):
         if len(P) == 0:
             return np.zeros(0)
-        idx = self._query(P, 4)
+        idx = self._query(P, 8)
         D = P[:, None, :] - self.X[idx]                              # (n, k, 3)
         dn = np.einsum("nkc,nkc->nk", D, self.N[idx])
         lat = np.sqrt(np.maximum(np.einsum("nkc,nkc->nk", D, D) - dn * dn, 0.0))
@@ -655,8 +649,8 @@ class CrackTipCore(GradedCore):
     """A crack tip: anchor a :class:`Point` (the tip) or a :class:`Polyline` /
     :class:`Segment` (the crack front).
 
-    Layout, the rosette: the tip node, then rings at distances d_k (d_0 = the core spacing,
-    each step the local spacing) with max(spokes, round(2 pi d / h)) nodes; spokes keep their
+    Layout, the rosette: the tip node, then rings at distances d_k (d_0 such that the spokes
+    of the first ring are one local spacing apart, each further step the local spacing) with max(spokes, round(2 pi d / h)) nodes; spokes keep their
     angle from ring to ring while the count stays at ``spokes``.  Round a point the rings lie
     in the plane normal to ``normal`` (when given), otherwise they become spherical shells;
     round a front they lie in the planes normal to the front, at stations along it spaced by
@@ -681,11 +675,20 @@ class CrackTipCore(GradedCore):
     def _count(self, d, h):
         return max(self.spokes, int(round(2.0 * math.pi * d / h)))
 
+    def first_ring(self, scale=1.0):
+        """Radius of the first ring: its ``spokes`` nodes are one local spacing apart,
+        d0 = h(d0) / (2 sin(pi / spokes)) (a few fixed-point steps)."""
+        k = 1.0 / (2.0 * math.sin(math.pi / self.spokes))
+        d = max(1.0, k) * self.hc * scale
+        for _ in range(20):
+            d = max(self.hc * scale, k * self.law_of_distance(np.array([d]))[1][0] * scale)
+        return d
+
     def layout(self, scale=1.0):
         if not self.rosette:
             return None
         A = self.anchor
-        stations = self._radial_stations(scale)
+        stations = self._radial_stations(scale, start=self.first_ring(scale))
         hs = self.law_of_distance(stations)[1] * scale if len(stations) else stations
         if isinstance(A, Point):
             out = [A.c[None, :]]

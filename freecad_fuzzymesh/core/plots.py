@@ -1,0 +1,124 @@
+"""Plots of a spacing field: along a line and on a plane slice (matplotlib, imported lazily).
+
+    plot_line(field, p0, p1)                 spacing (top) and each pattern's membership
+                                             (bottom) along the segment p0 -> p1
+    plot_slice(field, origin, u, v, size)    spacing map on the plane origin + a u + b v,
+                                             with the explicit layout nodes near the plane
+
+Both return the matplotlib Figure; with ``path`` they save it (Agg backend, no display
+needed) and close it.  They are the docs' figures and the GUI's density preview.
+"""
+import numpy as np
+
+
+def _pyplot(path):
+    import matplotlib
+    if path is not None:
+        matplotlib.use("Agg", force=True)
+    import matplotlib.pyplot as plt
+    return plt
+
+
+def _save(plt, fig, path, dpi):
+    if path is not None:
+        fig.savefig(path, dpi=dpi, bbox_inches="tight")
+        plt.close(fig)
+    return fig
+
+
+def _label(p, k):
+    return "%d: %s" % (k, getattr(p, "kind", type(p).__name__))
+
+
+def line_samples(field, p0, p1, n=800):
+    """(t, points, spacing, memberships (n_patterns, n), membership envelope) along p0 -> p1,
+    t being the distance from p0."""
+    p0 = np.asarray(p0, dtype=np.float64)
+    p1 = np.asarray(p1, dtype=np.float64)
+    s = np.linspace(0.0, 1.0, n)
+    P = p0 + s[:, None] * (p1 - p0)
+    t = s * np.linalg.norm(p1 - p0)
+    mus = np.array([p.membership(P) for p in field.patterns])
+    return t, P, field.spacing(P), mus, field.membership(P)
+
+
+def plot_line(field, p0, p1, n=800, path=None, title=None, dpi=110, nodes=None):
+    """Spacing and memberships along the segment p0 -> p1 (paper, Fig. 4(c)-(d)).  ``nodes``:
+    optional (K, 3) explicit nodes to mark on the spacing axis by their distance along the
+    line (those within one local spacing of it)."""
+    plt = _pyplot(path)
+    t, P, h, mus, env = line_samples(field, p0, p1, n)
+    fig, (a1, a2) = plt.subplots(2, 1, figsize=(7.5, 5.2), sharex=True)
+    a1.plot(t, h, "k-", lw=2, label="field spacing h(x)")
+    for k, p in enumerate(field.patterns):
+        if getattr(p, "is_global", False):
+            continue
+        hk = np.where(mus[k] > 0, p.spacing(P) * field.scale, np.nan)
+        a1.plot(t, hk, "--", lw=1, label="pattern " + _label(p, k))
+    if nodes is not None and len(nodes):
+        p0a, d = np.asarray(p0, float), np.asarray(p1, float) - np.asarray(p0, float)
+        L = np.linalg.norm(d)
+        s = np.clip((np.asarray(nodes) - p0a) @ d / L ** 2, 0, 1)
+        off = np.linalg.norm(nodes - (p0a + s[:, None] * d), axis=1)
+        near = off < field.spacing(nodes)
+        a1.plot(s[near] * L, field.spacing(nodes[near]), "r|", ms=8, label="kept layout nodes")
+    a1.set_ylabel("node spacing [mm]")
+    a1.legend(fontsize=7, loc="best")
+    a1.grid(alpha=0.3)
+    for k, p in enumerate(field.patterns):
+        if getattr(p, "is_global", False):
+            continue
+        a2.plot(t, mus[k], lw=1, label="mu " + _label(p, k))
+    a2.fill_between(t, 0, env, color="0.85", label="max membership (density)")
+    a2.set_ylim(-0.02, 1.05)
+    a2.set_xlabel("distance along the line [mm]")
+    a2.set_ylabel("membership")
+    a2.legend(fontsize=7, loc="best")
+    a2.grid(alpha=0.3)
+    if title:
+        a1.set_title(title)
+    return _save(plt, fig, path, dpi)
+
+
+def slice_samples(field, origin, u, v, size, n=200):
+    """(A, B, points, spacing) on the plane origin + a u + b v, |a| <= size[0]/2,
+    |b| <= size[1]/2, an n x n grid (u, v normalised)."""
+    o = np.asarray(origin, dtype=np.float64)
+    u = np.asarray(u, dtype=np.float64)
+    v = np.asarray(v, dtype=np.float64)
+    u = u / np.linalg.norm(u)
+    v = v / np.linalg.norm(v)
+    a = np.linspace(-0.5 * size[0], 0.5 * size[0], n)
+    b = np.linspace(-0.5 * size[1], 0.5 * size[1], max(2, int(n * size[1] / size[0])))
+    A, B = np.meshgrid(a, b)
+    P = o + A.reshape(-1, 1) * u + B.reshape(-1, 1) * v
+    return A, B, P, field.spacing(P).reshape(A.shape)
+
+
+def plot_slice(field, origin, u, v, size, n=200, path=None, title=None, dpi=110,
+               show_nodes=True):
+    """Spacing on a plane slice, log colour scale, with the explicit layout nodes that lie
+    within half a local spacing of the plane."""
+    plt = _pyplot(path)
+    from matplotlib.colors import LogNorm
+    A, B, P, H = slice_samples(field, origin, u, v, size, n)
+    fig, ax = plt.subplots(figsize=(7.5, 7.5 * size[1] / size[0] + 1.0))
+    im = ax.pcolormesh(A, B, H, shading="auto", cmap="viridis",
+                       norm=LogNorm(vmin=max(H.min(), 1e-12), vmax=H.max() * 1.0001))
+    fig.colorbar(im, ax=ax, label="node spacing [mm]", shrink=0.8)
+    if show_nodes and hasattr(field, "explicit_nodes"):
+        X = field.explicit_nodes()
+        if len(X):
+            o = np.asarray(origin, float)
+            uu = np.asarray(u, float) / np.linalg.norm(u)
+            vv = np.asarray(v, float) / np.linalg.norm(v)
+            nn = np.cross(uu, vv)
+            off = np.abs((X - o) @ nn)
+            near = off < 0.5 * field.spacing(X)
+            ax.plot((X[near] - o) @ uu, (X[near] - o) @ vv, "w.", ms=2.5)
+    ax.set_aspect("equal")
+    ax.set_xlabel("u [mm]")
+    ax.set_ylabel("v [mm]")
+    if title:
+        ax.set_title(title)
+    return _save(plt, fig, path, dpi)

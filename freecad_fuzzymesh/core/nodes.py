@@ -1,16 +1,68 @@
-"""Bucketing node generation (paper, section 3.3): greedy acceptance of lattice candidates.
+"""Bucketing node generation (paper, section 3.3).
 
-``accept(candidates, h, fixed, hfixed, ratio)`` keeps a candidate when no node accepted
-before it (fixed nodes first, then candidates in the order given) lies closer than
-``ratio * min(h_candidate, h_node)``.  The C kernel ``nodes.c`` does it bucket by bucket.
+Two entry points, both behind the C kernel ``native/nodes.c``:
+
+``accept(candidates, h, fixed, hfixed, ratio)``
+    criterion (b) alone: keeps a candidate when no node accepted before it (fixed nodes first,
+    then candidates in the order given) lies closer than ``ratio * min(h_candidate, h_node)``.
+    The pipeline uses it for the nodes of edges and faces.
+
+``fill_volume(surface_vertices, surface_triangles, field, fixed_points, fixed_spacing)``
+    the volume nodes: the paper's super-hexahedron split into buckets, candidates on a lattice
+    finer than the local spacing visited bucket by bucket, each kept when it is inside the
+    domain (criterion (a)) and no earlier node is closer than ``ratio * min(h_c, h_n)``
+    (criterion (b)).  Earlier nodes (vertices, edges, faces) are fixed.
+
+How the volume fill follows a graded field
+------------------------------------------
+The spacing field is a Python object, so it is sampled here, once, on a background grid
+and the C kernel interpolates it.  The super box is a grid of root cubes of side
+``S0 = 2 h_max``; a cube is split into 8 while half its side is larger than the smallest
+spacing sampled on it, so buckets (the leaves) have a side of one to two local spacings,
+small where the field is fine and large where it is coarse (an octree per root cube).  Each
+bucket carries 27 samples, on the corners of its 8 half-cells, and the kernel interpolates
+trilinearly in a half-cell, a background cell no larger than the local spacing.  A uniform
+field (``min_spacing() == max_spacing()``) needs no samples and no splitting.
+
+In the kernel, buckets are classified once: those that the surface (grown by the margin)
+comes near are boundary buckets; the others are joined across faces into regions which are
+outside when they touch the super-box border and otherwise classified by one ray-parity test
+each (so an interior void is outside, as it should be).  Outside buckets produce no
+candidate, inside ones skip criterion (a), boundary ones test each candidate against the
+margin (point-to-triangle distance) and by ray parity.  Criterion (b) searches the buckets
+within reach of the candidate through the octree, pruning any subtree whose nodes are all
+too coarse or too far to conflict, so its cost per candidate is bounded and the total cost
+is proportional to the node count.
+
+Tuning (measured by ``bench/bench_nodes.py`` and ``tests/core/test_nodes.py``):
+``ratio = 0.9`` with ``lattice = 3`` candidates per spacing gives a median
+nearest-neighbour distance of about 1.0 h, and no two nodes closer than 0.9 h.
 """
 import ctypes
+import math
 
 import numpy as np
 
-from . import native
+from . import inout, native
+from ..errors import InputError, MemoryLimitError
 
 _D = ctypes.POINTER(ctypes.c_double)
+_I64 = ctypes.POINTER(ctypes.c_int64)
+
+RATIO = 0.95       # spacing rule: no two nodes closer than RATIO * min(h1, h2)
+MARGIN = 0.6       # no volume node closer than MARGIN * h to the surface
+LATTICE = math.sqrt(2.0)  # candidates per local spacing along each axis
+JITTER = 0.0       # candidate displacement as a fraction of the lattice step (0 .. 0.45)
+# accepted nodes per unit of  integral dV / h^3  (measured on boxes for RATIO, LATTICE);
+# used for the memory estimate and the output capacity
+DENSITY = 1.42
+_BYTES_PER_NODE = 96       # kernel node store + output + share of buckets
+_BYTES_PER_CELL = 1400     # one bucket while it is built (samples and temporaries)
+_MAX_DEPTH = 40
+
+_OFF27 = np.array([(a, b, c) for a in range(3) for b in range(3) for c in range(3)],
+                  dtype=np.float64) * 0.5
+_OFF8 = np.array([((j >> 2) & 1, (j >> 1) & 1, j & 1) for j in range(8)], dtype=np.int64)
 
 
 def _lib():
@@ -19,6 +71,14 @@ def _lib():
     f.restype = ctypes.c_int
     f.argtypes = [_D, _D, ctypes.c_int64, _D, _D, ctypes.c_int64, ctypes.c_double,
                   ctypes.POINTER(ctypes.c_int8), ctypes.c_int64]
+    g = lib.fm_fill_volume
+    g.restype = ctypes.c_int
+    g.argtypes = [_D, ctypes.c_int64, ctypes.POINTER(ctypes.c_int32), ctypes.c_int64,
+                  _D, ctypes.c_double, _I64,
+                  ctypes.c_int64, _I64, _D, ctypes.c_double,
+                  _D, _D, ctypes.c_int64,
+                  ctypes.c_double, ctypes.c_double, ctypes.c_double, ctypes.c_double,
+                  _D, ctypes.c_int64, _I64, _I64, ctypes.c_int64]
     return lib
 
 
@@ -37,3 +97,247 @@ def accept(candidates, h, fixed=None, hfixed=None, ratio=0.85):
                           float(ratio), native.ptr(out, ctypes.c_int8), native.memory_cap_bytes())
     native.check(st, "node acceptance")
     return out.astype(bool)
+
+
+# ----------------------------------------------------------------------------------------
+# input checks
+# ----------------------------------------------------------------------------------------
+
+def _surface(vertices, triangles):
+    try:
+        V = np.ascontiguousarray(vertices, dtype=np.float64)
+        T = np.asarray(triangles)
+    except (TypeError, ValueError) as exc:
+        raise InputError("the boundary triangulation must be numeric arrays: %s" % exc) from None
+    if V.ndim != 2 or V.shape[1] != 3 or T.ndim != 2 or T.shape[1] != 3:
+        raise InputError("the boundary triangulation must be vertices (V, 3) and triangles "
+                         "(T, 3); got shapes %s and %s" % (V.shape, T.shape))
+    if len(T) < 4 or len(V) < 4:
+        raise InputError("the boundary triangulation is empty or too small to enclose a volume "
+                         "(%d vertices, %d triangles)" % (len(V), len(T)))
+    if not np.issubdtype(T.dtype, np.integer):
+        if not np.all(np.isfinite(T)) or np.any(T != np.round(T)):
+            raise InputError("triangle vertex indices must be integers")
+    if not np.all(np.isfinite(V)):
+        raise InputError("the boundary triangulation has non-finite vertex coordinates "
+                         "(NaN or infinity)")
+    if T.min() < 0 or T.max() >= len(V):
+        raise InputError("the boundary triangulation refers to vertices that do not exist "
+                         "(indices %d..%d for %d vertices)" % (T.min(), T.max(), len(V)))
+    T = np.ascontiguousarray(T, dtype=np.int32)
+    # closed: every edge is shared by an even number of triangles (two for a manifold)
+    e = np.sort(np.concatenate([T[:, [0, 1]], T[:, [1, 2]], T[:, [2, 0]]]), axis=1)
+    e = e[e[:, 0] != e[:, 1]].astype(np.int64)
+    key = e[:, 0] * len(V) + e[:, 1]
+    _, counts = np.unique(key, return_counts=True)
+    n_open = int(np.count_nonzero(counts % 2))
+    if n_open:
+        raise InputError("the boundary triangulation is not closed: %d edges bound an odd number "
+                         "of triangles; volume nodes need a watertight surface (check the shape "
+                         "is a closed solid)" % n_open)
+    ext = V.max(0) - V.min(0)
+    if not np.all(ext > 1e-12 * max(float(ext.max()), 1e-300)):
+        raise InputError("the boundary triangulation is flat: it encloses no volume")
+    return V, T, _volume(V, T)
+
+
+def _volume(V, T, n=16):
+    """Enclosed volume, whatever the triangles' orientation: the inside fraction of a
+    stratified n^3 sample of the bounding box, by ray parity (only used for estimates)."""
+    lo, hi = V.min(0), V.max(0)
+    g = (np.indices((n, n, n)).reshape(3, -1).T + 0.5) / n
+    g += np.random.default_rng(7).uniform(-0.4, 0.4, g.shape) / n
+    P = lo + g * (hi - lo)
+    frac = float(np.count_nonzero(inout.inside(V, T, P))) / len(P)
+    return max(frac, 0.5 / len(P)) * float(np.prod(hi - lo))
+
+
+def _number(value, name, lo, hi):
+    try:
+        x = float(value)
+    except (TypeError, ValueError):
+        raise InputError("%s must be a number, got %r" % (name, value)) from None
+    if not (math.isfinite(x) and lo <= x <= hi):
+        raise InputError("%s must be between %g and %g, got %r" % (name, lo, hi, value))
+    return x
+
+
+def _field_bounds(field):
+    try:
+        hmin, hmax = float(field.min_spacing()), float(field.max_spacing())
+    except (TypeError, ValueError) as exc:
+        raise InputError("the spacing field gives no usable bounds: %s" % exc) from None
+    if not (math.isfinite(hmin) and hmin > 0):
+        raise InputError("the spacing field's smallest spacing must be a positive length, got "
+                         "%r" % hmin)
+    if math.isnan(hmax) or hmax < hmin:
+        raise InputError("the spacing field's largest spacing %r is below its smallest %r"
+                         % (hmax, hmin))
+    return hmin, hmax
+
+
+def _spacing(field, P, hcap):
+    h = np.asarray(field.spacing(P), dtype=np.float64).reshape(-1)
+    if len(h) != len(P):
+        raise InputError("the spacing field returned %d values for %d points" % (len(h), len(P)))
+    if not np.all(np.isfinite(h) | (h == np.inf)) or not np.all(h > 0):
+        raise InputError("the spacing field returned a spacing that is not a positive length "
+                         "(h <= 0 or NaN): check the patterns' spacings")
+    return np.minimum(h, hcap)
+
+
+def _memory_error(what, nbytes, cap):
+    raise MemoryLimitError(
+        "%s would need about %.3g GB, more than the memory cap of %.3g GB: use a larger spacing, "
+        "local patterns for the fine zones, or raise FUZZYMESH_MEMORY_CAP_MB"
+        % (what, nbytes / 1e9, cap / 1e9))
+
+
+# ----------------------------------------------------------------------------------------
+# buckets
+# ----------------------------------------------------------------------------------------
+
+def _buckets(field, lo_bb, hi_bb, vol, hmin, hmax, margin, lattice, cap):
+    """Root grid and octree of buckets with their spacing samples (see module docstring).
+
+    Returns (root_lo, S0, root_n, child, samples or None, h_const, est_nodes)."""
+    ext = hi_bb - lo_bb
+    uniform = hmax <= hmin * (1.0 + 1e-12)
+    # a spacing larger than half the box changes nothing: at most one node fits
+    hcap = hmin if uniform else max(min(hmax, 0.5 * float(ext.max())), hmin)
+    # uniform: three lattice steps of h / lattice per bucket side (an FCC packing for
+    # lattice = sqrt 2); graded: the octree below splits root cubes of two spacings
+    S0 = 3.0 * hmin / lattice if uniform else 2.0 * hcap
+    pad = 1e-3 * S0       # any pad > 0: buckets at the super-box border are outside
+    n = np.ceil((ext + 2 * pad) / S0)
+    nroot = float(np.prod(n))
+    if uniform:
+        est = DENSITY * vol / hmin ** 3
+        need = est * _BYTES_PER_NODE + nroot * 64
+        if need > cap:
+            _memory_error("%.3g volume nodes at spacing %g" % (est, hmin), need, cap)
+    elif nroot * _BYTES_PER_CELL > cap:
+        _memory_error("a bucket grid of %.3g cubes" % nroot, nroot * _BYTES_PER_CELL, cap)
+    n = n.astype(np.int64)
+    lo = 0.5 * (lo_bb + hi_bb) - 0.5 * n * S0
+    if uniform:
+        nt = int(np.prod(n))
+        return lo, S0, n, np.full(nt, -1, dtype=np.int64), None, hmin, DENSITY * vol / hmin ** 3
+
+    fill = vol / float(np.prod(np.maximum(ext, 1e-300)))
+    cells = np.indices(n).reshape(3, -1).T.astype(np.int64)
+    levels = []          # (split mask, samples) per level
+    est_done = 0.0       # estimated nodes in the buckets found so far
+    for level in range(_MAX_DEPTH + 1):
+        s = S0 / 2.0 ** level
+        P = lo + (cells[:, None, :] + _OFF27[None, :, :]) * s
+        h = _spacing(field, P.reshape(-1, 3), hcap).reshape(-1, 27)
+        del P
+        # split where the half-cell is larger than the spacing, but never a cube that lies
+        # wholly outside the surface's bounding box (it holds no node)
+        c_lo = lo + cells * s
+        split = ((0.5 * s > h.min(axis=1)) & np.all(c_lo < hi_bb, axis=1)
+                 & np.all(c_lo + s > lo_bb, axis=1))
+        if level == _MAX_DEPTH:
+            split[:] = False
+        # estimated nodes per cube: its part of the bounding box, at the solid's fill ratio
+        part = np.prod(np.clip(np.minimum(c_lo + s, hi_bb) - np.maximum(c_lo, lo_bb), 0, None),
+                       axis=1)
+        dens = part * fill * np.mean(h ** -3.0, axis=1) * DENSITY
+        est_done += float(dens[~split].sum())
+        est_all = est_done + float(dens[split].sum())
+        nsplit = int(np.count_nonzero(split))
+        ncells = sum(len(sp) for sp, _ in levels) + len(h) + 8 * nsplit
+        need = ncells * _BYTES_PER_CELL + est_all * _BYTES_PER_NODE
+        if need > cap:
+            _memory_error("%.3g nodes in %.3g buckets" % (est_all, ncells), need, cap)
+        levels.append((split, h))
+        if not nsplit:
+            break
+        cells = ((2 * cells[split])[:, None, :] + _OFF8[None, :, :]).reshape(-1, 3)
+    sizes = [len(sp) for sp, _ in levels]
+    base = np.concatenate([[0], np.cumsum(sizes)])
+    child = np.full(int(base[-1]), -1, dtype=np.int64)
+    for k, (split, _) in enumerate(levels):
+        idx = np.flatnonzero(split)
+        child[base[k] + idx] = base[k + 1] + 8 * np.arange(len(idx), dtype=np.int64)
+    samples = np.ascontiguousarray(np.concatenate([h for _, h in levels]))
+    return lo, S0, n, child, samples, 0.0, est_done
+
+
+def fill_volume(surface_vertices, surface_triangles, field, fixed_points, fixed_spacing=None,
+                ratio=RATIO, margin=MARGIN, lattice=LATTICE, jitter=JITTER, stats=None):
+    """Volume nodes strictly inside a closed surface, spaced by *field* (paper, section 3.3).
+
+    surface_vertices (V, 3), surface_triangles (T, 3) int: a closed (watertight) boundary
+        triangulation, orientation free.
+    field: ``spacing(P) -> (N,)``, ``min_spacing()``, ``max_spacing()`` (core.density).
+    fixed_points (F, 3): nodes placed before (vertices, edges, faces); their spacing is
+        *fixed_spacing* (scalar or (F,)), or the field's at those points when None.
+    ratio: a node is kept when no earlier node is closer than ``ratio * min(h, h_other)``.
+    margin: no node closer than ``margin * h`` to the surface.
+    lattice: candidates per local spacing along each axis (finer = more regular, slower).
+    jitter: moves each candidate by up to this fraction of the lattice step (deterministic).
+    stats: an optional dict that receives bucket counts and the number of candidates.
+
+    Returns (K, 3) float64, in bucket order; the same input gives the same output.
+    Raises InputError on bad input and MemoryLimitError, before allocating, when the estimated
+    node count  DENSITY * integral dV / h^3  does not fit the memory cap.
+    """
+    V, T, vol = _surface(surface_vertices, surface_triangles)
+    ratio = _number(ratio, "ratio", 1e-3, 10.0)
+    margin = _number(margin, "margin", 0.0, 10.0)
+    lattice = _number(lattice, "lattice", 1.0, 16.0)
+    jitter = _number(jitter, "jitter", 0.0, 0.45)
+    hmin, hmax = _field_bounds(field)
+    if fixed_points is None:
+        fixed_points = np.zeros((0, 3))
+    F = np.asarray(fixed_points, dtype=np.float64)
+    if F.size == 0:
+        F = np.zeros((0, 3))
+    if F.ndim != 2 or F.shape[1] != 3:
+        raise InputError("fixed_points must be an (F, 3) array, got shape %s" % (F.shape,))
+    if not np.all(np.isfinite(F)):
+        raise InputError("fixed_points has non-finite coordinates (NaN or infinity)")
+    F = np.ascontiguousarray(F)
+    lo_bb, hi_bb = V.min(axis=0), V.max(axis=0)
+    cap = native.memory_cap_bytes()
+    root_lo, S0, root_n, child, samples, h_const, est = _buckets(
+        field, lo_bb, hi_bb, vol, hmin, hmax, margin, lattice, cap)
+    if fixed_spacing is None:
+        HF = _spacing(field, F, np.inf) if len(F) else np.zeros(0)
+    else:
+        try:
+            HF = np.ascontiguousarray(np.broadcast_to(np.asarray(fixed_spacing, dtype=np.float64),
+                                                      (len(F),)))
+        except ValueError:
+            raise InputError("fixed_spacing must be a number or one value per fixed point") from None
+    if len(HF) and not (np.all(np.isfinite(HF)) and np.all(HF > 0)):
+        raise InputError("fixed_spacing must be positive lengths")
+    HF = np.ascontiguousarray(HF, dtype=np.float64)
+
+    lib = _lib()
+    root_lo = np.ascontiguousarray(root_lo, dtype=np.float64)
+    root_n = np.ascontiguousarray(root_n, dtype=np.int64)
+    samples_p = native.ptr(samples, ctypes.c_double) if samples is not None else None
+    st4 = np.zeros(4, dtype=np.int64)
+    n_out = ctypes.c_int64(0)
+    capacity = int(1.3 * est * (RATIO / ratio) ** 3) + 1024
+    for _ in range(2):
+        out = np.empty((capacity, 3), dtype=np.float64)
+        st = lib.fm_fill_volume(
+            native.ptr(V, ctypes.c_double), len(V), native.ptr(T, ctypes.c_int32), len(T),
+            native.ptr(root_lo, ctypes.c_double), float(S0), native.ptr(root_n, ctypes.c_int64),
+            len(child), native.ptr(child, ctypes.c_int64), samples_p, float(h_const),
+            native.ptr(F, ctypes.c_double), native.ptr(HF, ctypes.c_double), len(F),
+            ratio, margin, lattice, jitter,
+            native.ptr(out, ctypes.c_double), capacity, ctypes.byref(n_out),
+            native.ptr(st4, ctypes.c_int64), cap)
+        native.check(st, "volume node generation")
+        if n_out.value <= capacity:
+            break
+        capacity = n_out.value
+    if stats is not None:
+        stats.update(buckets=len(child), buckets_inside=int(st4[0]), buckets_outside=int(st4[1]),
+                     buckets_boundary=int(st4[2]), candidates=int(st4[3]), estimate=est)
+    return out[:n_out.value].copy()

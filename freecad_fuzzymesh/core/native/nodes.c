@@ -1,15 +1,26 @@
-/* Bucketing node acceptance (paper, section 3.3, criterion (b)).
+/* Bucketing node generation (paper, section 3.3).
  *
- * Candidates are visited in the order given.  A candidate is accepted when no accepted
- * node (fixed nodes count as accepted) lies closer than  ratio * min(h_c, h_n)  where h_c
- * is the candidate's spacing and h_n the accepted node's.  Accepted nodes are kept in a
- * uniform bucket grid of cell size  cell  (at least the largest spacing times ratio), so
- * each test looks at the candidate's bucket and its neighbours only, and the cost stays
- * proportional to the number of candidates.
+ * Two entry points:
+ *
+ *   fm_accept       criterion (b) alone: greedy acceptance of caller-given candidates in the
+ *                   given order on a uniform bucket grid (used for face nodes).
+ *   fm_fill_volume  the whole volume fill: buckets classified inside / outside / boundary
+ *                   once, lattice candidates generated bucket by bucket, criterion (a) node by
+ *                   node only in boundary buckets, criterion (b) against the nodes of the
+ *                   bucket and its neighbours.
+ *
+ * Spacing rule: a candidate c is accepted when no accepted node n (fixed nodes count as
+ * accepted) lies closer than  ratio * min(h_c, h_n)  (fm_accept) or  ratio * (h_c + h_n) / 2
+ * (fm_fill_volume: the spacing at the midpoint, to first order, so that a graded field is
+ * followed on its coarse side as well as on its fine side).
  */
 #include "fm_common.h"
 #include <math.h>
 #include <string.h>
+
+/* ------------------------------------------------------------------------------------- */
+/* fm_accept: uniform bucket grid                                                          */
+/* ------------------------------------------------------------------------------------- */
 
 typedef struct {
     double lo[3], cell;
@@ -118,4 +129,745 @@ int fm_accept(const double *fixed, const double *hf, int64_t nf,
     }
     free(g.head); free(g.next); free(pts);
     return FM_OK;
+}
+
+/* ------------------------------------------------------------------------------------- */
+/* fm_fill_volume                                                                          */
+/* ------------------------------------------------------------------------------------- */
+/*
+ * Buckets.  The super-hexahedron is a grid of root cubes of side S0; the caller splits cubes
+ * into 8 children where the spacing is small (an octree per root cube, buckets = leaves, side
+ * about two local spacings).  Tree node t has its first child at child[t] (children are
+ * child[t] .. child[t]+7, child index 4*cx + 2*cy + cz, always after their parent), or -1 for
+ * a bucket.  A bucket carries 27 samples of h on the 3x3x3 points of its half-cells (the
+ * background grid, trilinear inside each half-cell), or the field is the constant h_const.
+ *
+ *      root cube           buckets (leaves)         samples of one bucket
+ *   +-------+-------+    +---+---+-------+          o---o---o
+ *   |       |       |    +---+---+       |          |   |   |   half-cell <= local h
+ *   |       |       |    +---+---+       |          o---o---o
+ *   +-------+-------+    |       |       |          |   |   |
+ *                        +-------+-------+          o---o---o
+ *
+ * Classes.  Each bucket gets, once, the list of surface triangles that come within
+ * margin * h_max(bucket) of it (conservative: bounding box and plane distance).  A bucket with
+ * a non-empty list is a boundary bucket.  The other buckets are joined across their faces into
+ * connected regions (union-find = flood fill); no triangle crosses a region, so a region is
+ * wholly inside or wholly outside: the region touching the super-box border is outside, any
+ * other region (an interior void, or the inside) is decided by one ray-parity test.
+ *
+ * Candidates.  Buckets are visited in octree order; in each, candidates lie on a lattice of
+ * n^3 points (cell centred) with n = ceil(side * lattice / h_min(bucket)), optionally moved by
+ * a deterministic jitter, and are visited lexicographically from the low corner.  Outside
+ * buckets are skipped whole; inside buckets need only criterion (b); boundary buckets also test
+ * the margin (point-triangle distance to the bucket's list) and IN/OUT (ray parity).
+ */
+
+typedef struct {
+    /* tree */
+    int64_t nt;              /* tree nodes */
+    const int64_t *child;
+    double *lo;              /* 3 per tree node */
+    double *side;            /* per tree node */
+    double *hhi;             /* per tree node: max spacing of its samples and fixed nodes */
+    int64_t *head;           /* per tree node (leaves): first accepted node, -1 none */
+    double rlo[3], S0;
+    double hroot;            /* max of hhi over the roots */
+    int64_t rn[3];
+    /* accepted nodes */
+    double *P;               /* 4 per node: x y z h */
+    int64_t *nxt;
+    int64_t np, npcap;
+    /* budget */
+    size_t used, cap;
+} Ctx;
+
+static void *budget_alloc(Ctx *c, size_t n, size_t size) {
+    if (size && n > SIZE_MAX / size) return NULL;
+    size_t b = n * size;
+    if (c->cap && (b > c->cap || c->used > c->cap - b)) return NULL;
+    void *p = calloc(n ? n : 1, size);
+    if (p) c->used += b;
+    return p;
+}
+
+static int grow_nodes(Ctx *c) {
+    int64_t ncap = c->npcap < 1024 ? 1024 : c->npcap + c->npcap / 2;
+    size_t add = (size_t)(ncap - c->npcap) * (4 * sizeof(double) + sizeof(int64_t));
+    if (c->cap && (add > c->cap || c->used > c->cap - add)) return FM_ERR_LIMIT;
+    double *P = realloc(c->P, (size_t)ncap * 4 * sizeof(double));
+    if (!P) return FM_ERR_NOMEM;
+    c->P = P;
+    int64_t *nx = realloc(c->nxt, (size_t)ncap * sizeof(int64_t));
+    if (!nx) return FM_ERR_NOMEM;
+    c->nxt = nx;
+    c->used += add;
+    c->npcap = ncap;
+    return FM_OK;
+}
+
+static int64_t root_of(const Ctx *c, const double *p) {
+    int64_t ijk[3];
+    for (int d = 0; d < 3; d++) {
+        double f = floor((p[d] - c->rlo[d]) / c->S0);
+        int64_t i = f < 0 ? 0 : f >= (double)c->rn[d] ? c->rn[d] - 1 : (int64_t)f;
+        ijk[d] = i;
+    }
+    return (ijk[0] * c->rn[1] + ijk[1]) * c->rn[2] + ijk[2];
+}
+
+/* the bucket that holds p (p outside the super box goes to the nearest border bucket) */
+static int64_t locate(const Ctx *c, const double *p) {
+    int64_t t = root_of(c, p);
+    while (c->child[t] >= 0) {
+        double hs = 0.5 * c->side[t];
+        const double *lo = c->lo + 3 * t;
+        int k = ((p[0] >= lo[0] + hs) << 2) | ((p[1] >= lo[1] + hs) << 1) | (p[2] >= lo[2] + hs);
+        t = c->child[t] + k;
+    }
+    return t;
+}
+
+static int add_node(Ctx *c, int64_t leaf, const double *p, double h) {
+    if (c->np == c->npcap) {
+        int st = grow_nodes(c);
+        if (st != FM_OK) return st;
+    }
+    double *q = c->P + 4 * c->np;
+    q[0] = p[0]; q[1] = p[1]; q[2] = p[2]; q[3] = h;
+    c->nxt[c->np] = c->head[leaf];
+    c->head[leaf] = c->np;
+    c->np++;
+    return FM_OK;
+}
+
+static double box_dist2(const double *lo, double s, const double *p) {
+    double d2 = 0;
+    for (int d = 0; d < 3; d++) {
+        double v = 0;
+        if (p[d] < lo[d]) v = lo[d] - p[d];
+        else if (p[d] > lo[d] + s) v = p[d] - lo[d] - s;
+        d2 += v * v;
+    }
+    return d2;
+}
+
+/* first node of one bucket's list that violates the spacing rule against (p, h), or -1 */
+static int64_t scan_leaf(const Ctx *c, int64_t leaf, const double *p, double h, double ratio) {
+    for (int64_t k = c->head[leaf]; k >= 0; k = c->nxt[k]) {
+        const double *q = c->P + 4 * k;
+        double r = ratio * 0.5 * (h + q[3]);
+        double dx = p[0] - q[0], dy = p[1] - q[1], dz = p[2] - q[2];
+        if (dx * dx + dy * dy + dz * dz < r * r) return k;
+    }
+    return -1;
+}
+
+/* criterion (b): a node closer than ratio*(h + h_n)/2 to p, or -1.  own: p's bucket, searched
+ * first.  stack: scratch of at least 8 * depth + 27 entries. */
+static int64_t conflict(const Ctx *c, int64_t own, const double *p, double h, double ratio,
+                        int64_t *stack, int64_t stack_cap) {
+    int64_t k = scan_leaf(c, own, p, h, ratio);
+    if (k >= 0) return k;
+    double R = ratio * 0.5 * (h + c->hroot);
+    int64_t i0[3], i1[3];
+    for (int d = 0; d < 3; d++) {
+        double a = floor((p[d] - R - c->rlo[d]) / c->S0), b = floor((p[d] + R - c->rlo[d]) / c->S0);
+        i0[d] = a < 0 ? 0 : a >= (double)c->rn[d] ? c->rn[d] - 1 : (int64_t)a;
+        i1[d] = b < 0 ? 0 : b >= (double)c->rn[d] ? c->rn[d] - 1 : (int64_t)b;
+    }
+    for (int64_t a = i0[0]; a <= i1[0]; a++)
+        for (int64_t b = i0[1]; b <= i1[1]; b++)
+            for (int64_t e = i0[2]; e <= i1[2]; e++) {
+                int64_t sp = 0;
+                stack[sp++] = (a * c->rn[1] + b) * c->rn[2] + e;
+                while (sp > 0) {
+                    int64_t t = stack[--sp];
+                    double r = ratio * 0.5 * (h + c->hhi[t]);
+                    if (box_dist2(c->lo + 3 * t, c->side[t], p) >= r * r) continue;
+                    if (c->child[t] < 0) {
+                        if (t == own) continue;
+                        k = scan_leaf(c, t, p, h, ratio);
+                        if (k >= 0) return k;
+                    } else {
+                        if (sp + 8 > stack_cap) return -2;
+                        for (int j = 7; j >= 0; j--) stack[sp++] = c->child[t] + j;
+                    }
+                }
+            }
+    return -1;
+}
+
+/* ---- geometry: triangles ---- */
+
+static void tri_pts(const double *V, const int32_t *T, int64_t t, const double **A,
+                    const double **B, const double **C) {
+    *A = V + 3 * (int64_t)T[3 * t];
+    *B = V + 3 * (int64_t)T[3 * t + 1];
+    *C = V + 3 * (int64_t)T[3 * t + 2];
+}
+
+static double dot3(const double *a, const double *b) { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; }
+
+/* squared distance from p to triangle abc (closest point by Voronoi regions of the triangle) */
+static double tri_dist2(const double *p, const double *a, const double *b, const double *c) {
+    double ab[3], ac[3], ap[3], q[3];
+    for (int d = 0; d < 3; d++) { ab[d] = b[d] - a[d]; ac[d] = c[d] - a[d]; ap[d] = p[d] - a[d]; }
+    double d1 = dot3(ab, ap), d2 = dot3(ac, ap);
+    if (d1 <= 0 && d2 <= 0) { for (int d = 0; d < 3; d++) q[d] = a[d]; goto done; }
+    double bp[3];
+    for (int d = 0; d < 3; d++) bp[d] = p[d] - b[d];
+    double d3 = dot3(ab, bp), d4 = dot3(ac, bp);
+    if (d3 >= 0 && d4 <= d3) { for (int d = 0; d < 3; d++) q[d] = b[d]; goto done; }
+    double vc = d1 * d4 - d3 * d2;
+    if (vc <= 0 && d1 >= 0 && d3 <= 0) {
+        double v = d1 / (d1 - d3);
+        for (int d = 0; d < 3; d++) q[d] = a[d] + v * ab[d];
+        goto done;
+    }
+    double cp[3];
+    for (int d = 0; d < 3; d++) cp[d] = p[d] - c[d];
+    double d5 = dot3(ab, cp), d6 = dot3(ac, cp);
+    if (d6 >= 0 && d5 <= d6) { for (int d = 0; d < 3; d++) q[d] = c[d]; goto done; }
+    double vb = d5 * d2 - d1 * d6;
+    if (vb <= 0 && d2 >= 0 && d6 <= 0) {
+        double w = d2 / (d2 - d6);
+        for (int d = 0; d < 3; d++) q[d] = a[d] + w * ac[d];
+        goto done;
+    }
+    double va = d3 * d6 - d5 * d4;
+    if (va <= 0 && (d4 - d3) >= 0 && (d5 - d6) >= 0) {
+        double w = (d4 - d3) / ((d4 - d3) + (d5 - d6));
+        for (int d = 0; d < 3; d++) q[d] = b[d] + w * (c[d] - b[d]);
+        goto done;
+    }
+    {
+        double den = va + vb + vc;
+        if (!(den != 0)) { for (int d = 0; d < 3; d++) q[d] = a[d]; goto done; }
+        double v = vb / den, w = vc / den;
+        for (int d = 0; d < 3; d++) q[d] = a[d] + ab[d] * v + ac[d] * w;
+    }
+done:
+    {
+        double dx = p[0] - q[0], dy = p[1] - q[1], dz = p[2] - q[2];
+        return dx * dx + dy * dy + dz * dz;
+    }
+}
+
+/* may triangle (bbox tlo..thi, plane n.x = nd with |n| = nn) come within D of the cube? */
+static int tri_near_box(const double *tlo, const double *thi, const double *n, double nd,
+                        double nn, const double *lo, double s, double D) {
+    for (int d = 0; d < 3; d++)
+        if (thi[d] < lo[d] - D || tlo[d] > lo[d] + s + D) return 0;
+    if (nn > 0) {
+        double cen[3] = { lo[0] + 0.5 * s, lo[1] + 0.5 * s, lo[2] + 0.5 * s };
+        double dist = fabs(dot3(n, cen) - nd) / nn;
+        /* support radius of the cube along the unit normal */
+        double rad = 0.5 * s * (fabs(n[0]) + fabs(n[1]) + fabs(n[2])) / nn;
+        if (dist > rad + D) return 0;
+    }
+    return 1;
+}
+
+/* ---- IN/OUT by ray parity along +x (the rule of inout.c, repeated here) ---- */
+
+typedef struct { double u, v; } P2;
+
+typedef struct {
+    double ulo, vlo, du, dv, uhi, vhi;
+    int64_t g;
+    int64_t *start, *items;
+} RayIndex;
+
+static int lexless2(P2 a, P2 b) { return a.u < b.u || (a.u == b.u && a.v < b.v); }
+
+/* sign of orient(a, b, p) with p perturbed by (eps, eps^2); an edge is always evaluated with
+ * its endpoints in lexicographic order, so two triangles sharing it see opposite signs */
+static int orient_pert2(P2 a, P2 b, P2 p) {
+    int flip = 0;
+    if (lexless2(b, a)) { P2 t = a; a = b; b = t; flip = 1; }
+    double d = (b.u - a.u) * (p.v - a.v) - (b.v - a.v) * (p.u - a.u);
+    int s;
+    if (d > 0) s = 1;
+    else if (d < 0) s = -1;
+    else {
+        double c1 = -(b.v - a.v), c2 = (b.u - a.u);
+        s = c1 > 0 ? 1 : c1 < 0 ? -1 : (c2 > 0 ? 1 : c2 < 0 ? -1 : 0);
+    }
+    return flip ? -s : s;
+}
+
+static int ray_build(Ctx *c, RayIndex *ri, const double *V, int64_t nv, const int32_t *T, int64_t nt) {
+    ri->ulo = INFINITY; ri->uhi = -INFINITY; ri->vlo = INFINITY; ri->vhi = -INFINITY;
+    for (int64_t i = 0; i < nv; i++) {
+        double u = V[3 * i + 1], v = V[3 * i + 2];
+        if (u < ri->ulo) ri->ulo = u;
+        if (u > ri->uhi) ri->uhi = u;
+        if (v < ri->vlo) ri->vlo = v;
+        if (v > ri->vhi) ri->vhi = v;
+    }
+    int64_t g = (int64_t)ceil(sqrt((double)nt));
+    if (g < 1) g = 1;
+    if (g > 2048) g = 2048;
+    ri->g = g;
+    ri->du = (ri->uhi - ri->ulo) / g; ri->dv = (ri->vhi - ri->vlo) / g;
+    if (!(ri->du > 0)) ri->du = 1.0;
+    if (!(ri->dv > 0)) ri->dv = 1.0;
+    int64_t ncell = g * g;
+    ri->start = budget_alloc(c, (size_t)ncell + 1, sizeof(int64_t));
+    if (!ri->start) return FM_ERR_NOMEM;
+    int64_t *fill = NULL;
+    for (int pass = 0; pass < 2; pass++) {
+        if (pass == 1) {
+            int64_t total = 0;
+            for (int64_t k = 0; k < ncell; k++) { int64_t n = ri->start[k]; ri->start[k] = total; total += n; }
+            ri->start[ncell] = total;
+            ri->items = budget_alloc(c, (size_t)total, sizeof(int64_t));
+            fill = budget_alloc(c, (size_t)ncell, sizeof(int64_t));
+            if (!ri->items || !fill) { free(fill); return FM_ERR_NOMEM; }
+        }
+        for (int64_t t = 0; t < nt; t++) {
+            const double *A, *B, *C;
+            tri_pts(V, T, t, &A, &B, &C);
+            double u0 = fmin(A[1], fmin(B[1], C[1])), u1 = fmax(A[1], fmax(B[1], C[1]));
+            double v0 = fmin(A[2], fmin(B[2], C[2])), v1 = fmax(A[2], fmax(B[2], C[2]));
+            int64_t a0 = (int64_t)floor((u0 - ri->ulo) / ri->du), a1 = (int64_t)floor((u1 - ri->ulo) / ri->du);
+            int64_t b0 = (int64_t)floor((v0 - ri->vlo) / ri->dv), b1 = (int64_t)floor((v1 - ri->vlo) / ri->dv);
+            if (a0 < 0) a0 = 0;
+            if (b0 < 0) b0 = 0;
+            if (a1 >= g) a1 = g - 1;
+            if (b1 >= g) b1 = g - 1;
+            for (int64_t a = a0; a <= a1; a++)
+                for (int64_t b = b0; b <= b1; b++) {
+                    int64_t k = a * g + b;
+                    if (pass == 0) ri->start[k]++;
+                    else ri->items[ri->start[k] + fill[k]++] = t;
+                }
+        }
+    }
+    c->used -= (size_t)ncell * sizeof(int64_t);
+    free(fill);
+    return FM_OK;
+}
+
+static int ray_inside(const RayIndex *ri, const double *V, const int32_t *T, const double *q) {
+    P2 p = { q[1], q[2] };
+    if (p.u < ri->ulo || p.u > ri->uhi || p.v < ri->vlo || p.v > ri->vhi) return 0;
+    int64_t a = (int64_t)floor((p.u - ri->ulo) / ri->du), b = (int64_t)floor((p.v - ri->vlo) / ri->dv);
+    if (a >= ri->g) a = ri->g - 1;
+    if (b >= ri->g) b = ri->g - 1;
+    if (a < 0) a = 0;
+    if (b < 0) b = 0;
+    int64_t k = a * ri->g + b;
+    int crossings = 0;
+    for (int64_t j = ri->start[k]; j < ri->start[k + 1]; j++) {
+        const double *A, *B, *C;
+        tri_pts(V, T, ri->items[j], &A, &B, &C);
+        P2 a2 = { A[1], A[2] }, b2 = { B[1], B[2] }, c2 = { C[1], C[2] };
+        int s0 = orient_pert2(a2, b2, p), s1 = orient_pert2(b2, c2, p), s2 = orient_pert2(c2, a2, p);
+        if (s0 == 0 || s0 != s1 || s1 != s2) continue;
+        double wa = (b2.u - p.u) * (c2.v - p.v) - (b2.v - p.v) * (c2.u - p.u);
+        double wb = (c2.u - p.u) * (a2.v - p.v) - (c2.v - p.v) * (a2.u - p.u);
+        double wc = (a2.u - p.u) * (b2.v - p.v) - (a2.v - p.v) * (b2.u - p.u);
+        double w = wa + wb + wc;
+        if (w == 0) continue;
+        double xh = (wa * A[0] + wb * B[0] + wc * C[0]) / w;
+        if (xh > q[0]) crossings++;
+    }
+    return crossings & 1;
+}
+
+/* ---- union-find ---- */
+
+static int64_t uf_find(int64_t *par, int64_t x) {
+    while (par[x] != x) { par[x] = par[par[x]]; x = par[x]; }
+    return x;
+}
+
+static void uf_union(int64_t *par, int64_t a, int64_t b) {
+    a = uf_find(par, a); b = uf_find(par, b);
+    if (a == b) return;
+    if (a < b) par[b] = a; else par[a] = b;
+}
+
+/* ---- deterministic jitter: a 64-bit mix of the bucket and lattice indices ---- */
+
+static uint64_t mix64(uint64_t x) {
+    x ^= x >> 30; x *= 0xbf58476d1ce4e5b9ULL;
+    x ^= x >> 27; x *= 0x94d049bb133111ebULL;
+    x ^= x >> 31;
+    return x;
+}
+
+static double unit_from(uint64_t x) { return (double)(x >> 11) * (1.0 / 9007199254740992.0) * 2.0 - 1.0; }
+
+/* trilinear interpolation of the 27 samples s[(i*3+j)*3+k] at local coordinates t in [0,1]^3 */
+static double interp27(const double *s, const double *t) {
+    int i0[3];
+    double u[3];
+    for (int d = 0; d < 3; d++) {
+        double x = t[d] * 2.0;
+        if (x < 0) x = 0;
+        if (x > 2) x = 2;
+        int i = x < 1.0 ? 0 : 1;
+        i0[d] = i;
+        u[d] = x - i;
+    }
+    double r = 0;
+    for (int a = 0; a < 2; a++)
+        for (int b = 0; b < 2; b++)
+            for (int e = 0; e < 2; e++) {
+                double w = (a ? u[0] : 1 - u[0]) * (b ? u[1] : 1 - u[1]) * (e ? u[2] : 1 - u[2]);
+                r += w * s[((i0[0] + a) * 3 + (i0[1] + b)) * 3 + (i0[2] + e)];
+            }
+    return r;
+}
+
+#define CLS_OUT 0
+#define CLS_IN 1
+#define CLS_BND 2
+
+/*
+ * verts (nv x 3), tris (ntri x 3): closed boundary triangulation.
+ * root_lo[3], root_size, root_n[3]: the root grid; tree nodes 0 .. nroot-1 are the roots in
+ *   order (i * n1 + j) * n2 + k.  child[ntree]: see above.
+ * samples: 27 * ntree spacing samples (only those of leaves are read), or NULL and h_const > 0.
+ * fixed (nf x 3), hfixed (nf): earlier nodes.
+ * ratio: spacing rule; margin: no node closer than margin * h to the surface; lattice:
+ *   candidates per local spacing along each axis; jitter: candidate displacement, as a fraction
+ *   of the lattice step (0 .. 0.45).
+ * out (out_cap x 3): accepted volume nodes; *n_out: how many were accepted (if more than
+ *   out_cap, only out_cap are written and the caller should call again with room for all).
+ * stats[4]: buckets inside, outside, boundary; candidates tested.
+ */
+int fm_fill_volume(const double *verts, int64_t nv, const int32_t *tris, int64_t ntri,
+                   const double *root_lo, double root_size, const int64_t *root_n,
+                   int64_t ntree, const int64_t *child, const double *samples, double h_const,
+                   const double *fixed, const double *hfixed, int64_t nf,
+                   double ratio, double margin, double lattice, double jitter,
+                   double *out, int64_t out_cap, int64_t *n_out, int64_t *stats,
+                   int64_t cap_bytes) {
+    /* ---- arguments ---- */
+    if (!verts || !tris || !root_lo || !root_n || !child || !n_out || nv < 3 || ntri < 4 ||
+        ntree < 1 || nf < 0 || out_cap < 0 || (out_cap && !out) || (nf && (!fixed || !hfixed)))
+        return FM_ERR_ARG;
+    if (!(ratio > 0) || !isfinite(ratio) || !(margin >= 0) || !isfinite(margin) ||
+        !(lattice >= 1) || !(lattice <= 16) || !(jitter >= 0) || !(jitter <= 0.45) ||
+        !(root_size > 0) || !isfinite(root_size))
+        return FM_ERR_ARG;
+    if (!samples && !(h_const > 0 && isfinite(h_const))) return FM_ERR_ARG;
+    *n_out = 0;
+    for (int d = 0; d < 3; d++) if (root_n[d] < 1 || !isfinite(root_lo[d])) return FM_ERR_ARG;
+    int64_t nroot = root_n[0];
+    if (root_n[1] > INT64_MAX / nroot) return FM_ERR_ARG;
+    nroot *= root_n[1];
+    if (root_n[2] > INT64_MAX / nroot) return FM_ERR_ARG;
+    nroot *= root_n[2];
+    if (nroot > ntree) return FM_ERR_ARG;
+    for (int64_t i = 0; i < 3 * nv; i++) if (!isfinite(verts[i])) return FM_ERR_ARG;
+    for (int64_t i = 0; i < 3 * ntri; i++) if (tris[i] < 0 || tris[i] >= nv) return FM_ERR_ARG;
+    for (int64_t i = 0; i < nf; i++) {
+        if (!(hfixed[i] > 0) || !isfinite(hfixed[i])) return FM_ERR_ARG;
+        for (int d = 0; d < 3; d++) if (!isfinite(fixed[3 * i + d])) return FM_ERR_ARG;
+    }
+    /* tree shape: children after their parent, in range, every non-root node has one parent */
+    for (int64_t t = 0; t < ntree; t++) {
+        int64_t k = child[t];
+        if (k == -1) continue;
+        if (k <= t || k > ntree - 8 || k < nroot) return FM_ERR_ARG;
+    }
+
+    Ctx c;
+    memset(&c, 0, sizeof c);
+    c.cap = cap_bytes > 0 ? (size_t)cap_bytes : 0;
+    c.nt = ntree;
+    c.child = child;
+    c.S0 = root_size;
+    for (int d = 0; d < 3; d++) { c.rlo[d] = root_lo[d]; c.rn[d] = root_n[d]; }
+    int st = FM_OK;
+    int64_t *parent_seen = NULL, *ustack = NULL, *par = NULL, *nstart = NULL, *nitems = NULL,
+            *nfill = NULL, *order = NULL;
+    int8_t *cls = NULL, *comp_cls = NULL;
+    RayIndex ri;
+    memset(&ri, 0, sizeof ri);
+    double *tmeta = NULL;
+
+    c.lo = budget_alloc(&c, (size_t)ntree * 3, sizeof(double));
+    c.side = budget_alloc(&c, (size_t)ntree, sizeof(double));
+    c.hhi = budget_alloc(&c, (size_t)ntree, sizeof(double));
+    c.head = budget_alloc(&c, (size_t)ntree, sizeof(int64_t));
+    parent_seen = budget_alloc(&c, (size_t)ntree, sizeof(int64_t));
+    if (!c.lo || !c.side || !c.hhi || !c.head || !parent_seen) { st = FM_ERR_NOMEM; goto cleanup; }
+    memset(c.head, 0xff, (size_t)ntree * sizeof(int64_t));
+
+    /* ---- boxes of the tree nodes; depth ---- */
+    int depth = 0;
+    for (int64_t i = 0; i < root_n[0]; i++)
+        for (int64_t j = 0; j < root_n[1]; j++)
+            for (int64_t k = 0; k < root_n[2]; k++) {
+                int64_t t = (i * root_n[1] + j) * root_n[2] + k;
+                c.lo[3 * t] = root_lo[0] + i * root_size;
+                c.lo[3 * t + 1] = root_lo[1] + j * root_size;
+                c.lo[3 * t + 2] = root_lo[2] + k * root_size;
+                c.side[t] = root_size;
+                parent_seen[t] = 1;
+            }
+    for (int64_t t = 0; t < ntree; t++) {
+        if (!parent_seen[t]) { st = FM_ERR_ARG; goto cleanup; }   /* orphan node */
+        int64_t k = child[t];
+        if (k < 0) continue;
+        double hs = 0.5 * c.side[t];
+        if (!(hs > 0)) { st = FM_ERR_ARG; goto cleanup; }
+        for (int j = 0; j < 8; j++) {
+            if (parent_seen[k + j]) { st = FM_ERR_ARG; goto cleanup; }  /* two parents */
+            parent_seen[k + j] = parent_seen[t] + 1;
+            if (parent_seen[t] + 1 > depth) depth = (int)(parent_seen[t] + 1);
+            c.side[k + j] = hs;
+            c.lo[3 * (k + j)] = c.lo[3 * t] + ((j >> 2) & 1) * hs;
+            c.lo[3 * (k + j) + 1] = c.lo[3 * t + 1] + ((j >> 1) & 1) * hs;
+            c.lo[3 * (k + j) + 2] = c.lo[3 * t + 2] + (j & 1) * hs;
+        }
+    }
+    if (depth > 60) { st = FM_ERR_ARG; goto cleanup; }
+    free(parent_seen); parent_seen = NULL;
+    c.used -= (size_t)ntree * sizeof(int64_t);
+
+    /* ---- spacing bounds per node (bottom-up: children come after parents) ---- */
+    for (int64_t t = ntree - 1; t >= 0; t--) {
+        if (child[t] < 0) {
+            double m = 0;
+            if (samples) {
+                for (int j = 0; j < 27; j++) {
+                    double v = samples[27 * t + j];
+                    if (!(v > 0) || !isfinite(v)) { st = FM_ERR_ARG; goto cleanup; }
+                    if (v > m) m = v;
+                }
+            } else m = h_const;
+            c.hhi[t] = m;
+        } else {
+            double m = 0;
+            for (int j = 0; j < 8; j++) if (c.hhi[child[t] + j] > m) m = c.hhi[child[t] + j];
+            c.hhi[t] = m;
+        }
+    }
+
+    /* ---- boundary buckets: triangles within margin*h of each bucket (CSR) ---- */
+    int64_t stack_cap = 8 * (int64_t)depth + 64;
+    ustack = budget_alloc(&c, (size_t)stack_cap, sizeof(int64_t));
+    nstart = budget_alloc(&c, (size_t)ntree + 1, sizeof(int64_t));
+    tmeta = budget_alloc(&c, (size_t)ntri * 11, sizeof(double));
+    if (!ustack || !nstart || !tmeta) { st = FM_ERR_NOMEM; goto cleanup; }
+    for (int64_t t = 0; t < ntri; t++) {
+        const double *A, *B, *C;
+        tri_pts(verts, tris, t, &A, &B, &C);
+        double *m = tmeta + 11 * t;
+        for (int d = 0; d < 3; d++) {
+            m[d] = fmin(A[d], fmin(B[d], C[d]));
+            m[3 + d] = fmax(A[d], fmax(B[d], C[d]));
+        }
+        double u[3] = { B[0] - A[0], B[1] - A[1], B[2] - A[2] }, v[3] = { C[0] - A[0], C[1] - A[1], C[2] - A[2] };
+        m[6] = u[1] * v[2] - u[2] * v[1];
+        m[7] = u[2] * v[0] - u[0] * v[2];
+        m[8] = u[0] * v[1] - u[1] * v[0];
+        m[9] = m[6] * A[0] + m[7] * A[1] + m[8] * A[2];
+        m[10] = sqrt(m[6] * m[6] + m[7] * m[7] + m[8] * m[8]);
+    }
+    double Dg = 0;
+    for (int64_t t = 0; t < nroot; t++) if (margin * c.hhi[t] > Dg) Dg = margin * c.hhi[t];
+    for (int pass = 0; pass < 2; pass++) {
+        if (pass == 1) {
+            int64_t total = 0;
+            for (int64_t t = 0; t < ntree; t++) { int64_t n = nstart[t]; nstart[t] = total; total += n; }
+            nstart[ntree] = total;
+            nitems = budget_alloc(&c, (size_t)total, sizeof(int64_t));
+            nfill = budget_alloc(&c, (size_t)ntree, sizeof(int64_t));
+            if (!nitems || !nfill) { st = FM_ERR_NOMEM; goto cleanup; }
+        }
+        for (int64_t tr = 0; tr < ntri; tr++) {
+            const double *m = tmeta + 11 * tr;
+            int64_t i0[3], i1[3];
+            for (int d = 0; d < 3; d++) {
+                /* roots overlapping the triangle's bounding box grown by the largest margin */
+                double a = floor((m[d] - Dg - c.rlo[d]) / c.S0), b = floor((m[3 + d] + Dg - c.rlo[d]) / c.S0);
+                i0[d] = a < 0 ? 0 : a >= (double)c.rn[d] ? c.rn[d] - 1 : (int64_t)a;
+                i1[d] = b < 0 ? 0 : b >= (double)c.rn[d] ? c.rn[d] - 1 : (int64_t)b;
+            }
+            for (int64_t a = i0[0]; a <= i1[0]; a++)
+                for (int64_t b = i0[1]; b <= i1[1]; b++)
+                    for (int64_t e = i0[2]; e <= i1[2]; e++) {
+                        int64_t sp = 0;
+                        ustack[sp++] = (a * c.rn[1] + b) * c.rn[2] + e;
+                        while (sp > 0) {
+                            int64_t t = ustack[--sp];
+                            if (!tri_near_box(m, m + 3, m + 6, m[9], m[10], c.lo + 3 * t, c.side[t],
+                                              margin * c.hhi[t]))
+                                continue;
+                            if (child[t] < 0) {
+                                if (pass == 0) nstart[t]++;
+                                else nitems[nstart[t] + nfill[t]++] = tr;
+                            } else {
+                                if (sp + 8 > stack_cap) { st = FM_ERR_INTERNAL; goto cleanup; }
+                                for (int j = 7; j >= 0; j--) ustack[sp++] = child[t] + j;
+                            }
+                        }
+                    }
+        }
+    }
+    free(nfill); nfill = NULL;
+    c.used -= (size_t)ntree * sizeof(int64_t);
+
+    /* ---- classes: boundary, then regions of the others (union-find over face neighbours) ---- */
+    cls = budget_alloc(&c, (size_t)ntree, sizeof(int8_t));
+    par = budget_alloc(&c, (size_t)ntree, sizeof(int64_t));
+    comp_cls = budget_alloc(&c, (size_t)ntree, sizeof(int8_t));
+    if (!cls || !par || !comp_cls) { st = FM_ERR_NOMEM; goto cleanup; }
+    st = ray_build(&c, &ri, verts, nv, tris, ntri);
+    if (st != FM_OK) goto cleanup;
+    double slo[3], shi[3];
+    for (int d = 0; d < 3; d++) { slo[d] = c.rlo[d]; shi[d] = c.rlo[d] + c.rn[d] * c.S0; }
+    double vlo[3] = { INFINITY, INFINITY, INFINITY }, vhi[3] = { -INFINITY, -INFINITY, -INFINITY };
+    for (int64_t i = 0; i < nv; i++)
+        for (int d = 0; d < 3; d++) {
+            if (verts[3 * i + d] < vlo[d]) vlo[d] = verts[3 * i + d];
+            if (verts[3 * i + d] > vhi[d]) vhi[d] = verts[3 * i + d];
+        }
+    for (int64_t t = 0; t < ntree; t++) { par[t] = t; comp_cls[t] = -1; }
+    for (int64_t t = 0; t < ntree; t++) {
+        if (child[t] >= 0) continue;
+        int apart = 0;   /* a bucket beyond the surface's bounding box holds no inside point */
+        for (int d = 0; d < 3; d++)
+            if (c.lo[3 * t + d] >= vhi[d] || c.lo[3 * t + d] + c.side[t] <= vlo[d]) apart = 1;
+        if (nstart[t + 1] > nstart[t]) { cls[t] = apart ? CLS_OUT : CLS_BND; continue; }
+        cls[t] = -1;
+        const double *lo = c.lo + 3 * t;
+        double s = c.side[t];
+        for (int dir = 0; dir < 6; dir++) {
+            int d = dir >> 1, up = dir & 1;
+            double q[3] = { lo[0] + 0.5 * s, lo[1] + 0.5 * s, lo[2] + 0.5 * s };
+            q[d] = up ? lo[d] + s + 0.25 * s : lo[d] - 0.25 * s;
+            if (q[d] <= slo[d] || q[d] >= shi[d]) { comp_cls[t] = CLS_OUT; continue; }
+            int64_t u = locate(&c, q);
+            if (child[u] < 0 && nstart[u + 1] == nstart[u]) uf_union(par, t, u);
+        }
+    }
+    /* border flags to the region roots, then one ray test per remaining region */
+    for (int64_t t = 0; t < ntree; t++) {
+        if (child[t] >= 0 || cls[t] == CLS_BND) continue;
+        if (comp_cls[t] == CLS_OUT) comp_cls[uf_find(par, t)] = CLS_OUT;
+    }
+    for (int64_t t = 0; t < ntree; t++) {
+        if (child[t] >= 0 || cls[t] == CLS_BND) continue;
+        int64_t r = uf_find(par, t);
+        if (comp_cls[r] < 0) {
+            double q[3] = { c.lo[3 * r] + 0.5 * c.side[r], c.lo[3 * r + 1] + 0.5 * c.side[r],
+                            c.lo[3 * r + 2] + 0.5 * c.side[r] };
+            comp_cls[r] = ray_inside(&ri, verts, tris, q) ? CLS_IN : CLS_OUT;
+        }
+        cls[t] = comp_cls[r];
+    }
+    free(par); par = NULL;
+    free(comp_cls); comp_cls = NULL;
+    c.used -= (size_t)ntree * (sizeof(int64_t) + sizeof(int8_t));
+
+    /* ---- fixed nodes ---- */
+    for (int64_t i = 0; i < nf; i++) {
+        int64_t leaf = locate(&c, fixed + 3 * i);
+        st = add_node(&c, leaf, fixed + 3 * i, hfixed[i]);
+        if (st != FM_OK) goto cleanup;
+        /* keep hhi an upper bound of every node's spacing along the path from the root */
+        int64_t t = root_of(&c, fixed + 3 * i);
+        for (;;) {
+            if (hfixed[i] > c.hhi[t]) c.hhi[t] = hfixed[i];
+            if (child[t] < 0) break;
+            double hs = 0.5 * c.side[t];
+            const double *lo = c.lo + 3 * t, *p = fixed + 3 * i;
+            int k = ((p[0] >= lo[0] + hs) << 2) | ((p[1] >= lo[1] + hs) << 1) | (p[2] >= lo[2] + hs);
+            t = child[t] + k;
+        }
+    }
+    int64_t nfixed = c.np;
+    c.hroot = 0;
+    for (int64_t t = 0; t < nroot; t++) if (c.hhi[t] > c.hroot) c.hroot = c.hhi[t];
+
+    /* ---- candidates, bucket by bucket in octree order ---- */
+    int64_t ntested = 0, nin = 0, nout = 0, nbnd = 0;
+    order = budget_alloc(&c, (size_t)stack_cap, sizeof(int64_t));
+    if (!order) { st = FM_ERR_NOMEM; goto cleanup; }
+    int64_t *qstack = ustack;   /* the triangle pass is over: reuse its stack for queries */
+    for (int64_t rt = 0; rt < nroot; rt++) {
+        int64_t sp = 0;
+        order[sp++] = rt;
+        while (sp > 0) {
+            int64_t t = order[--sp];
+            if (child[t] >= 0) {
+                if (sp + 8 > stack_cap) { st = FM_ERR_INTERNAL; goto cleanup; }
+                for (int j = 7; j >= 0; j--) order[sp++] = child[t] + j;
+                continue;
+            }
+            if (cls[t] == CLS_OUT) { nout++; continue; }
+            if (cls[t] == CLS_IN) nin++; else nbnd++;
+            const double *smp = samples ? samples + 27 * t : NULL;
+            double hmin = h_const;
+            if (smp) { hmin = smp[0]; for (int j = 1; j < 27; j++) if (smp[j] < hmin) hmin = smp[j]; }
+            double s = c.side[t];
+            double nd = ceil(s * lattice / hmin * (1.0 - 1e-9));
+            if (!(nd >= 1) || nd > 4096) { st = FM_ERR_ARG; goto cleanup; }
+            int64_t n = (int64_t)nd;
+            const double *lo = c.lo + 3 * t;
+            int near = cls[t] == CLS_BND;
+            int64_t last = -1;   /* the node that rejected the previous candidate */
+            for (int64_t a = 0; a < n; a++)
+                for (int64_t b = 0; b < n; b++)
+                    for (int64_t e = 0; e < n; e++) {
+                        double tl[3] = { (a + 0.5) / n, (b + 0.5) / n, (e + 0.5) / n };
+                        if (jitter > 0) {
+                            uint64_t key = mix64((uint64_t)t * 0x9e3779b97f4a7c15ULL ^
+                                                 (uint64_t)((a * n + b) * n + e));
+                            for (int d = 0; d < 3; d++) {
+                                key = mix64(key + (uint64_t)d + 1);
+                                tl[d] += jitter * unit_from(key) / n;
+                            }
+                        }
+                        double p[3] = { lo[0] + tl[0] * s, lo[1] + tl[1] * s, lo[2] + tl[2] * s };
+                        double h = smp ? interp27(smp, tl) : h_const;
+                        ntested++;
+                        if (last >= 0) {
+                            const double *q = c.P + 4 * last;
+                            double r = ratio * 0.5 * (h + q[3]);
+                            double dx = p[0] - q[0], dy = p[1] - q[1], dz = p[2] - q[2];
+                            if (dx * dx + dy * dy + dz * dz < r * r) continue;
+                        }
+                        int64_t k = conflict(&c, t, p, h, ratio, qstack, stack_cap);
+                        if (k == -2) { st = FM_ERR_INTERNAL; goto cleanup; }
+                        if (k >= 0) { last = k; continue; }
+                        if (near) {
+                            double mg = margin * h, mg2 = mg * mg;
+                            int bad = 0;
+                            for (int64_t j = nstart[t]; j < nstart[t + 1] && !bad; j++) {
+                                const double *A, *B, *C;
+                                tri_pts(verts, tris, nitems[j], &A, &B, &C);
+                                double d2 = tri_dist2(p, A, B, C);
+                                if (d2 < mg2 || d2 == 0) bad = 1;
+                            }
+                            if (bad) continue;
+                            if (!ray_inside(&ri, verts, tris, p)) continue;
+                        }
+                        st = add_node(&c, t, p, h);
+                        if (st != FM_OK) goto cleanup;
+                        last = c.np - 1;
+                    }
+        }
+    }
+    int64_t nacc = c.np - nfixed;
+    *n_out = nacc;
+    int64_t ncopy = nacc < out_cap ? nacc : out_cap;
+    for (int64_t i = 0; i < ncopy; i++)
+        for (int d = 0; d < 3; d++) out[3 * i + d] = c.P[4 * (nfixed + i) + d];
+    if (stats) { stats[0] = nin; stats[1] = nout; stats[2] = nbnd; stats[3] = ntested; }
+
+cleanup:
+    free(c.lo); free(c.side); free(c.hhi); free(c.head); free(c.P); free(c.nxt);
+    free(parent_seen); free(ustack); free(par); free(nstart); free(nitems); free(nfill);
+    free(order); free(cls); free(comp_cls); free(tmeta); free(ri.start); free(ri.items);
+    return st;
 }

@@ -125,7 +125,8 @@ def _circumradius(vol, l2):
     w = (aA + bB + cC) * (aA + bB - cC) * (aA - bB + cC) * (-aA + bB + cC)
     with np.errstate(divide="ignore", invalid="ignore"):
         r = np.sqrt(np.maximum(w, 0.0)) / (24.0 * np.abs(vol))
-    return np.where(np.abs(vol) > 0, r, np.inf)
+    # w <= 0: four (nearly) co-planar points, R undetermined (Gmsh scores gamma 0)
+    return np.where((np.abs(vol) > 0) & (w > 0), r, np.inf)
 
 
 def tet_inradius(nodes, tets):

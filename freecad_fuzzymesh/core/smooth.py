@@ -1,0 +1,198 @@
+"""Laplacian smoothing with guarded moves (paper, section 3.5; C kernel ``smooth.c``).
+
+The paper replaces each node by the mean of its neighbours and repeats a few times.  We
+keep that, with two guards that make it safe on any mesh:
+
+* a move is refused when it would invert an element or lower the worst quality among
+  the elements around the node (then the half-way point is tried for interior nodes);
+* boundary nodes either stay (the default) or slide along their surface: their target is
+  the mean of their neighbours *on the boundary*, handed to a caller-supplied projection
+  ``project(node_ids, points) -> points`` that puts each point back on the node's CAD face
+  or edge (the CAD projection lives in ``cad/``; this module never sees the geometry).
+
+Each iteration computes all targets from the current positions (vectorised), then the
+kernel visits the nodes in order and accepts or refuses each move against the positions
+accepted so far, so that two neighbours moving at once can never fold an element between
+them.  Cost: O(elements) per iteration.
+"""
+import ctypes
+
+import numpy as np
+
+from . import native
+from .mesh import TET_EDGES, TET_FACES, TRIA_EDGES, QUAD_EDGES
+from ..errors import InputError
+
+
+def _lib():
+    lib = native.load("smooth")
+    f = lib.fm_guarded_moves
+    f.restype = ctypes.c_int
+    P = ctypes.POINTER
+    f.argtypes = [P(ctypes.c_double), ctypes.c_int64, P(ctypes.c_int32), ctypes.c_int64,
+                  ctypes.c_int32, P(ctypes.c_double), P(ctypes.c_int64), P(ctypes.c_int32),
+                  P(ctypes.c_int32), ctypes.c_int64, P(ctypes.c_double), ctypes.c_int32,
+                  P(ctypes.c_int8)]
+    return lib
+
+
+def node_element_csr(elems, n):
+    """(start, items): the elements around each node, as CSR arrays (int64, int32)."""
+    flat = elems.ravel()
+    order = np.argsort(flat, kind="stable")
+    items = (order // elems.shape[1]).astype(np.int32)
+    start = np.zeros(n + 1, dtype=np.int64)
+    np.cumsum(np.bincount(flat, minlength=n), out=start[1:])
+    return start, np.ascontiguousarray(items)
+
+
+def unique_edges(elems, pairs):
+    e = np.concatenate([elems[:, list(p)] for p in pairs])
+    e.sort(axis=1)
+    return np.unique(e, axis=0)
+
+
+def _neighbour_mean(x, edges, n):
+    """Mean of the edge neighbours of every node (NaN where a node has none)."""
+    deg = np.bincount(edges.ravel(), minlength=n).astype(np.float64)
+    acc = np.zeros((n, 3))
+    for c in range(3):
+        acc[:, c] = (np.bincount(edges[:, 0], weights=x[edges[:, 1], c], minlength=n)
+                     + np.bincount(edges[:, 1], weights=x[edges[:, 0], c], minlength=n))
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return acc / deg[:, None]
+
+
+def hull_faces(tets):
+    """Faces of a tet mesh that belong to one tetrahedron only (outward SMESH order)."""
+    f = np.concatenate([tets[:, list(face)] for face in TET_FACES])
+    key = np.sort(f, axis=1)
+    _, inv, cnt = np.unique(key, axis=0, return_inverse=True, return_counts=True)
+    return f[cnt[inv.ravel()] == 1]
+
+
+def _project(project, ids, pts):
+    out = np.asarray(project(ids, pts), dtype=np.float64)
+    if out.shape != pts.shape:
+        raise InputError("project(node_ids, points) must return an array of shape %s, got %s"
+                         % (pts.shape, out.shape))
+    return out
+
+
+def _run(lib, x, el, k, normals, csr, ids, targets, halfway):
+    ids = np.ascontiguousarray(ids, dtype=np.int32)
+    tg = np.ascontiguousarray(targets, dtype=np.float64)
+    acc = np.zeros(len(ids), dtype=np.int8)
+    if not len(ids):
+        return 0
+    st = lib.fm_guarded_moves(
+        native.ptr(x, ctypes.c_double), len(x), native.ptr(el, ctypes.c_int32), len(el), k,
+        None if normals is None else native.ptr(normals, ctypes.c_double),
+        native.ptr(csr[0], ctypes.c_int64), native.ptr(csr[1], ctypes.c_int32),
+        native.ptr(ids, ctypes.c_int32), len(ids), native.ptr(tg, ctypes.c_double),
+        int(halfway), native.ptr(acc, ctypes.c_int8))
+    native.check(st, "guarded smoothing moves")
+    return int((acc > 0).sum())
+
+
+def smooth_tets(nodes, tets, fixed_mask=None, iterations=5, project=None, boundary_mask=None,
+                boundary_faces=None, stats=None):
+    """Laplacian smoothing of a tetrahedral mesh; returns the new (N, 3) node array.
+
+    nodes          (N, 3); not modified
+    tets           (M, 4) int32, SMESH-oriented
+    fixed_mask     (N,) bool: nodes that never move (CAD vertices, edge nodes...)
+    iterations     Laplacian sweeps (the pipeline's ``smoothing=``)
+    project        None: boundary nodes stay.  Otherwise ``project(ids, points)`` returns
+                   the points moved onto the surface (or edge) that node ``ids[i]`` lies on,
+                   and boundary nodes slide along it.
+    boundary_mask  (N,) bool: the boundary nodes (default: the nodes of the hull faces)
+    boundary_faces (F, 3) surface triangles, whose edges define the neighbours of boundary
+                   nodes (default: the hull faces)
+    stats          optional dict: moves accepted per iteration (interior, boundary)
+    """
+    x = np.array(nodes, dtype=np.float64, copy=True).reshape(-1, 3)
+    t = native.as_i32(tets, 4)
+    n = len(x)
+    if len(t) and (t.min() < 0 or t.max() >= n):
+        raise InputError("tets refer to nodes that do not exist")
+    if iterations <= 0 or not len(t):
+        return x
+    fixed = np.zeros(n, bool) if fixed_mask is None else np.asarray(fixed_mask, bool).copy()
+    if fixed.shape != (n,):
+        raise InputError("fixed_mask must have one entry per node")
+    if boundary_faces is None:
+        bf = hull_faces(t)
+    else:
+        bf = native.as_i32(boundary_faces)[:, :3]
+    if boundary_mask is None:
+        bmask = np.zeros(n, bool)
+        bmask[bf.ravel()] = True
+    else:
+        bmask = np.asarray(boundary_mask, bool)
+    used = np.zeros(n, bool)
+    used[t.ravel()] = True
+    inner = np.flatnonzero(used & ~bmask & ~fixed).astype(np.int32)
+    outer = np.flatnonzero(used & bmask & ~fixed).astype(np.int32) if project is not None else None
+    edges = unique_edges(t, TET_EDGES)
+    sedges = unique_edges(bf, TRIA_EDGES) if outer is not None and len(outer) else None
+    csr = node_element_csr(t, n)
+    lib = _lib()
+    log = []
+    for _ in range(int(iterations)):
+        tg = _neighbour_mean(x, edges, n)
+        mi = _run(lib, x, t, 4, None, csr, inner, tg[inner], True)
+        mo = 0
+        if sedges is not None:
+            sg = _neighbour_mean(x, sedges, n)[outer]
+            ok = np.isfinite(sg).all(axis=1)
+            ids = outer[ok]
+            if len(ids):
+                mo = _run(lib, x, t, 4, None, csr, ids, _project(project, ids, sg[ok]), False)
+        log.append((mi, mo))
+    if stats is not None:
+        stats["moves"] = log
+    return x
+
+
+def smooth_surface(nodes, elems, fixed_mask=None, iterations=5, project=None, stats=None):
+    """Laplacian smoothing of a triangle (M, 3) or quad (M, 4) surface mesh.
+
+    Nodes on free edges (the border of the meshed faces) and fixed nodes stay.  With
+    *project* (see :func:`smooth_tets`) every moved node is put back on its surface; without
+    it the nodes move in space, which suits planar faces only.  A move is refused when it
+    folds an element (against its normal before the iteration) or lowers the worst
+    element's quality around the node.
+    """
+    x = np.array(nodes, dtype=np.float64, copy=True).reshape(-1, 3)
+    e = native.as_i32(elems)
+    if e.ndim != 2 or e.shape[1] not in (3, 4):
+        raise InputError("elems must be an (M, 3) or (M, 4) array, got shape %s" % (e.shape,))
+    n = len(x)
+    if len(e) and (e.min() < 0 or e.max() >= n):
+        raise InputError("elements refer to nodes that do not exist")
+    if iterations <= 0 or not len(e):
+        return x
+    k = e.shape[1]
+    pairs = TRIA_EDGES if k == 3 else QUAD_EDGES
+    all_e = np.concatenate([e[:, list(p)] for p in pairs])
+    key = np.sort(all_e, axis=1)
+    uniq, cnt = np.unique(key, axis=0, return_counts=True)
+    fixed = np.zeros(n, bool) if fixed_mask is None else np.asarray(fixed_mask, bool).copy()
+    fixed[uniq[cnt == 1].ravel()] = True
+    used = np.zeros(n, bool)
+    used[e.ravel()] = True
+    ids = np.flatnonzero(used & ~fixed).astype(np.int32)
+    csr = node_element_csr(e, n)
+    lib = _lib()
+    from .quality import surface_normals
+    log = []
+    for _ in range(int(iterations)):
+        normals = np.ascontiguousarray(surface_normals(x, e))
+        tg = _neighbour_mean(x, uniq, n)[ids]
+        if project is not None:
+            tg = _project(project, ids, tg)
+        log.append(_run(lib, x, e, k, normals, csr, ids, tg, project is None))
+    if stats is not None:
+        stats["moves"] = log
+    return x

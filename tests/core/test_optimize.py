@@ -1,0 +1,217 @@
+"""Sliver removal: flips on hand-built configurations, invariants on jittered meshes."""
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings, strategies as st
+
+from freecad_fuzzymesh.core import optimize, quality as q
+from freecad_fuzzymesh.core.mesh import TET_FACES
+from freecad_fuzzymesh.core.smooth import hull_faces
+
+
+def orient(x, t):
+    t = np.array(t, dtype=np.int32).reshape(-1, 4)
+    neg = q.tet_volumes(x, t) < 0
+    t[neg] = t[neg][:, [0, 2, 1, 3]]
+    return t
+
+
+def kuhn_box(n, jitter, seed=0):
+    """A cube lattice of n^3 cells, 6 tetrahedra each; interior nodes jittered, face nodes
+    jittered in their face, edge and corner nodes exact."""
+    rng = np.random.default_rng(seed)
+    g = np.stack(np.meshgrid(*[np.arange(n + 1)] * 3, indexing="ij"), -1).reshape(-1, 3).astype(float)
+    idx = lambda i, j, k: (i * (n + 1) + j) * (n + 1) + k
+    tets = []
+    perms = [(0, 1, 2), (0, 2, 1), (1, 0, 2), (1, 2, 0), (2, 0, 1), (2, 1, 0)]
+    for i in range(n):
+        for j in range(n):
+            for k in range(n):
+                for p in perms:
+                    c = [i, j, k]
+                    vs = [idx(*c)]
+                    for axis in p:
+                        c[axis] += 1
+                        vs.append(idx(*c))
+                    tets.append(vs)
+    on = (g == 0) | (g == n)
+    nface = on.sum(axis=1)
+    d = rng.uniform(-jitter, jitter, g.shape)
+    d[on] = 0.0
+    d[nface >= 2] = 0.0
+    t = orient(g, tets)
+    x = g + d
+    while True:  # halve the jitter of the nodes of inverted tetrahedra until none is left
+        bad = np.unique(t[q.tet_volumes(x, t) <= 0].ravel())
+        if not len(bad):
+            return x, t, nface
+        d[bad] *= 0.5
+        x = g + d
+
+
+def faces_of(t):
+    f = np.concatenate([t[:, list(face)] for face in TET_FACES])
+    return np.sort(f, axis=1)
+
+
+def check_valid(x, t):
+    assert (q.tet_volumes(x, t) > 0).all()
+    key, cnt = np.unique(faces_of(t), axis=0, return_counts=True)
+    assert cnt.max() <= 2  # manifold: every face on one or two tetrahedra
+
+
+def qmin(x, t):
+    d = q.tet_dihedral_angles(x, t)
+    return np.minimum(np.sin(np.radians(d)), 1).min()
+
+
+def test_edge_removal_3_2():
+    # three flat tetrahedra around a long edge de through the triangle abc: 3 -> 2
+    s3 = math.sqrt(3) / 2
+    x = np.array([[0, 0, 0], [1, 0, 0], [0.5, s3, 0], [0.5, s3 / 3, 0.8], [0.5, s3 / 3, -0.8]])
+    t = orient(x, [[0, 1, 3, 4], [1, 2, 3, 4], [2, 0, 3, 4]])
+    before = qmin(x, t)
+    st_ = {}
+    x2, t2 = optimize.improve(x, t, hull_faces(t), work_dihedral=60, stats=st_)
+    assert st_["edge_removals"] == 1 and len(t2) == 2
+    check_valid(x2, t2)
+    assert math.fsum(q.tet_volumes(x2, t2)) == pytest.approx(math.fsum(q.tet_volumes(x, t)))
+    assert qmin(x2, t2) > before
+    assert set(map(tuple, faces_of(t2))) >= set(map(tuple, np.sort(hull_faces(t), 1)))
+
+
+def test_flip_2_3():
+    # two flat tetrahedra on a big triangle abc, apexes d and e close to it: 2 -> 3
+    s3 = math.sqrt(3) / 2
+    x = np.array([[0, 0, 0], [1, 0, 0], [0.5, s3, 0], [0.5, s3 / 3, 0.25], [0.5, s3 / 3, -0.25]])
+    t = orient(x, [[0, 1, 2, 3], [0, 1, 2, 4]])
+    st_ = {}
+    x2, t2 = optimize.improve(x, t, hull_faces(t), work_dihedral=60, smoothing=False, stats=st_)
+    assert st_["flips23"] == 1 and len(t2) == 3
+    check_valid(x2, t2)
+    assert qmin(x2, t2) > qmin(x, t)
+    # every new tetrahedron holds the new edge de
+    assert all(3 in row and 4 in row for row in t2)
+
+
+def test_flip_2_3_refused_on_a_boundary_face():
+    s3 = math.sqrt(3) / 2
+    x = np.array([[0, 0, 0], [1, 0, 0], [0.5, s3, 0], [0.5, s3 / 3, 0.25], [0.5, s3 / 3, -0.25]])
+    t = orient(x, [[0, 1, 2, 3], [0, 1, 2, 4]])
+    cons = np.vstack([hull_faces(t), [[0, 1, 2]]])
+    x2, t2 = optimize.improve(x, t, cons, work_dihedral=60, smoothing=False)
+    assert len(t2) == 2
+
+
+def test_edge_removal_4_4_octahedron():
+    # an octahedron split along its long axis ab: four needles become four tetrahedra
+    # around a short diagonal
+    x = np.array([[0, 0, 3.0], [0, 0, -3.0], [1, 0, 0], [0, 1, 0], [-1, 0, 0], [0, -1, 0]])
+    t = orient(x, [[0, 1, 2, 3], [0, 1, 3, 4], [0, 1, 4, 5], [0, 1, 5, 2]])
+    st_ = {}
+    x2, t2 = optimize.improve(x, t, hull_faces(t), work_dihedral=60, smoothing=False, stats=st_)
+    assert st_["edge_removals"] == 1 and len(t2) == 4
+    check_valid(x2, t2)
+    assert not any(0 in row and 1 in row for row in t2)
+    assert qmin(x2, t2) > qmin(x, t)
+
+
+def test_smart_smoothing_moves_a_free_vertex():
+    # a vertex pushed near a face of its cavity is pulled back to a better place
+    x, t, nface = kuhn_box(2, 0.0)
+    centre = np.flatnonzero((x == 1).all(axis=1))[0]
+    x[centre] += [0.45, 0.4, 0.35]
+    t = orient(x, t)
+    st_ = {}
+    x2, t2 = optimize.improve(x, t, hull_faces(t), work_dihedral=40, flips=False, stats=st_)
+    assert st_["moves"] >= 1
+    assert np.array_equal(t2, t)
+    moved = np.flatnonzero((x2 != x).any(axis=1))
+    assert list(moved) == [centre]
+    assert qmin(x2, t2) > qmin(x, t)
+
+
+def run_invariants(n, jitter, seed, fixed_frac=0.0, labels=False):
+    x, t, nface = kuhn_box(n, jitter, seed)
+    x_shift = x.copy()
+    rng = np.random.default_rng(seed + 1)
+    fixed = rng.random(len(x)) < fixed_frac
+    hull = hull_faces(t)
+    lab = (x[t].mean(axis=1)[:, 0] > n / 2).astype(np.int32) if labels else None
+    cons = hull
+    if labels:
+        # the interface between the two labels is a constrained face set
+        f = np.concatenate([t[:, list(face)] for face in TET_FACES])
+        owner = np.tile(lab, 4)
+        key = np.sort(f, axis=1)
+        _, inv = np.unique(key, axis=0, return_inverse=True)
+        inv = inv.ravel()
+        mixed = np.zeros(inv.max() + 1, bool)
+        first = np.full(inv.max() + 1, -1)
+        for i, (k, o) in enumerate(zip(inv, owner)):
+            if first[k] < 0:
+                first[k] = o
+            elif first[k] != o:
+                mixed[k] = True
+        cons = np.vstack([hull, key[np.isin(inv, np.flatnonzero(mixed))]])
+    st_ = {}
+    out = optimize.improve(x, t, cons, fixed_mask=fixed, labels=lab, stats=st_)
+    x2, t2 = out[0], out[1]
+    np.testing.assert_array_equal(x, x_shift)  # input untouched
+    check_valid(x2, t2)
+    assert math.fsum(q.tet_volumes(x2, t2)) == pytest.approx(math.fsum(q.tet_volumes(x, t)), rel=1e-12)
+    # boundary faces survive, their nodes and fixed nodes stay
+    assert set(map(tuple, np.sort(cons, 1))) <= set(map(tuple, faces_of(t2)))
+    still = np.zeros(len(x), bool)
+    still[cons.ravel()] = True
+    still |= fixed
+    np.testing.assert_array_equal(x2[still], x[still])
+    assert qmin(x2, t2) >= qmin(x, t) - 1e-12
+    if labels:
+        lab2 = out[2]
+        assert len(lab2) == len(t2)
+        # each label keeps its volume
+        for v in (0, 1):
+            assert math.fsum(q.tet_volumes(x2, t2[lab2 == v])) == pytest.approx(
+                math.fsum(q.tet_volumes(x, t[lab == v])), rel=1e-12)
+    return x, t, x2, t2, st_
+
+
+def test_jittered_box_improves():
+    x, t, x2, t2, st_ = run_invariants(6, 0.3, 3)
+    p1 = lambda x, t: np.percentile(q.tet_dihedral_angles(x, t).min(axis=1), 1)
+    assert p1(x2, t2) > p1(x, t) + 5.0
+    assert st_["edge_removals"] > 0 and st_["moves"] > 0
+
+
+def test_fixed_nodes_and_labels():
+    run_invariants(5, 0.3, 7, fixed_frac=0.3, labels=True)
+
+
+@settings(max_examples=8, deadline=None)
+@given(st.integers(2, 4), st.floats(0.05, 0.35), st.integers(0, 10 ** 6))
+def test_invariants_hypothesis(n, jitter, seed):
+    run_invariants(n, jitter, seed)
+
+
+def test_scale_invariance():
+    x, t, _ = kuhn_box(4, 0.3, 11)
+    hull = hull_faces(t)
+    _, ta = optimize.improve(x, t, hull, smoothing=False)
+    _, tb = optimize.improve(x * 1e-6, t, hull, smoothing=False)
+    _, tc = optimize.improve(x * 1e6, t, hull, smoothing=False)
+    assert np.array_equal(ta, tb) and np.array_equal(ta, tc)
+
+
+def test_bad_input():
+    x, t, _ = kuhn_box(1, 0.0)
+    with pytest.raises(ValueError):
+        optimize.improve(x, t[:, :3], None)
+    with pytest.raises(ValueError):
+        optimize.improve(x, t + 100, None)
+    with pytest.raises(ValueError):
+        optimize.improve(x, t, None, fixed_mask=np.zeros(3, bool))
+    # an empty mesh comes back empty
+    x2, t2 = optimize.improve(x, np.zeros((0, 4), np.int32), None)
+    assert len(t2) == 0

@@ -122,8 +122,10 @@ def scale_for_target(field, target, samples=None, constants=None, rebuild=None, 
     """The factor s such that ``field.scaled(s)`` is predicted to give ``target`` nodes.
 
     ``samples``: a :class:`DomainSamples`; or pass the domain as keywords (bbox, inside,
-    surface, edges, n_vertices) and the samples are built here, and rebuilt for the scaled
-    field when s < 0.7 (cells sized for the old spacing would under-resolve the new one).
+    surface, edges, n_vertices) and the samples are built here.  An ungraded field scales
+    exactly (Iv(s) = Iv / s^3 on the same samples), so the samples are never rebuilt for it;
+    with a gradation limit the field changes shape with s, and the samples are rebuilt for
+    the scaled field when s < 0.5.
     ``rebuild``: callable(field) -> DomainSamples used for that (default: the keywords)."""
     target = float(target)
     if not np.isfinite(target) or target < 1:
@@ -140,7 +142,7 @@ def scale_for_target(field, target, samples=None, constants=None, rebuild=None, 
     for _ in range(4):
         s = _solve(field.scaled(s_total), target, samples, c)
         s_total *= s
-        if rebuild is None or s >= 0.7:
+        if rebuild is None or s >= 0.5 or getattr(field, "gradation", None) is None:
             break
         samples = rebuild(field.scaled(s_total))
     return s_total

@@ -1,0 +1,1350 @@
+/* Incremental Delaunay triangulation in 2-D and 3-D (Bowyer-Watson).
+ *
+ * Method
+ *   A. Bowyer, "Computing Dirichlet tessellations", Computer J. 24 (1981);
+ *   D. F. Watson, "Computing the n-dimensional Delaunay tessellation with application to
+ *   Voronoi polytopes", Computer J. 24 (1981) -- the paper's ref. 3.
+ *   Each point is located, the cavity of the elements whose circumsphere contains it is
+ *   grown by in-sphere tests from the located element, and the cavity is re-starred: every
+ *   boundary face of the cavity is joined to the new point.
+ *
+ *            cavity (3 triangles in conflict with p)        re-starred
+ *                   a-------b                               a-------b
+ *                  / \  1  / \                             / \     / \
+ *                 /   \   /   \                           /   \   /   \
+ *                / 0   \ /  2  \            ==>          /     \ /     \
+ *               e-------c-------d                       e-------p-------d
+ *                                                        (p joined to a-b, b-d, d-c,
+ *                                                         c-e, e-a: the cavity boundary)
+ *
+ * Insertion order: biased randomised insertion order (BRIO) of N. Amenta, S. Choi,
+ *   G. Rote, "Incremental constructions con BRIO", SoCG 2003: rounds of geometrically
+ *   growing size, the points of each round sorted along a Hilbert curve (key computed with
+ *   J. Skilling's transpose algorithm, "Programming the Hilbert curve", AIP Conf. Proc. 707,
+ *   2004).  Consecutive points are then close, and each is located by a walk from the
+ *   element created for the previous one.
+ * Point location: the visibility walk (O. Devillers, S. Pion, M. Teillaud, "Walking in a
+ *   triangulation", IJFCS 13, 2002), entering a neighbour across a face the point is
+ *   strictly beyond, faces tried in a random rotation and never back through the face just
+ *   crossed.  A first phase uses plain floating-point orientations and is cut off after a
+ *   bounded number of steps; a second phase, with exact orientations, finishes from there.
+ * Convex hull: an infinite vertex (index -1, always stored last in its element) closes the
+ *   triangulation of the whole space, as in CGAL and geogram; the hull is then exact, and
+ *   no bounding super-simplex is needed.
+ * Degeneracies: exact predicates (fm_predicates.h) and symbolic perturbation of the lifted
+ *   coordinate (H. Edelsbrunner, E. P. Muecke, "Simulation of Simplicity", ACM TOG 9, 1990;
+ *   O. Devillers, M. Teillaud, "Perturbations for Delaunay and weighted Delaunay 3D
+ *   triangulations", CGTA 44, 2011): the lifted coordinate |p|^2 of the vertex of rank i is
+ *   raised by eps^(1/(i+1)), ranks being insertion ranks.  When an in-sphere determinant is
+ *   exactly zero, the dominant perturbation term is the one of the highest-ranked of the
+ *   five points, which is always the point being inserted; its coefficient is the
+ *   orientation of the (positive) element, so the perturbed answer is "outside".  Hence an
+ *   element is in conflict exactly when the in-sphere test is strictly positive, and for an
+ *   infinite element when the point is strictly beyond its hull face, or in the plane
+ *   of the face and strictly inside its circumcircle (strictly inside the hull edge in 2-D).
+ *   Co-spherical lattice points are no special case.
+ *
+ * Storage (3-D): a cell is 8 int32 -- 4 vertices, then 4 neighbour references 4*cell+face
+ *   (face i is opposite vertex i) -- plus one mark byte: 33 bytes a cell, ~6.7 cells a
+ *   point.  Freed cells go on a free list threaded through their neighbour slot.  Vertices
+ *   are numbered by insertion rank; their coordinates are copied in that order, so walks
+ *   touch memory in Hilbert order, and orig[] maps a rank back to the caller's index.
+ * Duplicates (exactly equal coordinates) are detected at location and recorded in dup[]
+ *   (rank of the vertex kept), never inserted.
+ * Memory: every allocation is counted against the caller's byte cap; exceeding it returns
+ *   FM_ERR_LIMIT (FM_ERR_NOMEM when the system refuses) and leaves the object unchanged.
+ * No global state: everything lives in the handle, so triangulations are independent.
+ */
+#include "fm_common.h"
+#include "fm_predicates.h"
+#include <math.h>
+#include <string.h>
+
+#define FM_INF (-1)
+#define FM_FREE (-2)
+#define WALK_FAST_STEPS 4096
+#if defined(__GNUC__) || defined(__clang__)
+#define FM_PREFETCH(p) __builtin_prefetch(p)
+#else
+#define FM_PREFETCH(p) ((void)0)
+#endif
+
+/* ====================================================================================== */
+/* memory accounting                                                                      */
+/* ====================================================================================== */
+
+typedef struct { size_t cap, used, peak; } fm_budget;
+
+/* grow or shrink *p from old_n to new_n elements of size sz; zero-fill growth if zero */
+static int bud_resize(fm_budget *b, void **p, size_t old_n, size_t new_n, size_t sz, int zero) {
+    if (new_n && sz && new_n > SIZE_MAX / sz) return FM_ERR_LIMIT;
+    size_t ob = old_n * sz, nb = new_n * sz;
+    if (nb > ob && b->cap && b->used - ob + nb > b->cap) return FM_ERR_LIMIT;
+    if (nb == 0) { free(*p); *p = NULL; b->used -= ob; return FM_OK; }
+    void *q = realloc(*p, nb);
+    if (!q) return FM_ERR_NOMEM;
+    if (zero && nb > ob) memset((char *)q + ob, 0, nb - ob);
+    *p = q;
+    b->used = b->used - ob + nb;
+    if (b->used > b->peak) b->peak = b->used;
+    return FM_OK;
+}
+
+static void bud_free(fm_budget *b, void **p, size_t n, size_t sz) {
+    free(*p);
+    *p = NULL;
+    b->used -= n * sz;
+}
+
+/* grow an array to hold at least need elements (capacity doubles) */
+#define GROW(bud, arr, capv, need, sz, zero)                                               \
+    do {                                                                                   \
+        if ((int64_t)(need) > (capv)) {                                                    \
+            int64_t nc_ = (capv) < 16 ? 16 : (capv);                                       \
+            while (nc_ < (int64_t)(need)) nc_ += nc_ / 2 + 1;                              \
+            int st_ = bud_resize((bud), (void **)&(arr), (size_t)(capv), (size_t)nc_, (sz), (zero)); \
+            if (st_) return st_;                                                           \
+            (capv) = nc_;                                                                  \
+        }                                                                                  \
+    } while (0)
+
+static inline uint64_t rng_next(uint64_t *s) {
+    uint64_t x = *s;
+    x ^= x << 13;
+    x ^= x >> 7;
+    x ^= x << 17;
+    *s = x;
+    return x;
+}
+
+static inline uint64_t mix64(uint64_t z) {
+    z += 0x9E3779B97F4A7C15ull;
+    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
+    z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
+    return z ^ (z >> 31);
+}
+
+/* ====================================================================================== */
+/* BRIO rounds over a Hilbert order                                                       */
+/* ====================================================================================== */
+
+/* Hilbert index of a point with nd coordinates of `bits` bits (Skilling's transpose) */
+static uint64_t hilbert_key(uint32_t *X, int nd, int bits) {
+    uint32_t M = 1u << (bits - 1), P, Q, t;
+    for (Q = M; Q > 1; Q >>= 1) {
+        P = Q - 1;
+        for (int i = 0; i < nd; i++) {
+            if (X[i] & Q) X[0] ^= P;
+            else { t = (X[0] ^ X[i]) & P; X[0] ^= t; X[i] ^= t; }
+        }
+    }
+    for (int i = 1; i < nd; i++) X[i] ^= X[i - 1];
+    t = 0;
+    for (Q = M; Q > 1; Q >>= 1)
+        if (X[nd - 1] & Q) t ^= Q - 1;
+    for (int i = 0; i < nd; i++) X[i] ^= t;
+    uint64_t key = 0;
+    for (int b = bits - 1; b >= 0; b--)
+        for (int i = 0; i < nd; i++) key = (key << 1) | ((X[i] >> b) & 1u);
+    return key;
+}
+
+/* order[k] = index of the k-th point to insert: BRIO rounds (round r holds about half of
+ * the points of round r+1), each round in Hilbert order. */
+static int brio_order(fm_budget *bud, const double *pts, int nd, int64_t n, uint64_t seed,
+                      int32_t *order) {
+    if (n == 0) return FM_OK;
+    double lo[3] = { INFINITY, INFINITY, INFINITY }, hi[3] = { -INFINITY, -INFINITY, -INFINITY };
+    for (int64_t i = 0; i < n; i++)
+        for (int k = 0; k < nd; k++) {
+            double v = pts[nd * i + k];
+            if (v < lo[k]) lo[k] = v;
+            if (v > hi[k]) hi[k] = v;
+        }
+    /* a few bits per axis finer than the mean spacing are enough for locality */
+    int bits = 4;
+    while (bits < (nd == 3 ? 20 : 30) && ((int64_t)1 << (nd * (bits - 4))) < n) bits++;
+    double scale[3];
+    for (int k = 0; k < nd; k++) {
+        double ext = hi[k] - lo[k];
+        scale[k] = ext > 0 ? ((double)(1u << bits) - 1.0) / ext : 0.0;
+        if (!isfinite(scale[k])) scale[k] = 0.0;
+    }
+    int rounds = 1;
+    while (rounds < 15 && ((int64_t)512 << rounds) <= n) rounds++;
+    uint64_t *key = NULL, *key2 = NULL;
+    int32_t *idx2 = NULL;
+    int st = bud_resize(bud, (void **)&key, 0, (size_t)n, sizeof(uint64_t), 0);
+    if (!st) st = bud_resize(bud, (void **)&key2, 0, (size_t)n, sizeof(uint64_t), 0);
+    if (!st) st = bud_resize(bud, (void **)&idx2, 0, (size_t)n, sizeof(int32_t), 0);
+    if (st) {
+        if (key) bud_free(bud, (void **)&key, (size_t)n, sizeof(uint64_t));
+        if (key2) bud_free(bud, (void **)&key2, (size_t)n, sizeof(uint64_t));
+        return st;
+    }
+    for (int64_t i = 0; i < n; i++) {
+        uint32_t X[3];
+        for (int k = 0; k < nd; k++) {
+            double q = (pts[nd * i + k] - lo[k]) * scale[k];
+            if (!(q >= 0)) q = 0;
+            if (q > (double)((1u << bits) - 1)) q = (double)((1u << bits) - 1);
+            X[k] = (uint32_t)q;
+        }
+        uint64_t r = mix64(seed ^ (uint64_t)i);
+        int tz = 0;
+        while (tz < rounds - 1 && !(r & 1)) { r >>= 1; tz++; }
+        uint64_t round = (uint64_t)(rounds - 1 - tz);
+        /* alternate the curve direction between rounds so that the walk from the end of
+         * one round to the start of the next stays short */
+        uint64_t h = hilbert_key(X, nd, bits);
+        if (round & 1) h = ((1ull << (nd * bits)) - 1) ^ h;
+        h <<= 60 - nd * bits;
+        key[i] = (round << 60) | h;
+        order[i] = (int32_t)i;
+    }
+    /* LSD radix sort, 8-bit digits, constant digits skipped */
+    int64_t *cnt = NULL;
+    st = bud_resize(bud, (void **)&cnt, 0, 8 * 256, sizeof(int64_t), 1);
+    if (!st) {
+        for (int64_t i = 0; i < n; i++)
+            for (int d = 0; d < 8; d++) cnt[d * 256 + ((key[i] >> (8 * d)) & 255)]++;
+        uint64_t *ka = key, *kb = key2;
+        int32_t *ia = order, *ib = idx2;
+        for (int d = 0; d < 8; d++) {
+            int64_t *c = cnt + d * 256, sum = 0;
+            int trivial = 0;
+            for (int v = 0; v < 256; v++)
+                if (c[v] == n) trivial = 1;
+            if (trivial) continue;
+            for (int v = 0; v < 256; v++) { int64_t t = c[v]; c[v] = sum; sum += t; }
+            for (int64_t i = 0; i < n; i++) {
+                int64_t pos = c[(ka[i] >> (8 * d)) & 255]++;
+                kb[pos] = ka[i];
+                ib[pos] = ia[i];
+            }
+            uint64_t *tk = ka; ka = kb; kb = tk;
+            int32_t *ti = ia; ia = ib; ib = ti;
+        }
+        if (ia != order) memcpy(order, ia, (size_t)n * sizeof(int32_t));
+        bud_free(bud, (void **)&cnt, 8 * 256, sizeof(int64_t));
+    }
+    bud_free(bud, (void **)&key, (size_t)n, sizeof(uint64_t));
+    bud_free(bud, (void **)&key2, (size_t)n, sizeof(uint64_t));
+    bud_free(bud, (void **)&idx2, (size_t)n, sizeof(int32_t));
+    return st;
+}
+
+/* ====================================================================================== */
+/* 3-D                                                                                    */
+/* ====================================================================================== */
+
+/* entry of the small per-insertion hash table that pairs the new faces around an edge;
+ * gen stamps mark live entries, so the table is never cleared */
+typedef struct { uint64_t key; int32_t val; uint32_t gen; } fm_hent3;
+typedef struct { uint32_t key; int32_t val; uint32_t gen; } fm_hent2;
+
+typedef struct {
+    fm_budget bud;
+    /* vertices, by insertion rank */
+    double *xyz;
+    int32_t *orig, *dup;
+    int64_t nv, vcap;   /* ranks stored */
+    int64_t norig;      /* points received (caller indices 0..norig-1) */
+    int64_t nins;       /* ranks < nins are inserted or recorded as duplicates */
+    int64_t ndup;
+    int started;
+    /* cells */
+    int32_t *c;
+    uint8_t *mark;
+    int64_t nc, ccap, nfinite, nlive;
+    int32_t freelist, last;
+    uint64_t rng;
+    /* per-insertion buffers */
+    int32_t *cav, *rej, *bnd, *newc;
+    int64_t cavcap, rejcap, bndcap, newcap;
+    int32_t *nv4;       /* 4 vertices of each new cell, 4 per boundary face */
+    int32_t *nout;      /* outside neighbour reference of each boundary face */
+    int32_t *nface;     /* face of the new cell opposite the new point */
+    int64_t nv4cap, noutcap, nfacecap;
+    fm_hent3 *ht;
+    uint32_t gen;
+    int hbits;
+    int64_t hcap;
+    double *ws;
+    int consumed;
+} fm_del3;
+
+#define P3(h, v) ((h)->xyz + 3 * (int64_t)(v))
+
+static inline int cell_alloc3(fm_del3 *h, int32_t *out) {
+    if (h->freelist >= 0) {
+        int32_t t = h->freelist;
+        h->freelist = h->c[8 * (int64_t)t + 4];
+        *out = t;
+        return FM_OK;
+    }
+    if (h->nc >= ((int64_t)1 << 29)) return FM_ERR_LIMIT;
+    if (h->nc >= h->ccap) {
+        int64_t ncap = h->ccap < 64 ? 64 : h->ccap + h->ccap / 4;
+        int st = bud_resize(&h->bud, (void **)&h->c, (size_t)(8 * h->ccap), (size_t)(8 * ncap), sizeof(int32_t), 0);
+        if (st) return st;
+        st = bud_resize(&h->bud, (void **)&h->mark, (size_t)h->ccap, (size_t)ncap, 1, 1);
+        if (st) return st;
+        h->ccap = ncap;
+    }
+    *out = (int32_t)h->nc++;
+    return FM_OK;
+}
+
+static inline void cell_release3(fm_del3 *h, int32_t t) {
+    h->c[8 * (int64_t)t] = FM_FREE;
+    h->c[8 * (int64_t)t + 4] = h->freelist;
+    h->freelist = t;
+}
+
+int fm_del3_new(int64_t cap_bytes, void **out) {
+    if (!out) return FM_ERR_ARG;
+    *out = NULL;
+    size_t cap = cap_bytes > 0 ? (size_t)cap_bytes : 0;
+    if (cap && cap < sizeof(fm_del3) + FM_INSPHERE_WS * sizeof(double)) return FM_ERR_LIMIT;
+    fm_del3 *h = calloc(1, sizeof(fm_del3));
+    if (!h) return FM_ERR_NOMEM;
+    h->bud.cap = cap;
+    h->bud.used = sizeof(fm_del3);
+    h->freelist = -1;
+    h->last = -1;
+    h->rng = 0x2545F4914F6CDD1Dull;
+    if (bud_resize(&h->bud, (void **)&h->ws, 0, FM_INSPHERE_WS, sizeof(double), 0)) {
+        free(h);
+        return FM_ERR_NOMEM;
+    }
+    *out = h;
+    return FM_OK;
+}
+
+void fm_del3_free(void *hp) {
+    fm_del3 *h = hp;
+    if (!h) return;
+    free(h->xyz); free(h->orig); free(h->dup); free(h->c); free(h->mark);
+    free(h->cav); free(h->rej); free(h->bnd); free(h->newc); free(h->nv4); free(h->nout);
+    free(h->nface); free(h->ht); free(h->ws);
+    free(h);
+}
+
+void fm_free(void *p) { free(p); }
+
+/* link the cells of a list by matching faces (used for the few initial cells only) */
+static void link_brute3(fm_del3 *h, const int32_t *cells, int n) {
+    for (int a = 0; a < n; a++)
+        for (int i = 0; i < 4; i++) {
+            int32_t *ca = h->c + 8 * (int64_t)cells[a];
+            for (int b = 0; b < n; b++) {
+                if (b == a) continue;
+                int32_t *cb = h->c + 8 * (int64_t)cells[b];
+                for (int j = 0; j < 4; j++) {
+                    int same = 1;
+                    for (int k = 0; k < 4 && same; k++) {
+                        if (k == i) continue;
+                        int found = 0;
+                        for (int l = 0; l < 4; l++)
+                            if (l != j && cb[l] == ca[k]) found = 1;
+                        same = found;
+                    }
+                    if (same) ca[4 + i] = 4 * cells[b] + j;
+                }
+            }
+        }
+}
+
+static inline int is_collinear3(const double *a, const double *b, const double *c) {
+    double pa[2], pb[2], pc[2];
+    for (int k = 0; k < 3; k++) {
+        int i = k, j = (k + 1) % 3;
+        pa[0] = a[i]; pa[1] = a[j]; pb[0] = b[i]; pb[1] = b[j]; pc[0] = c[i]; pc[1] = c[j];
+        if (fm_orient2d(pa, pb, pc) != 0) return 0;
+    }
+    return 1;
+}
+
+static void swap_rank3(fm_del3 *h, int64_t i, int64_t j) {
+    if (i == j) return;
+    for (int k = 0; k < 3; k++) {
+        double t = h->xyz[3 * i + k]; h->xyz[3 * i + k] = h->xyz[3 * j + k]; h->xyz[3 * j + k] = t;
+    }
+    int32_t t = h->orig[i]; h->orig[i] = h->orig[j]; h->orig[j] = t;
+}
+
+/* find 4 affinely independent points among the pending ranks, move them to ranks
+ * nins..nins+3 and build the first tetrahedron and its 4 infinite neighbours */
+static int try_start3(fm_del3 *h) {
+    int64_t base = h->nins, n = h->nv, i1 = -1, i2 = -1, i3 = -1;
+    if (n - base < 4) return FM_OK;
+    const double *p0 = P3(h, base);
+    for (int64_t i = base + 1; i < n; i++) {
+        const double *q = P3(h, i);
+        if (q[0] != p0[0] || q[1] != p0[1] || q[2] != p0[2]) { i1 = i; break; }
+    }
+    if (i1 < 0) return FM_OK;
+    for (int64_t i = i1 + 1; i < n; i++)
+        if (!is_collinear3(p0, P3(h, i1), P3(h, i))) { i2 = i; break; }
+    if (i2 < 0) return FM_OK;
+    for (int64_t i = i2 + 1; i < n; i++)
+        if (fm_orient3d(p0, P3(h, i1), P3(h, i2), P3(h, i)) != 0) { i3 = i; break; }
+    if (i3 < 0) return FM_OK;
+    swap_rank3(h, base + 1, i1);
+    swap_rank3(h, base + 2, i2);
+    swap_rank3(h, base + 3, i3);
+    int32_t v[4] = { (int32_t)base, (int32_t)base + 1, (int32_t)base + 2, (int32_t)base + 3 };
+    if (fm_orient3d(P3(h, v[0]), P3(h, v[1]), P3(h, v[2]), P3(h, v[3])) < 0) {
+        int32_t t = v[2]; v[2] = v[3]; v[3] = t;
+    }
+    int32_t cells[5];
+    for (int k = 0; k < 5; k++) {
+        int st = cell_alloc3(h, &cells[k]);
+        if (st) return st;
+    }
+    int32_t *c0 = h->c + 8 * (int64_t)cells[0];
+    for (int k = 0; k < 4; k++) c0[k] = v[k];
+    for (int i = 0; i < 4; i++) {
+        int32_t *ci = h->c + 8 * (int64_t)cells[1 + i];
+        int32_t f[3], m = 0;
+        for (int k = 0; k < 4; k++)
+            if (k != i) f[m++] = v[k];
+        /* orient the hull face so that the outside (away from v[i]) is positive */
+        if (fm_orient3d(P3(h, f[0]), P3(h, f[1]), P3(h, f[2]), P3(h, v[i])) > 0) {
+            int32_t t = f[0]; f[0] = f[1]; f[1] = t;
+        }
+        ci[0] = f[0]; ci[1] = f[1]; ci[2] = f[2]; ci[3] = FM_INF;
+    }
+    link_brute3(h, cells, 5);
+    h->nfinite = 1;
+    h->nlive = 5;
+    h->last = cells[0];
+    h->started = 1;
+    h->nins = base + 4;
+    return FM_OK;
+}
+
+static inline int cell_infinite3(const fm_del3 *h, int32_t t) { return h->c[8 * (int64_t)t + 3] < 0; }
+
+/* in-circle test of p against triangle a, b, c when p lies in their plane */
+static int incircle3d(fm_del3 *h, const double *a, const double *b, const double *c, const double *p) {
+    double u[3], v[3], nrm[3], L = 0;
+    for (int k = 0; k < 3; k++) { u[k] = b[k] - a[k]; v[k] = c[k] - a[k]; }
+    nrm[0] = fabs(u[1] * v[2] - u[2] * v[1]);
+    nrm[1] = fabs(u[2] * v[0] - u[0] * v[2]);
+    nrm[2] = fabs(u[0] * v[1] - u[1] * v[0]);
+    for (int k = 0; k < 3; k++) {
+        if (fabs(u[k]) > L) L = fabs(u[k]);
+        if (fabs(v[k]) > L) L = fabs(v[k]);
+    }
+    int ax[3] = { 0, 1, 2 };
+    for (int i = 0; i < 3; i++)   /* axes by decreasing normal component */
+        for (int j = i + 1; j < 3; j++)
+            if (nrm[ax[j]] > nrm[ax[i]]) { int t = ax[i]; ax[i] = ax[j]; ax[j] = t; }
+    /* any sphere through a, b, c meets their plane in the circumcircle of a, b, c, so p (in
+     * that plane) is inside the circle iff it is inside the sphere through a, b, c, q for
+     * any q off the plane */
+    for (int i = 0; i < 3; i++) {
+        int k = ax[i];
+        double q[3] = { a[0], a[1], a[2] };
+        q[k] = a[k] + (L > 0 ? L : 1.0);
+        if (q[k] == a[k]) q[k] = a[k] != 0 ? 2 * a[k] : 1.0;
+        int o = fm_orient3d(a, b, c, q);
+        if (o == 0) continue;
+        int s = o > 0 ? fm_insphere(a, b, c, q, p, h->ws) : fm_insphere(a, c, b, q, p, h->ws);
+        return s;
+    }
+    return 0;
+}
+
+/* is cell t in conflict with point p (of rank higher than all of t's vertices)? */
+static inline int conflict3(fm_del3 *h, int32_t t, const double *p) {
+    const int32_t *cv = h->c + 8 * (int64_t)t;
+    if (cv[3] >= 0)
+        return fm_insphere(P3(h, cv[0]), P3(h, cv[1]), P3(h, cv[2]), P3(h, cv[3]), p, h->ws) > 0;
+    const double *a = P3(h, cv[0]), *b = P3(h, cv[1]), *c = P3(h, cv[2]);
+    int o = fm_orient3d(a, b, c, p);
+    if (o != 0) return o > 0;
+    return incircle3d(h, a, b, c, p) > 0;
+}
+
+/* orientation of cell t with its vertex i replaced by p */
+static inline const double *vptr3(const fm_del3 *h, const int32_t *cv, int k, int i, const double *p) {
+    return k == i ? p : P3(h, cv[k]);
+}
+
+static int locate3(fm_del3 *h, const double *p, int32_t *out) {
+    int32_t t = h->last;
+    int from = -1;
+    /* phase 1: floating point, bounded */
+    for (int step = 0; step < WALK_FAST_STEPS; step++) {
+        const int32_t *cv = h->c + 8 * (int64_t)t;
+        int r = (int)(rng_next(&h->rng) & 3), moved = 0;
+        for (int k = 0; k < 4; k++) {
+            int i = (r + k) & 3;
+            if (i == from) continue;
+            double o = fm_orient3d_fast(vptr3(h, cv, 0, i, p), vptr3(h, cv, 1, i, p),
+                                        vptr3(h, cv, 2, i, p), vptr3(h, cv, 3, i, p));
+            if (o < 0) {
+                int32_t e = cv[4 + i], nt = e >> 2;
+                if (cell_infinite3(h, nt)) break;
+                t = nt;
+                from = e & 3;
+                moved = 1;
+                break;
+            }
+        }
+        if (!moved) break;
+    }
+    /* phase 2: exact */
+    from = -1;
+    int64_t limit = 4 * h->nlive + 1000;
+    for (int64_t step = 0; step < limit; step++) {
+        const int32_t *cv = h->c + 8 * (int64_t)t;
+        if (cv[3] < 0) { *out = t; return FM_OK; }
+        int r = (int)(rng_next(&h->rng) & 3), moved = 0;
+        for (int k = 0; k < 4; k++) {
+            int i = (r + k) & 3;
+            if (i == from) continue;
+            int o = fm_orient3d(vptr3(h, cv, 0, i, p), vptr3(h, cv, 1, i, p),
+                                vptr3(h, cv, 2, i, p), vptr3(h, cv, 3, i, p));
+            if (o < 0) {
+                int32_t e = cv[4 + i];
+                t = e >> 2;
+                from = e & 3;
+                moved = 1;
+                break;
+            }
+        }
+        if (!moved) { *out = t; return FM_OK; }
+    }
+    return FM_ERR_INTERNAL;
+}
+
+/* EDGE_OTHER[i][j]: the two indices of 0..3 other than i and j (i != j) */
+static const int8_t EDGE_OTHER[4][4][2] = {
+    { { 0, 0 }, { 2, 3 }, { 1, 3 }, { 1, 2 } }, { { 2, 3 }, { 0, 0 }, { 0, 3 }, { 0, 2 } },
+    { { 1, 3 }, { 0, 3 }, { 0, 0 }, { 0, 1 } }, { { 1, 2 }, { 0, 2 }, { 0, 1 }, { 0, 0 } } };
+
+static inline uint64_t edge_key(int32_t a, int32_t b) {
+    uint32_t x = (uint32_t)a, y = (uint32_t)b;
+    if (x > y) { uint32_t t = x; x = y; y = t; }
+    return ((uint64_t)x << 32) | y;
+}
+
+static int hash_prepare3(fm_del3 *h, int64_t entries) {
+    int64_t need = 64;
+    int bits = 6;
+    while (need < 4 * entries) { need <<= 1; bits++; }
+    if (need > h->hcap) {
+        int st = bud_resize(&h->bud, (void **)&h->ht, (size_t)h->hcap, (size_t)need, sizeof(fm_hent3), 0);
+        if (st) return st;
+        memset(h->ht, 0, (size_t)need * sizeof(fm_hent3));
+        h->hcap = need;
+        h->gen = 0;
+    }
+    h->hbits = bits;
+    if (++h->gen == 0) {
+        memset(h->ht, 0, (size_t)h->hcap * sizeof(fm_hent3));
+        h->gen = 1;
+    }
+    return FM_OK;
+}
+
+/* insert rank v; 1 = inserted, 0 = duplicate; negative = -status */
+static int insert_one3(fm_del3 *h, int32_t v) {
+    const double *p = P3(h, v);
+    int32_t t0;
+    int st = locate3(h, p, &t0);
+    if (st) return -st;
+    const int32_t *cv = h->c + 8 * (int64_t)t0;
+    if (cv[3] >= 0)
+        for (int k = 0; k < 4; k++) {
+            const double *q = P3(h, cv[k]);
+            if (q[0] == p[0] && q[1] == p[1] && q[2] == p[2]) {
+                h->dup[v] = cv[k];
+                return 0;
+            }
+        }
+    /* grow the cavity */
+    int64_t ncav = 0, nrej = 0, nbnd = 0;
+    GROW(&h->bud, h->cav, h->cavcap, 1, sizeof(int32_t), 0);
+    h->cav[ncav++] = t0;
+    h->mark[t0] = 1;
+    for (int64_t q = 0; q < ncav; q++) {
+        int32_t t = h->cav[q];
+        const int32_t *ct = h->c + 8 * (int64_t)t;
+        for (int j = 0; j < 4; j++) FM_PREFETCH(h->c + 8 * (int64_t)(ct[4 + j] >> 2));
+        for (int j = 0; j < 4; j++) {
+            int32_t e = ct[4 + j], n = e >> 2;
+            uint8_t m = h->mark[n];
+            if (m == 1) continue;
+            if (m == 0) {
+                if (conflict3(h, n, p)) {
+                    GROW(&h->bud, h->cav, h->cavcap, ncav + 1, sizeof(int32_t), 0);
+                    h->cav[ncav++] = n;
+                    h->mark[n] = 1;
+                    continue;
+                }
+                GROW(&h->bud, h->rej, h->rejcap, nrej + 1, sizeof(int32_t), 0);
+                h->rej[nrej++] = n;
+                h->mark[n] = 2;
+            }
+            GROW(&h->bud, h->bnd, h->bndcap, nbnd + 1, sizeof(int32_t), 0);
+            h->bnd[nbnd++] = 4 * t + j;
+        }
+    }
+    for (int64_t q = 0; q < nrej; q++) h->mark[h->rej[q]] = 0;
+    /* new cells: boundary face j of cavity cell t gives t with vertex j replaced by v */
+    GROW(&h->bud, h->nv4, h->nv4cap, 4 * nbnd, sizeof(int32_t), 0);
+    GROW(&h->bud, h->nout, h->noutcap, nbnd, sizeof(int32_t), 0);
+    GROW(&h->bud, h->nface, h->nfacecap, nbnd, sizeof(int32_t), 0);
+    GROW(&h->bud, h->newc, h->newcap, nbnd, sizeof(int32_t), 0);
+    for (int64_t b = 0; b < nbnd; b++) {
+        int32_t t = h->bnd[b] >> 2, j = h->bnd[b] & 3;
+        const int32_t *ct = h->c + 8 * (int64_t)t;
+        for (int k = 0; k < 4; k++) h->nv4[4 * b + k] = ct[k];
+        h->nv4[4 * b + j] = v;
+        h->nout[b] = ct[4 + j];
+        h->nface[b] = j;
+    }
+    /* reserve the extra cells before touching the structure, so that a failure leaves it
+     * unchanged (the cavity cells themselves are recycled) */
+    int64_t extra = nbnd - ncav;
+    if (extra > 0 && h->nc + extra > h->ccap) {
+        int64_t ncap = h->ccap + h->ccap / 4;
+        if (ncap < h->nc + extra + 64) ncap = h->nc + extra + 64;
+        st = bud_resize(&h->bud, (void **)&h->c, (size_t)(8 * h->ccap), (size_t)(8 * ncap), sizeof(int32_t), 0);
+        if (!st) st = bud_resize(&h->bud, (void **)&h->mark, (size_t)h->ccap, (size_t)ncap, 1, 1);
+        if (st) { for (int64_t q = 0; q < ncav; q++) h->mark[h->cav[q]] = 0; return -st; }
+        h->ccap = ncap;
+    }
+    st = hash_prepare3(h, 3 * nbnd);
+    if (st) { for (int64_t q = 0; q < ncav; q++) h->mark[h->cav[q]] = 0; return -st; }
+    for (int64_t q = 0; q < ncav; q++) {
+        int32_t t = h->cav[q];
+        h->mark[t] = 0;
+        if (h->c[8 * (int64_t)t + 3] >= 0) h->nfinite--;
+        cell_release3(h, t);
+    }
+    h->nlive -= ncav;
+    for (int64_t b = 0; b < nbnd; b++) {
+        int32_t s;
+        st = cell_alloc3(h, &s);
+        if (st) return -FM_ERR_INTERNAL; /* cannot happen: capacity reserved above */
+        h->newc[b] = s;
+        int32_t *cs = h->c + 8 * (int64_t)s;
+        memcpy(cs, h->nv4 + 4 * b, 4 * sizeof(int32_t));
+        if (cs[3] >= 0) { h->nfinite++; h->last = s; }
+    }
+    h->nlive += nbnd;
+    uint64_t mask = ((uint64_t)1 << h->hbits) - 1;
+    int shift = 64 - h->hbits;
+    fm_hent3 *ht = h->ht;
+    uint32_t gen = h->gen;
+    for (int64_t b = 0; b < nbnd; b++) {
+        int32_t s = h->newc[b], j = h->nface[b], e = h->nout[b];
+        int32_t *cs = h->c + 8 * (int64_t)s;
+        cs[4 + j] = e;
+        h->c[8 * (int64_t)(e >> 2) + 4 + (e & 3)] = 4 * s + j;
+        for (int i = 0; i < 4; i++) {
+            if (i == j) continue;
+            /* face i holds v and the edge of the two vertices other than i and j */
+            uint64_t key = edge_key(cs[EDGE_OTHER[i][j][0]], cs[EDGE_OTHER[i][j][1]]), slot = (key * 0x9E3779B97F4A7C15ull) >> shift;
+            for (;;) {
+                fm_hent3 *en = ht + slot;
+                if (en->gen != gen) {
+                    en->gen = gen;
+                    en->key = key;
+                    en->val = 4 * s + i;
+                    break;
+                }
+                if (en->key == key) {
+                    int32_t o = en->val;
+                    cs[4 + i] = o;
+                    h->c[8 * (int64_t)(o >> 2) + 4 + (o & 3)] = 4 * s + i;
+                    en->key = ~0ull; /* consumed; keeps the probe chain intact */
+                    break;
+                }
+                slot = (slot + 1) & mask;
+            }
+        }
+    }
+    return 1;
+}
+
+/* append n points (caller indices continue from the points received so far) and insert
+ * them in BRIO-Hilbert order */
+int fm_del3_insert(void *hp, const double *pts, int64_t n) {
+    fm_del3 *h = hp;
+    if (!h || (n && !pts) || n < 0 || h->consumed) return FM_ERR_ARG;
+    for (int64_t i = 0; i < 3 * n; i++)
+        if (!isfinite(pts[i])) return FM_ERR_ARG;
+    if (h->norig + n > INT32_MAX - 8) return FM_ERR_LIMIT;
+    if (n == 0) return FM_OK;
+    int64_t nv0 = h->nv;
+    if (h->nv + n > h->vcap) {
+        int64_t ncap = h->nv + n;
+        if (h->vcap && ncap < h->vcap + h->vcap / 2) ncap = h->vcap + h->vcap / 2;
+        int st = bud_resize(&h->bud, (void **)&h->xyz, (size_t)(3 * h->vcap), (size_t)(3 * ncap), sizeof(double), 0);
+        if (!st) st = bud_resize(&h->bud, (void **)&h->orig, (size_t)h->vcap, (size_t)ncap, sizeof(int32_t), 0);
+        if (!st) st = bud_resize(&h->bud, (void **)&h->dup, (size_t)h->vcap, (size_t)ncap, sizeof(int32_t), 0);
+        if (st) return st;
+        h->vcap = ncap;
+    }
+    /* the BRIO order is written into orig (as a scratch) then resolved */
+    int st = brio_order(&h->bud, pts, 3, n, (uint64_t)h->norig * 0x9E3779B97F4A7C15ull + 12345u,
+                        h->orig + nv0);
+    if (st) return st;
+    for (int64_t k = 0; k < n; k++) {
+        int64_t i = h->orig[nv0 + k];
+        memcpy(h->xyz + 3 * (nv0 + k), pts + 3 * i, 3 * sizeof(double));
+        h->orig[nv0 + k] = (int32_t)(h->norig + i);
+        h->dup[nv0 + k] = -1;
+    }
+    h->nv += n;
+    h->norig += n;
+    if (!h->started) {
+        st = try_start3(h);
+        if (st || !h->started) return st;
+        /* cells above the initial reservation grow by 25 %: reserve ~7 cells a point */
+    }
+    if (h->ccap < 7 * h->nv) {
+        int64_t ncap = 7 * h->nv + 64;
+        st = bud_resize(&h->bud, (void **)&h->c, (size_t)(8 * h->ccap), (size_t)(8 * ncap), sizeof(int32_t), 0);
+        if (!st) st = bud_resize(&h->bud, (void **)&h->mark, (size_t)h->ccap, (size_t)ncap, 1, 1);
+        if (st) return st;
+        h->ccap = ncap;
+    }
+    for (int64_t r = h->nins; r < h->nv; r++) {
+        int res = insert_one3(h, (int32_t)r);
+        if (res < 0) return -res;
+        if (res == 0) h->ndup++;
+        h->nins = r + 1;
+    }
+    return FM_OK;
+}
+
+/* counts: [points received, vertices inserted, duplicates, finite cells, live cells] */
+int fm_del3_counts(void *hp, int64_t *out) {
+    fm_del3 *h = hp;
+    if (!h || !out) return FM_ERR_ARG;
+    out[0] = h->norig;
+    out[1] = h->started ? h->nins - h->ndup : 0;
+    out[2] = h->ndup;
+    out[3] = h->consumed ? 0 : h->nfinite;
+    out[4] = h->consumed ? 0 : h->nlive;
+    return FM_OK;
+}
+
+/* finite tetrahedra (caller indices), m rows of 4; nbrs (optional): neighbour row or -1 */
+int fm_del3_cells(void *hp, int32_t *out, int32_t *nbrs, int64_t m) {
+    fm_del3 *h = hp;
+    if (!h || !out || h->consumed || m != h->nfinite) return FM_ERR_ARG;
+    int32_t *num = NULL;
+    if (nbrs) {
+        int st = bud_resize(&h->bud, (void **)&num, 0, (size_t)(h->nc ? h->nc : 1), sizeof(int32_t), 0);
+        if (st) return st;
+    }
+    int64_t k = 0;
+    for (int64_t t = 0; t < h->nc; t++) {
+        const int32_t *ct = h->c + 8 * t;
+        if (ct[0] == FM_FREE || ct[3] < 0) { if (num) num[t] = -1; continue; }
+        if (num) num[t] = (int32_t)k;
+        for (int i = 0; i < 4; i++) out[4 * k + i] = h->orig[ct[i]];
+        k++;
+    }
+    if (nbrs) {
+        k = 0;
+        for (int64_t t = 0; t < h->nc; t++) {
+            const int32_t *ct = h->c + 8 * t;
+            if (ct[0] == FM_FREE || ct[3] < 0) continue;
+            for (int i = 0; i < 4; i++) nbrs[4 * k + i] = num[ct[4 + i] >> 2];
+            k++;
+        }
+        bud_free(&h->bud, (void **)&num, (size_t)(h->nc ? h->nc : 1), sizeof(int32_t));
+    }
+    return FM_OK;
+}
+
+/* compact the finite tetrahedra in place (caller indices) and hand the buffer over; the
+ * caller frees it with fm_free().  The object cannot be used afterwards except to free. */
+int fm_del3_take(void *hp, int32_t **out, int64_t *m) {
+    fm_del3 *h = hp;
+    if (!h || !out || !m || h->consumed) return FM_ERR_ARG;
+    int64_t k = 0;
+    for (int64_t t = 0; t < h->nc; t++) {
+        const int32_t *ct = h->c + 8 * t;
+        if (ct[0] == FM_FREE || ct[3] < 0) continue;
+        int32_t a = h->orig[ct[0]], b = h->orig[ct[1]], c = h->orig[ct[2]], d = h->orig[ct[3]];
+        int32_t *o = h->c + 4 * k;
+        o[0] = a; o[1] = b; o[2] = c; o[3] = d;
+        k++;
+    }
+    h->consumed = 1;
+    free(h->mark);
+    h->mark = NULL;
+    if (k == 0) {
+        free(h->c);
+        h->c = NULL;
+        *out = NULL;
+        *m = 0;
+        return FM_OK;
+    }
+    int32_t *q = realloc(h->c, (size_t)(4 * k) * sizeof(int32_t));
+    *out = q ? q : h->c;
+    h->c = NULL;
+    *m = k;
+    return FM_OK;
+}
+
+/* dup[i] for caller index i: -1 if kept, else the caller index of the point it equals */
+int fm_del3_duplicates(void *hp, int32_t *out, int64_t n) {
+    fm_del3 *h = hp;
+    if (!h || (!out && n) || n != h->norig) return FM_ERR_ARG;
+    for (int64_t r = 0; r < h->nv; r++) {
+        int32_t d = h->dup[r];
+        out[h->orig[r]] = d < 0 ? -1 : h->orig[d];
+    }
+    return FM_OK;
+}
+
+/* Debug check of combinatorics and geometry, all exact: neighbour symmetry and shared
+ * faces, positive orientation, local Delaunay property of every interior face (which
+ * implies the global one), convexity of the hull.  out: [bad links, bad orientation,
+ * non-Delaunay faces, non-convex hull edges]. */
+int fm_del3_check(void *hp, int64_t *out) {
+    fm_del3 *h = hp;
+    if (!h || !out || h->consumed) return FM_ERR_ARG;
+    int64_t bad[4] = { 0, 0, 0, 0 };
+    for (int64_t t = 0; t < h->nc; t++) {
+        const int32_t *ct = h->c + 8 * t;
+        if (ct[0] == FM_FREE) continue;
+        for (int k = 0; k < 3; k++)
+            if (ct[k] < 0) bad[0]++;
+        if (ct[3] >= 0 && fm_orient3d(P3(h, ct[0]), P3(h, ct[1]), P3(h, ct[2]), P3(h, ct[3])) <= 0)
+            bad[1]++;
+        for (int i = 0; i < 4; i++) {
+            int32_t e = ct[4 + i], n = e >> 2, j = e & 3;
+            if (n < 0 || n >= h->nc || h->c[8 * (int64_t)n] == FM_FREE) { bad[0]++; continue; }
+            const int32_t *cn = h->c + 8 * (int64_t)n;
+            if (cn[4 + j] != 4 * t + i) { bad[0]++; continue; }
+            int shared = 0;
+            for (int k = 0; k < 4; k++)
+                for (int l = 0; l < 4; l++)
+                    if (k != i && l != j && ct[k] == cn[l]) shared++;
+            if (shared != 3) { bad[0]++; continue; }
+            int32_t w = cn[j];
+            if (ct[3] >= 0 && w >= 0) {
+                if (fm_insphere(P3(h, ct[0]), P3(h, ct[1]), P3(h, ct[2]), P3(h, ct[3]), P3(h, w), h->ws) > 0)
+                    bad[2]++;
+            } else if (ct[3] < 0 && w >= 0 && i == 3) {
+                if (fm_orient3d(P3(h, ct[0]), P3(h, ct[1]), P3(h, ct[2]), P3(h, w)) >= 0) bad[3]++;
+            } else if (ct[3] < 0 && w >= 0) {
+                /* two hull faces sharing an edge: the far vertex may not be beyond */
+                int o = fm_orient3d(P3(h, ct[0]), P3(h, ct[1]), P3(h, ct[2]), P3(h, w));
+                if (o > 0) bad[3]++;
+                else if (o == 0 && incircle3d(h, P3(h, ct[0]), P3(h, ct[1]), P3(h, ct[2]), P3(h, w)) > 0)
+                    bad[2]++;
+            }
+        }
+    }
+    memcpy(out, bad, sizeof(bad));
+    return FM_OK;
+}
+
+/* bytes allocated now (which = 0) or at the peak (which = 1), capacities counted */
+int64_t fm_del3_bytes(void *hp, int which) {
+    fm_del3 *h = hp;
+    return h ? (int64_t)(which ? h->bud.peak : h->bud.used) : 0;
+}
+
+/* ====================================================================================== */
+/* 2-D                                                                                    */
+/* ====================================================================================== */
+
+/* A triangle is 6 int32 -- 3 vertices (counter-clockwise), 3 neighbour references
+ * 4*triangle+edge (edge i opposite vertex i) -- plus a mark byte; the infinite vertex is
+ * always stored last. */
+typedef struct {
+    fm_budget bud;
+    double *xy;
+    int32_t *orig, *dup;
+    int64_t nv, vcap, norig, nins, ndup;
+    int started;
+    int32_t *c;
+    uint8_t *mark;
+    int64_t nc, ccap, nfinite, nlive;
+    int32_t freelist, last;
+    uint64_t rng;
+    int32_t *cav, *rej, *bnd, *newc, *nv3, *nout, *nface;
+    int64_t cavcap, rejcap, bndcap, newcap, nv3cap, noutcap, nfacecap;
+    fm_hent2 *ht;
+    uint32_t gen;
+    int hbits;
+    int64_t hcap;
+    int consumed;
+} fm_del2;
+
+#define P2(h, v) ((h)->xy + 2 * (int64_t)(v))
+
+static inline int cell_alloc2(fm_del2 *h, int32_t *out) {
+    if (h->freelist >= 0) {
+        int32_t t = h->freelist;
+        h->freelist = h->c[6 * (int64_t)t + 3];
+        *out = t;
+        return FM_OK;
+    }
+    if (h->nc >= ((int64_t)1 << 29)) return FM_ERR_LIMIT;
+    if (h->nc >= h->ccap) {
+        int64_t ncap = h->ccap < 64 ? 64 : h->ccap + h->ccap / 4;
+        int st = bud_resize(&h->bud, (void **)&h->c, (size_t)(6 * h->ccap), (size_t)(6 * ncap), sizeof(int32_t), 0);
+        if (st) return st;
+        st = bud_resize(&h->bud, (void **)&h->mark, (size_t)h->ccap, (size_t)ncap, 1, 1);
+        if (st) return st;
+        h->ccap = ncap;
+    }
+    *out = (int32_t)h->nc++;
+    return FM_OK;
+}
+
+int fm_del2_new(int64_t cap_bytes, void **out) {
+    if (!out) return FM_ERR_ARG;
+    *out = NULL;
+    fm_del2 *h = calloc(1, sizeof(fm_del2));
+    if (!h) return FM_ERR_NOMEM;
+    h->bud.cap = cap_bytes > 0 ? (size_t)cap_bytes : 0;
+    h->bud.used = sizeof(fm_del2);
+    h->freelist = -1;
+    h->last = -1;
+    h->rng = 0x2545F4914F6CDD1Dull;
+    *out = h;
+    return FM_OK;
+}
+
+void fm_del2_free(void *hp) {
+    fm_del2 *h = hp;
+    if (!h) return;
+    free(h->xy); free(h->orig); free(h->dup); free(h->c); free(h->mark);
+    free(h->cav); free(h->rej); free(h->bnd); free(h->newc); free(h->nv3); free(h->nout);
+    free(h->nface); free(h->ht);
+    free(h);
+}
+
+static void swap_rank2(fm_del2 *h, int64_t i, int64_t j) {
+    if (i == j) return;
+    for (int k = 0; k < 2; k++) {
+        double t = h->xy[2 * i + k]; h->xy[2 * i + k] = h->xy[2 * j + k]; h->xy[2 * j + k] = t;
+    }
+    int32_t t = h->orig[i]; h->orig[i] = h->orig[j]; h->orig[j] = t;
+}
+
+static int try_start2(fm_del2 *h) {
+    int64_t base = h->nins, n = h->nv, i1 = -1, i2 = -1;
+    if (n - base < 3) return FM_OK;
+    const double *p0 = P2(h, base);
+    for (int64_t i = base + 1; i < n; i++) {
+        const double *q = P2(h, i);
+        if (q[0] != p0[0] || q[1] != p0[1]) { i1 = i; break; }
+    }
+    if (i1 < 0) return FM_OK;
+    for (int64_t i = i1 + 1; i < n; i++)
+        if (fm_orient2d(p0, P2(h, i1), P2(h, i)) != 0) { i2 = i; break; }
+    if (i2 < 0) return FM_OK;
+    swap_rank2(h, base + 1, i1);
+    swap_rank2(h, base + 2, i2);
+    int32_t v[3] = { (int32_t)base, (int32_t)base + 1, (int32_t)base + 2 };
+    if (fm_orient2d(P2(h, v[0]), P2(h, v[1]), P2(h, v[2])) < 0) { int32_t t = v[1]; v[1] = v[2]; v[2] = t; }
+    int32_t cells[4];
+    for (int k = 0; k < 4; k++) {
+        int st = cell_alloc2(h, &cells[k]);
+        if (st) return st;
+    }
+    int32_t *c0 = h->c + 6 * (int64_t)cells[0];
+    for (int k = 0; k < 3; k++) c0[k] = v[k];
+    for (int i = 0; i < 3; i++) {
+        /* edge i of the first triangle, reversed, with the infinite vertex: (v[i+2], v[i+1], inf) */
+        int32_t *ci = h->c + 6 * (int64_t)cells[1 + i];
+        ci[0] = v[(i + 2) % 3]; ci[1] = v[(i + 1) % 3]; ci[2] = FM_INF;
+        c0[3 + i] = 4 * cells[1 + i] + 2;
+        ci[5] = 4 * cells[0] + i;
+    }
+    /* infinite triangle i = (v[i+2], v[i+1], inf); its edge 0 (v[i+1], inf) is shared with
+     * infinite triangle i+2 ... found by matching */
+    for (int a = 1; a < 4; a++)
+        for (int e = 0; e < 2; e++) {
+            int32_t *ca = h->c + 6 * (int64_t)cells[a];
+            int32_t keep = ca[1 - e]; /* the finite vertex of edge e (edge e opposite vertex e) */
+            for (int b = 1; b < 4; b++) {
+                if (b == a) continue;
+                int32_t *cb = h->c + 6 * (int64_t)cells[b];
+                for (int f = 0; f < 2; f++)
+                    if (cb[1 - f] == keep) ca[3 + e] = 4 * cells[b] + f;
+            }
+        }
+    h->nfinite = 1;
+    h->nlive = 4;
+    h->last = cells[0];
+    h->started = 1;
+    h->nins = base + 3;
+    return FM_OK;
+}
+
+static inline int strictly_between(const double *a, const double *b, const double *p) {
+    int k = a[0] != b[0] ? 0 : 1;
+    return (a[k] < p[k] && p[k] < b[k]) || (b[k] < p[k] && p[k] < a[k]);
+}
+
+static inline int conflict2(fm_del2 *h, int32_t t, const double *p) {
+    const int32_t *cv = h->c + 6 * (int64_t)t;
+    if (cv[2] >= 0) return fm_incircle(P2(h, cv[0]), P2(h, cv[1]), P2(h, cv[2]), p) > 0;
+    const double *a = P2(h, cv[0]), *b = P2(h, cv[1]);
+    int o = fm_orient2d(a, b, p);
+    if (o != 0) return o > 0;
+    return strictly_between(a, b, p);
+}
+
+static inline const double *vptr2(const fm_del2 *h, const int32_t *cv, int k, int i, const double *p) {
+    return k == i ? p : P2(h, cv[k]);
+}
+
+static int locate2(fm_del2 *h, const double *p, int32_t *out) {
+    int32_t t = h->last;
+    int from = -1;
+    for (int step = 0; step < WALK_FAST_STEPS; step++) {
+        const int32_t *cv = h->c + 6 * (int64_t)t;
+        int r = (int)(rng_next(&h->rng) % 3), moved = 0;
+        for (int k = 0; k < 3; k++) {
+            int i = r + k >= 3 ? r + k - 3 : r + k;
+            if (i == from) continue;
+            double o = fm_orient2d_fast(vptr2(h, cv, 0, i, p), vptr2(h, cv, 1, i, p), vptr2(h, cv, 2, i, p));
+            if (o < 0) {
+                int32_t e = cv[3 + i], nt = e >> 2;
+                if (h->c[6 * (int64_t)nt + 2] < 0) break;
+                t = nt;
+                from = e & 3;
+                moved = 1;
+                break;
+            }
+        }
+        if (!moved) break;
+    }
+    from = -1;
+    int64_t limit = 4 * h->nlive + 1000;
+    for (int64_t step = 0; step < limit; step++) {
+        const int32_t *cv = h->c + 6 * (int64_t)t;
+        if (cv[2] < 0) { *out = t; return FM_OK; }
+        int r = (int)(rng_next(&h->rng) % 3), moved = 0;
+        for (int k = 0; k < 3; k++) {
+            int i = r + k >= 3 ? r + k - 3 : r + k;
+            if (i == from) continue;
+            int o = fm_orient2d(vptr2(h, cv, 0, i, p), vptr2(h, cv, 1, i, p), vptr2(h, cv, 2, i, p));
+            if (o < 0) {
+                int32_t e = cv[3 + i];
+                t = e >> 2;
+                from = e & 3;
+                moved = 1;
+                break;
+            }
+        }
+        if (!moved) { *out = t; return FM_OK; }
+    }
+    return FM_ERR_INTERNAL;
+}
+
+static int hash_prepare2(fm_del2 *h, int64_t entries) {
+    int64_t need = 64;
+    int bits = 6;
+    while (need < 4 * entries) { need <<= 1; bits++; }
+    if (need > h->hcap) {
+        int st = bud_resize(&h->bud, (void **)&h->ht, (size_t)h->hcap, (size_t)need, sizeof(fm_hent2), 0);
+        if (st) return st;
+        memset(h->ht, 0, (size_t)need * sizeof(fm_hent2));
+        h->hcap = need;
+        h->gen = 0;
+    }
+    h->hbits = bits;
+    if (++h->gen == 0) {
+        memset(h->ht, 0, (size_t)h->hcap * sizeof(fm_hent2));
+        h->gen = 1;
+    }
+    return FM_OK;
+}
+
+static int insert_one2(fm_del2 *h, int32_t v) {
+    const double *p = P2(h, v);
+    int32_t t0;
+    int st = locate2(h, p, &t0);
+    if (st) return -st;
+    const int32_t *cv = h->c + 6 * (int64_t)t0;
+    if (cv[2] >= 0)
+        for (int k = 0; k < 3; k++) {
+            const double *q = P2(h, cv[k]);
+            if (q[0] == p[0] && q[1] == p[1]) { h->dup[v] = cv[k]; return 0; }
+        }
+    int64_t ncav = 0, nrej = 0, nbnd = 0;
+    GROW(&h->bud, h->cav, h->cavcap, 1, sizeof(int32_t), 0);
+    h->cav[ncav++] = t0;
+    h->mark[t0] = 1;
+    for (int64_t q = 0; q < ncav; q++) {
+        int32_t t = h->cav[q];
+        for (int j = 0; j < 3; j++) {
+            int32_t e = h->c[6 * (int64_t)t + 3 + j], n = e >> 2;
+            uint8_t m = h->mark[n];
+            if (m == 1) continue;
+            if (m == 0) {
+                if (conflict2(h, n, p)) {
+                    GROW(&h->bud, h->cav, h->cavcap, ncav + 1, sizeof(int32_t), 0);
+                    h->cav[ncav++] = n;
+                    h->mark[n] = 1;
+                    continue;
+                }
+                GROW(&h->bud, h->rej, h->rejcap, nrej + 1, sizeof(int32_t), 0);
+                h->rej[nrej++] = n;
+                h->mark[n] = 2;
+            }
+            GROW(&h->bud, h->bnd, h->bndcap, nbnd + 1, sizeof(int32_t), 0);
+            h->bnd[nbnd++] = 4 * t + j;
+        }
+    }
+    for (int64_t q = 0; q < nrej; q++) h->mark[h->rej[q]] = 0;
+    GROW(&h->bud, h->nv3, h->nv3cap, 3 * nbnd, sizeof(int32_t), 0);
+    GROW(&h->bud, h->nout, h->noutcap, nbnd, sizeof(int32_t), 0);
+    GROW(&h->bud, h->nface, h->nfacecap, nbnd, sizeof(int32_t), 0);
+    GROW(&h->bud, h->newc, h->newcap, nbnd, sizeof(int32_t), 0);
+    for (int64_t b = 0; b < nbnd; b++) {
+        int32_t t = h->bnd[b] >> 2, j = h->bnd[b] & 3;
+        const int32_t *ct = h->c + 6 * (int64_t)t;
+        for (int k = 0; k < 3; k++) h->nv3[3 * b + k] = ct[k];
+        h->nv3[3 * b + j] = v;
+        h->nout[b] = ct[3 + j];
+        h->nface[b] = j;
+    }
+    int64_t extra = nbnd - ncav;
+    if (extra > 0 && h->nc + extra > h->ccap) {
+        int64_t ncap = h->ccap + h->ccap / 4;
+        if (ncap < h->nc + extra + 64) ncap = h->nc + extra + 64;
+        st = bud_resize(&h->bud, (void **)&h->c, (size_t)(6 * h->ccap), (size_t)(6 * ncap), sizeof(int32_t), 0);
+        if (!st) st = bud_resize(&h->bud, (void **)&h->mark, (size_t)h->ccap, (size_t)ncap, 1, 1);
+        if (st) { for (int64_t q = 0; q < ncav; q++) h->mark[h->cav[q]] = 0; return -st; }
+        h->ccap = ncap;
+    }
+    st = hash_prepare2(h, 2 * nbnd);
+    if (st) { for (int64_t q = 0; q < ncav; q++) h->mark[h->cav[q]] = 0; return -st; }
+    for (int64_t q = 0; q < ncav; q++) {
+        int32_t t = h->cav[q];
+        h->mark[t] = 0;
+        if (h->c[6 * (int64_t)t + 2] >= 0) h->nfinite--;
+        h->c[6 * (int64_t)t] = FM_FREE;
+        h->c[6 * (int64_t)t + 3] = h->freelist;
+        h->freelist = t;
+    }
+    h->nlive -= ncav;
+    for (int64_t b = 0; b < nbnd; b++) {
+        int32_t s;
+        st = cell_alloc2(h, &s);
+        if (st) return -FM_ERR_INTERNAL;
+        h->newc[b] = s;
+        int32_t *cs = h->c + 6 * (int64_t)s;
+        memcpy(cs, h->nv3 + 3 * b, 3 * sizeof(int32_t));
+        if (cs[2] >= 0) { h->nfinite++; h->last = s; }
+    }
+    h->nlive += nbnd;
+    uint64_t mask = ((uint64_t)1 << h->hbits) - 1;
+    int shift = 64 - h->hbits;
+    fm_hent2 *ht = h->ht;
+    uint32_t gen = h->gen;
+    for (int64_t b = 0; b < nbnd; b++) {
+        int32_t s = h->newc[b], j = h->nface[b], e = h->nout[b];
+        int32_t *cs = h->c + 6 * (int64_t)s;
+        cs[3 + j] = e;
+        h->c[6 * (int64_t)(e >> 2) + 3 + (e & 3)] = 4 * s + j;
+        for (int i = 0; i < 3; i++) {
+            if (i == j) continue;
+            /* edge i joins v to the vertex other than i and j */
+            uint32_t key = (uint32_t)cs[3 - i - j];
+            uint64_t slot = ((uint64_t)key * 0x9E3779B97F4A7C15ull) >> shift;
+            for (;;) {
+                fm_hent2 *en = ht + slot;
+                if (en->gen != gen) {
+                    en->gen = gen;
+                    en->key = key;
+                    en->val = 4 * s + i;
+                    break;
+                }
+                if (en->key == key && en->val >= 0) {
+                    int32_t o = en->val;
+                    cs[3 + i] = o;
+                    h->c[6 * (int64_t)(o >> 2) + 3 + (o & 3)] = 4 * s + i;
+                    en->val = -1;
+                    break;
+                }
+                slot = (slot + 1) & mask;
+            }
+        }
+    }
+    return 1;
+}
+
+int fm_del2_insert(void *hp, const double *pts, int64_t n) {
+    fm_del2 *h = hp;
+    if (!h || (n && !pts) || n < 0 || h->consumed) return FM_ERR_ARG;
+    for (int64_t i = 0; i < 2 * n; i++)
+        if (!isfinite(pts[i])) return FM_ERR_ARG;
+    if (h->norig + n > INT32_MAX - 8) return FM_ERR_LIMIT;
+    if (n == 0) return FM_OK;
+    int64_t nv0 = h->nv;
+    if (h->nv + n > h->vcap) {
+        int64_t ncap = h->nv + n;
+        if (h->vcap && ncap < h->vcap + h->vcap / 2) ncap = h->vcap + h->vcap / 2;
+        int st = bud_resize(&h->bud, (void **)&h->xy, (size_t)(2 * h->vcap), (size_t)(2 * ncap), sizeof(double), 0);
+        if (!st) st = bud_resize(&h->bud, (void **)&h->orig, (size_t)h->vcap, (size_t)ncap, sizeof(int32_t), 0);
+        if (!st) st = bud_resize(&h->bud, (void **)&h->dup, (size_t)h->vcap, (size_t)ncap, sizeof(int32_t), 0);
+        if (st) return st;
+        h->vcap = ncap;
+    }
+    int st = brio_order(&h->bud, pts, 2, n, (uint64_t)h->norig * 0x9E3779B97F4A7C15ull + 12345u,
+                        h->orig + nv0);
+    if (st) return st;
+    for (int64_t k = 0; k < n; k++) {
+        int64_t i = h->orig[nv0 + k];
+        memcpy(h->xy + 2 * (nv0 + k), pts + 2 * i, 2 * sizeof(double));
+        h->orig[nv0 + k] = (int32_t)(h->norig + i);
+        h->dup[nv0 + k] = -1;
+    }
+    h->nv += n;
+    h->norig += n;
+    if (!h->started) {
+        st = try_start2(h);
+        if (st || !h->started) return st;
+    }
+    if (h->ccap < 2 * h->nv + 64) {
+        int64_t ncap = 2 * h->nv + 64;
+        st = bud_resize(&h->bud, (void **)&h->c, (size_t)(6 * h->ccap), (size_t)(6 * ncap), sizeof(int32_t), 0);
+        if (!st) st = bud_resize(&h->bud, (void **)&h->mark, (size_t)h->ccap, (size_t)ncap, 1, 1);
+        if (st) return st;
+        h->ccap = ncap;
+    }
+    for (int64_t r = h->nins; r < h->nv; r++) {
+        int res = insert_one2(h, (int32_t)r);
+        if (res < 0) return -res;
+        if (res == 0) h->ndup++;
+        h->nins = r + 1;
+    }
+    return FM_OK;
+}
+
+int fm_del2_counts(void *hp, int64_t *out) {
+    fm_del2 *h = hp;
+    if (!h || !out) return FM_ERR_ARG;
+    out[0] = h->norig;
+    out[1] = h->started ? h->nins - h->ndup : 0;
+    out[2] = h->ndup;
+    out[3] = h->consumed ? 0 : h->nfinite;
+    out[4] = h->consumed ? 0 : h->nlive;
+    return FM_OK;
+}
+
+int fm_del2_cells(void *hp, int32_t *out, int32_t *nbrs, int64_t m) {
+    fm_del2 *h = hp;
+    if (!h || !out || h->consumed || m != h->nfinite) return FM_ERR_ARG;
+    int32_t *num = NULL;
+    if (nbrs) {
+        int st = bud_resize(&h->bud, (void **)&num, 0, (size_t)(h->nc ? h->nc : 1), sizeof(int32_t), 0);
+        if (st) return st;
+    }
+    int64_t k = 0;
+    for (int64_t t = 0; t < h->nc; t++) {
+        const int32_t *ct = h->c + 6 * t;
+        if (ct[0] == FM_FREE || ct[2] < 0) { if (num) num[t] = -1; continue; }
+        if (num) num[t] = (int32_t)k;
+        for (int i = 0; i < 3; i++) out[3 * k + i] = h->orig[ct[i]];
+        k++;
+    }
+    if (nbrs) {
+        k = 0;
+        for (int64_t t = 0; t < h->nc; t++) {
+            const int32_t *ct = h->c + 6 * t;
+            if (ct[0] == FM_FREE || ct[2] < 0) continue;
+            for (int i = 0; i < 3; i++) nbrs[3 * k + i] = num[ct[3 + i] >> 2];
+            k++;
+        }
+        bud_free(&h->bud, (void **)&num, (size_t)(h->nc ? h->nc : 1), sizeof(int32_t));
+    }
+    return FM_OK;
+}
+
+int fm_del2_take(void *hp, int32_t **out, int64_t *m) {
+    fm_del2 *h = hp;
+    if (!h || !out || !m || h->consumed) return FM_ERR_ARG;
+    int64_t k = 0;
+    for (int64_t t = 0; t < h->nc; t++) {
+        const int32_t *ct = h->c + 6 * t;
+        if (ct[0] == FM_FREE || ct[2] < 0) continue;
+        int32_t a = h->orig[ct[0]], b = h->orig[ct[1]], c = h->orig[ct[2]];
+        int32_t *o = h->c + 3 * k;
+        o[0] = a; o[1] = b; o[2] = c;
+        k++;
+    }
+    h->consumed = 1;
+    free(h->mark);
+    h->mark = NULL;
+    if (k == 0) { free(h->c); h->c = NULL; *out = NULL; *m = 0; return FM_OK; }
+    int32_t *q = realloc(h->c, (size_t)(3 * k) * sizeof(int32_t));
+    *out = q ? q : h->c;
+    h->c = NULL;
+    *m = k;
+    return FM_OK;
+}
+
+int fm_del2_duplicates(void *hp, int32_t *out, int64_t n) {
+    fm_del2 *h = hp;
+    if (!h || (!out && n) || n != h->norig) return FM_ERR_ARG;
+    for (int64_t r = 0; r < h->nv; r++) {
+        int32_t d = h->dup[r];
+        out[h->orig[r]] = d < 0 ? -1 : h->orig[d];
+    }
+    return FM_OK;
+}
+
+int fm_del2_check(void *hp, int64_t *out) {
+    fm_del2 *h = hp;
+    if (!h || !out || h->consumed) return FM_ERR_ARG;
+    int64_t bad[4] = { 0, 0, 0, 0 };
+    for (int64_t t = 0; t < h->nc; t++) {
+        const int32_t *ct = h->c + 6 * t;
+        if (ct[0] == FM_FREE) continue;
+        for (int k = 0; k < 2; k++)
+            if (ct[k] < 0) bad[0]++;
+        if (ct[2] >= 0 && fm_orient2d(P2(h, ct[0]), P2(h, ct[1]), P2(h, ct[2])) <= 0) bad[1]++;
+        for (int i = 0; i < 3; i++) {
+            int32_t e = ct[3 + i], n = e >> 2, j = e & 3;
+            if (n < 0 || n >= h->nc || j > 2 || h->c[6 * (int64_t)n] == FM_FREE) { bad[0]++; continue; }
+            const int32_t *cn = h->c + 6 * (int64_t)n;
+            if (cn[3 + j] != 4 * t + i) { bad[0]++; continue; }
+            int shared = 0;
+            for (int k = 0; k < 3; k++)
+                for (int l = 0; l < 3; l++)
+                    if (k != i && l != j && ct[k] == cn[l]) shared++;
+            if (shared != 2) { bad[0]++; continue; }
+            int32_t w = cn[j];
+            if (ct[2] >= 0 && w >= 0) {
+                if (fm_incircle(P2(h, ct[0]), P2(h, ct[1]), P2(h, ct[2]), P2(h, w)) > 0) bad[2]++;
+            } else if (ct[2] < 0 && w >= 0 && i == 2) {
+                if (fm_orient2d(P2(h, ct[0]), P2(h, ct[1]), P2(h, w)) >= 0) bad[3]++;
+            } else if (ct[2] < 0 && w >= 0) {
+                int o = fm_orient2d(P2(h, ct[0]), P2(h, ct[1]), P2(h, w));
+                if (o > 0) bad[3]++;
+                else if (o == 0 && strictly_between(P2(h, ct[0]), P2(h, ct[1]), P2(h, w))) bad[3]++;
+            }
+        }
+    }
+    memcpy(out, bad, sizeof(bad));
+    return FM_OK;
+}
+
+int64_t fm_del2_bytes(void *hp, int which) {
+    fm_del2 *h = hp;
+    return h ? (int64_t)(which ? h->bud.peak : h->bud.used) : 0;
+}

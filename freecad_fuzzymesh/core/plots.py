@@ -122,3 +122,54 @@ def plot_slice(field, origin, u, v, size, n=200, path=None, title=None, dpi=110,
     if title:
         ax.set_title(title)
     return _save(plt, fig, path, dpi)
+
+
+def doc_figures(outdir):
+    """The figures of docs/patterns.md (``python3 -m freecad_fuzzymesh.core.plots docs/img``)."""
+    import os
+    from . import patterns as cp
+    from .density import SpacingField
+    plt = _pyplot("agg")
+    os.makedirs(outdir, exist_ok=True)
+    hole = cp.HoleCore(cp.Circle((0, 0, 0), (0, 0, 1), 3.0), 0.5, 9.0)
+    tip = cp.CrackTipCore(cp.Point((15, 0, 0)), 0.3, 9.0, normal=(0, 0, 1))
+    f = SpacingField([cp.UniformCore(3.0), hole, tip])
+    X = f.explicit_nodes()
+    plot_line(f, (-14, 0, 0), (30, 0, 0), path=os.path.join(outdir, "fig4_line.png"),
+              title="Hole (0.5 at the rim, extent 9) and crack tip (0.3, extent 9) on Uniform(3)",
+              nodes=X)
+    plot_slice(f, (8, 0, 0), (1, 0, 0), (0, 1, 0), (48, 28), n=240,
+               path=os.path.join(outdir, "fig4_slice.png"),
+               title="spacing and the kept layout nodes (rings and rosette)")
+    # the plain superposition (Fig. 4(b)) next to the fuzzy one (Fig. 4(e))
+    fig, axs = plt.subplots(1, 2, figsize=(11, 4.6))
+    raw = np.vstack([f.patterns[1].layout(), f.patterns[2].layout()])
+    for ax, pts, ttl in ((axs[0], raw, "all layout nodes (simple superposition)"),
+                         (axs[1], X, "kept by the max-membership rule")):
+        sel = (np.abs(pts[:, 1]) < 9) & (pts[:, 0] > -8) & (pts[:, 0] < 26)
+        ax.plot(pts[sel, 0], pts[sel, 1], "k.", ms=2)
+        ax.set_aspect("equal")
+        ax.set_title(ttl, fontsize=9)
+    _save(plt, fig, os.path.join(outdir, "fig4_nodes.png"), 110)
+    # gradation
+    g = f.graded(1.3)
+    t, P, h, _, _ = line_samples(f, (-14, 0, 0), (30, 0, 0), 1500)
+    fig, ax = plt.subplots(figsize=(7.5, 3.4))
+    ax.plot(t, h, "k-", lw=1.5, label="max-membership field")
+    ax.plot(t, g.spacing(P), "r-", lw=1.5, label="with gradation limit 1.3")
+    ax.set_xlabel("distance along the line [mm]")
+    ax.set_ylabel("node spacing [mm]")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    _save(plt, fig, os.path.join(outdir, "gradation_line.png"), 110)
+    # the plate with a hole of the issue: Hole(0.5, extent 15) on Uniform(4), mid plane
+    plate = SpacingField([cp.UniformCore(4.0),
+                          cp.HoleCore(cp.Circle((50, 20, 5), (0, 0, 1), 5.0, 5.0), 0.5, 15.0)])
+    plot_slice(plate, (50, 20, 5), (1, 0, 0), (0, 1, 0), (100, 40), n=300,
+               path=os.path.join(outdir, "plate_slice.png"), show_nodes=False,
+               title="plate with a hole: Hole(spacing 0.5, extent 15) on Uniform(4), z = 5")
+
+
+if __name__ == "__main__":
+    import sys
+    doc_figures(sys.argv[1] if len(sys.argv) > 1 else "docs/img")

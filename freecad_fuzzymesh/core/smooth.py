@@ -47,9 +47,12 @@ def node_element_csr(elems, n):
 
 
 def unique_edges(elems, pairs):
-    e = np.concatenate([elems[:, list(p)] for p in pairs])
-    e.sort(axis=1)
-    return np.unique(e, axis=0)
+    """(E, 2) int64 array of the distinct edges (lo, hi) of the elements."""
+    e = np.concatenate([elems[:, list(p)] for p in pairs]).astype(np.int64)
+    lo, hi = np.minimum(e[:, 0], e[:, 1]), np.maximum(e[:, 0], e[:, 1])
+    n = int(hi.max()) + 1 if len(hi) else 1
+    key = np.unique(lo * n + hi)
+    return np.column_stack([key // n, key % n])
 
 
 def _neighbour_mean(x, edges, n):
@@ -66,7 +69,17 @@ def _neighbour_mean(x, edges, n):
 def hull_faces(tets):
     """Faces of a tet mesh that belong to one tetrahedron only (outward SMESH order)."""
     f = np.concatenate([tets[:, list(face)] for face in TET_FACES])
-    key = np.sort(f, axis=1)
+    key = np.sort(f, axis=1).astype(np.int64)
+    n = int(key.max()) + 1 if len(key) else 1
+    if n < (1 << 21):
+        k1 = (key[:, 0] * n + key[:, 1]) * n + key[:, 2]
+        order = np.argsort(k1)
+        ks = k1[order]
+        single = np.ones(len(ks), bool)
+        same = ks[1:] == ks[:-1]
+        single[1:] &= ~same
+        single[:-1] &= ~same
+        return f[np.sort(order[single])]
     _, inv, cnt = np.unique(key, axis=0, return_inverse=True, return_counts=True)
     return f[cnt[inv.ravel()] == 1]
 

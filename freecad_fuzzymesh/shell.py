@@ -59,82 +59,210 @@ def shell_shape(shape_or_faces):
     return shape_or_faces
 
 
-class _Proj:
-    """Projection of nodes back onto their CAD entity (face surface or edge curve)."""
+class _Geometry:
+    """Where each node lies on the CAD shape, and how new nodes are put on it.
 
-    def __init__(self, dom, kind, entity):
+    kind / entity per node (VERTEX, EDGE, FACE and the index of that vertex, edge or face);
+    uv (N, 2): the face parameters of face nodes (NaN for the others).  Face points are
+    found by Newton's method on the surface from a nearby (u, v), a few microseconds each,
+    where ``Surface.parameter`` (a global projection) costs a millisecond on B-spline and
+    revolved surfaces; periodic parameters are unwrapped so that a mid-point next to a seam
+    is taken on the right side of it.
+    """
+
+    def __init__(self, dom, ns):
         self.dom = dom
-        self.kind = kind
-        self.entity = entity
+        self.kind = ns.kind.astype(np.int8).copy()
+        self.entity = ns.entity.astype(np.int32).copy()
+        self.uv = ns.uv.astype(np.float64).copy()
+        self.points = ns.points.copy()
+        self.periods = []
+        for f in dom.faces:
+            s = f.Surface
+            pu = s.UPeriod() if s.isUPeriodic() else None
+            pv = s.VPeriod() if s.isVPeriodic() else None
+            self.periods.append((pu, pv))
 
-    def __call__(self, points, ids):
+    def extend(self, points, kind, entity, uv):
+        self.points = np.vstack([self.points, points])
+        self.kind = np.concatenate([self.kind, np.asarray(kind, np.int8)])
+        self.entity = np.concatenate([self.entity, np.asarray(entity, np.int32)])
+        self.uv = np.vstack([self.uv, uv])
+
+    # ------------------------------------------------------------------ surface points
+    def newton(self, fi, p, guess, iters=8):
+        """(u, v) of the point of face fi's surface nearest to p, starting from guess."""
+        face = self.dom.faces[fi]
+        u, v = float(guess[0]), float(guess[1])
+        for _ in range(iters):
+            q = face.valueAt(u, v)
+            du, dv = face.derivative1At(u, v)
+            r = (p[0] - q.x, p[1] - q.y, p[2] - q.z)
+            a = du.x * du.x + du.y * du.y + du.z * du.z
+            b = du.x * dv.x + du.y * dv.y + du.z * dv.z
+            c = dv.x * dv.x + dv.y * dv.y + dv.z * dv.z
+            ru = du.x * r[0] + du.y * r[1] + du.z * r[2]
+            rv = dv.x * r[0] + dv.y * r[1] + dv.z * r[2]
+            lam = 1e-12 * (a + c) + 1e-300
+            a += lam
+            c += lam
+            det = a * c - b * b
+            if det <= 0:
+                break
+            su = (c * ru - b * rv) / det
+            sv = (a * rv - b * ru) / det
+            u += su
+            v += sv
+            if su * su * a + sv * sv * c < 1e-24 * (1.0 + a + c):
+                break
+        return u, v
+
+    def _unwrap(self, fi, uv, ref):
+        pu, pv = self.periods[fi]
+        uv = np.array(uv, dtype=np.float64)
+        if pu:
+            uv[0] += pu * np.round((ref[0] - uv[0]) / pu)
+        if pv:
+            uv[1] += pv * np.round((ref[1] - uv[1]) / pv)
+        return uv
+
+    def _guess(self, fi, ids):
+        for n in ids:
+            if self.kind[n] == FACE and self.entity[n] == fi and not np.isnan(self.uv[n, 0]):
+                return self.uv[n]
+        q = self.points[ids[0]]
+        import FreeCAD
+        u, v = self.dom.faces[fi].Surface.parameter(FreeCAD.Vector(*q))
+        return np.array([u, v])
+
+    def face_point(self, fi, ids, positions=None):
+        """Point and (u, v) on face fi at the parameter mean of nodes *ids* (mid-points,
+        centres of elements), every parameter taken next to the first known one."""
+        P = self.points if positions is None else positions
+        ref = self._guess(fi, ids)
+        acc = np.zeros(2)
+        for n in ids:
+            if self.kind[n] == FACE and self.entity[n] == fi and not np.isnan(self.uv[n, 0]):
+                uv = self.uv[n]
+            else:
+                uv = self.newton(fi, P[n], ref)
+            acc += self._unwrap(fi, uv, ref)
+        m = acc / len(ids)
+        q = self.dom.faces[fi].valueAt(float(m[0]), float(m[1]))
+        return (q.x, q.y, q.z), m
+
+    def edge_point(self, ei, t):
+        q = self.dom.edges[ei].valueAt(float(t))
+        return (q.x, q.y, q.z)
+
+    def project(self, points, ids):
+        """Smoothing callback: the moved face nodes back onto their face (Newton from their
+        last (u, v)); edge nodes onto their edge."""
         out = np.array(points, dtype=np.float64)
-        k = self.kind[ids]
-        e = self.entity[ids]
-        for fi in np.unique(e[k == FACE]):
-            sel = np.nonzero((k == FACE) & (e == fi))[0]
-            out[sel] = self.dom.project_to_face(int(fi), out[sel])
-        for ei in np.unique(e[k == EDGE]):
-            sel = np.nonzero((k == EDGE) & (e == ei))[0]
-            out[sel] = self.dom.project_to_edge(int(ei), out[sel])
+        for k, n in enumerate(np.asarray(ids).tolist()):
+            if self.kind[n] == FACE:
+                fi = int(self.entity[n])
+                g = self.uv[n] if not np.isnan(self.uv[n, 0]) else self._guess(fi, [n])
+                u, v = self.newton(fi, out[k], g, iters=4)
+                q = self.dom.faces[fi].valueAt(u, v)
+                out[k] = (q.x, q.y, q.z)
+                self.uv[n] = (u, v)
+            elif self.kind[n] == EDGE:
+                out[k] = self.dom.project_to_edge(int(self.entity[n]), out[k:k + 1])[0]
         return out
 
-
-def _edge_keys(a, b):
-    a = np.asarray(a, dtype=np.int64)
-    b = np.asarray(b, dtype=np.int64)
-    return np.minimum(a, b), np.maximum(a, b)
-
-
-def _classify_new(edges, labels_of_edge, seg2edge):
-    """Kind and entity of the mid-point of each parent edge."""
-    kind = np.full(len(edges), FACE, np.int8)
-    ent = np.asarray(labels_of_edge, dtype=np.int32).copy()
-    for i, (a, b) in enumerate(edges.tolist()):
-        ei = seg2edge.get((a, b))
-        if ei is not None:
-            kind[i] = EDGE
-            ent[i] = ei
-    return kind, ent
+    def sync(self, points):
+        """Take *points* (after smoothing) as the node positions; refresh face parameters."""
+        self.points = np.array(points, dtype=np.float64)
+        for n in np.nonzero(self.kind == FACE)[0].tolist():
+            fi = int(self.entity[n])
+            self.uv[n] = self.newton(fi, self.points[n], self.uv[n], iters=3)
 
 
-def _edge_label(elements, labels, edges):
-    """A face label for each edge: the label of one element using it."""
-    return _edge_label_mixed([(elements, labels)], edges)
-
-
-def _split_segments(seg2edge, edges, first_new):
-    """Segments on CAD edges after splitting each parent edge at its mid-point."""
+def _segments(fm):
+    """dict (a, b) sorted node pair -> (edge index, parameter at a, parameter at b) for
+    consecutive nodes along each CAD edge."""
     out = {}
-    for i, (a, b) in enumerate(edges.tolist()):
-        ei = seg2edge.get((a, b))
-        if ei is None:
-            continue
-        m = first_new + i
-        out[(min(a, m), max(a, m))] = ei
-        out[(min(b, m), max(b, m))] = ei
+    for ei in fm.ns.edge_nodes:
+        ids, pars = fm.edge_nodes(ei)
+        for k in range(len(ids) - 1):
+            a, b = int(ids[k]), int(ids[k + 1])
+            if a == b:
+                continue
+            ta, tb = float(pars[k]), float(pars[k + 1])
+            out[(a, b) if a < b else (b, a)] = (ei, ta, tb) if a < b else (ei, tb, ta)
     return out
 
 
-def _second_order(points, elements, labels, kind, entity, seg2edge, proj):
+def _edge_label_mixed(parts, edges):
+    """A face label for each edge, from any element of the (elements, labels) parts using it."""
+    es, ls = [], []
+    for el, lab in parts:
+        if len(el):
+            k = el.shape[1]
+            table = np.array([[i, (i + 1) % k] for i in range(k)])
+            es.append(np.sort(el[:, table].reshape(-1, 2), axis=1))
+            ls.append(np.repeat(lab, k))
+    e = np.vstack(es)
+    lab = np.concatenate(ls)
+    m = int(max(edges.max(initial=0), e.max(initial=0))) + 1
+    key_e = e[:, 0].astype(np.int64) * m + e[:, 1]
+    key = edges[:, 0].astype(np.int64) * m + edges[:, 1]
+    order = np.argsort(key_e, kind="stable")
+    pos = np.searchsorted(key_e[order], key)
+    return lab[order][np.clip(pos, 0, len(order) - 1)]
+
+
+def _mid_nodes(geo, edges, labels, segs, first_new):
+    """New nodes at the mid-points of *edges* (on the CAD edge when the mesh edge lies on one,
+    else on the face *labels*): extends *geo*, returns the segments after the split."""
+    pts, kind, ent, uv = [], [], [], []
+    new_segs = {}
+    for i, (a, b) in enumerate(edges.tolist()):
+        seg = segs.get((a, b))
+        m = first_new + i
+        if seg is not None:
+            ei, ta, tb = seg
+            tm = 0.5 * (ta + tb)
+            pts.append(geo.edge_point(ei, tm))
+            kind.append(EDGE)
+            ent.append(ei)
+            uv.append((np.nan, np.nan))
+            new_segs[(a, m)] = (ei, ta, tm)      # a < b < m: keys stay sorted
+            new_segs[(b, m)] = (ei, tb, tm)
+        else:
+            fi = int(labels[i])
+            p, w = geo.face_point(fi, [a, b])
+            pts.append(p)
+            kind.append(FACE)
+            ent.append(fi)
+            uv.append(w)
+    geo.extend(np.array(pts, dtype=np.float64).reshape(-1, 3), kind, ent,
+               np.array(uv, dtype=np.float64).reshape(-1, 2))
+    return new_segs
+
+
+def _centre_nodes(geo, elements, labels):
+    pts, uv = [], []
+    for el, fi in zip(elements.tolist(), labels.tolist()):
+        p, w = geo.face_point(int(fi), el)
+        pts.append(p)
+        uv.append(w)
+    geo.extend(np.array(pts, dtype=np.float64).reshape(-1, 3), np.full(len(pts), FACE),
+               np.asarray(labels, np.int32), np.array(uv, dtype=np.float64).reshape(-1, 2))
+
+
+def _second_order(geo, elements, labels, segs):
     """Mid-side nodes (tria6: 01 12 20; quad8: 01 12 23 30) on the CAD edge or face."""
     k = elements.shape[1]
     table = np.array([[i, (i + 1) % k] for i in range(k)])
     e = np.sort(elements[:, table].reshape(-1, 2), axis=1)
     edges, inv = np.unique(e, axis=0, return_inverse=True)
-    lab = _edge_label(elements, labels, edges)
-    mk, me = _classify_new(edges, lab, seg2edge)
-    n0 = len(points)
-    mids = 0.5 * (points[edges[:, 0]] + points[edges[:, 1]])
-    kind2 = np.concatenate([kind, mk])
-    ent2 = np.concatenate([entity, me])
-    proj.kind, proj.entity = kind2, ent2
-    ids = np.arange(n0, n0 + len(edges))
-    pts = np.vstack([points, mids])
-    pts[ids] = proj(mids, ids)
+    lab = _edge_label_mixed([(elements, labels)], edges)
+    n0 = len(geo.points)
+    segs2 = _mid_nodes(geo, edges, lab, segs, n0)
     el2 = np.hstack([elements, n0 + inv.reshape(-1, k)]).astype(np.int32)
-    seg2 = _split_segments(seg2edge, edges, n0)
-    return pts, el2, kind2, ent2, seg2
+    return el2, segs2
 
 
 def mesh_shell(shape_or_faces, field, order=1, quads=False, quad_dominant=False, smoothing=5,
@@ -169,54 +297,46 @@ def mesh_shell(shape_or_faces, field, order=1, quads=False, quad_dominant=False,
     per_face = fm.mesh()
     tris = np.vstack([per_face[f] for f in sorted(per_face)]).astype(np.int64)
     labels = np.concatenate([np.full(len(per_face[f]), f, np.int32) for f in sorted(per_face)])
-    seg2edge = facemesh.edge_segments(fm)
-    points = ns.points.copy()
-    kind = ns.kind.astype(np.int8).copy()
-    entity = ns.entity.astype(np.int32).copy()
+    segs = _segments(fm)
+    geo = _Geometry(dom, ns)
     stats["t_triangles"] = time.perf_counter() - t0 - stats["t_nodes"]
-    proj = _Proj(dom, kind, entity)
-    fixed = np.nonzero(kind != FACE)[0]
+    fixed = np.nonzero(geo.kind != FACE)[0]
     if smoothing:
         _progress(progress, 0.5, "smoothing")
-        points = cq.smooth_quads(points, tris, fixed, project=proj, iterations=int(smoothing))
+        geo.sync(cq.smooth_quads(geo.points, tris, fixed, project=geo.project,
+                                 iterations=int(smoothing)))
 
     left_tris = np.zeros((0, 3), np.int64)
+    left_labels = None
     if quads:
         _progress(progress, 0.6, "triangles to quadrilaterals")
-        pairs, qd, _ = cq.match_triangles(points, tris, labels, min_quality=min_quality)
+        pairs, qd, _ = cq.match_triangles(geo.points, tris, labels, min_quality=min_quality)
         left = np.ones(len(tris), bool)
         left[pairs.ravel()] = False
         qlabels = labels[pairs[:, 0]]
         rest, rlabels = tris[left], labels[left]
         stats.update(pairs=len(pairs), leftover_triangles=int(left.sum()))
         if all_quad:
-            sp = cq.split_to_quads(len(points), qd, rest)
-            par_labels = np.concatenate([qlabels, rlabels])
+            n0 = len(geo.points)
+            sp = cq.split_to_quads(n0, qd, rest)
             edges = sp["edge_mid"]
             lab = _edge_label_mixed([(qd, qlabels), (rest, rlabels)], edges)
-            mk, me = _classify_new(edges, lab, seg2edge)
-            new_pts = cq.split_points(points, sp, qd, rest)
-            n_mid = len(edges)
-            kind = np.concatenate([kind, mk, np.full(len(qd) + len(rest), FACE, np.int8)])
-            entity = np.concatenate([entity, me, par_labels]).astype(np.int32)
-            proj.kind, proj.entity = kind, entity
-            ids = np.arange(len(points), len(new_pts))
-            new_pts[ids] = proj(new_pts[ids], ids)
-            seg2edge = _split_segments(seg2edge, edges, len(points))
-            points = new_pts
+            segs = _mid_nodes(geo, edges, lab, segs, n0)
+            _centre_nodes(geo, qd, qlabels)
+            _centre_nodes(geo, rest, rlabels)
+            par_labels = np.concatenate([qlabels, rlabels])
             elements = sp["quads"].astype(np.int64)
             labels = par_labels[sp["parent"]]
-            stats["mid_nodes"] = n_mid
+            stats["mid_nodes"] = len(edges)
         else:
             elements = qd.astype(np.int64)
             labels = qlabels
-            left_tris = rest
-            left_labels = rlabels
+            left_tris, left_labels = rest, rlabels
         if smoothing:
             _progress(progress, 0.8, "smoothing the quadrilaterals")
-            fixed = np.nonzero(kind != FACE)[0]
-            points = cq.smooth_quads(points, elements, fixed, project=proj,
-                                     iterations=int(smoothing))
+            fixed = np.nonzero(geo.kind != FACE)[0]
+            geo.sync(cq.smooth_quads(geo.points, elements, fixed, project=geo.project,
+                                     iterations=int(smoothing)))
         etype = "quad4"
     else:
         elements = tris
@@ -227,12 +347,12 @@ def mesh_shell(shape_or_faces, field, order=1, quads=False, quad_dominant=False,
             raise InputError("second-order quad-dominant meshes are not supported: use "
                              "order=1, or quads=True without quad_dominant (all quads)")
         _progress(progress, 0.9, "second-order nodes on the geometry")
-        points, elements, kind, entity, seg2edge = _second_order(
-            points, elements, labels, kind, entity, seg2edge, proj)
+        elements, segs = _second_order(geo, elements, labels, segs)
         etype = {"quad4": "quad8", "tria3": "tria6"}[etype]
+    points, kind, entity = geo.points, geo.kind, geo.entity
 
-    node_groups, element_groups = _groups(dom, elements, labels, seg2edge, kind, entity,
-                                          left_tris, left_labels if len(left_tris) else None)
+    node_groups, element_groups = _groups(dom, elements, labels, segs, kind, entity,
+                                          left_tris, left_labels)
     stats["t_total"] = time.perf_counter() - t0
     stats["nodes_kind"] = kind
     stats["nodes_entity"] = entity
@@ -276,8 +396,8 @@ def _groups(dom, elements, labels, seg2edge, kind, entity, left_tris, left_label
             node_groups["Face%d" % (fi + 1)] = allids.astype(np.int32)
             element_groups["Face%d" % (fi + 1)] = np.nonzero(sel)[0].astype(np.int32)
     per_edge = {}
-    for (a, b), ei in seg2edge.items():
-        per_edge.setdefault(ei, set()).update((a, b))
+    for (a, b), seg in seg2edge.items():
+        per_edge.setdefault(seg[0], set()).update((a, b))
     for ei in range(len(dom.edges)):
         s = per_edge.get(ei, set())
         s.update(np.nonzero((kind == EDGE) & (entity == ei))[0].tolist())

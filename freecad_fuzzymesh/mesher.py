@@ -154,35 +154,49 @@ def _mesh_solid(shape, field, order, smoothing, target_nodes, progress, max_node
     stats.update(nodes_vertex=int((ns.kind == 0).sum()), nodes_edge=int((ns.kind == 1).sum()),
                  nodes_face=int((ns.kind == 2).sum()), nodes_volume=len(vol))
 
-    t1 = time.perf_counter()
-    _progress(progress, 0.45, "Delaunay tetrahedralisation")
-    tets = tetrahedralise(points)
-    stats["t_delaunay"] = time.perf_counter() - t1
+    stats["t_delaunay"] = stats["t_mismatch"] = 0.0
+    for attempt in range(4):
+        t1 = time.perf_counter()
+        _progress(progress, 0.45, "Delaunay tetrahedralisation")
+        tets = tetrahedralise(points)
+        stats["t_delaunay"] += time.perf_counter() - t1
 
-    t1 = time.perf_counter()
-    _progress(progress, 0.65, "mis-match element removal")
-    tets = remove_mismatch(points, tets, bverts, btris, field)
-    tets = peel_boundary_slivers(points, tets, kind != VOLUME)
-    stats["t_mismatch"] = time.perf_counter() - t1
-    if not len(tets):
-        raise MeshingError("no tetrahedron is inside the shape: the spacing %g is probably too "
-                           "coarse for its thinnest part; use a smaller spacing" % field.min_spacing())
-    # drop nodes no element uses
-    used = np.zeros(len(points), bool)
-    used[tets.ravel()] = True
-    remap = np.cumsum(used) - 1
-    points, kind, entity = points[used], kind[used], entity[used]
-    tets = remap[tets].astype(np.int32)
+        t1 = time.perf_counter()
+        _progress(progress, 0.65, "mis-match element removal")
+        keep = remove_mismatch(points, tets, bverts, btris, field)
+        keep = peel_boundary_slivers(points, tets, keep, kind != VOLUME)
+        keep = repair_nonmanifold_edges(points, tets, keep, kind != VOLUME)
+        tets = tets[keep]
+        stats["t_mismatch"] += time.perf_counter() - t1
+        if not len(tets):
+            raise MeshingError("no tetrahedron is inside the shape: the spacing %g is probably too "
+                               "coarse for its thinnest part; use a smaller spacing"
+                               % field.min_spacing())
+        # drop nodes no element uses
+        used = np.zeros(len(points), bool)
+        used[tets.ravel()] = True
+        remap = np.cumsum(used) - 1
+        points, kind, entity = points[used], kind[used], entity[used]
+        tets = remap[tets].astype(np.int32)
+
+        bfaces = boundary_faces(tets)
+        node_faces = _node_face_sets(dom, kind, entity)
+        bface_ids = _classify_boundary_faces(bfaces, node_faces)
+        points, kind, entity = snap_exposed_nodes(dom, points, tets, bfaces, bface_ids, kind, entity)
+        exposed = np.unique(bfaces[kind[bfaces] == VOLUME])
+        if not len(exposed):
+            break
+        # volume nodes too close to the boundary: drop them and triangulate again
+        drop = np.zeros(len(points), bool)
+        drop[exposed] = True
+        points, kind, entity = points[~drop], kind[~drop], entity[~drop]
+    stats["exposed_volume_nodes"] = int(len(exposed))
 
     t1 = time.perf_counter()
     _progress(progress, 0.75, "smoothing")
     if smoothing:
         points = laplacian_smooth(points, tets, kind == VOLUME, smoothing)
     stats["t_smooth"] = time.perf_counter() - t1
-
-    bfaces = boundary_faces(tets)
-    node_faces = _node_face_sets(dom, kind, entity)
-    bface_ids = _classify_boundary_faces(bfaces, node_faces)
     node_groups = {}
     for fi in range(len(dom.faces)):
         ids = np.unique(bfaces[bface_ids == fi])
@@ -259,7 +273,7 @@ def orient_smesh(points, tets):
 
 
 def remove_mismatch(points, tets, bverts, btris, field):
-    """Keep tetrahedra whose centroid is inside the domain and whose volume is not ~0.
+    """Mask of the tetrahedra to keep: those whose centroid is inside the domain and whose volume is not ~0.
 
     The paper's mis-match removal (section 3.4): Delaunay fills the convex hull, so elements
     in indentations and holes are removed by an IN/OUT test of their centroids.
@@ -269,7 +283,7 @@ def remove_mismatch(points, tets, bverts, btris, field):
     h = field.spacing(p.mean(axis=1))
     flat = vol <= 1e-6 * h ** 3
     inside = inout.inside(bverts, btris, p.mean(axis=1), votes=3)
-    return tets[inside & ~flat]
+    return inside & ~flat
 
 
 def boundary_faces(tets):
@@ -313,12 +327,14 @@ def laplacian_smooth(points, tets, movable, iterations):
         bad = tet_volumes(P, tets) <= 0
         while bad.any():
             back = np.unique(tets[bad])
+            if np.array_equal(P[back], old[back]):
+                break   # inverted before this sweep: not ours to mend
             P[back] = old[back]
             bad = tet_volumes(P, tets) <= 0
     return P
 
 
-def peel_boundary_slivers(points, tets, on_boundary, min_dihedral=12.0, passes=4):
+def peel_boundary_slivers(points, all_tets, keep, on_boundary, min_dihedral=12.0, passes=4):
     """Remove flat tetrahedra that lie against the boundary with all four nodes on it.
 
     Delaunay tetrahedra of surface nodes only are thin wedges between the chordal surface
@@ -326,7 +342,10 @@ def peel_boundary_slivers(points, tets, on_boundary, min_dihedral=12.0, passes=4
     only the wedge's volume.
     """
     from .core.quality import tet_dihedral_angles
+    keep = keep.copy()
     for _ in range(passes):
+        idx = np.where(keep)[0]
+        tets = all_tets[idx]
         f = tets[:, TET_FACES].reshape(-1, 3)
         key = np.sort(f, axis=1)
         _, inv, cnt = np.unique(key, axis=0, return_inverse=True, return_counts=True)
@@ -339,10 +358,116 @@ def peel_boundary_slivers(points, tets, on_boundary, min_dihedral=12.0, passes=4
         drop = cand[dmin < min_dihedral]
         if not len(drop):
             break
-        keep = np.ones(len(tets), bool)
-        keep[drop] = False
-        tets = tets[keep]
-    return tets
+        keep[idx[drop]] = False
+    return keep
+
+
+def _edge_key(a, b, m):
+    return np.minimum(a, b).astype(np.int64) * m + np.maximum(a, b)
+
+
+def repair_nonmanifold_edges(points, tets, keep, on_boundary, rounds=8):
+    """Make every boundary edge manifold after the centroid test.
+
+    Around an edge where the kept tetrahedra form two separate fans, four boundary faces meet.
+    Of the fans of kept and of removed tetrahedra around the edge, the one of least volume
+    is flipped (a removed fan put back, or a kept fan removed), preferring fans whose nodes
+    all lie on the boundary so no interior node becomes a boundary node.
+    """
+    from .core.quality import tet_volumes
+    keep = keep.copy()
+    m = len(points) + 1
+    vol = tet_volumes(points, tets)
+    flat = 1e-6 * np.median(np.abs(vol)) if len(vol) else 0.0
+    te = tets[:, TET_EDGES]                              # (M, 6, 2)
+    all_keys = _edge_key(te[..., 0], te[..., 1], m)      # (M, 6)
+    for _ in range(rounds):
+        kt = tets[keep]
+        f = kt[:, TET_FACES].reshape(-1, 3)
+        key = np.sort(f, axis=1)
+        _, inv, cnt = np.unique(key, axis=0, return_inverse=True, return_counts=True)
+        bf = f[cnt[inv] == 1]
+        e = np.sort(bf[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2), axis=1)
+        ek, ecnt = np.unique(e[:, 0].astype(np.int64) * m + e[:, 1], return_counts=True)
+        bad = ek[ecnt > 2]
+        if not len(bad):
+            break
+        hit = np.isin(all_keys, bad)
+        rows, cols = np.nonzero(hit)
+        order = np.argsort(all_keys[rows, cols], kind="stable")
+        rows = rows[order]
+        keys = all_keys[hit][order] if False else all_keys[rows, cols[order]]
+        starts = np.flatnonzero(np.r_[True, keys[1:] != keys[:-1]])
+        ends = np.r_[starts[1:], len(keys)]
+        for s0, s1 in zip(starts, ends):
+            ring = rows[s0:s1]
+            a, b = divmod(int(keys[s0]), m)
+            groups = _fans(tets[ring], a, b, keep[ring])
+            best = None
+            for members, kept in groups:
+                t_ids = ring[members]
+                if not kept and (vol[t_ids] <= flat).any():
+                    continue
+                cost = np.abs(vol[t_ids]).sum()
+                safe = on_boundary[tets[t_ids]].all()
+                score = (0 if safe else 1, cost)
+                if best is None or score < best[0]:
+                    best = (score, t_ids, kept)
+            if best is not None and len(groups) > 2:
+                keep[best[1]] = not best[2]
+    return keep
+
+
+def _fans(ring_tets, a, b, kept):
+    """Split the tetrahedra around edge (a, b) into fans: maximal runs of equal keep-state
+    joined through their faces that contain the edge."""
+    n = len(ring_tets)
+    others = [tuple(int(v) for v in t if v != a and v != b) for t in ring_tets]
+    parent = list(range(n))
+
+    def find(i):
+        while parent[i] != i:
+            parent[i] = parent[parent[i]]
+            i = parent[i]
+        return i
+    by_vertex = {}
+    for i, (c, d) in enumerate(others):
+        for v in (c, d):
+            by_vertex.setdefault(v, []).append(i)
+    for v, lst in by_vertex.items():
+        for i, j in zip(lst, lst[1:]):
+            if kept[i] == kept[j]:
+                parent[find(i)] = find(j)
+    out = {}
+    for i in range(n):
+        out.setdefault(find(i), []).append(i)
+    return [(np.array(v), bool(kept[v[0]])) for v in out.values()]
+
+
+def snap_exposed_nodes(dom, points, tets, bfaces, bface_ids, kind, entity):
+    """Volume nodes that ended on the boundary (where no fan could be flipped safely) are
+    moved onto the CAD face of their boundary triangles, unless that inverts an element."""
+    from .cad.domain import FACE, VOLUME
+    from .core.quality import tet_volumes
+    exposed = np.unique(bfaces[kind[bfaces].max(axis=1) == VOLUME])
+    exposed = exposed[kind[exposed] == VOLUME]
+    if not len(exposed):
+        return points, kind, entity
+    points, kind, entity = points.copy(), kind.copy(), entity.copy()
+    for n in exposed:
+        faces = bface_ids[(bfaces == n).any(axis=1)]
+        faces = faces[faces >= 0]
+        if not len(faces):
+            continue
+        fi = int(np.bincount(faces).argmax())
+        old = points[n].copy()
+        points[n] = dom.project_to_face(fi, points[n:n + 1])[0]
+        around = tets[(tets == n).any(axis=1)]
+        if (tet_volumes(points, around) <= 0).any():
+            points[n] = old
+        else:
+            kind[n], entity[n] = FACE, fi
+    return points, kind, entity
 
 
 def _node_face_sets(dom, kind, entity):

@@ -1,0 +1,26 @@
+# FuzzyMesh: the README's commands. Each target does its own set-up (idempotent).
+PY := /usr/bin/python3
+export QTWEBENGINE_DISABLE_SANDBOX := 1
+
+.PHONY: setup demo test test-core bench build clean
+
+setup:
+	@bash scripts/setup.sh
+
+build:
+	@$(PY) -m freecad_fuzzymesh.core.native
+
+demo: setup
+	@$(PY) examples/demo.py
+
+test: setup
+	@$(PY) -m pytest tests -q -p no:cacheprovider
+
+test-core:
+	@$(PY) -m pytest tests/core -q -p no:cacheprovider
+
+bench: setup
+	@for b in bench/bench_*.py; do echo "== $$b"; $(PY) $$b || exit 1; done
+
+clean:
+	rm -rf freecad_fuzzymesh/core/native/_build out

@@ -1,0 +1,1 @@
+"""FuzzyMesh GUI: commands, task panels, view providers (imported only when FreeCAD.GuiUp)."""

@@ -1,0 +1,9 @@
+"""Paths of the SVG icons in resources/icons."""
+import os
+
+ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+ICONS = os.path.join(ROOT, "resources", "icons")
+
+
+def icon(name):
+    return os.path.join(ICONS, name + ".svg")

@@ -1,0 +1,63 @@
+"""Bad input gets a FuzzyMeshError that says what is wrong and what to do."""
+import pytest
+
+import FreeCAD
+import Part
+
+import freecad_fuzzymesh as fm
+
+V = FreeCAD.Vector
+
+
+def open_shell():
+    box = Part.makeBox(10, 10, 10)
+    return Part.Shell(box.Faces[:5])
+
+
+CASES = {
+    "open shell": (open_shell, "open shell", "kind='shell'"),
+    "closed shell": (lambda: Part.makeBox(10, 10, 10).Shells[0], "not a solid", "Part.Solid"),
+    "compound of faces": (lambda: Part.Compound(Part.makeBox(5, 5, 5).Faces[:2]), "no solid",
+                          "kind='shell'"),
+    "wire": (lambda: Part.makePolygon([V(0, 0, 0), V(10, 0, 0), V(10, 10, 0)]), "no faces",
+             "extrude"),
+    "null shape": (lambda: Part.Shape(), "empty", "recompute"),
+}
+
+
+@pytest.mark.parametrize("case", sorted(CASES))
+def test_bad_shape_for_solid(case):
+    make, what, todo = CASES[case]
+    with pytest.raises(fm.FuzzyMeshError) as err:
+        fm.mesh_shape(make(), [fm.Uniform(spacing=2.0)], kind="solid")
+    assert what in str(err.value) and todo in str(err.value)
+
+
+@pytest.mark.parametrize("h", [0.0, -1.0, float("nan"), "abc"])
+def test_bad_spacing(h):
+    with pytest.raises(fm.FuzzyMeshError) as err:
+        fm.mesh_shape(Part.makeBox(10, 10, 10), [fm.Uniform(spacing=h)])
+    assert "spacing" in str(err.value)
+
+
+def test_spacing_that_would_exhaust_memory():
+    with pytest.raises(fm.MemoryLimitError) as err:
+        fm.mesh_shape(Part.makeBox(1000, 1000, 1000), [fm.Uniform(spacing=0.01)])
+    assert "larger spacing" in str(err.value)
+
+
+def test_no_patterns_and_bad_settings():
+    box = Part.makeBox(10, 10, 10)
+    with pytest.raises(fm.FuzzyMeshError, match="pattern"):
+        fm.mesh_shape(box, [])
+    with pytest.raises(fm.FuzzyMeshError, match="order"):
+        fm.mesh_shape(box, [fm.Uniform(spacing=2)], order=3)
+    with pytest.raises(fm.FuzzyMeshError, match="kind"):
+        fm.mesh_shape(box, [fm.Uniform(spacing=2)], kind="volume")
+
+
+def test_freecad_keeps_running_after_errors():
+    with pytest.raises(fm.FuzzyMeshError):
+        fm.mesh_shape(open_shell(), [fm.Uniform(spacing=2.0)])
+    mesh = fm.mesh_shape(Part.makeBox(10, 10, 10), [fm.Uniform(spacing=2.5)])
+    assert len(mesh.elements) > 0

@@ -1,0 +1,56 @@
+"""The FuzzyMesh document object: recompute meshes, save/close/reopen keeps the mesh."""
+import os
+
+import FreeCAD
+import Part
+
+import freecad_fuzzymesh as fm
+from freecad_fuzzymesh.app.meshobject import is_fuzzymesh
+
+
+def test_save_close_reopen(tmp_path):
+    doc = FreeCAD.newDocument("fmdoc")
+    box = doc.addObject("Part::Box", "Box")
+    box.Length, box.Width, box.Height = 30, 20, 10
+    doc.recompute()
+    obj = fm.make_mesh(doc, box, [fm.Uniform(spacing=3.0)], order=1)
+    doc.recompute()
+    assert obj.TypeId == "Fem::FemMeshObjectPython"
+    assert obj.Shape == box
+    n_nodes, n_vols = obj.FemMesh.NodeCount, obj.FemMesh.VolumeCount
+    assert n_nodes > 0 and n_vols > 0
+    path = str(tmp_path / "fm.FCStd")
+    doc.saveAs(path)
+    FreeCAD.closeDocument(doc.Name)
+    doc = FreeCAD.openDocument(path)
+    try:
+        obj = doc.getObject("FuzzyMesh")
+        assert is_fuzzymesh(obj)
+        assert obj.FemMesh.NodeCount == n_nodes
+        assert obj.FemMesh.VolumeCount == n_vols
+        assert obj.Shape.Name == "Box"
+        assert float(obj.BaseSpacing) == 3.0
+        # still meshes after restoring: change the spacing and recompute
+        obj.BaseSpacing = 5.0
+        doc.recompute()
+        assert 0 < obj.FemMesh.NodeCount < n_nodes
+    finally:
+        FreeCAD.closeDocument(doc.Name)
+
+
+def test_failed_run_keeps_last_good_mesh():
+    doc = FreeCAD.newDocument("fmfail")
+    try:
+        part = doc.addObject("Part::Feature", "Part")
+        part.Shape = Part.makeBox(20, 20, 20)
+        doc.recompute()
+        obj = fm.make_mesh(doc, part, [fm.Uniform(spacing=4.0)], order=1)
+        doc.recompute()
+        good = obj.FemMesh.NodeCount
+        assert good > 0
+        part.Shape = Part.Shell(Part.makeBox(20, 20, 20).Faces[:5])   # now an open shell
+        doc.recompute()
+        assert "open shell" in obj.Status and "last good mesh kept" in obj.Status
+        assert obj.FemMesh.NodeCount == good
+    finally:
+        FreeCAD.closeDocument(doc.Name)

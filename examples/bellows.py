@@ -5,7 +5,7 @@ and a straight cuff; revolving it about the z axis gives one face of revolution 
 where the revolution closes).  The shell is meshed with quadrilaterals only by the paper's
 conversion (section 3.6).  Run it with FreeCAD's Python:
 
-    /usr/bin/python3 examples/bellows.py [spacing_mm] [order]
+    /usr/bin/python3 examples/bellows.py [spacing_mm (2.9)] [order (1)]
 """
 import math
 import os
@@ -42,7 +42,10 @@ def _spline(points):
     return c
 
 
-def main(spacing=4.0, order=1):
+PAPER = {"nodes": 3588, "elements": 3870}   # Fig. 14
+
+
+def main(spacing=2.9, order=1):
     import freecad_fuzzymesh as fm
     from freecad_fuzzymesh.core import quads
     shape = bellows_shape()
@@ -50,7 +53,9 @@ def main(spacing=4.0, order=1):
                          order=order, smoothing=5)
     rep = quads.quad_report(mesh.nodes, mesh.corner_elements())
     print("bellows: %d faces, area %.0f mm^2, spacing %g mm" % (len(shape.Faces), shape.Area, spacing))
-    print("nodes %d, elements %d (%s)" % (len(mesh.nodes), len(mesh.elements), mesh.element_type))
+    print("nodes %d, elements %d (%s); the paper's Fig. 14: %d nodes, %d elements"
+          % (len(mesh.nodes), len(mesh.elements), mesh.element_type, PAPER["nodes"],
+             PAPER["elements"]))
     print("quad angles %.1f .. %.1f deg, scaled Jacobian min %.2f, >= 0.3 for %.1f %% of quads"
           % (rep["min_angle_deg"], rep["max_angle_deg"], rep["min_scaled_jacobian"],
              100 * rep["frac_sj_ge_0.3"]))
@@ -58,4 +63,4 @@ def main(spacing=4.0, order=1):
 
 
 if __name__ == "__main__":
-    main(float(sys.argv[1]) if len(sys.argv) > 1 else 4.0, int(sys.argv[2]) if len(sys.argv) > 2 else 1)
+    main(float(sys.argv[1]) if len(sys.argv) > 1 else 2.9, int(sys.argv[2]) if len(sys.argv) > 2 else 1)

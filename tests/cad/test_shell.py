@@ -1,0 +1,148 @@
+"""Shell meshes (issue 7): all-quad meshes of curved faces, groups, order 2, picked faces."""
+import os
+import sys
+
+import numpy as np
+import pytest
+
+FreeCAD = pytest.importorskip("FreeCAD")
+import Part  # noqa: E402
+
+import freecad_fuzzymesh as fm  # noqa: E402
+from freecad_fuzzymesh import shell  # noqa: E402
+from freecad_fuzzymesh.mesher import build_field  # noqa: E402
+from freecad_fuzzymesh.core import quads as Q  # noqa: E402
+from freecad_fuzzymesh.core.surface import SurfaceMesh  # noqa: E402
+
+sys.path.insert(0, os.path.join(os.path.dirname(__file__), "..", "..", "examples"))
+
+
+def _face_of(shape, kind):
+    return [f for f in shape.Faces if type(f.Surface).__name__ == kind][0]
+
+
+def cylinder_side():
+    return _face_of(Part.makeCylinder(10, 30), "Cylinder")
+
+
+def spherical_cap():
+    return _face_of(Part.makeSphere(20, FreeCAD.Vector(), FreeCAD.Vector(0, 0, 1), 40, 90), "Sphere")
+
+
+def bspline_face():
+    pts = [[FreeCAD.Vector(10 * i, 10 * j, 3 * np.sin(i) * np.cos(j)) for j in range(5)]
+           for i in range(5)]
+    s = Part.BSplineSurface()
+    s.interpolate(pts)
+    return s.toShape()
+
+
+def bellows():
+    import bellows as ex
+    return ex.bellows_shape()
+
+
+CASES = {"cylinder": (cylinder_side, 2.0), "cap": (spherical_cap, 2.5),
+         "bspline": (bspline_face, 2.5), "bellows": (bellows, 4.0)}
+
+
+def _mesh(shape, h, **kw):
+    return shell.mesh_shell(shape, build_field([fm.Uniform(h)]), **kw)
+
+
+@pytest.mark.parametrize("name", sorted(CASES))
+def test_all_quad_quality(name):
+    make, h = CASES[name]
+    shape = make()
+    mesh = _mesh(shape, h, quads=True, smoothing=5)
+    assert mesh.element_type == "quad4" and "triangles" not in mesh.stats
+    rep = Q.quad_report(mesh.nodes, mesh.elements)
+    assert 30.0 <= rep["min_angle_deg"] and rep["max_angle_deg"] <= 150.0, rep
+    assert rep["frac_sj_ge_0.3"] >= 0.99, rep
+    s = SurfaceMesh(mesh.nodes, mesh.elements)
+    assert s.is_manifold() and not s.non_manifold_edges()
+    # final quad edges come out at about the requested spacing
+    e = np.unique(np.sort(mesh.elements[:, Q.QUAD_EDGES].reshape(-1, 2), axis=1), axis=0)
+    mean = np.linalg.norm(mesh.nodes[e[:, 0]] - mesh.nodes[e[:, 1]], axis=1).mean()
+    assert 0.8 * h < mean < 1.2 * h
+    # nodes on the surface
+    from freecad_fuzzymesh.cad.domain import Domain
+    dom = Domain(shape)
+    for fi in range(len(shape.Faces)):
+        ids = mesh.node_groups["Face%d" % (fi + 1)]
+        p = mesh.nodes[ids[:: max(1, len(ids) // 150)]]
+        assert np.abs(dom.project_to_face(fi, p) - p).max() < 1e-6
+
+
+def test_quad8_mid_nodes_on_cylinder_and_groups():
+    face = cylinder_side()
+    mesh = _mesh(face, 3.0, quads=True, order=2, smoothing=3)
+    assert mesh.element_type == "quad8" and mesh.elements.shape[1] == 8
+    r = np.hypot(mesh.nodes[:, 0], mesh.nodes[:, 1])
+    assert np.abs(r - 10.0).max() < 1e-6           # corner and mid-side nodes on the surface
+    # mid-side nodes near the middle of their edge
+    el = mesh.elements
+    for k, (a, b) in enumerate(Q.QUAD_EDGES):
+        m = mesh.nodes[el[:, 4 + k]]
+        c = 0.5 * (mesh.nodes[el[:, a]] + mesh.nodes[el[:, b]])
+        L = np.linalg.norm(mesh.nodes[el[:, a]] - mesh.nodes[el[:, b]], axis=1)
+        assert (np.linalg.norm(m - c, axis=1) < 0.2 * L).all()
+    # groups: the face holds every node; each circular edge's nodes lie on it
+    assert len(mesh.node_groups["Face1"]) == len(mesh.nodes)
+    for i, e in enumerate(face.Edges):
+        ids = mesh.node_groups["Edge%d" % (i + 1)]
+        if e.isSeam(face):
+            assert np.abs(mesh.nodes[ids, 1]).max() < 1e-9 and (mesh.nodes[ids, 0] > 0).all()
+        else:
+            z = e.Vertexes[0].Z
+            assert np.abs(mesh.nodes[ids, 2] - z).max() < 1e-9
+            assert len(ids) == int(np.sum(np.abs(mesh.nodes[:, 2] - z) < 1e-9))
+    assert mesh.to_femmesh().FaceCount == len(mesh.elements)
+
+
+def test_triangles_tria6_on_sphere():
+    sphere = Part.makeSphere(5)
+    mesh = _mesh(sphere, 1.5, order=2)
+    assert mesh.element_type == "tria6"
+    assert np.abs(np.linalg.norm(mesh.nodes, axis=1) - 5).max() < 1e-6
+    s = SurfaceMesh(mesh.nodes, mesh.corner_elements())
+    assert s.is_closed()
+
+
+def test_faces_picked_from_a_solid_conform():
+    box = Part.makeBox(30, 20, 10).cut(Part.makeCylinder(4, 10, FreeCAD.Vector(15, 10, 0)))
+    picked = [f for f in box.Faces if abs(f.CenterOfMass.z - 5) < 1e-6]   # the side walls
+    mesh = _mesh(picked, 2.0, quads=True)
+    s = SurfaceMesh(mesh.nodes, mesh.elements)
+    assert s.is_manifold()
+    # the four outer walls make one band (two boundary loops); the hole wall its own band
+    assert len(s.boundary_loops()) == 4
+    assert sorted(k for k in mesh.node_groups if k.startswith("Face")) == \
+        sorted("Face%d" % (i + 1) for i in range(len(picked)))
+
+
+def test_closed_shell_all_quad_is_closed():
+    mesh = _mesh(Part.makeBox(10, 8, 6), 2.0, quads=True)
+    assert SurfaceMesh(mesh.nodes, mesh.elements).is_closed()
+
+
+def test_quad_dominant_keeps_triangles():
+    mesh = _mesh(Part.makePlane(40, 30), 3.0, quads=True, quad_dominant=True)
+    tris = mesh.stats.get("triangles", np.zeros((0, 3)))
+    assert mesh.element_type == "quad4"
+    assert len(mesh.elements) > 5 * len(tris)
+    s = SurfaceMesh(mesh.nodes, list(mesh.elements) + list(tris))
+    assert s.is_manifold() and len(s.boundary_loops()) == 1
+
+
+def test_through_mesh_shape():
+    mesh = fm.mesh_shape(Part.makePlane(20, 10), [fm.Uniform(2.0)], kind="shell", quads=True)
+    assert mesh.element_type == "quad4"
+    assert mesh.area() == pytest.approx(200.0, rel=1e-9)
+
+
+def test_bad_input_says_what_to_do():
+    with pytest.raises(fm.InputError, match="Part.Face"):
+        shell.shell_shape([Part.makeBox(1, 1, 1)])
+    with pytest.raises(fm.GeometryError, match="no faces"):
+        shell.shell_shape(Part.makeCircle(3))

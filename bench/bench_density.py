@@ -45,12 +45,14 @@ def bench_rate(n=2_000_000, repeat=5):
           % (len(field.patterns), n))
     for name, f in (("max-membership", field), ("with gradation 1.3", field.graded(1.3))):
         f.spacing(P[:1000])
-        best = np.inf
+        best = cpu = np.inf
         for _ in range(repeat):
-            t = time.perf_counter()
+            t, c = time.perf_counter(), time.process_time()
             f.spacing(P)
             best = min(best, time.perf_counter() - t)
-        print("  %-22s %6.2f M points/s  (best of %d)" % (name, n / best * 1e-6, repeat))
+            cpu = min(cpu, time.process_time() - c)
+        print("  %-22s %6.2f M points/s wall, %6.2f M points/s of CPU time (best of %d)"
+              % (name, n / best * 1e-6, n / cpu * 1e-6, repeat))
     X = field.explicit_nodes()
     t = time.perf_counter()
     X = field.explicit_nodes()
@@ -101,6 +103,7 @@ def domain_samples(shape, field):
 
 
 def cases():
+    """(name, shape, patterns): uniform fields first, then graded ones."""
     import freecad_fuzzymesh as fm
     FreeCAD, Part = _freecad()
     plate = plate_with_hole()
@@ -109,14 +112,21 @@ def cases():
     yield "box 60x30x20, h 2.5", Part.makeBox(60, 30, 20), [fm.Uniform(2.5)]
     yield "cylinder r15 l40, h 3", Part.makeCylinder(15, 40), [fm.Uniform(3.0)]
     yield "plate, h 3", plate, [fm.Uniform(3.0)]
+    yield "plate, h 2", plate, [fm.Uniform(2.0)]
+    yield "bracket, h 3", br, [fm.Uniform(3.0)]
+    yield "plate, Hole 1/12 on 4", plate, [fm.Uniform(4.0), fm.Hole(hole_faces(plate)[0], 1.0, 12.0)]
     yield "plate, Hole 0.5/15 on 4", plate, [fm.Uniform(4.0),
                                              fm.Hole(hole_faces(plate)[0], 0.5, 15.0)]
-    yield "bracket, h 3", br, [fm.Uniform(3.0)]
-    yield "bracket, 4 Holes 0.8/8 on 4", br, [fm.Uniform(4.0)] + [
-        fm.Hole(f, 0.8, 8.0) for f in hole_faces(br)[:4]]
+    yield "bracket, 5 Holes 1/8 on 4", br, [fm.Uniform(4.0)] + [
+        fm.Hole(f, 1.0, 8.0) for f in hole_faces(br)]
+    yield "box 60x30x20, Corner 0.6/10 on 4", Part.makeBox(60, 30, 20), [
+        fm.Uniform(4.0), fm.Corner((0, 0, 20), 0.6, 10.0)]
+    yield "box 60x30x20, Region 1.5 + edge, graded", Part.makeBox(60, 30, 20), [
+        fm.Uniform(4.0), fm.Region(FreeCAD.BoundBox(20, 5, 0, 40, 25, 20), 1.5, 3.0),
+        fm.EdgeRefinement([[0, 0, 20], [60, 0, 20]], 1.0, 4.0)]
 
 
-def measure(case_list):
+def measure(case_list, gradation=None):
     import freecad_fuzzymesh as fm
     from freecad_fuzzymesh.core.density import SpacingField as SF
     rows = []
@@ -130,8 +140,10 @@ def measure(case_list):
         st = m.stats
         rows.append(dict(name=name, nodes=len(m.nodes), n_vertices=len(shape.Vertexes),
                          Iv=iv, Is=i_s, Ie=ie, volume=st.get("nodes_volume"),
-                         face=st.get("nodes_face"), edge=st.get("nodes_edge"), t=tm))
-        print("  %-30s nodes %7d (vol %6d face %6d edge %5d)  Iv %9.0f Is %8.0f Ie %6.0f  "
+                         face=st.get("nodes_face"), edge=st.get("nodes_edge"), t=tm,
+                         uniform=field.min_spacing() == field.max_spacing(), field=field,
+                         samples=smp))
+        print("  %-40s nodes %7d (vol %6d face %6d edge %5d)  Iv %8.0f Is %7.0f Ie %5.0f  "
               "%.1f s" % (name, rows[-1]["nodes"], rows[-1]["volume"], rows[-1]["face"],
                           rows[-1]["edge"], iv, i_s, ie, tm), flush=True)
     return rows
@@ -140,22 +152,26 @@ def measure(case_list):
 def bench_packing():
     print("packing constants of the node generator (order-1 meshes, no smoothing):")
     rows = measure(list(cases()))
-    c, res = nodecount.fit_packing(rows)
-    print("fitted: c_v = %.4f  c_s = %.4f  c_e = %.4f" % (c["volume"], c["surface"], c["edge"]))
-    for r, e in zip(rows, res):
-        print("  %-30s fit residual %+.2f %%" % (r["name"], 100 * e))
-    for r in rows:
-        print("  %-30s per kind: volume/Iv %.3f  face/Is %.3f  edge/Ie %.3f"
-              % (r["name"], r["volume"] / r["Iv"], r["face"] / r["Is"], r["edge"] / r["Ie"]))
+    fitted = {}
+    for group in ("uniform", "graded"):
+        sub = [r for r in rows if r["uniform"] == (group == "uniform")]
+        c, res = nodecount.fit_packing(sub)
+        fitted[group] = {k: round(v, 4) for k, v in c.items()}
+        print("%s fields: c_v = %.4f  c_s = %.4f  c_e = %.4f"
+              % (group, c["volume"], c["surface"], c["edge"]))
+        for r, e in zip(sub, res):
+            print("  %-40s fit residual %+.2f %%   volume/Iv %.3f  face/Is %.3f  edge/Ie %.3f"
+                  % (r["name"], 100 * e, r["volume"] / r["Iv"], r["face"] / r["Is"],
+                     r["edge"] / r["Ie"]))
+    print("PACKING = %r" % fitted)
 
 
 def bench_predict():
-    print("predicted (PACKING = %s) vs meshed node counts:" % nodecount.PACKING)
+    print("predicted (core.nodecount.PACKING) vs meshed node counts:")
     rows = measure(list(cases()))
     for r in rows:
-        c = nodecount.PACKING
-        pred = r["n_vertices"] + c["volume"] * r["Iv"] + c["surface"] * r["Is"] + c["edge"] * r["Ie"]
-        print("  %-30s predicted %8.0f  meshed %7d  error %+.1f %%"
+        pred = nodecount.predict(r["field"], r["samples"])
+        print("  %-40s predicted %8.0f  meshed %7d  error %+.1f %%"
               % (r["name"], pred, r["nodes"], 100 * (pred / r["nodes"] - 1)))
 
 

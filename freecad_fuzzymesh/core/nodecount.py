@@ -12,7 +12,8 @@ acceptance at a fraction of the local spacing, paper section 3.3).  They are mea
 assumed: ``bench/bench_density.py --packing`` meshes a set of shapes with ``mesh_shape``,
 computes the three integrals of each and fits the constants by least squares; the numbers in
 :data:`PACKING` are its output (c_s is net of the volume nodes the boundary layer displaces,
-so a fit on the total count is what predicts the total count).
+so a fit on the total count is what predicts the total count).  Our generator packs a
+uniform field differently from a graded one, hence one set of constants for each.
 
 The integrals are quadratures built once per domain (:class:`DomainSamples`): the volume by
 an octree over the bounding box, refined until no cell is larger than ``refine`` times the
@@ -29,7 +30,21 @@ from ..errors import InputError
 
 # Packing constants of the node generator, fitted on final node counts (order-1 meshes) by
 # ``/usr/bin/python3 bench/bench_density.py --packing``; see that script for the shapes used.
-PACKING = {"volume": 1.0, "surface": 1.0, "edge": 1.0}
+# The generator packs a uniform field differently from a graded one, so there are two sets;
+# ``predict`` picks by ``field.min_spacing() == field.max_spacing()``.
+PACKING = {
+    "uniform": {"volume": 1.0, "surface": 1.0, "edge": 1.0},
+    "graded": {"volume": 1.0, "surface": 1.0, "edge": 1.0},
+}
+
+
+def constants_for(field, constants=None):
+    """The flat {"volume", "surface", "edge"} constants that apply to ``field``."""
+    c = PACKING if constants is None else constants
+    if "volume" in c:
+        return c
+    uniform = field.min_spacing() == field.max_spacing()
+    return c["uniform" if uniform else "graded"]
 
 
 def _pts(P):
@@ -94,7 +109,7 @@ class DomainSamples:
 
 def predict(field, samples, constants=None):
     """Predicted node count of ``field`` on the domain of ``samples``."""
-    c = PACKING if constants is None else constants
+    c = constants_for(field, constants)
     iv, i_s, ie = samples.integrals(field)
     return samples.n_vertices + c["edge"] * ie + c["surface"] * i_s + c["volume"] * iv
 
@@ -130,7 +145,7 @@ def scale_for_target(field, target, samples=None, constants=None, rebuild=None, 
     target = float(target)
     if not np.isfinite(target) or target < 1:
         raise InputError("target_nodes must be a positive number of nodes, got %r" % (target,))
-    c = PACKING if constants is None else constants
+    c = constants_for(field, constants)
     if samples is None:
         if not domain:
             raise InputError("scale_for_target needs DomainSamples or the domain keywords "
@@ -270,15 +285,27 @@ def edge_quadrature(field, polylines, refine=0.5):
 
 
 def fit_packing(rows):
-    """Least-squares packing constants from measured meshes.
+    """Packing constants from measured meshes.
 
-    ``rows``: dicts with ``nodes`` (final count), ``n_vertices``, ``Iv``, ``Is``, ``Ie``.
-    Returns ({"volume", "surface", "edge"}, relative residuals)."""
-    M = np.array([[r["Iv"], r["Is"], r["Ie"]] for r in rows], dtype=np.float64)
-    y = np.array([r["nodes"] - r["n_vertices"] for r in rows], dtype=np.float64)
-    # relative least squares: each mesh weighs the same whatever its size
-    w = 1.0 / np.maximum(y, 1.0)
-    coef, *_ = np.linalg.lstsq(M * w[:, None], y * w, rcond=None)
-    pred = M @ coef + np.array([r["n_vertices"] for r in rows])
-    res = pred / np.array([r["nodes"] for r in rows], dtype=np.float64) - 1.0
-    return {"volume": float(coef[0]), "surface": float(coef[1]), "edge": float(coef[2])}, res
+    ``rows``: dicts with ``nodes`` (final count), ``n_vertices``, ``Iv``, ``Is``, ``Ie`` and,
+    when known, ``edge`` (the number of edge nodes).  c_e is the ratio of edge nodes to Ie
+    (edges are sampled by arc length, so that ratio hardly varies); c_v and c_s are the
+    relative least-squares fit of the rest (each mesh weighs the same whatever its size).
+    Returns ({"volume", "surface", "edge"}, relative residuals of the total count)."""
+    Iv = np.array([r["Iv"] for r in rows], dtype=np.float64)
+    Is = np.array([r["Is"] for r in rows], dtype=np.float64)
+    Ie = np.array([r["Ie"] for r in rows], dtype=np.float64)
+    nv = np.array([r["n_vertices"] for r in rows], dtype=np.float64)
+    n = np.array([r["nodes"] for r in rows], dtype=np.float64)
+    if all(r.get("edge") is not None for r in rows) and Ie.sum() > 0:
+        ce = float(sum(r["edge"] for r in rows) / Ie.sum())
+        M = np.column_stack([Iv, Is])
+        y = n - nv - ce * Ie
+        w = 1.0 / np.maximum(n, 1.0)
+        (cv, cs), *_ = np.linalg.lstsq(M * w[:, None], y * w, rcond=None)
+    else:
+        M = np.column_stack([Iv, Is, Ie])
+        w = 1.0 / np.maximum(n, 1.0)
+        (cv, cs, ce), *_ = np.linalg.lstsq(M * w[:, None], (n - nv) * w, rcond=None)
+    pred = nv + cv * Iv + cs * Is + ce * Ie
+    return {"volume": float(cv), "surface": float(cs), "edge": float(ce)}, pred / n - 1.0

@@ -1,0 +1,44 @@
+"""Run inside the real FreeCAD GUI: activate FuzzyMesh, mesh a selected box by its command."""
+import json
+import os
+import sys
+import traceback
+
+out = os.environ["FUZZYMESH_GUI_RESULT"]
+result = {"ok": False}
+try:
+    import FreeCAD
+    import FreeCADGui
+    from PySide import QtGui
+    FreeCADGui.activateWorkbench("FuzzyMeshWorkbench")
+    result["workbench"] = FreeCADGui.activeWorkbench().name()
+    result["commands"] = [c for c in FreeCADGui.listCommands() if c.startswith("FuzzyMesh_")]
+    mw = FreeCADGui.getMainWindow()
+    result["toolbar"] = [t.windowTitle() for t in mw.findChildren(QtGui.QToolBar)
+                         if t.windowTitle() == "FuzzyMesh"]
+    result["menu"] = [a.text() for a in mw.menuBar().actions() if "FuzzyMesh" in a.text()]
+    doc = FreeCAD.newDocument("smoke")
+    box = doc.addObject("Part::Box", "Box")
+    box.Length, box.Width, box.Height = 40, 20, 10
+    doc.recompute()
+    FreeCADGui.Selection.clearSelection()
+    FreeCADGui.Selection.addSelection(box)
+    QtGui.QApplication.processEvents()
+    FreeCADGui.runCommand("FuzzyMesh_MeshShape")
+    QtGui.QApplication.processEvents()
+    meshes = [o for o in doc.Objects if o.TypeId == "Fem::FemMeshObjectPython"]
+    result["meshes"] = len(meshes)
+    if meshes:
+        m = meshes[0]
+        result["nodes"] = m.FemMesh.NodeCount
+        result["volumes"] = m.FemMesh.VolumeCount
+        result["status"] = m.Status
+        result["undo"] = doc.UndoNames
+        result["icon"] = bool(m.ViewObject.Proxy.getIcon())
+    result["ok"] = True
+except Exception:
+    result["error"] = traceback.format_exc()
+with open(out, "w") as f:
+    json.dump(result, f)
+sys.stdout.flush()
+os._exit(0)

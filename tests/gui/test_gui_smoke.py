@@ -1,0 +1,34 @@
+"""The workbench loads in the real FreeCAD GUI (under Xvfb) and its command meshes a box."""
+import json
+import os
+import shutil
+import subprocess
+
+import pytest
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+
+
+def run_gui_script(script, tmp_path, timeout=240):
+    if not shutil.which("xvfb-run") or not shutil.which("freecad"):
+        pytest.fail("the GUI tests need xvfb-run and freecad: run 'make test' (it installs them)")
+    result = tmp_path / "result.json"
+    env = dict(os.environ, FUZZYMESH_GUI_RESULT=str(result), QTWEBENGINE_DISABLE_SANDBOX="1")
+    subprocess.run(["xvfb-run", "-a", "-s", "-screen 0 1280x900x24", "freecad", script],
+                   env=env, timeout=timeout, capture_output=True)
+    assert result.exists(), "FreeCAD did not run the GUI script"
+    return json.loads(result.read_text())
+
+
+def test_workbench_loads_and_meshes_the_selection(tmp_path):
+    r = run_gui_script(os.path.join(HERE, "gui_smoke_script.py"), tmp_path)
+    assert r["ok"], r.get("error")
+    assert r["workbench"] == "FuzzyMeshWorkbench"
+    assert "FuzzyMesh_MeshShape" in r["commands"]
+    assert r["toolbar"] == ["FuzzyMesh"]
+    assert r["menu"]
+    assert r["meshes"] == 1
+    assert r["nodes"] > 0 and r["volumes"] > 0, r
+    assert r["status"].startswith("ok"), r["status"]
+    assert r["undo"] == ["FuzzyMesh mesh"]
+    assert r["icon"]

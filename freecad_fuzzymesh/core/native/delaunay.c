@@ -108,6 +108,18 @@ static void bud_free(fm_budget *b, void **p, size_t n, size_t sz) {
         }                                                                                  \
     } while (0)
 
+/* the same, inside an insertion: on failure jump to `fail` (which undoes the marks) */
+#define GROW_OR_FAIL(bud, arr, capv, need, sz)                                             \
+    do {                                                                                   \
+        if ((int64_t)(need) > (capv)) {                                                    \
+            int64_t nc_ = (capv) < 16 ? 16 : (capv);                                       \
+            while (nc_ < (int64_t)(need)) nc_ += nc_ / 2 + 1;                              \
+            st = bud_resize((bud), (void **)&(arr), (size_t)(capv), (size_t)nc_, (sz), 0); \
+            if (st) goto fail;                                                             \
+            (capv) = nc_;                                                                  \
+        }                                                                                  \
+    } while (0)
+
 static inline uint64_t rng_next(uint64_t *s) {
     uint64_t x = *s;
     x ^= x << 13;
@@ -569,7 +581,7 @@ static int insert_one3(fm_del3 *h, int32_t v) {
         }
     /* grow the cavity */
     int64_t ncav = 0, nrej = 0, nbnd = 0;
-    GROW(&h->bud, h->cav, h->cavcap, 1, sizeof(int32_t), 0);
+    GROW_OR_FAIL(&h->bud, h->cav, h->cavcap, 1, sizeof(int32_t));
     h->cav[ncav++] = t0;
     h->mark[t0] = 1;
     for (int64_t q = 0; q < ncav; q++) {
@@ -582,25 +594,26 @@ static int insert_one3(fm_del3 *h, int32_t v) {
             if (m == 1) continue;
             if (m == 0) {
                 if (conflict3(h, n, p)) {
-                    GROW(&h->bud, h->cav, h->cavcap, ncav + 1, sizeof(int32_t), 0);
+                    GROW_OR_FAIL(&h->bud, h->cav, h->cavcap, ncav + 1, sizeof(int32_t));
                     h->cav[ncav++] = n;
                     h->mark[n] = 1;
                     continue;
                 }
-                GROW(&h->bud, h->rej, h->rejcap, nrej + 1, sizeof(int32_t), 0);
+                GROW_OR_FAIL(&h->bud, h->rej, h->rejcap, nrej + 1, sizeof(int32_t));
                 h->rej[nrej++] = n;
                 h->mark[n] = 2;
             }
-            GROW(&h->bud, h->bnd, h->bndcap, nbnd + 1, sizeof(int32_t), 0);
+            GROW_OR_FAIL(&h->bud, h->bnd, h->bndcap, nbnd + 1, sizeof(int32_t));
             h->bnd[nbnd++] = 4 * t + j;
         }
     }
     for (int64_t q = 0; q < nrej; q++) h->mark[h->rej[q]] = 0;
+    nrej = 0;
     /* new cells: boundary face j of cavity cell t gives t with vertex j replaced by v */
-    GROW(&h->bud, h->nv4, h->nv4cap, 4 * nbnd, sizeof(int32_t), 0);
-    GROW(&h->bud, h->nout, h->noutcap, nbnd, sizeof(int32_t), 0);
-    GROW(&h->bud, h->nface, h->nfacecap, nbnd, sizeof(int32_t), 0);
-    GROW(&h->bud, h->newc, h->newcap, nbnd, sizeof(int32_t), 0);
+    GROW_OR_FAIL(&h->bud, h->nv4, h->nv4cap, 4 * nbnd, sizeof(int32_t));
+    GROW_OR_FAIL(&h->bud, h->nout, h->noutcap, nbnd, sizeof(int32_t));
+    GROW_OR_FAIL(&h->bud, h->nface, h->nfacecap, nbnd, sizeof(int32_t));
+    GROW_OR_FAIL(&h->bud, h->newc, h->newcap, nbnd, sizeof(int32_t));
     for (int64_t b = 0; b < nbnd; b++) {
         int32_t t = h->bnd[b] >> 2, j = h->bnd[b] & 3;
         const int32_t *ct = h->c + 8 * (int64_t)t;
@@ -617,11 +630,11 @@ static int insert_one3(fm_del3 *h, int32_t v) {
         if (ncap < h->nc + extra + 64) ncap = h->nc + extra + 64;
         st = bud_resize(&h->bud, (void **)&h->c, (size_t)(8 * h->ccap), (size_t)(8 * ncap), sizeof(int32_t), 0);
         if (!st) st = bud_resize(&h->bud, (void **)&h->mark, (size_t)h->ccap, (size_t)ncap, 1, 1);
-        if (st) { for (int64_t q = 0; q < ncav; q++) h->mark[h->cav[q]] = 0; return -st; }
+        if (st) goto fail;
         h->ccap = ncap;
     }
     st = hash_prepare3(h, 3 * nbnd);
-    if (st) { for (int64_t q = 0; q < ncav; q++) h->mark[h->cav[q]] = 0; return -st; }
+    if (st) goto fail;
     for (int64_t q = 0; q < ncav; q++) {
         int32_t t = h->cav[q];
         h->mark[t] = 0;
@@ -672,6 +685,11 @@ static int insert_one3(fm_del3 *h, int32_t v) {
         }
     }
     return 1;
+fail:
+    /* nothing was changed yet but the marks */
+    for (int64_t q = 0; q < ncav; q++) h->mark[h->cav[q]] = 0;
+    for (int64_t q = 0; q < nrej; q++) h->mark[h->rej[q]] = 0;
+    return -st;
 }
 
 /* append n points (caller indices continue from the points received so far) and insert
@@ -1084,7 +1102,7 @@ static int insert_one2(fm_del2 *h, int32_t v) {
             if (q[0] == p[0] && q[1] == p[1]) { h->dup[v] = cv[k]; return 0; }
         }
     int64_t ncav = 0, nrej = 0, nbnd = 0;
-    GROW(&h->bud, h->cav, h->cavcap, 1, sizeof(int32_t), 0);
+    GROW_OR_FAIL(&h->bud, h->cav, h->cavcap, 1, sizeof(int32_t));
     h->cav[ncav++] = t0;
     h->mark[t0] = 1;
     for (int64_t q = 0; q < ncav; q++) {
@@ -1095,24 +1113,25 @@ static int insert_one2(fm_del2 *h, int32_t v) {
             if (m == 1) continue;
             if (m == 0) {
                 if (conflict2(h, n, p)) {
-                    GROW(&h->bud, h->cav, h->cavcap, ncav + 1, sizeof(int32_t), 0);
+                    GROW_OR_FAIL(&h->bud, h->cav, h->cavcap, ncav + 1, sizeof(int32_t));
                     h->cav[ncav++] = n;
                     h->mark[n] = 1;
                     continue;
                 }
-                GROW(&h->bud, h->rej, h->rejcap, nrej + 1, sizeof(int32_t), 0);
+                GROW_OR_FAIL(&h->bud, h->rej, h->rejcap, nrej + 1, sizeof(int32_t));
                 h->rej[nrej++] = n;
                 h->mark[n] = 2;
             }
-            GROW(&h->bud, h->bnd, h->bndcap, nbnd + 1, sizeof(int32_t), 0);
+            GROW_OR_FAIL(&h->bud, h->bnd, h->bndcap, nbnd + 1, sizeof(int32_t));
             h->bnd[nbnd++] = 4 * t + j;
         }
     }
     for (int64_t q = 0; q < nrej; q++) h->mark[h->rej[q]] = 0;
-    GROW(&h->bud, h->nv3, h->nv3cap, 3 * nbnd, sizeof(int32_t), 0);
-    GROW(&h->bud, h->nout, h->noutcap, nbnd, sizeof(int32_t), 0);
-    GROW(&h->bud, h->nface, h->nfacecap, nbnd, sizeof(int32_t), 0);
-    GROW(&h->bud, h->newc, h->newcap, nbnd, sizeof(int32_t), 0);
+    nrej = 0;
+    GROW_OR_FAIL(&h->bud, h->nv3, h->nv3cap, 3 * nbnd, sizeof(int32_t));
+    GROW_OR_FAIL(&h->bud, h->nout, h->noutcap, nbnd, sizeof(int32_t));
+    GROW_OR_FAIL(&h->bud, h->nface, h->nfacecap, nbnd, sizeof(int32_t));
+    GROW_OR_FAIL(&h->bud, h->newc, h->newcap, nbnd, sizeof(int32_t));
     for (int64_t b = 0; b < nbnd; b++) {
         int32_t t = h->bnd[b] >> 2, j = h->bnd[b] & 3;
         const int32_t *ct = h->c + 6 * (int64_t)t;
@@ -1127,11 +1146,11 @@ static int insert_one2(fm_del2 *h, int32_t v) {
         if (ncap < h->nc + extra + 64) ncap = h->nc + extra + 64;
         st = bud_resize(&h->bud, (void **)&h->c, (size_t)(6 * h->ccap), (size_t)(6 * ncap), sizeof(int32_t), 0);
         if (!st) st = bud_resize(&h->bud, (void **)&h->mark, (size_t)h->ccap, (size_t)ncap, 1, 1);
-        if (st) { for (int64_t q = 0; q < ncav; q++) h->mark[h->cav[q]] = 0; return -st; }
+        if (st) goto fail;
         h->ccap = ncap;
     }
     st = hash_prepare2(h, 2 * nbnd);
-    if (st) { for (int64_t q = 0; q < ncav; q++) h->mark[h->cav[q]] = 0; return -st; }
+    if (st) goto fail;
     for (int64_t q = 0; q < ncav; q++) {
         int32_t t = h->cav[q];
         h->mark[t] = 0;
@@ -1185,6 +1204,11 @@ static int insert_one2(fm_del2 *h, int32_t v) {
         }
     }
     return 1;
+fail:
+    /* nothing was changed yet but the marks */
+    for (int64_t q = 0; q < ncav; q++) h->mark[h->cav[q]] = 0;
+    for (int64_t q = 0; q < nrej; q++) h->mark[h->rej[q]] = 0;
+    return -st;
 }
 
 int fm_del2_insert(void *hp, const double *pts, int64_t n) {

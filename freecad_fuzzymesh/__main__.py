@@ -1,0 +1,7 @@
+"""``python3 -m freecad_fuzzymesh mesh part.step --spacing 4 -o part.inp`` (see cli.py)."""
+import sys
+
+from .cli import main
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,153 @@
+"""The command line: STEP from FreeCAD -> fuzzymesh -> .inp -> the real CalculiX; exit codes
+and one-line reasons for bad input.
+
+The bar is 100 x 20 x 10 mm with a 8 mm hole, clamped at x = 0 and pulled by 10 MPa on the
+face at x = 100: its end moves about sigma L / E = 0.0048 mm (a little more with the hole).
+"""
+import os
+import re
+import shutil
+import subprocess
+import sys
+
+import pytest
+
+import FreeCAD
+import Part
+
+ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+CCX = shutil.which("ccx") or "/usr/bin/ccx"
+E, SIGMA, L = 210000.0, 10.0, 100.0
+
+
+def fuzzymesh(*args, cwd=None):
+    env = dict(os.environ, PYTHONPATH=ROOT)
+    return subprocess.run([sys.executable, "-m", "freecad_fuzzymesh", *args], cwd=cwd or ROOT,
+                          env=env, capture_output=True, text=True, timeout=120)
+
+
+def face_number(shape, predicate):
+    hits = [i + 1 for i, f in enumerate(shape.Faces) if predicate(f.CenterOfMass)]
+    assert len(hits) == 1, hits
+    return hits[0]
+
+
+@pytest.fixture(scope="module")
+def bar_step(tmp_path_factory):
+    d = tmp_path_factory.mktemp("cli")
+    bar = Part.makeBox(L, 20, 10).cut(Part.makeCylinder(4, 10, FreeCAD.Vector(50, 10, 0)))
+    path = str(d / "bar.step")
+    bar.exportStep(path)
+    return path
+
+
+DECK = """\
+*MATERIAL, NAME=Steel
+*ELASTIC
+{E}, 0.3
+*SOLID SECTION, ELSET=Eall, MATERIAL=Steel
+*STEP
+*STATIC
+*BOUNDARY
+Fixed, 1, 3
+*DLOAD
+Load, P, {p}
+*NODE PRINT, NSET=Load
+U
+*NODE FILE
+U
+*END STEP
+"""
+
+
+def test_step_to_inp_solved_by_calculix(bar_step, tmp_path):
+    shape = Part.read(bar_step)
+    fixed = face_number(shape, lambda c: abs(c.x) < 1e-6)
+    loaded = face_number(shape, lambda c: abs(c.x - L) < 1e-6)
+    inp = str(tmp_path / "bar.inp")
+    r = fuzzymesh("mesh", bar_step, "--spacing", "4", "--order", "2",
+                  "--group", "Fixed=Face%d" % fixed, "--group", "Load=Face%d" % loaded,
+                  "-o", inp)
+    assert r.returncode == 0, r.stderr
+    assert "wrote" in r.stderr and r.stdout == ""
+    text = open(inp).read()
+    assert "TYPE=C3D10" in text and "*NSET, NSET=Fixed" in text
+    assert "*SURFACE, NAME=Load, TYPE=ELEMENT" in text
+    with open(inp, "a") as f:
+        f.write(DECK.format(E=E, p=-SIGMA))          # negative pressure: tension
+    run = subprocess.run([CCX, "bar"], cwd=str(tmp_path), capture_output=True, text=True,
+                         timeout=120)
+    assert run.returncode == 0 and "Job finished" in run.stdout, run.stdout[-2000:]
+    dat = open(str(tmp_path / "bar.dat")).read()
+    rows = re.findall(r"^\s*\d+\s+(\S+)\s+(\S+)\s+(\S+)\s*$", dat, re.M)
+    ux = [float(a) for a, _, _ in rows]
+    assert len(ux) > 10
+    mean = sum(ux) / len(ux)
+    ref = SIGMA * L / E
+    assert 0.98 * ref < mean < 1.3 * ref, (mean, ref)
+    print("mean u_x %.5g mm, sigma L / E %.5g mm" % (mean, ref))
+    assert os.path.exists(str(tmp_path / "bar.frd"))
+
+
+def one_line(err):
+    lines = [x for x in err.splitlines() if x.strip()]
+    assert len(lines) == 1, err
+    return lines[0]
+
+
+def test_missing_file_exit_3(tmp_path):
+    path = str(tmp_path / "nowhere.step")
+    r = fuzzymesh("mesh", path, "--spacing", "4", "-o", str(tmp_path / "x.inp"))
+    assert r.returncode == 3
+    line = one_line(r.stderr)
+    assert path in line and "no such file" in line
+    assert "Traceback" not in r.stderr
+
+
+def test_unreadable_file_exit_3(tmp_path):
+    path = str(tmp_path / "junk.step")
+    with open(path, "w") as f:
+        f.write("this is not a STEP file\n")
+    r = fuzzymesh("mesh", path, "--spacing", "4", "-o", str(tmp_path / "x.inp"))
+    assert r.returncode == 3
+    line = one_line(r.stderr)
+    assert path in line and "cannot read it as STEP" in line
+
+
+def test_empty_file_exit_3(tmp_path):
+    path = str(tmp_path / "empty.brep")
+    open(path, "w").close()
+    r = fuzzymesh("mesh", path, "--spacing", "4", "-o", str(tmp_path / "x.inp"))
+    assert r.returncode == 3 and "empty" in one_line(r.stderr)
+
+
+def test_no_solid_for_kind_solid_exit_3(tmp_path):
+    path = str(tmp_path / "sheet.step")
+    Part.makePlane(40, 20).exportStep(path)
+    r = fuzzymesh("mesh", path, "--spacing", "4", "--kind", "solid",
+                  "-o", str(tmp_path / "x.inp"))
+    assert r.returncode == 3
+    line = one_line(r.stderr)
+    assert path in line and "no solid" in line and "--kind shell" in line
+
+
+def test_usage_and_output_errors(bar_step, tmp_path):
+    r = fuzzymesh("mesh", bar_step, "-o", str(tmp_path / "x.inp"))       # no spacing
+    assert r.returncode == 2 and "--spacing" in one_line(r.stderr)
+    r = fuzzymesh("mesh", bar_step, "--spacing", "-1", "-o", str(tmp_path / "x.inp"))
+    assert r.returncode == 2 and "--spacing" in one_line(r.stderr)
+    r = fuzzymesh("mesh", bar_step, "--spacing", "4", "-o", str(tmp_path / "x.docx"))
+    assert r.returncode == 2 and "unknown output type" in one_line(r.stderr)
+    out = str(tmp_path / "no" / "such" / "folder" / "x.inp")
+    r = fuzzymesh("mesh", bar_step, "--spacing", "4", "-o", out)
+    assert r.returncode == 5 and "does not exist" in one_line(r.stderr)
+    r = fuzzymesh("mesh", bar_step, "--spacing", "4", "--group", "G=Face99",
+                  "-q", "-o", str(tmp_path / "x.inp"))
+    assert r.returncode == 3 and "Face99" in one_line(r.stderr)
+
+
+def test_help_documents_exit_codes():
+    r = fuzzymesh("mesh", "--help")
+    assert r.returncode == 0
+    for code in ("0", "2", "3", "4", "5"):
+        assert re.search(r"^\s+%s\s+\S" % code, r.stdout, re.M), code

@@ -266,18 +266,21 @@ def _second_order(geo, elements, labels, segs):
 
 
 def mesh_shell(shape_or_faces, field, order=1, quads=False, quad_dominant=False, smoothing=5,
-               progress=None, min_quality=0.5):
+               progress=None, min_quality=None):
     """Shell mesh of the faces of *shape_or_faces*; returns a :class:`Mesh`.
 
     field          spacing field (``core.density.SpacingField``): node spacing h(x)
     order          1 (tria3 / quad4) or 2 (tria6 / quad8, mid-side nodes on the geometry)
-    quads          True: all-quad mesh by the paper's conversion (section 3.6)
+    quads          True: all-quad mesh by the paper's conversion (section 3.6);
+                   "dominant": the same as quad_dominant=True
     quad_dominant  with quads=True: pair triangles into quads, keep the left-over triangles
                    (linear elements only; mixed meshes are returned as quad4 + a "Triangles"
                    element group is not possible in one Mesh, so they are returned as the
                    quads in ``elements`` and the triangles in ``stats["triangles"]``)
     smoothing      Laplacian iterations (before and after the conversion)
-    min_quality    smallest scaled Jacobian of a triangle pair accepted as a quad
+    min_quality    smallest scaled Jacobian of a triangle pair accepted as a quad; default
+                   core.quads.MIN_PAIR_QUALITY (0.75) for all-quad meshes, whose pair quads
+                   are split again, and 0.5 (corner angles in [30, 150]) for quad-dominant
     """
     from .cad.domain import Domain
     from .cad import facemesh
@@ -286,7 +289,13 @@ def mesh_shell(shape_or_faces, field, order=1, quads=False, quad_dominant=False,
     if order not in (1, 2):
         raise InputError("order must be 1 or 2, got %r" % (order,))
     shape = shell_shape(shape_or_faces)
+    if isinstance(quads, str):
+        if quads != "dominant":
+            raise InputError("quads must be True, False or 'dominant', got %r" % (quads,))
+        quads, quad_dominant = True, True
     all_quad = bool(quads) and not quad_dominant
+    if min_quality is None:
+        min_quality = cq.MIN_PAIR_QUALITY if all_quad else 0.5
     tri_field = field.scaled(SPACING_FACTOR) if all_quad else field
     dom = Domain(shape)
     _progress(progress, 0.05, "nodes on vertices, edges and faces")

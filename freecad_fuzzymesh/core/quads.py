@@ -35,6 +35,8 @@ import numpy as np
 from ..errors import InputError, MeshingError
 
 TRI_EDGES = np.array([[0, 1], [1, 2], [2, 0]])
+# smallest scaled Jacobian of a triangle pair accepted as a quad (see match_triangles)
+MIN_PAIR_QUALITY = 0.75
 QUAD_EDGES = np.array([[0, 1], [1, 2], [2, 3], [3, 0]])
 
 
@@ -47,10 +49,12 @@ def quad_normals(nodes, quads):
 
 
 def quad_scaled_jacobians(nodes, quads, normals=None):
-    """(Q, 4) scaled Jacobian at each corner: (a x b).n / (|a| |b|), a, b the edges leaving it.
+    """(Q, 4) scaled Jacobian at each corner: |a x b| / (|a| |b|), a, b the edges leaving it,
+    negative where a x b points against the quad's normal (a reflex or inverted corner).
 
-    1 for a square, sin of the corner angle for a parallelogram, <= 0 at a reflex or
-    inverted corner.  ``n`` is the quad's diagonal normal unless ``normals`` are given.
+    1 for a square, sin of the corner angle for a parallelogram; on a warped (non-planar)
+    quad each corner is measured in its own plane, as Verdict does.  The normal is the
+    quad's diagonal normal unless ``normals`` are given.
     """
     p = nodes[quads[:, :4]]
     n = quad_normals(nodes, quads) if normals is None else normals
@@ -58,22 +62,39 @@ def quad_scaled_jacobians(nodes, quads, normals=None):
     for k in range(4):
         a = p[:, (k + 1) % 4] - p[:, k]
         b = p[:, (k + 3) % 4] - p[:, k]
-        c = np.einsum("ij,ij->i", np.cross(a, b), n)
-        out[:, k] = c / (np.linalg.norm(a, axis=1) * np.linalg.norm(b, axis=1) + 1e-300)
+        x = np.cross(a, b)
+        sgn = np.where(np.einsum("ij,ij->i", x, n) < 0, -1.0, 1.0)
+        out[:, k] = sgn * np.linalg.norm(x, axis=1) / (
+            np.linalg.norm(a, axis=1) * np.linalg.norm(b, axis=1) + 1e-300)
+    return out
+
+
+def _projected_jacobians(nodes, quads, normals):
+    """(a x b).n / (|a| |b|) at each corner: the scaled Jacobian seen along the quad's normal,
+    never above the corner's own value; the smoothing guard uses it because it falls as
+    soon as a quad starts to fold, before any corner turns over."""
+    p = nodes[quads[:, :4]]
+    out = np.empty((len(quads), 4))
+    for k in range(4):
+        a = p[:, (k + 1) % 4] - p[:, k]
+        b = p[:, (k + 3) % 4] - p[:, k]
+        out[:, k] = np.einsum("ij,ij->i", np.cross(a, b), normals) / (
+            np.linalg.norm(a, axis=1) * np.linalg.norm(b, axis=1) + 1e-300)
     return out
 
 
 def quad_angles(nodes, quads, normals=None):
-    """(Q, 4) interior corner angles in degrees (a reflex corner reads above 180)."""
+    """(Q, 4) interior corner angles in degrees, each in the plane of its two edges (a reflex
+    or inverted corner, a x b against the quad's normal, reads above 180)."""
     p = nodes[quads[:, :4]]
     n = quad_normals(nodes, quads) if normals is None else normals
     out = np.empty((len(quads), 4))
     for k in range(4):
         a = p[:, (k + 1) % 4] - p[:, k]
         b = p[:, (k + 3) % 4] - p[:, k]
-        s = np.einsum("ij,ij->i", np.cross(a, b), n)
-        c = np.einsum("ij,ij->i", a, b)
-        out[:, k] = np.degrees(np.arctan2(s, c)) % 360.0
+        x = np.cross(a, b)
+        ang = np.degrees(np.arctan2(np.linalg.norm(x, axis=1), np.einsum("ij,ij->i", a, b)))
+        out[:, k] = np.where(np.einsum("ij,ij->i", x, n) < 0, 360.0 - ang, ang)
     return out
 
 
@@ -250,12 +271,14 @@ def _exact(n_tri, pairs, w, time_limit):
     return res.x > 0.5
 
 
-def match_triangles(nodes, tris, labels=None, min_quality=0.5, method="local", time_limit=10.0):
+def match_triangles(nodes, tris, labels=None, min_quality=MIN_PAIR_QUALITY, method="local", time_limit=10.0):
     """Choose triangle pairs to join into quads (a maximum-weight matching, see module doc).
 
     nodes (N, 3), tris (T, 3) counter-clockwise; labels (T,) optional region (CAD face) of
     each triangle, pairs never join two regions; min_quality: smallest quad scaled
-    Jacobian accepted (0.5 keeps every corner angle in [30, 150] degrees).
+    Jacobian accepted (MIN_PAIR_QUALITY = 0.75 keeps every corner angle in [48.6, 131.4]
+    degrees; 0.5 would allow [30, 150], but a pair quad with a 145 degree corner against a
+    curved boundary leaves a folded child after the split).
     method: "greedy", "local" (greedy + length-3 path improvements, default) or "exact"
     (integer program, small meshes only; ``time_limit`` seconds).
 
@@ -353,10 +376,12 @@ def _node_min(values, owner, qidx, n):
 
 
 def element_quality(nodes, elements, normals=None):
-    """Min-corner scaled Jacobian of triangles (times 2/sqrt(3): 1 when equilateral) or quads."""
+    """Min-corner scaled Jacobian along the element normal of triangles (times 2/sqrt(3): 1
+    when equilateral) or quads (as seen along their normal, see _projected_jacobians)."""
     el = np.asarray(elements, dtype=np.int64)
     if el.shape[1] == 4:
-        return quad_scaled_jacobians(nodes, el, normals).min(axis=1)
+        n = quad_normals(nodes, el) if normals is None else normals
+        return _projected_jacobians(nodes, el, n).min(axis=1)
     p = nodes[el]
     n = np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]) if normals is None else normals
     n = n / (np.linalg.norm(n, axis=1, keepdims=True) + 1e-300)
@@ -423,7 +448,7 @@ def smooth_quads(nodes, quads, fixed, project=None, iterations=5, relax=1.0, gua
     return x
 
 
-def triangles_to_quads(nodes, tris, labels=None, all_quad=True, min_quality=0.5,
+def triangles_to_quads(nodes, tris, labels=None, all_quad=True, min_quality=MIN_PAIR_QUALITY,
                        method="local"):
     """The conversion of section 3.6 on straight elements (no surface projection).
 

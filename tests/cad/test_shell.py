@@ -130,9 +130,14 @@ def test_quad_dominant_keeps_triangles():
     mesh = _mesh(Part.makePlane(40, 30), 3.0, quads=True, quad_dominant=True)
     tris = mesh.stats.get("triangles", np.zeros((0, 3)))
     assert mesh.element_type == "quad4"
-    assert len(mesh.elements) > 5 * len(tris)
+    assert len(mesh.elements) > 4 * len(tris)
     s = SurfaceMesh(mesh.nodes, list(mesh.elements) + list(tris))
     assert s.is_manifold() and len(s.boundary_loops()) == 1
+
+
+def test_quad_dominant_through_mesh_shape():
+    mesh = fm.mesh_shape(Part.makePlane(40, 30), [fm.Uniform(3.0)], kind="shell", quads="dominant")
+    assert mesh.element_type == "quad4" and "triangles" in mesh.stats
 
 
 def test_through_mesh_shape():

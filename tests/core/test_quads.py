@@ -53,7 +53,7 @@ def test_matching_is_valid_and_local_search_beats_greedy():
     for m in ("greedy", "local", "exact"):
         pairs, quads, w = Q.match_triangles(p, t, method=m)
         assert len(np.unique(pairs)) == pairs.size          # a matching: no triangle twice
-        assert (w >= 0.5).all()
+        assert (w >= Q.MIN_PAIR_QUALITY).all()
         res[m] = w.sum()
     assert res["greedy"] <= res["local"] + 1e-9 <= res["exact"] + 1e-6
     assert res["local"] >= 0.95 * res["exact"]

@@ -117,7 +117,7 @@ def estimate_nodes(volume, area, field):
     return 1.2 * volume / h ** 3 + 2.0 * area / h ** 2
 
 
-def _mesh_solid(shape, field, order, smoothing, target_nodes, progress, max_nodes):
+def _mesh_solid(shape, field, order, smoothing, target_nodes, progress, max_nodes, optimise=True):
     from .cad.domain import Domain, VOLUME
     t0 = time.perf_counter()
     stats = {}
@@ -141,7 +141,12 @@ def _mesh_solid(shape, field, order, smoothing, target_nodes, progress, max_node
         stats["t_surface_nodes"] = time.perf_counter() - t1
         t1 = time.perf_counter()
         _progress(progress, 0.25, "volume nodes")
-        vol = volume_nodes(dom, field, ns, bverts, btris, max_nodes)
+        lay = explicit_layout_nodes(field, ns.points, ns.h, bverts, btris)
+        fixed = np.vstack([ns.points, lay])
+        vol = volume_nodes(field, fixed, np.concatenate([ns.h, field.spacing(lay)]),
+                           bverts, btris)
+        vol = np.vstack([lay, vol])
+        stats["nodes_layout"] = len(lay)
         stats["t_volume_nodes"] = time.perf_counter() - t1
         n_total = ns.n + len(vol)
         if target_nodes is None or attempt >= 4 or abs(n_total / target_nodes - 1) < 0.02:
@@ -184,7 +189,7 @@ def _mesh_solid(shape, field, order, smoothing, target_nodes, progress, max_node
         bface_ids = _classify_boundary_faces(bfaces, node_faces)
         points, kind, entity = snap_exposed_nodes(dom, points, tets, bfaces, bface_ids, kind, entity)
         exposed = np.unique(bfaces[kind[bfaces] == VOLUME])
-        if not len(exposed):
+        if not len(exposed) or attempt == 3:
             break
         # volume nodes too close to the boundary: drop them and triangulate again
         drop = np.zeros(len(points), bool)
@@ -193,9 +198,19 @@ def _mesh_solid(shape, field, order, smoothing, target_nodes, progress, max_node
     stats["exposed_volume_nodes"] = int(len(exposed))
 
     t1 = time.perf_counter()
-    _progress(progress, 0.75, "smoothing")
+    _progress(progress, 0.75, "smoothing and sliver removal")
+    from .core import smooth, optimize
+    fixed_mask = kind != VOLUME
     if smoothing:
-        points = laplacian_smooth(points, tets, kind == VOLUME, smoothing)
+        points = smooth.smooth_tets(points, tets, fixed_mask=fixed_mask, iterations=smoothing,
+                                    boundary_faces=bfaces)
+    if optimise:
+        opt = {}
+        points, tets = optimize.improve(points, tets, boundary_faces=bfaces, fixed_mask=fixed_mask,
+                                        stats=opt)
+        stats["optimize"] = {k: v for k, v in opt.items() if np.isscalar(v)}
+        bfaces = boundary_faces(tets)
+        bface_ids = _classify_boundary_faces(bfaces, node_faces)
     stats["t_smooth"] = time.perf_counter() - t1
     node_groups = {}
     for fi in range(len(dom.faces)):
@@ -222,45 +237,37 @@ def _mesh_solid(shape, field, order, smoothing, target_nodes, progress, max_node
     return mesh
 
 
-def volume_nodes(dom, field, ns, bverts, btris, max_nodes):
-    """Interior nodes: lattice candidates inside the boundary, accepted by the bucketing rule."""
-    hmin = field.min_spacing()
-    step = VOLUME_LATTICE * hmin
-    lo, hi = dom.lo + 0.25 * step, dom.hi - 0.25 * step
-    n = np.maximum(1, np.ceil((hi - lo) / step).astype(np.int64))
-    count = int(np.prod(n))
-    if count > 40 * max_nodes:
-        raise MemoryLimitError("the volume lattice would have %d candidates: use a larger spacing "
-                               "or local patterns" % count)
-    cands = []
-    # slab by slab along x to bound memory
-    gy = lo[1] + (np.arange(n[1]) + 0.5) * (hi[1] - lo[1]) / n[1]
-    gz = lo[2] + (np.arange(n[2]) + 0.5) * (hi[2] - lo[2]) / n[2]
-    YZ = np.stack(np.meshgrid(gy, gz, indexing="ij"), axis=-1).reshape(-1, 2)
-    rng = np.random.default_rng(12345)
-    for ix in range(n[0]):
-        x = lo[0] + (ix + 0.5) * (hi[0] - lo[0]) / n[0]
-        P = np.column_stack([np.full(len(YZ), x), YZ])
-        P += rng.uniform(-0.15 * step, 0.15 * step, P.shape)
-        P = P[inout.inside(bverts, btris, P)]
-        if len(P):
-            cands.append(P)
-    if not cands:
-        return np.zeros((0, 3))
-    C = np.vstack(cands)
-    H = field.spacing(C)
-    acc = core_nodes.accept(C, H, ns.points, ns.h, ratio=0.85)
-    return C[acc]
+def volume_nodes(field, fixed, hfixed, bverts, btris, stats=None):
+    """Interior nodes by the bucketing method (core.nodes.fill_volume, paper section 3.3).
+
+    Lattice candidates make exactly coplanar node quadruples, which an exact Delaunay
+    triangulation joins by zero-volume tetrahedra; a perturbation of 1e-3 h (seeded, so the
+    mesh is reproducible) breaks those ties without changing the spacing.
+    """
+    X = core_nodes.fill_volume(bverts, btris, field, fixed, fixed_spacing=hfixed, stats=stats)
+    rng = np.random.default_rng(20261213)
+    return X + rng.uniform(-1e-3, 1e-3, X.shape) * field.spacing(X)[:, None]
+
+
+def explicit_layout_nodes(field, fixed, hfixed, bverts, btris):
+    """The patterns' explicit layout nodes (rings round a hole, a crack-tip rosette) that win
+    the superposition, lie inside the domain and keep clear of the boundary nodes."""
+    X = field.explicit_nodes() if hasattr(field, "explicit_nodes") else np.zeros((0, 3))
+    if not len(X):
+        return X
+    X = X[inout.inside(bverts, btris, X, votes=3)]
+    if not len(X):
+        return X
+    keep = core_nodes.accept(X, field.spacing(X), fixed, hfixed, ratio=0.85)
+    return X[keep]
 
 
 def tetrahedralise(points):
-    """Delaunay tetrahedra, SMESH-oriented.
-
-    STAND-IN: scipy.spatial.Delaunay (Qhull) until the native kernel of core.delaunay lands.
-    """
-    from scipy.spatial import Delaunay
-    tets = Delaunay(points).simplices.astype(np.int32)
-    return orient_smesh(points, tets)
+    """Delaunay tetrahedra (native Bowyer-Watson kernel, core.delaunay), SMESH-oriented."""
+    from .core import delaunay
+    tets = delaunay.delaunay_3d(points)
+    # the kernel orients det[b-a, c-a, d-a] > 0; SMESH stores the opposite orientation
+    return np.ascontiguousarray(tets[:, [0, 2, 1, 3]], dtype=np.int32)
 
 
 def orient_smesh(points, tets):
@@ -273,7 +280,8 @@ def orient_smesh(points, tets):
 
 
 def remove_mismatch(points, tets, bverts, btris, field):
-    """Mask of the tetrahedra to keep: those whose centroid is inside the domain and whose volume is not ~0.
+    """Mask of the tetrahedra to keep: those whose centroid is inside the domain and whose
+    volume is not zero.
 
     The paper's mis-match removal (section 3.4): Delaunay fills the convex hull, so elements
     in indentations and holes are removed by an IN/OUT test of their centroids.
@@ -281,7 +289,7 @@ def remove_mismatch(points, tets, bverts, btris, field):
     p = points[tets]
     vol = -np.einsum("ij,ij->i", np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]), p[:, 3] - p[:, 0]) / 6
     h = field.spacing(p.mean(axis=1))
-    flat = vol <= 1e-6 * h ** 3
+    flat = vol <= 1e-12 * h ** 3   # degenerate (coplanar hull nodes); slivers go to optimize
     inside = inout.inside(bverts, btris, p.mean(axis=1), votes=3)
     return inside & ~flat
 
@@ -304,34 +312,6 @@ def tet_neighbourhood(tets, n):
     a, b = a[order], b[order]
     indptr = np.searchsorted(a, np.arange(n + 1))
     return indptr, b
-
-
-def laplacian_smooth(points, tets, movable, iterations):
-    """Laplacian smoothing of the movable (volume) nodes (paper, section 3.5).
-
-    Each movable node goes to the mean of its neighbours; a move that inverts an element is
-    refused (the nodes of an inverted element go back, until no element is inverted).
-    """
-    from .core.quality import tet_volumes
-    P = points.copy()
-    indptr, nbr = tet_neighbourhood(tets, len(P))
-    deg = np.diff(indptr)
-    mov = movable & (deg > 0)
-    owner = np.repeat(np.arange(len(P)), deg)
-    for _ in range(iterations):
-        s = np.zeros_like(P)
-        np.add.at(s, owner, P[nbr])
-        old = P
-        P = P.copy()
-        P[mov] = s[mov] / deg[mov, None]
-        bad = tet_volumes(P, tets) <= 0
-        while bad.any():
-            back = np.unique(tets[bad])
-            if np.array_equal(P[back], old[back]):
-                break   # inverted before this sweep: not ours to mend
-            P[back] = old[back]
-            bad = tet_volumes(P, tets) <= 0
-    return P
 
 
 def peel_boundary_slivers(points, all_tets, keep, on_boundary, min_dihedral=12.0, passes=4):

@@ -467,7 +467,7 @@ def cmd_mesh(args):
         patterns = [pat.Uniform(_spacing_for(shape, args.target_nodes, args.kind))] + patterns
     for name, subs in file_groups.items():
         named[name] = named.get(name, []) + subs
-    for name, subs in fg.pattern_groups(patterns).items():
+    for name, subs in fg.pattern_groups(patterns, shape).items():
         named.setdefault(name, subs)
     settings = dict(kind=args.kind, order=args.order, smoothing=args.smoothing,
                     target_nodes=args.target_nodes, quads=args.quads,
@@ -537,6 +537,12 @@ def main(argv=None):
     except CliError as exc:
         sys.stderr.write(_one_line(exc) + "\n")
         return exc.code
+    except BrokenPipeError:             # e.g. 'fuzzymesh info x.step | head'
+        try:
+            sys.stdout = open(os.devnull, "w")
+        except OSError:
+            pass
+        return EXIT_OUTPUT
     except KeyboardInterrupt:
         sys.stderr.write("fuzzymesh: interrupted\n")
         return 130

@@ -126,16 +126,27 @@ def group_sets(mesh, shape, name, subs):
     return f.astype(np.int32), n.astype(np.int32)
 
 
-def pattern_groups(patterns):
+def pattern_groups(patterns, shape=None):
     """{group name: [sub-element names]} for the patterns that reference a sub-element:
-    "<Type><k>" for the k-th pattern of that type (Hole1, CrackTip2, ...)."""
+    "<Type><k>" for the k-th pattern of that type (Hole1, CrackTip2, ...).  A Hole on its rim
+    edge also takes the cylindrical faces that edge bounds (the hole wall), when *shape* is
+    given."""
     out, count = {}, {}
     for p in patterns:
         t = type(p).__name__
         count[t] = count.get(t, 0) + 1
         ref = getattr(p, "ref", None)
-        if isinstance(ref, str) and _SUB.match(ref):
-            out["%s%d" % (t, count[t])] = [ref]
+        if not (isinstance(ref, str) and _SUB.match(ref)):
+            continue
+        subs = [ref]
+        if t == "Hole" and ref.startswith("Edge") and shape is not None:
+            i = int(ref[4:]) - 1
+            if i < len(shape.Edges):
+                edge = shape.Edges[i]
+                subs += ["Face%d" % (fi + 1) for fi, f in enumerate(shape.Faces)
+                         if type(f.Surface).__name__ == "Cylinder"
+                         and any(e.isSame(edge) for e in f.Edges)]
+        out["%s%d" % (t, count[t])] = subs
     return out
 
 

@@ -151,3 +151,88 @@ def test_help_documents_exit_codes():
     assert r.returncode == 0
     for code in ("0", "2", "3", "4", "5"):
         assert re.search(r"^\s+%s\s+\S" % code, r.stdout, re.M), code
+
+
+def test_exports_and_fcstd_round_trip(bar_step, tmp_path):
+    """Every FEM format through FreeCAD's writers reads back with the same counts; the .FCStd
+    holds the Part object and a FuzzyMesh mesh object with the named groups."""
+    import Fem
+    counts = {}
+    for ext in (".unv", ".vtk", ".med", ".FCStd"):
+        out = str(tmp_path / ("bar" + ext))
+        r = fuzzymesh("mesh", bar_step, "--spacing", "8", "--order", "1", "-q",
+                      "--group", "End=Face1", "-o", out)
+        assert r.returncode == 0, r.stderr
+        if ext == ".FCStd":
+            doc = FreeCAD.openDocument(out)
+            try:
+                kinds = {o.Name: o.TypeId for o in doc.Objects}
+                assert kinds["Part"] == "Part::Feature"
+                fem = doc.getObject("FuzzyMesh")
+                assert fem.Proxy.Type == "FuzzyMesh::MeshObject" and fem.Shape.Name == "Part"
+                fm = fem.FemMesh
+                names = [fm.getGroupName(g) for g in fm.Groups]
+                assert "End_Nodes" in names and "End_Faces" in names
+                counts[ext] = (fm.NodeCount, fm.VolumeCount)
+            finally:
+                FreeCAD.closeDocument(doc.Name)
+        else:
+            fm = Fem.read(out)
+            counts[ext] = (fm.NodeCount, fm.VolumeCount)
+    assert len(set(counts.values())) == 1 and list(counts.values())[0][1] > 0, counts
+
+
+def test_shell_surface_export(tmp_path):
+    path = str(tmp_path / "sphere.step")
+    Part.makeSphere(10).exportStep(path)
+    out = str(tmp_path / "sphere.obj")
+    r = fuzzymesh("mesh", path, "--kind", "shell", "--quads", "--spacing", "3", "-q", "-o", out)
+    assert r.returncode == 0, r.stderr
+    faces = [x for x in open(out) if x.startswith("f ")]
+    assert faces and all(len(x.split()) == 5 for x in faces)        # all quads
+
+
+def test_fcstd_input_patterns_and_groups(tmp_path):
+    """An FCStd input (the visible Cut, not its hidden Box), patterns from JSON anchored on
+    sub-element names, and the groups the patterns give."""
+    import json
+    doc = FreeCAD.newDocument("cli_in")
+    box = doc.addObject("Part::Box", "Box")
+    box.Length, box.Width, box.Height = 40, 20, 10
+    cyl = doc.addObject("Part::Cylinder", "Cyl")
+    cyl.Radius, cyl.Height = 4, 10
+    cyl.Placement.Base = FreeCAD.Vector(20, 10, 0)
+    cut = doc.addObject("Part::Cut", "Cut")
+    cut.Base, cut.Tool = box, cyl
+    doc.recompute()
+    box.Visibility = cyl.Visibility = False
+    rim = [i + 1 for i, e in enumerate(cut.Shape.Edges) if hasattr(e.Curve, "Radius")][0]
+    src = str(tmp_path / "part.FCStd")
+    doc.saveAs(src)
+    FreeCAD.closeDocument(doc.Name)
+    pats = str(tmp_path / "patterns.json")
+    with open(pats, "w") as f:
+        json.dump([{"type": "Hole", "anchor": "Edge%d" % rim, "spacing": 1.0, "extent": 6,
+                    "depth": 10},
+                   {"type": "Corner", "anchor": [0, 0, 10], "spacing": 1.0, "extent": 4}], f)
+    out = str(tmp_path / "part.inp")
+    r = fuzzymesh("mesh", src, "--spacing", "5", "--order", "1", "--patterns", pats, "-o", out)
+    assert r.returncode == 0, r.stderr
+    assert "part.FCStd:Cut" in r.stderr and "groups Hole1" in r.stderr
+    text = open(out).read()
+    assert "*NSET, NSET=Hole1" in text and "*SURFACE, NAME=Hole1" in text
+    n_fine = int(re.search(r"wrote .*?: (\d+) nodes", r.stderr).group(1))
+    r = fuzzymesh("mesh", src, "--spacing", "5", "--order", "1", "--object", "Box", "-o", out)
+    assert r.returncode == 0, r.stderr
+    assert "part.FCStd:Box" in r.stderr
+    n_box = int(re.search(r"wrote .*?: (\d+) nodes", r.stderr).group(1))
+    assert n_fine > 2 * n_box
+    bad = str(tmp_path / "bad.json")
+    with open(bad, "w") as f:
+        json.dump([{"type": "Hole", "anchor": "Edge1", "spacing": 1.0, "extent": 6}], f)
+    r = fuzzymesh("mesh", src, "--spacing", "5", "--patterns", bad, "-o", out)
+    assert r.returncode == 3
+    line = one_line(r.stderr)
+    assert "bad.json" in line and "pattern 1 (Hole)" in line and "circular" in line
+    r = fuzzymesh("mesh", src, "--spacing", "5", "--object", "Nope", "-o", out)
+    assert r.returncode == 3 and "Nope" in one_line(r.stderr)

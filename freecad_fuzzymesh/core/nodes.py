@@ -10,14 +10,15 @@ Two entry points, both behind the C kernel ``native/nodes.c``:
 ``fill_volume(surface_vertices, surface_triangles, field, fixed_points, fixed_spacing)``
     the volume nodes: the paper's super-hexahedron split into buckets, candidates on a lattice
     finer than the local spacing visited bucket by bucket, each kept when it is inside the
-    domain (criterion (a)) and no earlier node is closer than ``ratio * min(h_c, h_n)``
-    (criterion (b)).  Earlier nodes (vertices, edges, faces) are fixed.
+    domain (criterion (a)), at least ``margin * h`` from the surface, and no earlier node is
+    closer than ``ratio * (h_c + h_n) / 2`` (criterion (b)).  Earlier nodes (vertices, edges,
+    faces) are fixed.
 
 How the volume fill follows a graded field
 ------------------------------------------
 The spacing field is a Python object, so it is sampled here, once, on a background grid
 and the C kernel interpolates it.  The super box is a grid of root cubes of side
-``S0 = 2 h_max``; a cube is split into 8 while half its side is larger than the smallest
+``S0 = 2 h_max`` (h_max capped at half the box); a cube is split into 8 while half its side is larger than the smallest
 spacing sampled on it, so buckets (the leaves) have a side of one to two local spacings,
 small where the field is fine and large where it is coarse (an octree per root cube).  Each
 bucket carries 27 samples, on the corners of its 8 half-cells, and the kernel interpolates
@@ -29,14 +30,29 @@ comes near are boundary buckets; the others are joined across faces into regions
 outside when they touch the super-box border and otherwise classified by one ray-parity test
 each (so an interior void is outside, as it should be).  Outside buckets produce no
 candidate, inside ones skip criterion (a), boundary ones test each candidate against the
-margin (point-to-triangle distance) and by ray parity.  Criterion (b) searches the buckets
-within reach of the candidate through the octree, pruning any subtree whose nodes are all
-too coarse or too far to conflict, so its cost per candidate is bounded and the total cost
-is proportional to the node count.
+margin (point-to-triangle distance) and by ray parity.  Criterion (b) looks first at the
+node that rejected the previous candidate, then at the candidate's bucket, then at the
+neighbouring buckets: the root cubes around it for a uniform field, or, in an octree, a list
+made once per bucket of the buckets close enough to hold a conflicting node (found by a
+descent that prunes every subtree too far away for its largest spacing).  Each test costs a
+bounded number of distance computations, so the total cost is proportional to the node
+count.  Memory: the node count is estimated as ``DENSITY * integral dV / h^3`` (from the
+enclosed volume, or level by level while the octree is built) and compared with the cap
+before anything large is allocated.
 
-Tuning (measured by ``bench/bench_nodes.py`` and ``tests/core/test_nodes.py``):
-``ratio = 0.9`` with ``lattice = 3`` candidates per spacing gives a median
-nearest-neighbour distance of about 1.0 h, and no two nodes closer than 0.9 h.
+The lattice and the rule
+------------------------
+Candidates of a bucket lie on a cubic lattice of step at most ``h_min(bucket) / lattice``.
+With the default ``lattice = sqrt 2`` and ``ratio = 0.95`` two lattice neighbours along an
+axis (0.71 h apart) conflict and two diagonal ones (1.0 h) do not, so in a uniform field the
+greedy visit picks every other lattice point: a face-centred cubic packing with
+nearest-neighbour distance exactly h, about 1.41 nodes per h^3 (``DENSITY``), two candidates
+per node, and no near-coincident pair.  A uniform field uses buckets of three lattice steps,
+all aligned, so the packing runs across bucket borders.  In a graded field the rule is
+``ratio * (h_c + h_n) / 2`` (the spacing at the midpoint, to first order), so the packing
+follows the field on both sides of a gradient; the median of nearest-neighbour distance / h
+is about 1.0 (1.00 uniform, 1.02-1.04 graded in ``bench/bench_nodes.py``), and no two nodes
+are closer than ``ratio`` times the smaller spacing.
 """
 import ctypes
 import math
@@ -59,6 +75,7 @@ DENSITY = 1.42
 _BYTES_PER_NODE = 96       # kernel node store + output + share of buckets
 _BYTES_PER_CELL = 1400     # one bucket while it is built (samples and temporaries)
 _MAX_DEPTH = 40
+_CHUNK = 8192             # cubes sampled at once (bounded temporaries)
 
 _OFF27 = np.array([(a, b, c) for a in range(3) for b in range(3) for c in range(3)],
                   dtype=np.float64) * 0.5
@@ -230,9 +247,10 @@ def _buckets(field, lo_bb, hi_bb, vol, hmin, hmax, margin, lattice, cap):
     est_done = 0.0       # estimated nodes in the buckets found so far
     for level in range(_MAX_DEPTH + 1):
         s = S0 / 2.0 ** level
-        P = lo + (cells[:, None, :] + _OFF27[None, :, :]) * s
-        h = _spacing(field, P.reshape(-1, 3), hcap).reshape(-1, 27)
-        del P
+        h = np.empty((len(cells), 27))
+        for k in range(0, len(cells), _CHUNK):
+            P = lo + (cells[k:k + _CHUNK, None, :] + _OFF27[None, :, :]) * s
+            h[k:k + _CHUNK] = _spacing(field, P.reshape(-1, 3), hcap).reshape(-1, 27)
         # split where the half-cell is larger than the spacing, but never a cube that lies
         # wholly outside the surface's bounding box (it holds no node)
         c_lo = lo + cells * s

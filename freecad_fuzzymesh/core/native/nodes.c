@@ -298,6 +298,90 @@ static int64_t conflict(const Ctx *c, int64_t own, const double *p, double h, do
     return -1;
 }
 
+/* squared distance between two cubes */
+static double box_box_dist2(const double *alo, double as, const double *blo, double bs) {
+    double d2 = 0;
+    for (int d = 0; d < 3; d++) {
+        double v = 0;
+        if (blo[d] > alo[d] + as) v = blo[d] - alo[d] - as;
+        else if (alo[d] > blo[d] + bs) v = alo[d] - blo[d] - bs;
+        d2 += v * v;
+    }
+    return d2;
+}
+
+/* The buckets any candidate of bucket `leaf` may conflict with (itself first, then by
+ * distance): those closer than ratio * (hhi(leaf) + hhi(other)) / 2.  Written to *list
+ * (grown within the budget); returns the count or a negative status. */
+static int64_t neighbour_list(Ctx *c, int64_t leaf, double ratio, int64_t **list, int64_t *cap,
+                              double **dist, int64_t *stack, int64_t stack_cap) {
+    const double *llo = c->lo + 3 * leaf;
+    double ls = c->side[leaf], hl = c->hhi[leaf];
+    double R = ratio * 0.5 * (hl + c->hroot);
+    int64_t i0[3], i1[3], n = 0;
+    for (int d = 0; d < 3; d++) {
+        double a = floor((llo[d] - R - c->rlo[d]) / c->S0), b = floor((llo[d] + ls + R - c->rlo[d]) / c->S0);
+        i0[d] = a < 0 ? 0 : a >= (double)c->rn[d] ? c->rn[d] - 1 : (int64_t)a;
+        i1[d] = b < 0 ? 0 : b >= (double)c->rn[d] ? c->rn[d] - 1 : (int64_t)b;
+    }
+    for (int64_t a = i0[0]; a <= i1[0]; a++)
+        for (int64_t b = i0[1]; b <= i1[1]; b++)
+            for (int64_t e = i0[2]; e <= i1[2]; e++) {
+                int64_t sp = 0;
+                stack[sp++] = (a * c->rn[1] + b) * c->rn[2] + e;
+                while (sp > 0) {
+                    int64_t t = stack[--sp];
+                    double r = ratio * 0.5 * (hl + c->hhi[t]);
+                    double d2 = box_box_dist2(llo, ls, c->lo + 3 * t, c->side[t]);
+                    if (d2 >= r * r) continue;
+                    if (c->child[t] >= 0) {
+                        if (sp + 8 > stack_cap) return -FM_ERR_INTERNAL;
+                        for (int j = 7; j >= 0; j--) stack[sp++] = c->child[t] + j;
+                        continue;
+                    }
+                    if (c->head[t] < 0 && t != leaf) continue;   /* empty so far */
+                    if (n == *cap) {
+                        int64_t nc = *cap < 64 ? 64 : 2 * *cap;
+                        size_t add = (size_t)(nc - *cap) * (sizeof(int64_t) + sizeof(double));
+                        if (c->cap && (add > c->cap || c->used > c->cap - add)) return -FM_ERR_LIMIT;
+                        int64_t *nl = realloc(*list, (size_t)nc * sizeof(int64_t));
+                        if (!nl) return -FM_ERR_NOMEM;
+                        *list = nl;
+                        double *nd = realloc(*dist, (size_t)nc * sizeof(double));
+                        if (!nd) return -FM_ERR_NOMEM;
+                        *dist = nd;
+                        c->used += add;
+                        *cap = nc;
+                    }
+                    /* insertion by distance, the bucket itself (distance -1) first */
+                    double key = t == leaf ? -1.0 : d2;
+                    int64_t j = n++;
+                    while (j > 0 && (*dist)[j - 1] > key) {
+                        (*list)[j] = (*list)[j - 1];
+                        (*dist)[j] = (*dist)[j - 1];
+                        j--;
+                    }
+                    (*list)[j] = t;
+                    (*dist)[j] = key;
+                }
+            }
+    return n;
+}
+
+/* criterion (b) through a neighbour list; the list's own bucket gets the nodes accepted
+ * since the list was made, the others are complete (buckets are filled one at a time) */
+static int64_t conflict_list(const Ctx *c, const int64_t *list, int64_t n, const double *p,
+                             double h, double ratio) {
+    for (int64_t i = 0; i < n; i++) {
+        int64_t t = list[i];
+        double r = ratio * 0.5 * (h + c->hhi[t]);
+        if (box_dist2(c->lo + 3 * t, c->side[t], p) >= r * r) continue;
+        int64_t k = scan_leaf(c, t, p, h, ratio);
+        if (k >= 0) return k;
+    }
+    return -1;
+}
+
 /* ---- geometry: triangles ---- */
 
 static void tri_pts(const double *V, const int32_t *T, int64_t t, const double **A,
@@ -588,6 +672,8 @@ int fm_fill_volume(const double *verts, int64_t nv, const int32_t *tris, int64_t
     int64_t *parent_seen = NULL, *ustack = NULL, *par = NULL, *nstart = NULL, *nitems = NULL,
             *nfill = NULL, *order = NULL;
     int8_t *cls = NULL, *comp_cls = NULL;
+    int64_t *nbl = NULL, nbcap = 0;   /* neighbour list of the bucket being filled */
+    double *nbd = NULL;
     RayIndex ri;
     memset(&ri, 0, sizeof ri);
     double *tmeta = NULL;
@@ -816,6 +902,11 @@ int fm_fill_volume(const double *verts, int64_t nv, const int32_t *tris, int64_t
             const double *lo = c.lo + 3 * t;
             int near = cls[t] == CLS_BND;
             int64_t last = -1;   /* the node that rejected the previous candidate */
+            int64_t nnb = 0;
+            if (depth > 0) {
+                nnb = neighbour_list(&c, t, ratio, &nbl, &nbcap, &nbd, qstack, stack_cap);
+                if (nnb < 0) { st = (int)-nnb; goto cleanup; }
+            }
             for (int64_t a = 0; a < n; a++)
                 for (int64_t b = 0; b < n; b++)
                     for (int64_t e = 0; e < n; e++) {
@@ -837,7 +928,8 @@ int fm_fill_volume(const double *verts, int64_t nv, const int32_t *tris, int64_t
                             double dx = p[0] - q[0], dy = p[1] - q[1], dz = p[2] - q[2];
                             if (dx * dx + dy * dy + dz * dz < r * r) continue;
                         }
-                        int64_t k = conflict(&c, t, p, h, ratio, qstack, stack_cap);
+                        int64_t k = depth > 0 ? conflict_list(&c, nbl, nnb, p, h, ratio)
+                                              : conflict(&c, t, p, h, ratio, qstack, stack_cap);
                         if (k == -2) { st = FM_ERR_INTERNAL; goto cleanup; }
                         if (k >= 0) { last = k; continue; }
                         if (near) {
@@ -868,6 +960,6 @@ int fm_fill_volume(const double *verts, int64_t nv, const int32_t *tris, int64_t
 cleanup:
     free(c.lo); free(c.side); free(c.hhi); free(c.head); free(c.P); free(c.nxt);
     free(parent_seen); free(ustack); free(par); free(nstart); free(nitems); free(nfill);
-    free(order); free(cls); free(comp_cls); free(tmeta); free(ri.start); free(ri.items);
+    free(order); free(cls); free(comp_cls); free(nbl); free(nbd); free(tmeta); free(ri.start); free(ri.items);
     return st;
 }

@@ -179,6 +179,16 @@ class _Geometry:
             self.uv[n] = self.newton(fi, self.points[n], self.uv[n], iters=3)
 
 
+def _smooth(geo, elements, fixed, iterations):
+    """Laplacian smoothing on the faces (paper, section 3.5; core.smooth's guarded moves),
+    each moved node put back on its face by Newton steps from its last (u, v)."""
+    from .core.smooth import smooth_surface
+    mask = np.zeros(len(geo.points), bool)
+    mask[fixed] = True
+    return smooth_surface(geo.points, elements, fixed_mask=mask, iterations=iterations,
+                          project=lambda ids, pts: geo.project(pts, ids))
+
+
 def _segments(fm):
     """dict (a, b) sorted node pair -> (edge index, parameter at a, parameter at b) for
     consecutive nodes along each CAD edge."""
@@ -312,8 +322,7 @@ def mesh_shell(shape_or_faces, field, order=1, quads=False, quad_dominant=False,
     fixed = np.nonzero(geo.kind != FACE)[0]
     if smoothing:
         _progress(progress, 0.5, "smoothing")
-        geo.sync(cq.smooth_quads(geo.points, tris, fixed, project=geo.project,
-                                 iterations=int(smoothing)))
+        geo.sync(_smooth(geo, tris, fixed, int(smoothing)))
 
     left_tris = np.zeros((0, 3), np.int64)
     left_labels = None
@@ -344,8 +353,7 @@ def mesh_shell(shape_or_faces, field, order=1, quads=False, quad_dominant=False,
         if smoothing:
             _progress(progress, 0.8, "smoothing the quadrilaterals")
             fixed = np.nonzero(geo.kind != FACE)[0]
-            geo.sync(cq.smooth_quads(geo.points, elements, fixed, project=geo.project,
-                                     iterations=int(smoothing)))
+            geo.sync(_smooth(geo, elements, fixed, int(smoothing)))
         etype = "quad4"
     else:
         elements = tris

@@ -9,7 +9,7 @@ For every face:
    that stand for the same node.  A degenerated edge (a sphere's pole) is a segment in
    (u, v) that stands for one vertex: it gets several local points, all that vertex.
 2. Interior points: the face nodes of the NodeSet, with the (u, v) they were sampled at.
-3. Delaunay triangulation in (u, v) scaled by the surface metric (u by sqrt(E), v by
+3. Delaunay triangulation (core.delaunay) in (u, v) scaled by the surface metric (u by sqrt(E), v by
    sqrt(G), E and G of the first fundamental form averaged over the face), so that the
    triangles are not stretched by the parametrisation.
 4. Boundary recovery by edge flips (Sloan's method, the paper's ref. 13): every boundary
@@ -176,23 +176,32 @@ class _Triangulation:
         return self.has_edge(a, b)
 
 
-def _scipy_delaunay(xy):
-    """STAND-IN: scipy.spatial.Delaunay until core.delaunay.delaunay_2d lands."""
-    from scipy.spatial import Delaunay
-    d = Delaunay(xy, qhull_options="Qbb Qc Qz Q12")
-    if len(d.coplanar):
-        raise MeshingError("%d face point(s) were left out of the triangulation (duplicates): "
-                           "the face's nodes are too close for its tolerance" % len(d.coplanar))
-    return d.simplices.astype(np.int64), d.neighbors.astype(np.int64)
+def _neighbours(tris, n):
+    """(T, 3) neighbour across the edge opposite each corner (-1 on the hull)."""
+    t = np.asarray(tris, dtype=np.int64)
+    a = t[:, [1, 2, 0]].ravel()          # edge opposite corner k runs t[k+1] -> t[k+2]
+    b = t[:, [2, 0, 1]].ravel()
+    key = a * n + b
+    order = np.argsort(key)
+    sk = key[order]
+    want = b * n + a                    # the same edge, walked the other way
+    pos = np.clip(np.searchsorted(sk, want), 0, len(sk) - 1)
+    hit = sk[pos] == want
+    nb = np.where(hit, order[pos] // 3, -1)
+    return nb.reshape(-1, 3)
 
 
 def _triangulate(xy):
-    tris, nbr = _scipy_delaunay(xy)
-    a, b, c = xy[tris[:, 0]], xy[tris[:, 1]], xy[tris[:, 2]]
-    cw = ((b[:, 0] - a[:, 0]) * (c[:, 1] - a[:, 1]) - (b[:, 1] - a[:, 1]) * (c[:, 0] - a[:, 0])) < 0
-    tris[cw] = tris[cw][:, [0, 2, 1]]
-    nbr[cw] = nbr[cw][:, [0, 2, 1]]
-    return tris, nbr
+    """Delaunay triangles (counter-clockwise) of the scaled (u, v) points, and neighbours."""
+    from ..core.delaunay import delaunay_2d
+    tris, dup = delaunay_2d(xy, return_duplicates=True)
+    dup = np.asarray(dup)
+    if np.any(dup >= 0):
+        raise MeshingError("%d face point(s) coincide in the face's parameter space: the "
+                           "face's nodes are closer than its tolerance; use a larger spacing"
+                           % int(np.sum(dup >= 0)))
+    tris = np.asarray(tris, dtype=np.int64)
+    return tris, _neighbours(tris, len(xy))
 
 
 def _min_angle(P, a, b, c):

@@ -27,6 +27,9 @@ weight; pairs whose quad is worse than ``min_quality`` are not candidates.  Gree
 augmenting and alternating paths of length three that a matching algorithm would also use,
 and an exact integer program (scipy's HiGHS) is available for small meshes.
 
+Smoothing on the surface after the split is core.smooth's guarded Laplacian with the
+caller's projection onto the CAD faces (``shell.py``).
+
 Everything works on numpy arrays: ``nodes`` (N, 3) float64, triangles (T, 3) and quads
 (Q, 4) int32 counter-clockwise about the outward normal.  No FreeCAD import.
 """
@@ -65,20 +68,6 @@ def quad_scaled_jacobians(nodes, quads, normals=None):
         x = np.cross(a, b)
         sgn = np.where(np.einsum("ij,ij->i", x, n) < 0, -1.0, 1.0)
         out[:, k] = sgn * np.linalg.norm(x, axis=1) / (
-            np.linalg.norm(a, axis=1) * np.linalg.norm(b, axis=1) + 1e-300)
-    return out
-
-
-def _projected_jacobians(nodes, quads, normals):
-    """(a x b).n / (|a| |b|) at each corner: the scaled Jacobian seen along the quad's normal,
-    never above the corner's own value; the smoothing guard uses it because it falls as
-    soon as a quad starts to fold, before any corner turns over."""
-    p = nodes[quads[:, :4]]
-    out = np.empty((len(quads), 4))
-    for k in range(4):
-        a = p[:, (k + 1) % 4] - p[:, k]
-        b = p[:, (k + 3) % 4] - p[:, k]
-        out[:, k] = np.einsum("ij,ij->i", np.cross(a, b), normals) / (
             np.linalg.norm(a, axis=1) * np.linalg.norm(b, axis=1) + 1e-300)
     return out
 
@@ -360,92 +349,13 @@ def split_points(nodes, split, quads, tris):
     return np.concatenate([nodes, mids, cq, ct])
 
 
-# ----------------------------------------------------------------------------- smoothing
+# ----------------------------------------------------------------------------- helpers
 def boundary_nodes(elements, edge_table):
     """Nodes on edges used by exactly one element (the mesh boundary)."""
     edges, inv = unique_edges(elements, edge_table)
     cnt = np.bincount(inv.ravel(), minlength=len(edges))
     b = edges[cnt == 1]
     return np.unique(b)
-
-
-def _node_min(values, owner, qidx, n):
-    out = np.full(n, np.inf)
-    np.minimum.at(out, owner, values[qidx])
-    return out
-
-
-def element_quality(nodes, elements, normals=None):
-    """Min-corner scaled Jacobian along the element normal of triangles (times 2/sqrt(3): 1
-    when equilateral) or quads (as seen along their normal, see _projected_jacobians)."""
-    el = np.asarray(elements, dtype=np.int64)
-    if el.shape[1] == 4:
-        n = quad_normals(nodes, el) if normals is None else normals
-        return _projected_jacobians(nodes, el, n).min(axis=1)
-    p = nodes[el]
-    n = np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]) if normals is None else normals
-    n = n / (np.linalg.norm(n, axis=1, keepdims=True) + 1e-300)
-    out = np.full(len(el), np.inf)
-    for k in range(3):
-        a = p[:, (k + 1) % 3] - p[:, k]
-        b = p[:, (k + 2) % 3] - p[:, k]
-        c = np.einsum("ij,ij->i", np.cross(a, b), n)
-        out = np.minimum(out, c / (np.linalg.norm(a, axis=1) * np.linalg.norm(b, axis=1) + 1e-300))
-    return out * (2.0 / np.sqrt(3.0))
-
-
-def smooth_quads(nodes, quads, fixed, project=None, iterations=5, relax=1.0, guard=0.6):
-    """Laplacian smoothing of a quad (or triangle) surface mesh (paper, section 3.5), on the
-    surface.
-
-    Each free node moves to the mean of the centroids of the quads around it (which, on a
-    regular grid, is the Laplacian mean of its eight neighbours weighted 2:1 edge:diagonal),
-    then ``project(points, ids) -> points`` puts the moved nodes back on the surface.  A move
-    is undone, node by node, where it lowers the worst scaled Jacobian of the quads around
-    the node below both its value before the move and ``guard``: smoothing never inverts an
-    element nor makes a poor one worse.
-    """
-    x = np.array(nodes, dtype=np.float64)
-    quads = np.asarray(quads, dtype=np.int64)
-    k = quads.shape[1] if quads.ndim == 2 else 4
-    quads = quads.reshape(-1, k)
-    n = len(x)
-    free = np.ones(n, dtype=bool)
-    free[np.asarray(fixed, dtype=np.int64)] = False
-    used = np.zeros(n, dtype=bool)
-    used[quads.ravel()] = True
-    free &= used
-    ids = np.nonzero(free)[0]
-    if not len(ids) or not len(quads):
-        return x
-    owner = quads.ravel()
-    qidx = np.repeat(np.arange(len(quads)), k)
-    cnt = np.bincount(owner, minlength=n).astype(np.float64)
-    if k == 4:
-        normals = quad_normals(x, quads)
-    else:
-        p = x[quads]
-        normals = np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
-        normals /= np.linalg.norm(normals, axis=1, keepdims=True) + 1e-300
-    for _ in range(int(iterations)):
-        cen = x[quads].mean(axis=1)
-        acc = np.zeros_like(x)
-        np.add.at(acc, owner, cen[qidx])
-        target = acc[ids] / cnt[ids, None]
-        new = x.copy()
-        new[ids] = x[ids] + relax * (target - x[ids])
-        if project is not None:
-            new[ids] = project(new[ids], ids)
-        before = _node_min(element_quality(x, quads, normals), owner, qidx, n)
-        for _ in range(50):
-            after = _node_min(element_quality(new, quads, normals), owner, qidx, n)
-            bad = ids[(after[ids] < before[ids] - 1e-9) & (after[ids] < guard)
-                      & np.any(new[ids] != x[ids], axis=1)]
-            if not len(bad):
-                break
-            new[bad] = x[bad]
-        x = new
-    return x
 
 
 def triangles_to_quads(nodes, tris, labels=None, all_quad=True, min_quality=MIN_PAIR_QUALITY,

@@ -137,7 +137,9 @@ def test_quad_dominant_keeps_triangles():
 
 def test_quad_dominant_through_mesh_shape():
     mesh = fm.mesh_shape(Part.makePlane(40, 30), [fm.Uniform(3.0)], kind="shell", quads="dominant")
-    assert mesh.element_type == "quad4" and "triangles" in mesh.stats
+    assert mesh.element_type == "quad4"
+    # no split: every quad is a pair of the triangle mesh's triangles
+    assert mesh.stats["pairs"] == len(mesh.elements) and "mid_nodes" not in mesh.stats
 
 
 def test_through_mesh_shape():

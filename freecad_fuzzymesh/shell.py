@@ -77,11 +77,17 @@ class _Geometry:
         self.uv = ns.uv.astype(np.float64).copy()
         self.points = ns.points.copy()
         self.periods = []
-        for f in dom.faces:
+        self.planes = {}
+        for fi, f in enumerate(dom.faces):
             s = f.Surface
             pu = s.UPeriod() if s.isUPeriodic() else None
             pv = s.VPeriod() if s.isVPeriodic() else None
             self.periods.append((pu, pv))
+            if type(s).__name__ == "Plane":
+                o = f.valueAt(0.0, 0.0)
+                du, dv = f.derivative1At(0.0, 0.0)
+                J = np.array([[du.x, du.y, du.z], [dv.x, dv.y, dv.z]])
+                self.planes[fi] = (np.array([o.x, o.y, o.z]), J, np.linalg.inv(J @ J.T))
 
     def extend(self, points, kind, entity, uv):
         self.points = np.vstack([self.points, points])
@@ -90,8 +96,19 @@ class _Geometry:
         self.uv = np.vstack([self.uv, uv])
 
     # ------------------------------------------------------------------ surface points
+    def plane_uv(self, fi, P):
+        """Exact (u, v) of the projections of points P (M, 3) onto planar face fi."""
+        o, J, G = self.planes[fi]
+        return ((np.asarray(P, dtype=np.float64).reshape(-1, 3) - o) @ J.T) @ G
+
+    def plane_point(self, fi, uv):
+        o, J, _ = self.planes[fi]
+        return o + np.asarray(uv).reshape(-1, 2) @ J
+
     def newton(self, fi, p, guess, iters=8):
         """(u, v) of the point of face fi's surface nearest to p, starting from guess."""
+        if fi in self.planes:
+            return tuple(self.plane_uv(fi, p)[0])
         face = self.dom.faces[fi]
         u, v = float(guess[0]), float(guess[1])
         for _ in range(iters):
@@ -157,26 +174,40 @@ class _Geometry:
 
     def project(self, points, ids):
         """Smoothing callback: the moved face nodes back onto their face (Newton from their
-        last (u, v)); edge nodes onto their edge."""
-        out = np.array(points, dtype=np.float64)
-        for k, n in enumerate(np.asarray(ids).tolist()):
-            if self.kind[n] == FACE:
-                fi = int(self.entity[n])
+        last (u, v); planes exactly); edge nodes onto their edge."""
+        out = np.array(points, dtype=np.float64).reshape(-1, 3)
+        ids = np.asarray(ids, dtype=np.int64)
+        kind, ent = self.kind[ids], self.entity[ids]
+        for fi in np.unique(ent[kind == FACE]).tolist():
+            sel = np.nonzero((kind == FACE) & (ent == fi))[0]
+            if fi in self.planes:
+                uv = self.plane_uv(fi, out[sel])
+                out[sel] = self.plane_point(fi, uv)
+                self.uv[ids[sel]] = uv
+                continue
+            face = self.dom.faces[fi]
+            for k in sel.tolist():
+                n = int(ids[k])
                 g = self.uv[n] if not np.isnan(self.uv[n, 0]) else self._guess(fi, [n])
                 u, v = self.newton(fi, out[k], g, iters=4)
-                q = self.dom.faces[fi].valueAt(u, v)
+                q = face.valueAt(u, v)
                 out[k] = (q.x, q.y, q.z)
                 self.uv[n] = (u, v)
-            elif self.kind[n] == EDGE:
-                out[k] = self.dom.project_to_edge(int(self.entity[n]), out[k:k + 1])[0]
+        for k in np.nonzero(kind == EDGE)[0].tolist():
+            out[k] = self.dom.project_to_edge(int(ent[k]), out[k:k + 1])[0]
         return out
 
     def sync(self, points):
         """Take *points* (after smoothing) as the node positions; refresh face parameters."""
         self.points = np.array(points, dtype=np.float64)
-        for n in np.nonzero(self.kind == FACE)[0].tolist():
-            fi = int(self.entity[n])
-            self.uv[n] = self.newton(fi, self.points[n], self.uv[n], iters=3)
+        face_nodes = np.nonzero(self.kind == FACE)[0]
+        for fi in np.unique(self.entity[face_nodes]).tolist():
+            sel = face_nodes[self.entity[face_nodes] == fi]
+            if fi in self.planes:
+                self.uv[sel] = self.plane_uv(fi, self.points[sel])
+                continue
+            for n in sel.tolist():
+                self.uv[n] = self.newton(fi, self.points[n], self.uv[n], iters=3)
 
 
 def _smooth(geo, elements, fixed, iterations):

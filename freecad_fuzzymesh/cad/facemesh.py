@@ -31,7 +31,8 @@ For every face:
 6. Edges are flipped where that raises the smallest 3-D angle of the two triangles (the
    flip must stay valid in (u, v) and may not touch a boundary segment): a Delaunay-like
    mesh on the surface itself, which the averaged metric of step 3 cannot give on
-   surfaces whose metric varies (spheres, tori).
+   surfaces whose metric varies (spheres, tori, B-splines).  Planes and cylinders skip it:
+   their scaled (u, v) is an isometry.
 7. Local points are mapped back to node ids; triangles that collapse (two corners on a
    pole) are dropped; triangles are oriented along the face's outward normal
    (counter-clockwise in (u, v) is along S_u x S_v; reversed faces turn round).
@@ -204,19 +205,20 @@ def _triangulate(xy):
     return tris, _neighbours(tris, len(xy))
 
 
-def _min_angle(P, a, b, c):
-    """Smallest angle (as its cosine's complement: larger is better) of triangle abc in 3-D."""
+def _min_angles(P, a, b, c):
+    """Smallest 3-D angle (radians) of each triangle (a, b, c), 0 for degenerate ones."""
     pa, pb, pc = P[a], P[b], P[c]
-    best = math.pi
+    out = np.full(len(a), np.pi)
     for x, y, z in ((pa, pb, pc), (pb, pc, pa), (pc, pa, pb)):
         u = y - x
         v = z - x
-        nu = math.sqrt(u @ u)
-        nv = math.sqrt(v @ v)
-        if nu == 0 or nv == 0:
-            return 0.0
-        best = min(best, math.acos(max(-1.0, min(1.0, (u @ v) / (nu * nv)))))
-    return best
+        nu = np.linalg.norm(u, axis=1)
+        nv = np.linalg.norm(v, axis=1)
+        cos = np.einsum("ij,ij->i", u, v) / np.maximum(nu * nv, 1e-300)
+        ang = np.arccos(np.clip(cos, -1.0, 1.0))
+        ang[(nu == 0) | (nv == 0)] = 0.0
+        out = np.minimum(out, ang)
+    return out
 
 
 class FaceMesher:
@@ -352,7 +354,9 @@ class FaceMesher:
         for a, b in lost:
             tri.recover(a, b)
         inside = self._classify(tri, constrained)
-        if self.improve:
+        if self.improve and type(face.Surface).__name__ not in ("Plane", "Cylinder"):
+            # on planes and cylinders the scaled (u, v) is an isometry: Delaunay there is
+            # Delaunay on the surface already
             self._improve(tri, constrained, inside, gid)
         T = np.array([tri.t[i] for i in range(len(tri.t)) if inside[i]], dtype=np.int64).reshape(-1, 3)
         G = gid[T]
@@ -387,32 +391,55 @@ class FaceMesher:
                 queue.append(j)
         return [lab == 1 for lab in label]
 
-    def _improve(self, tri, constrained, inside, gid, passes=8):
+    def _improve(self, tri, constrained, inside, gid, passes=12):
+        """Flip edges where the smallest 3-D angle of their two triangles grows (step 6).
+
+        Each pass scores every flippable edge at once (numpy), then flips the improving
+        ones in order of gain, skipping an edge when one of its triangles has already been
+        changed in this pass (the next pass looks at it again).
+        """
         P = self.points
         for _ in range(passes):
+            T = np.array(tri.t, dtype=np.int64)
+            N = np.array(tri.n, dtype=np.int64)
+            ins = np.array(inside, dtype=bool)
+            t_idx, k_idx = np.nonzero((N >= 0) & ins[:, None])
+            u_idx = N[t_idx, k_idx]
+            keep = ins[u_idx] & (t_idx < u_idx)
+            t_idx, k_idx, u_idx = t_idx[keep], k_idx[keep], u_idx[keep]
+            if not len(t_idx):
+                return
+            a = T[t_idx, k_idx]
+            b = T[t_idx, (k_idx + 1) % 3]
+            c = T[t_idx, (k_idx + 2) % 3]
+            U = T[u_idx]
+            d = np.where((U[:, 0] != b) & (U[:, 0] != c), U[:, 0],
+                         np.where((U[:, 1] != b) & (U[:, 1] != c), U[:, 1], U[:, 2]))
+            ga, gb, gc, gd = gid[a], gid[b], gid[c], gid[d]
+            now = np.minimum(_min_angles(P, ga, gb, gc), _min_angles(P, gd, gc, gb))
+            new = np.minimum(_min_angles(P, ga, gb, gd), _min_angles(P, ga, gd, gc))
+            gain = new - now
+            cand = np.nonzero((gain > 1e-9) & (ga != gd))[0]
+            if not len(cand):
+                return
+            cand = cand[np.argsort(-gain[cand])]
+            touched = set()
             flips = 0
-            for t in range(len(tri.t)):
-                if not inside[t]:
+            for i in cand.tolist():
+                t, u = int(t_idx[i]), int(u_idx[i])
+                if t in touched or u in touched:
                     continue
-                for k in range(3):
-                    u = tri.n[t][k]
-                    if u < 0 or not inside[u] or u < t:
-                        continue
-                    tr = tri.t[t]
-                    a, b, c = tr[k], tr[(k + 1) % 3], tr[(k + 2) % 3]
-                    if (min(b, c), max(b, c)) in constrained:
-                        continue
-                    d = [v for v in tri.t[u] if v != b and v != c][0]
-                    ga, gb, gc, gd = gid[a], gid[b], gid[c], gid[d]
-                    if ga == gd:
-                        continue
-                    now = min(_min_angle(P, ga, gb, gc), _min_angle(P, gd, gc, gb))
-                    new = min(_min_angle(P, ga, gb, gd), _min_angle(P, ga, gd, gc))
-                    if new > now + 1e-9 and tri.flip(t, k):
-                        flips += 1
-                        break
+                bb, cc = int(b[i]), int(c[i])
+                if (min(bb, cc), max(bb, cc)) in constrained:
+                    continue
+                k = tri.t[t].index(int(a[i])) if int(a[i]) in tri.t[t] else -1
+                if k < 0 or tri.n[t][k] != u:
+                    continue
+                if tri.flip(t, k):
+                    touched.update((t, u))
+                    flips += 1
             if not flips:
-                break
+                return
 
     def mesh(self, faces=None):
         """dict face index -> (T, 3) int32 node ids, for all faces or the given ones."""

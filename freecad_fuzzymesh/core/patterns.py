@@ -126,7 +126,8 @@ class Point(Anchor):
         self.c = _vec3(centre, "point")
 
     def distance(self, P):
-        return _norm_rows(P - self.c)
+        V = P - self.c
+        return np.sqrt(np.einsum("ij,ij->i", V, V))
 
     def bbox(self):
         return self.c.copy(), self.c.copy()
@@ -240,10 +241,22 @@ class Circle(Anchor):
     def distance(self, P):
         V = P - self.c
         z = V @ self.n
-        rho = np.sqrt(np.maximum(np.einsum("ij,ij->i", V, V) - z * z, 0.0))
-        dz = np.maximum(np.abs(z) - self.hl, 0.0)
-        dr = rho - self.R
-        return np.sqrt(dr * dr + dz * dz)
+        r2 = np.einsum("ij,ij->i", V, V)
+        z *= z
+        r2 -= z                                        # squared distance from the axis
+        np.maximum(r2, 0.0, out=r2)
+        dr = np.sqrt(r2)
+        dr -= self.R
+        dr *= dr
+        if self.hl > 0:
+            dz = np.sqrt(z)
+            dz -= self.hl
+            np.maximum(dz, 0.0, out=dz)
+            dz *= dz
+            dr += dz
+        else:
+            dr += z
+        return np.sqrt(dr, out=dr)
 
     def bbox(self):
         # extent of a circle of radius R about axis n along each coordinate axis
@@ -551,15 +564,22 @@ class GradedCore:
         if self.r1 == self.r0:
             inside = d <= self.r0
             return inside.astype(np.float64), np.where(inside, hc, ho)
-        t = np.clip((d - self.r0) * (1.0 / (self.r1 - self.r0)), 0.0, 1.0)
-        h = grading_spacing(self.law, hc, ho, t)
+        t = (d - self.r0) * (1.0 / (self.r1 - self.r0))
+        np.clip(t, 0.0, 1.0, out=t)
         if hc == ho:
-            mu = 1.0 - t
+            return 1.0 - t, np.full(t.shape, hc)
+        a = hc / ho
+        if self.law == "geometric":
+            q = np.exp(t * math.log(a))               # hc / h
+            q[t == 1.0] = a                           # exactly ho (and mu = 0) at the extent
+            h = hc / q
         else:
-            a = hc / ho
-            mu = (hc / h - a) * (1.0 / (1.0 - a))
-            np.clip(mu, 0.0, 1.0, out=mu)
-        return mu, h
+            h = grading_spacing(self.law, hc, ho, t)
+            q = hc / h
+        q -= a
+        q *= 1.0 / (1.0 - a)
+        np.clip(q, 0.0, 1.0, out=q)
+        return q, h
 
     def in_force(self, d):
         """Where the pattern takes part in the superposition (mu > 0)."""

@@ -297,6 +297,7 @@ class FaceMesher:
         span = max((u1 - u0) * su, (v1 - v0) * sv, 1e-300)
         tol = 1e-7 * span
         loc_uv, loc_gid, segs = [], [], []
+        poles = set()
         index = {}
 
         def local(gid, uv):
@@ -328,6 +329,7 @@ class FaceMesher:
                     k = max(3, int(round(length / h)))
                     uvs = [a + (b - a) * s for s in np.linspace(0, 1, k + 1)]
                     li = [local(int(ids[0]), uv) for uv in uvs]
+                    poles.add(int(ids[0]))
                 else:
                     uvs = self._pcurve_uv(face, ev, pars)
                     li = [local(int(g), uv) for g, uv in zip(ids, uvs)]
@@ -362,9 +364,64 @@ class FaceMesher:
         G = gid[T]
         ok = (G[:, 0] != G[:, 1]) & (G[:, 1] != G[:, 2]) & (G[:, 2] != G[:, 0])
         G = G[ok]
+        if poles and self.improve:
+            G = self._improve_poles(G, poles, {(min(gid[a], gid[b]), max(gid[a], gid[b]))
+                                               for a, b in segs})
         if face.Orientation == "Reversed":
             G = G[:, [0, 2, 1]]
         return G.astype(np.int32)
+
+    def _improve_poles(self, G, poles, fixed_edges, passes=6):
+        """Flip the edges of the fans round collapsed poles where the smallest 3-D angle of
+        the two triangles grows (the flips of step 6 cannot reach them: in (u, v) a pole is
+        a segment of distinct points).  A flip is refused when a new triangle would turn
+        against the old pair's normal, or the new edge exists already."""
+        P = self.points
+        G = [list(t) for t in G.tolist()]
+
+        def normal(t):
+            a, b, c = P[t[0]], P[t[1]], P[t[2]]
+            return np.cross(b - a, c - a)
+
+        for _ in range(passes):
+            edges = {}
+            for i, t in enumerate(G):
+                for k in range(3):
+                    a, b = t[k], t[(k + 1) % 3]
+                    edges.setdefault((min(a, b), max(a, b)), []).append(i)
+            flipped = False
+            done = set()
+            for (a, b), ts in list(edges.items()):
+                if len(ts) != 2 or (a not in poles and b not in poles) or (a, b) in fixed_edges:
+                    continue
+                i, j = ts
+                if i in done or j in done:
+                    continue
+                c = [v for v in G[i] if v != a and v != b][0]
+                d = [v for v in G[j] if v != a and v != b][0]
+                if c == d or (min(c, d), max(c, d)) in edges:
+                    continue
+                # keep each triangle's orientation: G[i] runs a->b or b->a
+                ti = G[i]
+                k = ti.index(a)
+                if ti[(k + 1) % 3] == b:           # G[i] = (a, b, c), G[j] = (b, a, d)
+                    n1, n2 = [a, d, c], [d, b, c]
+                else:                              # G[i] = (b, a, c), G[j] = (a, b, d)
+                    n1, n2 = [a, c, d], [c, b, d]
+                ref = normal(G[i]) + normal(G[j])
+                if normal(n1) @ ref <= 0 or normal(n2) @ ref <= 0:
+                    continue
+                now = min(_min_angles(P, *[np.array([v]) for v in G[i]])[0],
+                          _min_angles(P, *[np.array([v]) for v in G[j]])[0])
+                new = min(_min_angles(P, *[np.array([v]) for v in n1])[0],
+                          _min_angles(P, *[np.array([v]) for v in n2])[0])
+                if new > now + 1e-9:
+                    G[i], G[j] = n1, n2
+                    done.update((i, j))
+                    flipped = True
+            if not flipped:
+                break
+        return np.array(G, dtype=np.int64).reshape(-1, 3)
 
     @staticmethod
     def _classify(tri, constrained):

@@ -31,7 +31,8 @@ from .core.mesh import Mesh
 
 VERTEX, EDGE, FACE = 0, 1, 2
 # Triangle spacing / wanted quad edge length in the all-quad mode, measured on planar and
-# curved faces (bench: python3 -m freecad_fuzzymesh.shell): mean quad edge = h within 5 %.
+# curved faces (/usr/bin/python3 -m freecad_fuzzymesh.shell prints it): mean quad edge = h
+# within 8 % (cap, plate and cylinder at h = 2, 3, 5).
 SPACING_FACTOR = 2.0
 
 
@@ -452,3 +453,32 @@ def _groups(dom, elements, labels, seg2edge, kind, entity, left_tris, left_label
         if s:
             node_groups["Edge%d" % (ei + 1)] = np.array(sorted(s), dtype=np.int32)
     return node_groups, element_groups
+
+
+def measure_spacing(spacings=(2.0, 3.0, 5.0)):
+    """Mean quad edge length / h of all-quad meshes of a plate, a cylinder's side and a
+    spherical cap: the measurement behind SPACING_FACTOR.  Returns rows of
+    (surface, h, quads, mean edge / h)."""
+    import FreeCAD
+    import Part
+    from .core.density import SpacingField
+    from .core.patterns import UniformCore
+    cyl = [f for f in Part.makeCylinder(10, 30).Faces if type(f.Surface).__name__ == "Cylinder"][0]
+    cap = [f for f in Part.makeSphere(20, FreeCAD.Vector(), FreeCAD.Vector(0, 0, 1), 40, 90).Faces
+           if type(f.Surface).__name__ == "Sphere"][0]
+    rows = []
+    for name, shape in (("plate", Part.makePlane(60, 40)), ("cylinder", cyl), ("cap", cap)):
+        for h in spacings:
+            m = mesh_shell(shape, SpacingField([UniformCore(h)]), quads=True)
+            e = np.unique(np.sort(m.elements[:, cq.QUAD_EDGES].reshape(-1, 2), axis=1), axis=0)
+            mean = float(np.linalg.norm(m.nodes[e[:, 0]] - m.nodes[e[:, 1]], axis=1).mean())
+            rows.append((name, h, len(m.elements), mean / h))
+    return rows
+
+
+if __name__ == "__main__":
+    from .freecad_env import ensure
+    ensure()
+    print("SPACING_FACTOR = %g: triangles at %g h, then the split" % (SPACING_FACTOR, SPACING_FACTOR))
+    for name, h, n, ratio in measure_spacing():
+        print("%-8s h = %4.1f  %5d quads  mean quad edge = %.3f h" % (name, h, n, ratio))

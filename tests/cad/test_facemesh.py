@@ -48,7 +48,8 @@ def test_closed_manifold_outward(name):
     assert vol == pytest.approx(shape.Volume, rel=0.06)
     # every node of the NodeSet is used, and every triangle is well shaped
     assert len(np.unique(tris)) == ns.n
-    assert np.percentile(triangle_angles(ns.points, tris).min(axis=1), 1) > 20
+    ang = triangle_angles(ns.points, tris).min(axis=1)
+    assert np.percentile(ang, 1) > 25 and ang.min() > 25      # poles included
 
 
 def test_triangles_lie_on_their_face():

@@ -25,6 +25,75 @@ def _vec_array(vectors):
     return np.array([[v.x, v.y, v.z] for v in vectors], dtype=np.float64).reshape(-1, 3)
 
 
+def surface_points(face, UV):
+    """3-D points of face parameters (K, 2): closed form for planes and cylinders, else
+    FreeCAD's evaluation point by point."""
+    surf = face.Surface
+    if isinstance(surf, (Part.Plane, Part.Cylinder)) and len(UV):
+        o = _vec_array([face.valueAt(0.0, 0.0)])[0]
+        if isinstance(surf, Part.Plane):
+            du = _vec_array([face.valueAt(1.0, 0.0)])[0] - o
+            dv = _vec_array([face.valueAt(0.0, 1.0)])[0] - o
+            return o + UV[:, :1] * du + UV[:, 1:] * dv
+        c = _vec_array([surf.Center])[0]
+        ax = _vec_array([surf.Axis])[0]
+        x0 = _vec_array([surf.value(0.0, 0.0)])[0]
+        xa = _vec_array([surf.value(0.5 * math.pi, 0.0)])[0]
+        vdir = _vec_array([surf.value(0.0, 1.0)])[0] - x0
+        e1 = x0 - c - np.dot(x0 - c, ax) * ax
+        e2 = xa - c - np.dot(xa - c, ax) * ax
+        base = c + np.dot(x0 - c, ax) * ax
+        u, v = UV[:, :1], UV[:, 1:]
+        return base + np.cos(u) * e1 + np.sin(u) * e2 + v * vdir
+    return _vec_array([face.valueAt(float(a), float(b)) for a, b in UV])
+
+
+def _in_face_domain(face, UV, P, shape, bound, bound_h):
+    """Which lattice parameters lie in the trimmed face.
+
+    Planar faces: even-odd point-in-polygon of the boundary wires mapped to (u, v).
+    Other faces: FreeCAD's exact test (``isPartOfDomain``, 10-30 us a call and more) runs only
+    for lattice points within 0.8 h (3-D) of the face's boundary nodes, which are about h
+    apart; the other points form connected regions of the lattice that the boundary does not
+    cross, and one exact test decides each region.
+    """
+    from scipy import ndimage
+    from scipy.spatial import cKDTree
+    if isinstance(face.Surface, Part.Plane):
+        return _in_plane_domain(face, UV)
+    n = len(UV)
+    if not len(bound):
+        near = np.zeros(n, bool)
+    else:
+        d, j = cKDTree(bound).query(P, k=1)
+        near = d <= 0.8 * bound_h[j]
+    out = np.zeros(n, bool)
+    idx = np.where(near)[0]
+    out[idx] = [face.isPartOfDomain(float(UV[i, 0]), float(UV[i, 1])) for i in idx]
+    labels, count = ndimage.label((~near).reshape(shape))
+    labels = labels.ravel()
+    if count:
+        first = np.full(count + 1, -1)
+        order = np.arange(n)[::-1]
+        first[labels[order]] = order
+        for lab in range(1, count + 1):
+            i = first[lab]
+            out[labels == lab] = face.isPartOfDomain(float(UV[i, 0]), float(UV[i, 1]))
+    return out
+
+
+def _in_plane_domain(face, UV):
+    from matplotlib.path import Path
+    surf = face.Surface
+    size = face.BoundBox.DiagonalLength
+    inside = np.zeros(len(UV), bool)
+    for wire in face.Wires:
+        pts = wire.discretize(Deflection=max(1e-5 * size, 1e-9))
+        poly = np.array([surf.parameter(p) for p in pts])
+        inside ^= Path(poly).contains_points(UV)
+    return inside
+
+
 class NodeSet:
     """Nodes placed on the boundary (and later the volume) of a domain.
 
@@ -173,7 +242,9 @@ class Domain:
                 sv = max(sv, dv.Length)
                 probe.append(face.valueAt(float(u), float(v)))
         hprobe = field.spacing(_vec_array(probe))
-        bound = ns.points[np.isin(ns.entity, self.face_edges[fi]) & (ns.kind == EDGE)]
+        fverts = sorted({v for e in self.face_edges[fi] for v in self.edge_vertices[e] if v >= 0})
+        bound = ns.points[(np.isin(ns.entity, self.face_edges[fi]) & (ns.kind == EDGE)) |
+                          (np.isin(ns.entity, fverts) & (ns.kind == VERTEX))]
         hmin = min(float(hprobe.min()), field.min_spacing() * 4.0)
         if len(bound):
             hmin = min(hmin, float(field.spacing(bound).min()))
@@ -188,11 +259,12 @@ class Domain:
         gu = u0 + (np.arange(nu) + 0.5) * (u1 - u0) / nu
         gv = v0 + (np.arange(nv) + 0.5) * (v1 - v0) / nv
         UV = np.stack(np.meshgrid(gu, gv, indexing="ij"), axis=-1).reshape(-1, 2)
-        keep = np.fromiter((face.isPartOfDomain(float(a), float(b)) for a, b in UV), bool, len(UV))
-        UV = UV[keep]
+        P = surface_points(face, UV)
+        bound_h = field.spacing(bound) if len(bound) else np.zeros(0)
+        keep = _in_face_domain(face, UV, P, (nu, nv), bound, bound_h)
+        UV, P = UV[keep], P[keep]
         if not len(UV):
             return
-        P = _vec_array([face.valueAt(float(a), float(b)) for a, b in UV])
         H = field.spacing(P)
         fixed_mask = np.isin(ns.kind, (VERTEX, EDGE))
         near = self.face_edges[fi]

@@ -117,6 +117,10 @@ def cases():
     yield "plate, Hole 1/12 on 4", plate, [fm.Uniform(4.0), fm.Hole(hole_faces(plate)[0], 1.0, 12.0)]
     yield "plate, Hole 0.5/15 on 4", plate, [fm.Uniform(4.0),
                                              fm.Hole(hole_faces(plate)[0], 0.5, 15.0)]
+    yield "plate, Hole 1/12 on 4, no rings", plate, [
+        fm.Uniform(4.0), fm.Hole(hole_faces(plate)[0], 1.0, 12.0, rings=False)]
+    yield "box 60x30x20, CrackTip 0.5/8 on 4", Part.makeBox(60, 30, 20), [
+        fm.Uniform(4.0), fm.CrackTip((30, 15, 10), 0.5, 8.0)]
     yield "bracket, 5 Holes 1/8 on 4", br, [fm.Uniform(4.0)] + [
         fm.Hole(f, 1.0, 8.0) for f in hole_faces(br)]
     yield "box 60x30x20, Corner 0.6/10 on 4", Part.makeBox(60, 30, 20), [
@@ -136,16 +140,18 @@ def measure(case_list, gradation=None):
         m = fm.mesh_shape(shape, pats, kind="solid", smoothing=0)
         tm = time.perf_counter() - t
         smp = domain_samples(shape, field)
-        iv, i_s, ie = smp.integrals(field)
+        iv, ivl, i_s, ie = smp.split_integrals(field)
         st = m.stats
         rows.append(dict(name=name, nodes=len(m.nodes), n_vertices=len(shape.Vertexes),
-                         Iv=iv, Is=i_s, Ie=ie, volume=st.get("nodes_volume"),
+                         Iv=iv, Ivl=ivl, Is=i_s, Ie=ie, volume=st.get("nodes_volume"),
+                         layout=st.get("nodes_layout", 0),
                          face=st.get("nodes_face"), edge=st.get("nodes_edge"), t=tm,
                          uniform=field.min_spacing() == field.max_spacing(), field=field,
                          samples=smp))
-        print("  %-40s nodes %7d (vol %6d face %6d edge %5d)  Iv %8.0f Is %7.0f Ie %5.0f  "
-              "%.1f s" % (name, rows[-1]["nodes"], rows[-1]["volume"], rows[-1]["face"],
-                          rows[-1]["edge"], iv, i_s, ie, tm), flush=True)
+        print("  %-40s nodes %7d (vol %6d of which layout %5d, face %6d edge %5d)  Iv %8.0f "
+              "Ivl %7.0f Is %7.0f Ie %5.0f  %.1f s"
+              % (name, rows[-1]["nodes"], rows[-1]["volume"], rows[-1]["layout"],
+                 rows[-1]["face"], rows[-1]["edge"], iv, ivl, i_s, ie, tm), flush=True)
     return rows
 
 
@@ -160,10 +166,11 @@ def bench_packing():
         print("%s fields: c_v = %.4f  c_s = %.4f  c_e = %.4f"
               % (group, c["volume"], c["surface"], c["edge"]))
         for r, e in zip(sub, res):
-            print("  %-40s fit residual %+.2f %%   volume/Iv %.3f  face/Is %.3f  edge/Ie %.3f"
-                  % (r["name"], 100 * e, r["volume"] / r["Iv"], r["face"] / r["Is"],
-                     r["edge"] / r["Ie"]))
+            print("  %-40s fit residual %+.2f %%   volume/(Iv+Ivl) %.3f  face/Is %.3f  "
+                  "edge/Ie %.3f" % (r["name"], 100 * e, r["volume"] / (r["Iv"] + r["Ivl"]),
+                                    r["face"] / r["Is"], r["edge"] / r["Ie"]))
     print("PACKING = %r" % fitted)
+    print("(c_layout multiplies the part of Iv where a pattern with an explicit layout wins)")
 
 
 def bench_predict():

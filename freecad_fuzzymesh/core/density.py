@@ -80,6 +80,8 @@ class SpacingField:
     ``spacing(P)``       (N,) node spacing at (N, 3) points
     ``membership(P)``    (N,) largest membership (the paper's density curve, Fig. 4(d))
     ``winner(P)``        (N,) index into ``patterns`` of the pattern that gives the spacing
+                         (-1 where the base comes from local patterns' outer spacing)
+    ``evaluate(P)``      (membership, spacing, winner) in one pass
     ``explicit_nodes()`` (K, 3) layout nodes that survive the max-membership rule
     ``scaled(f)``        the same field with every spacing times f
     """
@@ -185,6 +187,10 @@ class SpacingField:
 
     def winner(self, points):
         return self._evaluate(_points(points), owner=True)[2]
+
+    def evaluate(self, points):
+        """(membership, spacing, winner) in one pass."""
+        return self._evaluate(_points(points), owner=True)
 
     def min_spacing(self):
         return min(p.min_spacing() for p in self.patterns) * self.scale

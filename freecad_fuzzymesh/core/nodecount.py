@@ -105,17 +105,32 @@ class DomainSamples:
 
     def integrals(self, field):
         """(Iv, Is, Ie) for ``field``."""
-        iv = float(np.sum(self.vw / field.spacing(self.vp) ** 3)) if len(self.vp) else 0.0
+        iv, ivl, i_s, ie = self.split_integrals(field)
+        return iv + ivl, i_s, ie
+
+    def split_integrals(self, field):
+        """(Iv outside layout zones, Iv inside them, Is, Ie): a volume point is in a layout
+        zone when the pattern that gives its spacing has an explicit layout (rings, rosette),
+        whose nodes then fill that zone instead of the generator's."""
+        iv = ivl = 0.0
+        if len(self.vp):
+            _, h, owner = field.evaluate(self.vp)
+            lay = np.array([bool(getattr(p, "has_layout", False)) for p in field.patterns]
+                           + [False])
+            inl = lay[owner]
+            f = self.vw / h ** 3
+            iv, ivl = float(f[~inl].sum()), float(f[inl].sum())
         i_s = float(np.sum(self.sw / field.spacing(self.sp) ** 2)) if len(self.sp) else 0.0
         ie = float(np.sum(self.ew / field.spacing(self.ep))) if len(self.ep) else 0.0
-        return iv, i_s, ie
+        return iv, ivl, i_s, ie
 
 
 def predict(field, samples, constants=None):
     """Predicted node count of ``field`` on the domain of ``samples``."""
     c = constants_for(field, constants)
-    iv, i_s, ie = samples.integrals(field)
-    return samples.n_vertices + c["edge"] * ie + c["surface"] * i_s + c["volume"] * iv
+    iv, ivl, i_s, ie = samples.split_integrals(field)
+    return (samples.n_vertices + c["edge"] * ie + c["surface"] * i_s + c["volume"] * iv
+            + c.get("layout", c["volume"]) * ivl)
 
 
 def _power_scale(iv, i_s, ie, rest, target):
@@ -168,9 +183,9 @@ def scale_for_target(field, target, samples=None, constants=None, rebuild=None, 
 
 
 def _solve(field, target, samples, c):
-    iv, i_s, ie = samples.integrals(field)
-    s = _power_scale(c["volume"] * iv, c["surface"] * i_s, c["edge"] * ie,
-                     samples.n_vertices, target)
+    iv, ivl, i_s, ie = samples.split_integrals(field)
+    s = _power_scale(c["volume"] * iv + c.get("layout", c["volume"]) * ivl,
+                     c["surface"] * i_s, c["edge"] * ie, samples.n_vertices, target)
     if getattr(field, "gradation", None) is None:
         return s
     # with a gradation limit the field is not a pure multiple: secant steps on log N(log s)
@@ -291,25 +306,36 @@ def edge_quadrature(field, polylines, refine=0.5):
 def fit_packing(rows):
     """Packing constants from measured meshes.
 
-    ``rows``: dicts with ``nodes`` (final count), ``n_vertices``, ``Iv``, ``Is``, ``Ie`` and,
-    when known, ``edge`` (the number of edge nodes).  c_e is the ratio of edge nodes to Ie
-    (edges are sampled by arc length, so that ratio hardly varies); c_v and c_s are the
-    relative least-squares fit of the rest (each mesh weighs the same whatever its size).
-    Returns ({"volume", "surface", "edge"}, relative residuals of the total count)."""
+    ``rows``: dicts with ``nodes`` (final count), ``n_vertices``, ``Iv``, ``Is``, ``Ie``,
+    optionally ``Ivl`` (the part of Iv in layout zones, then ``Iv`` is the rest) and ``edge``
+    (the number of edge nodes).  c_e is the ratio of edge nodes to Ie (edges are sampled by
+    arc length, so that ratio hardly varies); the others are the relative least-squares fit
+    of the rest (each mesh weighs the same whatever its size); c_layout is fitted only when
+    some row has layout nodes.
+    Returns ({"volume", "surface", "edge"[, "layout"]}, relative residuals of the total)."""
     Iv = np.array([r["Iv"] for r in rows], dtype=np.float64)
+    Ivl = np.array([r.get("Ivl", 0.0) for r in rows], dtype=np.float64)
     Is = np.array([r["Is"] for r in rows], dtype=np.float64)
     Ie = np.array([r["Ie"] for r in rows], dtype=np.float64)
     nv = np.array([r["n_vertices"] for r in rows], dtype=np.float64)
     n = np.array([r["nodes"] for r in rows], dtype=np.float64)
+    w = 1.0 / np.maximum(n, 1.0)
+    cols, names = [Iv, Is], ["volume", "surface"]
+    if np.any(Ivl > 0):
+        cols.append(Ivl)
+        names.append("layout")
+    y = n - nv
     if all(r.get("edge") is not None for r in rows) and Ie.sum() > 0:
         ce = float(sum(r["edge"] for r in rows) / Ie.sum())
-        M = np.column_stack([Iv, Is])
-        y = n - nv - ce * Ie
-        w = 1.0 / np.maximum(n, 1.0)
-        (cv, cs), *_ = np.linalg.lstsq(M * w[:, None], y * w, rcond=None)
+        y = y - ce * Ie
     else:
-        M = np.column_stack([Iv, Is, Ie])
-        w = 1.0 / np.maximum(n, 1.0)
-        (cv, cs, ce), *_ = np.linalg.lstsq(M * w[:, None], (n - nv) * w, rcond=None)
-    pred = nv + cv * Iv + cs * Is + ce * Ie
-    return {"volume": float(cv), "surface": float(cs), "edge": float(ce)}, pred / n - 1.0
+        cols.append(Ie)
+        names.append("edge")
+        ce = None
+    M = np.column_stack(cols)
+    coef, *_ = np.linalg.lstsq(M * w[:, None], y * w, rcond=None)
+    c = {k: float(v) for k, v in zip(names, coef)}
+    if ce is not None:
+        c["edge"] = ce
+    pred = nv + c["volume"] * Iv + c["surface"] * Is + c["edge"] * Ie + c.get("layout", 0) * Ivl
+    return c, pred / n - 1.0

@@ -481,6 +481,7 @@ class UniformCore:
 
     kind = "uniform"
     is_global = True
+    has_layout = False
 
     def __init__(self, spacing):
         self.h = check_spacing(spacing)
@@ -513,6 +514,7 @@ class GradedCore:
     """
 
     is_global = False
+    has_layout = False
 
     def __init__(self, anchor, spacing, extent, core=0.0, grading="geometric",
                  outer_spacing=None, kind="local"):
@@ -645,6 +647,7 @@ class HoleCore(GradedCore):
                                 "straight or free-form edge" % anchor.kind)
         super().__init__(anchor, spacing, extent, core, grading, outer_spacing, kind="hole")
         self.rings = bool(rings)
+        self.has_layout = self.rings
 
     def layout(self, scale=1.0):
         if not self.rings:
@@ -687,6 +690,7 @@ class CrackTipCore(GradedCore):
         super().__init__(anchor, spacing, extent, core, grading, outer_spacing,
                          kind="crack_tip")
         self.rosette = bool(rosette)
+        self.has_layout = self.rosette
         self.spokes = int(spokes)
         if self.spokes < 3:
             raise InputError("a rosette needs at least 3 spokes, got %r" % spokes)

@@ -161,10 +161,12 @@ static uint64_t hilbert_key(uint32_t *X, int nd, int bits) {
     return key;
 }
 
-/* order[k] = index of the k-th point to insert: BRIO rounds (round r holds about half of
- * the points of round r+1), each round in Hilbert order. */
+/* order[k] = index of the point stored at position k: a Hilbert order, so that points close
+ * in space are close in memory.  seq[j] = position of the j-th point to insert: BRIO
+ * rounds (round r holds about half of the points of round r+1), each round in Hilbert
+ * order, running along the curve in alternate directions. */
 static int brio_order(fm_budget *bud, const double *pts, int nd, int64_t n, uint64_t seed,
-                      int32_t *order) {
+                      int32_t *order, int32_t *seq) {
     if (n == 0) return FM_OK;
     double lo[3] = { INFINITY, INFINITY, INFINITY }, hi[3] = { -INFINITY, -INFINITY, -INFINITY };
     for (int64_t i = 0; i < n; i++)
@@ -202,16 +204,7 @@ static int brio_order(fm_budget *bud, const double *pts, int nd, int64_t n, uint
             if (q > (double)((1u << bits) - 1)) q = (double)((1u << bits) - 1);
             X[k] = (uint32_t)q;
         }
-        uint64_t r = mix64(seed ^ (uint64_t)i);
-        int tz = 0;
-        while (tz < rounds - 1 && !(r & 1)) { r >>= 1; tz++; }
-        uint64_t round = (uint64_t)(rounds - 1 - tz);
-        /* alternate the curve direction between rounds so that the walk from the end of
-         * one round to the start of the next stays short */
-        uint64_t h = hilbert_key(X, nd, bits);
-        if (round & 1) h = ((1ull << (nd * bits)) - 1) ^ h;
-        h <<= 60 - nd * bits;
-        key[i] = (round << 60) | h;
+        key[i] = hilbert_key(X, nd, bits);
         order[i] = (int32_t)i;
     }
     /* LSD radix sort, 8-bit digits, constant digits skipped */
@@ -239,6 +232,23 @@ static int brio_order(fm_budget *bud, const double *pts, int nd, int64_t n, uint
         }
         if (ia != order) memcpy(order, ia, (size_t)n * sizeof(int32_t));
         bud_free(bud, (void **)&cnt, 8 * 256, sizeof(int64_t));
+        /* rounds: a point joins round rounds-1-t with probability 2^-(t+1) */
+        int64_t rc[16] = { 0 }, rs[16];
+        uint8_t *rd = (uint8_t *)key2; /* key2 is free again: one byte a point */
+        for (int64_t k = 0; k < n; k++) {
+            uint64_t r = mix64(seed ^ (uint64_t)order[k]);
+            int tz = 0;
+            while (tz < rounds - 1 && !(r & 1)) { r >>= 1; tz++; }
+            rd[k] = (uint8_t)(rounds - 1 - tz);
+            rc[rd[k]]++;
+        }
+        int64_t sum = 0;
+        for (int r = 0; r < rounds; r++) { rs[r] = sum; sum += rc[r]; }
+        for (int64_t k = 0; k < n; k++) {
+            int r = rd[k];
+            if (r & 1) seq[rs[r] + rc[r] - 1] = (int32_t)k, rc[r]--; /* reversed */
+            else seq[rs[r]++] = (int32_t)k;
+        }
     }
     bud_free(bud, (void **)&key, (size_t)n, sizeof(uint64_t));
     bud_free(bud, (void **)&key2, (size_t)n, sizeof(uint64_t));
@@ -262,7 +272,9 @@ typedef struct {
     int32_t *orig, *dup;
     int64_t nv, vcap;   /* ranks stored */
     int64_t norig;      /* points received (caller indices 0..norig-1) */
-    int64_t nins;       /* ranks < nins are inserted or recorded as duplicates */
+    int64_t nins;       /* points inserted or recorded as duplicates */
+    int32_t *pend;      /* points received but not inserted yet, in insertion order */
+    int64_t npend, pendcap;
     int64_t ndup;
     int started;
     /* cells */
@@ -283,6 +295,7 @@ typedef struct {
     int hbits;
     int64_t hcap;
     double *ws;
+    double lo[3], hi[3], isb; /* bounding box of the points, static in-sphere bound */
     int consumed;
 } fm_del3;
 
@@ -326,6 +339,8 @@ int fm_del3_new(int64_t cap_bytes, void **out) {
     h->freelist = -1;
     h->last = -1;
     h->rng = 0x2545F4914F6CDD1Dull;
+    for (int k = 0; k < 3; k++) { h->lo[k] = INFINITY; h->hi[k] = -INFINITY; }
+    h->isb = INFINITY;
     if (bud_resize(&h->bud, (void **)&h->ws, 0, FM_INSPHERE_WS, sizeof(double), 0)) {
         free(h);
         return FM_ERR_NOMEM;
@@ -337,7 +352,7 @@ int fm_del3_new(int64_t cap_bytes, void **out) {
 void fm_del3_free(void *hp) {
     fm_del3 *h = hp;
     if (!h) return;
-    free(h->xyz); free(h->orig); free(h->dup); free(h->c); free(h->mark);
+    free(h->xyz); free(h->orig); free(h->dup); free(h->c); free(h->mark); free(h->pend);
     free(h->cav); free(h->rej); free(h->bnd); free(h->newc); free(h->nv4); free(h->nout);
     free(h->nface); free(h->ht); free(h->ws);
     free(h);
@@ -378,35 +393,28 @@ static inline int is_collinear3(const double *a, const double *b, const double *
     return 1;
 }
 
-static void swap_rank3(fm_del3 *h, int64_t i, int64_t j) {
-    if (i == j) return;
-    for (int k = 0; k < 3; k++) {
-        double t = h->xyz[3 * i + k]; h->xyz[3 * i + k] = h->xyz[3 * j + k]; h->xyz[3 * j + k] = t;
-    }
-    int32_t t = h->orig[i]; h->orig[i] = h->orig[j]; h->orig[j] = t;
-}
-
-/* find 4 affinely independent points among the pending ranks, move them to ranks
- * nins..nins+3 and build the first tetrahedron and its 4 infinite neighbours */
+/* find 4 affinely independent points among the pending ones, move them to the front of
+ * the pending list, and build the first tetrahedron and its 4 infinite neighbours */
 static int try_start3(fm_del3 *h) {
-    int64_t base = h->nins, n = h->nv, i1 = -1, i2 = -1, i3 = -1;
-    if (n - base < 4) return FM_OK;
-    const double *p0 = P3(h, base);
-    for (int64_t i = base + 1; i < n; i++) {
-        const double *q = P3(h, i);
-        if (q[0] != p0[0] || q[1] != p0[1] || q[2] != p0[2]) { i1 = i; break; }
+    int64_t n = h->npend, i1 = -1, i2 = -1, i3 = -1;
+    int32_t *q = h->pend, t;
+    if (n < 4) return FM_OK;
+    const double *p0 = P3(h, q[0]);
+    for (int64_t i = 1; i < n; i++) {
+        const double *r = P3(h, q[i]);
+        if (r[0] != p0[0] || r[1] != p0[1] || r[2] != p0[2]) { i1 = i; break; }
     }
     if (i1 < 0) return FM_OK;
     for (int64_t i = i1 + 1; i < n; i++)
-        if (!is_collinear3(p0, P3(h, i1), P3(h, i))) { i2 = i; break; }
+        if (!is_collinear3(p0, P3(h, q[i1]), P3(h, q[i]))) { i2 = i; break; }
     if (i2 < 0) return FM_OK;
     for (int64_t i = i2 + 1; i < n; i++)
-        if (fm_orient3d(p0, P3(h, i1), P3(h, i2), P3(h, i)) != 0) { i3 = i; break; }
+        if (fm_orient3d(p0, P3(h, q[i1]), P3(h, q[i2]), P3(h, q[i])) != 0) { i3 = i; break; }
     if (i3 < 0) return FM_OK;
-    swap_rank3(h, base + 1, i1);
-    swap_rank3(h, base + 2, i2);
-    swap_rank3(h, base + 3, i3);
-    int32_t v[4] = { (int32_t)base, (int32_t)base + 1, (int32_t)base + 2, (int32_t)base + 3 };
+    t = q[1]; q[1] = q[i1]; q[i1] = t;
+    t = q[2]; q[2] = q[i2]; q[i2] = t;
+    t = q[3]; q[3] = q[i3]; q[i3] = t;
+    int32_t v[4] = { q[0], q[1], q[2], q[3] };
     if (fm_orient3d(P3(h, v[0]), P3(h, v[1]), P3(h, v[2]), P3(h, v[3])) < 0) {
         int32_t t = v[2]; v[2] = v[3]; v[3] = t;
     }
@@ -433,7 +441,7 @@ static int try_start3(fm_del3 *h) {
     h->nlive = 5;
     h->last = cells[0];
     h->started = 1;
-    h->nins = base + 4;
+    h->nins += 4;
     return FM_OK;
 }
 
@@ -474,7 +482,7 @@ static int incircle3d(fm_del3 *h, const double *a, const double *b, const double
 static inline int conflict3(fm_del3 *h, int32_t t, const double *p) {
     const int32_t *cv = h->c + 8 * (int64_t)t;
     if (cv[3] >= 0)
-        return fm_insphere(P3(h, cv[0]), P3(h, cv[1]), P3(h, cv[2]), P3(h, cv[3]), p, h->ws) > 0;
+        return fm_insphere_sb(P3(h, cv[0]), P3(h, cv[1]), P3(h, cv[2]), P3(h, cv[3]), p, h->isb, h->ws) > 0;
     const double *a = P3(h, cv[0]), *b = P3(h, cv[1]), *c = P3(h, cv[2]);
     int o = fm_orient3d(a, b, c, p);
     if (o != 0) return o > 0;
@@ -711,9 +719,15 @@ int fm_del3_insert(void *hp, const double *pts, int64_t n) {
         if (st) return st;
         h->vcap = ncap;
     }
-    /* the BRIO order is written into orig (as a scratch) then resolved */
+    int64_t np0 = h->npend;
+    if (np0 + n > h->pendcap) {
+        int st = bud_resize(&h->bud, (void **)&h->pend, (size_t)h->pendcap, (size_t)(np0 + n), sizeof(int32_t), 0);
+        if (st) return st;
+        h->pendcap = np0 + n;
+    }
+    /* storage in Hilbert order (orig used as scratch), insertion in BRIO order */
     int st = brio_order(&h->bud, pts, 3, n, (uint64_t)h->norig * 0x9E3779B97F4A7C15ull + 12345u,
-                        h->orig + nv0);
+                        h->orig + nv0, h->pend + np0);
     if (st) return st;
     for (int64_t k = 0; k < n; k++) {
         int64_t i = h->orig[nv0 + k];
@@ -721,27 +735,46 @@ int fm_del3_insert(void *hp, const double *pts, int64_t n) {
         h->orig[nv0 + k] = (int32_t)(h->norig + i);
         h->dup[nv0 + k] = -1;
     }
+    for (int64_t j = 0; j < n; j++) h->pend[np0 + j] += (int32_t)nv0;
+    h->npend = np0 + n;
+    for (int64_t i = nv0; i < nv0 + n; i++)
+        for (int k = 0; k < 3; k++) {
+            double x = h->xyz[3 * i + k];
+            if (x < h->lo[k]) h->lo[k] = x;
+            if (x > h->hi[k]) h->hi[k] = x;
+        }
+    h->isb = fm_insphere_static_bound(h->hi[0] - h->lo[0], h->hi[1] - h->lo[1], h->hi[2] - h->lo[2]);
+    if (!isfinite(h->isb)) h->isb = INFINITY;
     h->nv += n;
     h->norig += n;
+    int64_t j0 = 0;
     if (!h->started) {
         st = try_start3(h);
         if (st || !h->started) return st;
-        /* cells above the initial reservation grow by 25 %: reserve ~7 cells a point */
+        j0 = 4;
     }
+    /* cells: reserve about 7 a point up front (untouched memory costs nothing) */
     if (h->ccap < 7 * h->nv) {
         int64_t ncap = 7 * h->nv + 64;
         st = bud_resize(&h->bud, (void **)&h->c, (size_t)(8 * h->ccap), (size_t)(8 * ncap), sizeof(int32_t), 0);
         if (!st) st = bud_resize(&h->bud, (void **)&h->mark, (size_t)h->ccap, (size_t)ncap, 1, 1);
-        if (st) return st;
+        if (st) goto keep_pending;
         h->ccap = ncap;
     }
-    for (int64_t r = h->nins; r < h->nv; r++) {
-        int res = insert_one3(h, (int32_t)r);
-        if (res < 0) return -res;
+    for (; j0 < h->npend; j0++) {
+        int res = insert_one3(h, h->pend[j0]);
+        if (res < 0) { st = -res; goto keep_pending; }
         if (res == 0) h->ndup++;
-        h->nins = r + 1;
+        h->nins++;
     }
+    bud_free(&h->bud, (void **)&h->pend, (size_t)h->pendcap, sizeof(int32_t));
+    h->npend = h->pendcap = 0;
     return FM_OK;
+keep_pending:
+    /* the points not inserted stay pending; the next insert() inserts them first */
+    memmove(h->pend, h->pend + j0, (size_t)(h->npend - j0) * sizeof(int32_t));
+    h->npend -= j0;
+    return st;
 }
 
 /* counts: [points received, vertices inserted, duplicates, finite cells, live cells] */
@@ -890,6 +923,8 @@ typedef struct {
     double *xy;
     int32_t *orig, *dup;
     int64_t nv, vcap, norig, nins, ndup;
+    int32_t *pend;
+    int64_t npend, pendcap;
     int started;
     int32_t *c;
     uint8_t *mark;
@@ -902,6 +937,7 @@ typedef struct {
     uint32_t gen;
     int hbits;
     int64_t hcap;
+    double lo[2], hi[2], icb; /* bounding box of the points, static in-circle bound */
     int consumed;
 } fm_del2;
 
@@ -937,6 +973,8 @@ int fm_del2_new(int64_t cap_bytes, void **out) {
     h->freelist = -1;
     h->last = -1;
     h->rng = 0x2545F4914F6CDD1Dull;
+    for (int k = 0; k < 2; k++) { h->lo[k] = INFINITY; h->hi[k] = -INFINITY; }
+    h->icb = INFINITY;
     *out = h;
     return FM_OK;
 }
@@ -944,35 +982,28 @@ int fm_del2_new(int64_t cap_bytes, void **out) {
 void fm_del2_free(void *hp) {
     fm_del2 *h = hp;
     if (!h) return;
-    free(h->xy); free(h->orig); free(h->dup); free(h->c); free(h->mark);
+    free(h->xy); free(h->orig); free(h->dup); free(h->c); free(h->mark); free(h->pend);
     free(h->cav); free(h->rej); free(h->bnd); free(h->newc); free(h->nv3); free(h->nout);
     free(h->nface); free(h->ht);
     free(h);
 }
 
-static void swap_rank2(fm_del2 *h, int64_t i, int64_t j) {
-    if (i == j) return;
-    for (int k = 0; k < 2; k++) {
-        double t = h->xy[2 * i + k]; h->xy[2 * i + k] = h->xy[2 * j + k]; h->xy[2 * j + k] = t;
-    }
-    int32_t t = h->orig[i]; h->orig[i] = h->orig[j]; h->orig[j] = t;
-}
-
 static int try_start2(fm_del2 *h) {
-    int64_t base = h->nins, n = h->nv, i1 = -1, i2 = -1;
-    if (n - base < 3) return FM_OK;
-    const double *p0 = P2(h, base);
-    for (int64_t i = base + 1; i < n; i++) {
-        const double *q = P2(h, i);
-        if (q[0] != p0[0] || q[1] != p0[1]) { i1 = i; break; }
+    int64_t n = h->npend, i1 = -1, i2 = -1;
+    int32_t *q = h->pend, t;
+    if (n < 3) return FM_OK;
+    const double *p0 = P2(h, q[0]);
+    for (int64_t i = 1; i < n; i++) {
+        const double *r = P2(h, q[i]);
+        if (r[0] != p0[0] || r[1] != p0[1]) { i1 = i; break; }
     }
     if (i1 < 0) return FM_OK;
     for (int64_t i = i1 + 1; i < n; i++)
-        if (fm_orient2d(p0, P2(h, i1), P2(h, i)) != 0) { i2 = i; break; }
+        if (fm_orient2d(p0, P2(h, q[i1]), P2(h, q[i])) != 0) { i2 = i; break; }
     if (i2 < 0) return FM_OK;
-    swap_rank2(h, base + 1, i1);
-    swap_rank2(h, base + 2, i2);
-    int32_t v[3] = { (int32_t)base, (int32_t)base + 1, (int32_t)base + 2 };
+    t = q[1]; q[1] = q[i1]; q[i1] = t;
+    t = q[2]; q[2] = q[i2]; q[i2] = t;
+    int32_t v[3] = { q[0], q[1], q[2] };
     if (fm_orient2d(P2(h, v[0]), P2(h, v[1]), P2(h, v[2])) < 0) { int32_t t = v[1]; v[1] = v[2]; v[2] = t; }
     int32_t cells[4];
     for (int k = 0; k < 4; k++) {
@@ -1005,7 +1036,7 @@ static int try_start2(fm_del2 *h) {
     h->nlive = 4;
     h->last = cells[0];
     h->started = 1;
-    h->nins = base + 3;
+    h->nins += 3;
     return FM_OK;
 }
 
@@ -1016,7 +1047,7 @@ static inline int strictly_between(const double *a, const double *b, const doubl
 
 static inline int conflict2(fm_del2 *h, int32_t t, const double *p) {
     const int32_t *cv = h->c + 6 * (int64_t)t;
-    if (cv[2] >= 0) return fm_incircle(P2(h, cv[0]), P2(h, cv[1]), P2(h, cv[2]), p) > 0;
+    if (cv[2] >= 0) return fm_incircle_sb(P2(h, cv[0]), P2(h, cv[1]), P2(h, cv[2]), p, h->icb) > 0;
     const double *a = P2(h, cv[0]), *b = P2(h, cv[1]);
     int o = fm_orient2d(a, b, p);
     if (o != 0) return o > 0;
@@ -1228,8 +1259,14 @@ int fm_del2_insert(void *hp, const double *pts, int64_t n) {
         if (st) return st;
         h->vcap = ncap;
     }
+    int64_t np0 = h->npend;
+    if (np0 + n > h->pendcap) {
+        int st = bud_resize(&h->bud, (void **)&h->pend, (size_t)h->pendcap, (size_t)(np0 + n), sizeof(int32_t), 0);
+        if (st) return st;
+        h->pendcap = np0 + n;
+    }
     int st = brio_order(&h->bud, pts, 2, n, (uint64_t)h->norig * 0x9E3779B97F4A7C15ull + 12345u,
-                        h->orig + nv0);
+                        h->orig + nv0, h->pend + np0);
     if (st) return st;
     for (int64_t k = 0; k < n; k++) {
         int64_t i = h->orig[nv0 + k];
@@ -1237,26 +1274,44 @@ int fm_del2_insert(void *hp, const double *pts, int64_t n) {
         h->orig[nv0 + k] = (int32_t)(h->norig + i);
         h->dup[nv0 + k] = -1;
     }
+    for (int64_t j = 0; j < n; j++) h->pend[np0 + j] += (int32_t)nv0;
+    h->npend = np0 + n;
+    for (int64_t i = nv0; i < nv0 + n; i++)
+        for (int k = 0; k < 2; k++) {
+            double x = h->xy[2 * i + k];
+            if (x < h->lo[k]) h->lo[k] = x;
+            if (x > h->hi[k]) h->hi[k] = x;
+        }
+    h->icb = fm_incircle_static_bound(h->hi[0] - h->lo[0], h->hi[1] - h->lo[1]);
+    if (!isfinite(h->icb)) h->icb = INFINITY;
     h->nv += n;
     h->norig += n;
+    int64_t j0 = 0;
     if (!h->started) {
         st = try_start2(h);
         if (st || !h->started) return st;
+        j0 = 3;
     }
     if (h->ccap < 2 * h->nv + 64) {
         int64_t ncap = 2 * h->nv + 64;
         st = bud_resize(&h->bud, (void **)&h->c, (size_t)(6 * h->ccap), (size_t)(6 * ncap), sizeof(int32_t), 0);
         if (!st) st = bud_resize(&h->bud, (void **)&h->mark, (size_t)h->ccap, (size_t)ncap, 1, 1);
-        if (st) return st;
+        if (st) goto keep_pending;
         h->ccap = ncap;
     }
-    for (int64_t r = h->nins; r < h->nv; r++) {
-        int res = insert_one2(h, (int32_t)r);
-        if (res < 0) return -res;
+    for (; j0 < h->npend; j0++) {
+        int res = insert_one2(h, h->pend[j0]);
+        if (res < 0) { st = -res; goto keep_pending; }
         if (res == 0) h->ndup++;
-        h->nins = r + 1;
+        h->nins++;
     }
+    bud_free(&h->bud, (void **)&h->pend, (size_t)h->pendcap, sizeof(int32_t));
+    h->npend = h->pendcap = 0;
     return FM_OK;
+keep_pending:
+    memmove(h->pend, h->pend + j0, (size_t)(h->npend - j0) * sizeof(int32_t));
+    h->npend -= j0;
+    return st;
 }
 
 int fm_del2_counts(void *hp, int64_t *out) {

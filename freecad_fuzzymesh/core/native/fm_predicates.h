@@ -267,12 +267,15 @@ static int fm_incircle_exact(const double *a, const double *b, const double *c, 
     return fm_ex_sign(n, acc);
 }
 
-static inline int fm_incircle(const double *a, const double *b, const double *c, const double *d) {
+static inline int fm_incircle_sb(const double *a, const double *b, const double *c, const double *d,
+                                 double sb) {
     double ax = a[0] - d[0], ay = a[1] - d[1], bx = b[0] - d[0], by = b[1] - d[1];
     double cx = c[0] - d[0], cy = c[1] - d[1];
     double aw = ax * ax + ay * ay, bw = bx * bx + by * by, cw = cx * cx + cy * cy;
     double p1 = bx * cy, p2 = by * cx, p3 = ax * cy, p4 = ay * cx, p5 = ax * by, p6 = ay * bx;
     double det = aw * (p1 - p2) - bw * (p3 - p4) + cw * (p5 - p6);
+    if (det > sb) return 1;
+    if (-det > sb) return -1;
     {
         /* cheap first bound: the permanent is at most 6 X Y (X^2 + Y^2) */
         double X = FM_MAX(FM_MAX(fabs(ax), fabs(bx)), fabs(cx)), Y = FM_MAX(FM_MAX(fabs(ay), fabs(by)), fabs(cy));
@@ -285,6 +288,10 @@ static inline int fm_incircle(const double *a, const double *b, const double *c,
     if (det > bound) return 1;
     if (-det > bound) return -1;
     return fm_incircle_exact(a, b, c, d);
+}
+
+static inline int fm_incircle(const double *a, const double *b, const double *c, const double *d) {
+    return fm_incircle_sb(a, b, c, d, INFINITY);
 }
 
 /* ---- insphere ------------------------------------------------------------------------ */
@@ -323,8 +330,20 @@ static int fm_insphere_exact(const double *a, const double *b, const double *c, 
     return fm_ex_sign(n, acc);
 }
 
-static inline int fm_insphere(const double *a, const double *b, const double *c, const double *d,
-                              const double *e, double *ws) {
+/* a bound valid for every in-sphere evaluation whose coordinate differences are at most
+ * X, Y, Z in absolute value (e.g. the extents of the bounding box of all the points): a
+ * static filter, one comparison per test */
+static inline double fm_insphere_static_bound(double X, double Y, double Z) {
+    return (24.0 * FM_K_ISP * (1.0 + 32.0 * FM_U)) * (X * Y * Z) * (X * X + Y * Y + Z * Z);
+}
+
+static inline double fm_incircle_static_bound(double X, double Y) {
+    return (6.0 * FM_K_ICC * (1.0 + 32.0 * FM_U)) * (X * Y) * (X * X + Y * Y);
+}
+
+/* in-sphere test with a static bound sb first (INFINITY for none) */
+static inline int fm_insphere_sb(const double *a, const double *b, const double *c, const double *d,
+                                 const double *e, double sb, double *ws) {
     double ax = a[0] - e[0], ay = a[1] - e[1], az = a[2] - e[2];
     double bx = b[0] - e[0], by = b[1] - e[1], bz = b[2] - e[2];
     double cx = c[0] - e[0], cy = c[1] - e[1], cz = c[2] - e[2];
@@ -337,6 +356,8 @@ static inline int fm_insphere(const double *a, const double *b, const double *c,
     double aw = ax * ax + ay * ay + az * az, bw = bx * bx + by * by + bz * bz;
     double cw = cx * cx + cy * cy + cz * cz, dw = dx * dx + dy * dy + dz * dz;
     double det = (aw * bcd - bw * acd3) + (cw * abd3 - dw * abc);
+    if (det > sb) return 1;
+    if (-det > sb) return -1;
     {
         /* cheap first bound: with |x| <= X, |y| <= Y, |z| <= Z over the four rows the
          * permanent is at most 24 X Y Z (X^2 + Y^2 + Z^2) */
@@ -360,6 +381,11 @@ static inline int fm_insphere(const double *a, const double *b, const double *c,
     if (det > bound) return 1;
     if (-det > bound) return -1;
     return fm_insphere_exact(a, b, c, d, e, ws);
+}
+
+static inline int fm_insphere(const double *a, const double *b, const double *c, const double *d,
+                              const double *e, double *ws) {
+    return fm_insphere_sb(a, b, c, d, e, INFINITY, ws);
 }
 
 #endif

@@ -112,6 +112,11 @@ class Pattern:
     def to_dict(self):
         raise NotImplementedError
 
+    def bind(self, shape):
+        """This pattern completed from the shape being meshed (the same pattern by default;
+        a Hole picked by a rim edge takes the whole hole wall)."""
+        return self
+
     @classmethod
     def from_dict(cls, d):
         return pattern_from_dict(d)
@@ -223,9 +228,10 @@ class Hole(_Local):
 
     Anchor: the hole's circular edge or its cylindrical face (or a ``core.patterns.Circle``).
     On an edge the pattern is the rim circle; ``depth`` (mm) extends it both ways along the
-    axis into the hole wall (give the plate thickness for a through hole), a cylindrical face
-    gives the wall itself.  Explicit layout (``rings=True``): rings of nodes round the axis,
-    each one local spacing further out (paper, Fig. 3(a))."""
+    axis, a cylindrical face gives the wall itself, and ``bind(shape)`` (called by the
+    mesher) extends a rim edge without ``depth`` to the wall of the shape it bounds.
+    Explicit layout (``rings=True``): rings of nodes round the axis, each one local spacing
+    further out (paper, Fig. 3(a))."""
 
     type_name = "Hole"
     want = "circle"
@@ -238,9 +244,24 @@ class Hole(_Local):
                  core=0.0, rings=True, depth=None, ref=None):
         super().__init__(anchor, spacing, extent, grading, outer_spacing, core, ref)
         self.rings = bool(rings)
+        self.depth = depth
         if depth is not None:
             a = self.anchor
             self.anchor = _core.Circle(a.c, a.n, a.R, _core.check_length(depth, "depth"))
+
+    def bind(self, shape):
+        """A Hole on a rim edge (a circle, no ``depth``) extended to the cylindrical wall of
+        ``shape`` that the rim bounds, so a through hole is fine along its whole depth."""
+        if self.depth is not None or self.anchor.hl > 0:
+            return self
+        from .cad import anchors as cad
+        wall = cad.hole_wall(self.anchor, shape)
+        if wall is None:
+            return self
+        p = object.__new__(type(self))
+        p.__dict__.update(self.__dict__)
+        p.anchor = wall
+        return p
 
     def to_core(self):
         return _core.HoleCore(self.anchor, rings=self.rings, **self._core_args())

@@ -210,3 +210,29 @@ def zone_anchor(obj):
         return cp.Box((bb.XMin, bb.YMin, bb.ZMin), (bb.XMax, bb.YMax, bb.ZMax))
     raise GeometryError("a Region needs an axis-aligned box, a sphere or a cylinder; this "
                         "solid is neither: use its BoundBox (shape.BoundBox) or a primitive")
+
+
+def hole_wall(circle, shape, tol=1e-6):
+    """The tube of the cylindrical face of ``shape`` that a rim circle bounds, or None.
+
+    A face matches when its radius and axis are the circle's and the circle's centre lies on
+    its axis within its axial range (so picking either rim edge of a through hole finds the
+    whole wall)."""
+    shape = _shape(shape)
+    scale = max(1.0, circle.R)
+    best = None
+    for f in getattr(shape, "Faces", []):
+        s = f.Surface
+        if not isinstance(s, Part.Cylinder) or abs(s.Radius - circle.R) > tol * scale * 10:
+            continue
+        tube = circle_anchor(f)
+        if abs(abs(float(tube.n @ circle.n)) - 1.0) > 1e-9:
+            continue
+        v = circle.c - tube.c
+        z = float(v @ tube.n)
+        off = np.linalg.norm(v - z * tube.n)
+        if off > tol * scale * 10 or abs(z) > tube.hl + tol * scale * 10:
+            continue
+        if best is None or tube.hl > best.hl:
+            best = tube
+    return best

@@ -149,3 +149,18 @@ def test_importing_the_package_does_not_import_freecad():
     out = subprocess.run([sys.executable, "-c", code], cwd=root, capture_output=True,
                          text=True, check=True).stdout.strip()
     assert out == "False"
+
+
+def test_hole_on_a_rim_edge_binds_to_the_wall(plate):
+    for e in circular_edges(plate):
+        h = fm.Hole(e, 0.5, 15.0)
+        assert h.anchor.hl == 0
+        b = h.bind(plate)
+        assert b is not h and b.anchor.hl == pytest.approx(5.0)
+        assert np.allclose(b.anchor.c, [50, 20, 5])
+        assert h.anchor.hl == 0                       # the original is unchanged
+    other = Part.makeBox(10, 10, 10)
+    h = fm.Hole(circular_edges(plate)[0], 0.5, 15.0)
+    assert h.bind(other) is h                        # no matching wall: unchanged
+    assert fm.Hole(circular_edges(plate)[0], 0.5, 15.0, depth=2.0).bind(plate).anchor.hl == 2
+    assert fm.Uniform(3.0).bind(plate).spacing == 3.0

@@ -52,7 +52,8 @@ def main(spacing=2.9, order=1):
     mesh = fm.mesh_shape(shape, [fm.Uniform(spacing=spacing)], kind="shell", quads=True,
                          order=order, smoothing=5)
     rep = quads.quad_report(mesh.nodes, mesh.corner_elements())
-    print("bellows: %d faces, area %.0f mm^2, spacing %g mm" % (len(shape.Faces), shape.Area, spacing))
+    print("bellows: %d faces, area %.0f mm^2, spacing %g mm"
+          % (len(shape.Faces), shape.Area, spacing))
     print("nodes %d, elements %d (%s); the paper's Fig. 14: %d nodes, %d elements"
           % (len(mesh.nodes), len(mesh.elements), mesh.element_type, PAPER["nodes"],
              PAPER["elements"]))
@@ -63,4 +64,5 @@ def main(spacing=2.9, order=1):
 
 
 if __name__ == "__main__":
-    main(float(sys.argv[1]) if len(sys.argv) > 1 else 2.9, int(sys.argv[2]) if len(sys.argv) > 2 else 1)
+    main(float(sys.argv[1]) if len(sys.argv) > 1 else 2.9,
+         int(sys.argv[2]) if len(sys.argv) > 2 else 1)

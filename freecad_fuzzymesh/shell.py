@@ -479,6 +479,7 @@ def measure_spacing(spacings=(2.0, 3.0, 5.0)):
 if __name__ == "__main__":
     from .freecad_env import ensure
     ensure()
-    print("SPACING_FACTOR = %g: triangles at %g h, then the split" % (SPACING_FACTOR, SPACING_FACTOR))
+    print("SPACING_FACTOR = %g: triangles at %g h, then the split"
+          % (SPACING_FACTOR, SPACING_FACTOR))
     for name, h, n, ratio in measure_spacing():
         print("%-8s h = %4.1f  %5d quads  mean quad edge = %.3f h" % (name, h, n, ratio))

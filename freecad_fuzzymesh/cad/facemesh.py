@@ -143,7 +143,8 @@ class _Triangulation:
             for t in self.edge_tris(c, d):
                 tr = self.t[t]
                 for k in range(3):
-                    e = (min(tr[(k + 1) % 3], tr[(k + 2) % 3]), max(tr[(k + 1) % 3], tr[(k + 2) % 3]))
+                    x, y = tr[(k + 1) % 3], tr[(k + 2) % 3]
+                    e = (min(x, y), max(x, y))
                     if e in seen or a in e or b in e:
                         continue
                     if self._crosses(a, b, e[0], e[1]):
@@ -247,8 +248,9 @@ class FaceMesher:
             p0 = e.valueAt(float(pars[0]))
             p1 = e.valueAt(float(pars[-1]))
             x0, x1 = self.points[ids[0]], self.points[ids[-1]]
-            d_keep = np.linalg.norm(x0 - (p0.x, p0.y, p0.z)) + np.linalg.norm(x1 - (p1.x, p1.y, p1.z))
-            d_swap = np.linalg.norm(x1 - (p0.x, p0.y, p0.z)) + np.linalg.norm(x0 - (p1.x, p1.y, p1.z))
+            q0, q1 = np.array([p0.x, p0.y, p0.z]), np.array([p1.x, p1.y, p1.z])
+            d_keep = np.linalg.norm(x0 - q0) + np.linalg.norm(x1 - q1)
+            d_swap = np.linalg.norm(x1 - q0) + np.linalg.norm(x0 - q1)
             if d_swap < d_keep:
                 ids[0], ids[-1] = ids[-1], ids[0]
         self._edge_cache[ei] = (ids, np.asarray(pars, dtype=np.float64))
@@ -360,7 +362,8 @@ class FaceMesher:
             # on planes and cylinders the scaled (u, v) is an isometry: Delaunay there is
             # Delaunay on the surface already
             self._improve(tri, constrained, inside, gid)
-        T = np.array([tri.t[i] for i in range(len(tri.t)) if inside[i]], dtype=np.int64).reshape(-1, 3)
+        T = np.array([tri.t[i] for i in range(len(tri.t)) if inside[i]],
+                     dtype=np.int64).reshape(-1, 3)
         G = gid[T]
         ok = (G[:, 0] != G[:, 1]) & (G[:, 1] != G[:, 2]) & (G[:, 2] != G[:, 0])
         G = G[ok]

@@ -260,7 +260,8 @@ def _exact(n_tri, pairs, w, time_limit):
     return res.x > 0.5
 
 
-def match_triangles(nodes, tris, labels=None, min_quality=MIN_PAIR_QUALITY, method="local", time_limit=10.0):
+def match_triangles(nodes, tris, labels=None, min_quality=MIN_PAIR_QUALITY, method="local",
+                    time_limit=10.0):
     """Choose triangle pairs to join into quads (a maximum-weight matching, see module doc).
 
     nodes (N, 3), tris (T, 3) counter-clockwise; labels (T,) optional region (CAD face) of
@@ -335,7 +336,8 @@ def split_to_quads(n_nodes, quads, tris):
     # group the children of each parent together (parent-major order)
     order = np.argsort(parent, kind="stable")
     return {"quads": new[order].astype(np.int32), "parent": parent[order].astype(np.int32),
-            "edge_mid": edges.astype(np.int32), "centers": np.concatenate([cq, ct]).astype(np.int32)}
+            "edge_mid": edges.astype(np.int32),
+            "centers": np.concatenate([cq, ct]).astype(np.int32)}
 
 
 def split_points(nodes, split, quads, tris):

@@ -26,7 +26,8 @@ def cylinder_side():
 
 
 def spherical_cap():
-    return _face_of(Part.makeSphere(20, FreeCAD.Vector(), FreeCAD.Vector(0, 0, 1), 40, 90), "Sphere")
+    sphere = Part.makeSphere(20, FreeCAD.Vector(), FreeCAD.Vector(0, 0, 1), 40, 90)
+    return _face_of(sphere, "Sphere")
 
 
 def bspline_face():
@@ -153,3 +154,10 @@ def test_bad_input_says_what_to_do():
         shell.shell_shape([Part.makeBox(1, 1, 1)])
     with pytest.raises(fm.GeometryError, match="no faces"):
         shell.shell_shape(Part.makeCircle(3))
+
+
+def test_bellows_example_runs(capsys):
+    import bellows as ex
+    mesh = ex.main(spacing=6.0)
+    out = capsys.readouterr().out
+    assert "nodes %d, elements %d (quad4)" % (len(mesh.nodes), len(mesh.elements)) in out

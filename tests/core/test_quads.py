@@ -126,7 +126,8 @@ def test_split_invariants_property(seed, jitter):
 # ---------------------------------------------------------------- SurfaceMesh
 def _cube():
     v = np.array([[x, y, z] for z in (0, 1) for y in (0, 1) for x in (0, 1)], float)
-    f = np.array([[0, 2, 3, 1], [4, 5, 7, 6], [0, 1, 5, 4], [2, 6, 7, 3], [0, 4, 6, 2], [1, 3, 7, 5]])
+    f = np.array([[0, 2, 3, 1], [4, 5, 7, 6], [0, 1, 5, 4],
+                  [2, 6, 7, 3], [0, 4, 6, 2], [1, 3, 7, 5]])
     return v, f
 
 

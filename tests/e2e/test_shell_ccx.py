@@ -107,7 +107,8 @@ def test_pressure_groups_for_shell_mesh():
         y = mesh.nodes[ids, 1]
         assert np.all((np.abs(y) < 1e-6) | (np.abs(y - A) < 1e-6))
         # every node on the two edges, corner and mid-side nodes alike
-        on = np.nonzero((np.abs(mesh.nodes[:, 1]) < 1e-6) | (np.abs(mesh.nodes[:, 1] - A) < 1e-6))[0]
+        y_all = mesh.nodes[:, 1]
+        on = np.nonzero((np.abs(y_all) < 1e-6) | (np.abs(y_all - A) < 1e-6))[0]
         assert set(on.tolist()) == set(ids.tolist())
         assert shellgroups.analysis_of(
             [m for m in analysis.Group if m.TypeId == "Fem::FemMeshObject"][0]) == analysis

@@ -307,3 +307,27 @@ def test_memory_limit_before_allocating():
     # graded: fine everywhere near a corner of a large box
     with pytest.raises(MemoryLimitError):
         nodes.fill_volume(V, T, LinearField([0, 0, 0], 1e-3, 1e-6, hmax=1.0), None)
+
+
+def test_jitter_keeps_the_invariants():
+    V, T = sphere_surface(3.0, 12, 24)
+    f = uniform(0.5)
+    P = nodes.fill_volume(V, T, f, V, 0.5, jitter=0.3)
+    check_inside_and_margin(P, V, T, f)
+    d, _ = cKDTree(np.vstack([V, P])).query(P, k=2)
+    assert d[:, 1].min() >= nodes.RATIO * 0.5 * (1 - 1e-12)
+    assert 0.85 <= np.median(d[:, 1] / 0.5) <= 1.15
+
+
+def test_hole_pattern_field():
+    from freecad_fuzzymesh.core.patterns import Circle, HoleCore
+    V, T = holed_box_surface(6.0, 2.0, 4.0, 64)
+    f = SpacingField([UniformCore(1.2),
+                      HoleCore(Circle((0, 0, 2.0), (0, 0, 1), 2.0, half_length=2.0),
+                               spacing=0.4, extent=3.0)])
+    P = nodes.fill_volume(V, T, f, None)
+    check_inside_and_margin(P, V, T, f)
+    q = nn_ratio(P, [], f)
+    assert 0.85 <= np.median(q) <= 1.15
+    rho = np.hypot(P[:, 0], P[:, 1])
+    assert np.median(q[rho < 3.0]) < 1.15

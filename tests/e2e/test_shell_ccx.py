@@ -123,6 +123,104 @@ def test_simply_supported_plate_matches_kirchhoff():
     assert w == pytest.approx(W_KIRCHHOFF, rel=0.03), (w, W_KIRCHHOFF)
 
 
+# ------------------------------------------------------------------ curved shell, quad8
+R_CYL, H_CYL, T_CYL, P_CYL = 100.0, 200.0, 2.0, 0.1
+
+
+def quarter_shell():
+    """A cylinder's side as four quarter faces (vertices where the supports go)."""
+    V = FreeCAD.Vector
+    faces = []
+    for k in range(4):
+        f = [f for f in Part.makeCylinder(R_CYL, H_CYL, V(), V(0, 0, 1), 90).Faces
+             if type(f.Surface).__name__ == "Cylinder"][0]
+        f.rotate(V(), V(0, 0, 1), 90 * k)
+        faces.append(f)
+    return Part.Shell(faces)
+
+
+def solve_cylinder(spacing=25.0):
+    """Internal pressure on an open-ended cylinder, all-quad quad8 mesh of its four faces.
+
+    Membrane solution: hoop stress p R / t, radial displacement p R^2 / (E t), axial
+    shortening nu p R H / (E t) at the free end.  Supports: z on the bottom edges, y at
+    (+-R, 0, 0), x at (0, R, 0): no rigid mode left, the expansion is not restrained.
+    """
+    import tempfile
+    import ObjectsFem
+    import freecad_fuzzymesh as fm
+    from freecad_fuzzymesh import shell
+    from freecad_fuzzymesh.fem import shellgroups
+    from freecad_fuzzymesh.fem.analysis import run_ccx
+    from freecad_fuzzymesh.mesher import build_field
+    doc = FreeCAD.newDocument("cylinder")
+    try:
+        part = doc.addObject("Part::Feature", "Tube")
+        part.Shape = quarter_shell()
+        doc.recompute()
+        shape = part.Shape
+        mesh = shell.mesh_shell(shape, build_field([fm.Uniform(spacing)]), order=2, quads=True)
+        analysis = ObjectsFem.makeAnalysis(doc, "Analysis")
+        solver = ObjectsFem.makeSolverCalculixCcxTools(doc, "CalculiXccxTools")
+        solver.WorkingDir = tempfile.mkdtemp(prefix="fuzzymesh_tube_")
+        solver.AnalysisType = "static"
+        solver.GeometricalNonlinearity = "linear"
+        solver.SplitInputWriter = False
+        analysis.addObject(solver)
+        analysis.addObject(ObjectsFem.makeElementGeometry2D(doc, T_CYL, "Thickness"))
+        mat = ObjectsFem.makeMaterialSolid(doc, "Material")
+        m = mat.Material
+        m["Name"] = "Steel"
+        m["YoungsModulus"] = "%g MPa" % E
+        m["PoissonRatio"] = "%g" % NU
+        mat.Material = m
+        analysis.addObject(mat)
+
+        def vertex(x, y):
+            return ["Vertex%d" % (i + 1) for i, v in enumerate(shape.Vertexes)
+                    if abs(v.X - x) < 1e-6 and abs(v.Y - y) < 1e-6 and abs(v.Z) < 1e-6]
+        bottom = ["Edge%d" % (i + 1) for i, e in enumerate(shape.Edges)
+                  if abs(e.BoundBox.ZMax) < 1e-6]
+        for name, refs, dof in (("Bottom", bottom, "z"),
+                                ("AtXPlus", vertex(R_CYL, 0), "y"),
+                                ("AtXMinus", vertex(-R_CYL, 0), "y"),
+                                ("AtYPlus", vertex(0, R_CYL), "x")):
+            c = doc.addObject("Fem::ConstraintDisplacement", name)
+            c.References = [(part, refs)]
+            setattr(c, dof + "Fix", True)
+            setattr(c, dof + "Free", False)
+            analysis.addObject(c)
+        prs = ObjectsFem.makeConstraintPressure(doc, "ConstraintPressure")
+        prs.References = [(part, ["Face%d" % (i + 1) for i in range(len(shape.Faces))])]
+        prs.Pressure = P_CYL
+        analysis.addObject(prs)
+        femmesh = mesh.to_femmesh()
+        shellgroups.add_analysis_groups(femmesh, analysis, mesh, shape)
+        mobj = doc.addObject("Fem::FemMeshObject", "TubeMesh")
+        mobj.FemMesh = femmesh
+        analysis.addObject(mobj)
+        doc.recompute()
+        res = run_ccx(analysis)
+        ids = np.array(res.NodeNumbers) - 1
+        u = np.array([[d.x, d.y, d.z] for d in res.DisplacementVectors])
+        x = mesh.nodes[ids]
+        ur = (u[:, 0] * x[:, 0] + u[:, 1] * x[:, 1]) / np.hypot(x[:, 0], x[:, 1])
+        top = np.abs(x[:, 2] - H_CYL) < 1e-6
+        return ur, u[top, 2], mesh
+    finally:
+        FreeCAD.closeDocument(doc.Name)
+
+
+def test_cylinder_under_internal_pressure_matches_membrane_theory():
+    ur, uz_top, mesh = solve_cylinder(25.0)
+    ur_exact = P_CYL * R_CYL ** 2 / (E * T_CYL)
+    uz_exact = -NU * P_CYL * R_CYL * H_CYL / (E * T_CYL)
+    # the sign of a shell pressure follows FreeCAD's face normal convention: compare magnitudes
+    assert np.abs(ur).mean() == pytest.approx(ur_exact, rel=0.02)
+    assert np.abs(ur).max() == pytest.approx(ur_exact, rel=0.03)
+    assert np.abs(uz_top).mean() == pytest.approx(abs(uz_exact), rel=0.03)
+
+
 if __name__ == "__main__":
     # figures: /usr/bin/python3 tests/e2e/test_shell_ccx.py
     for h in (250.0, 100.0, 60.0, 40.0):
@@ -130,3 +228,8 @@ if __name__ == "__main__":
         print("spacing %5.0f mm: %5d nodes %4d %s  w_max %.4f mm  Kirchhoff %.4f mm  error %+.2f %%"
               % (h, len(mesh.nodes), len(mesh.elements), mesh.element_type, w, W_KIRCHHOFF,
                  100 * (w / W_KIRCHHOFF - 1)))
+    ur, uz_top, mesh = solve_cylinder(25.0)
+    ur_exact = P_CYL * R_CYL ** 2 / (E * T_CYL)
+    print("tube: %d nodes %d %s  radial displacement mean %.4e max %.4e, membrane %.4e mm"
+          % (len(mesh.nodes), len(mesh.elements), mesh.element_type, np.abs(ur).mean(),
+             np.abs(ur).max(), ur_exact))

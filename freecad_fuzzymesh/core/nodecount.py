@@ -32,13 +32,14 @@ from ..errors import InputError
 # ``/usr/bin/python3 bench/bench_density.py --packing``; see that script for the shapes used.
 # The generator packs a uniform field differently from a graded one, so there are two sets;
 # ``predict`` picks by ``field.min_spacing() == field.max_spacing()``.
-# Measured on the solid pipeline of commit 70b52c5 (volume candidates on a lattice of half
-# the smallest spacing, face candidates at 0.35 of the face's smallest spacing, acceptance at
-# 0.85 h): fit residuals within 1 % for the 6 uniform cases and 6 % for the 5 graded ones.
-# Re-run the fit whenever the node generator changes.
+# Measured on the solid pipeline of main at e992867 (face candidates at 0.35 of the
+# face's smallest spacing accepted at 0.85 h, volume nodes on an FCC lattice, explicit layout
+# nodes fixed before the volume fill): fit residuals within 8 % for the 6 uniform cases
+# (thin plates quantise the FCC layers) and 6 % for the 7 graded ones.  Re-run the fit
+# whenever the node generator changes.
 PACKING = {
-    "uniform": {"volume": 0.9806, "surface": 0.4158, "edge": 0.9275},
-    "graded": {"volume": 1.2484, "surface": 0.6489, "edge": 0.9297},
+    "uniform": {"volume": 1.2272, "surface": -0.0346, "edge": 0.9275},
+    "graded": {"volume": 0.7799, "surface": 0.4383, "layout": 1.0733, "edge": 0.9271},
 }
 
 

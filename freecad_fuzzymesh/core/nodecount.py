@@ -3,16 +3,17 @@ nodes, the mesher scales the density to match).
 
 For a spacing field h the mesher places about
 
-    N  =  n_vertices  +  c_e * Ie  +  c_s * Is  +  c_v * Iv,
+    N  =  n_vertices  +  c_e * Ie  +  c_s * Is  +  c_v * Iv  +  c_l * Ivl,
     Ie = integral over the edges ds / h,   Is = integral over the faces dA / h^2,
-    Iv = integral over the volume dV / h^3,
+    Iv = integral dV / h^3 over the volume where the generator fills,
+    Ivl = the same integral over the layout zones (where a pattern with explicit nodes,
+          rings or a rosette, gives the spacing and its layout fills the zone),
 
-nodes, where c_e, c_s, c_v are the packing constants of *our* node generator (bucketing
-acceptance at a fraction of the local spacing, paper section 3.3).  They are measured, not
-assumed: ``bench/bench_density.py --packing`` meshes a set of shapes with ``mesh_shape``,
-computes the three integrals of each and fits the constants by least squares; the numbers in
-:data:`PACKING` are its output (c_s is net of the volume nodes the boundary layer displaces,
-so a fit on the total count is what predicts the total count).  Our generator packs a
+nodes, where c_e, c_s, c_v, c_l are the packing constants of *our* node generator (paper,
+section 3.3).  They are measured, not assumed: ``bench/bench_density.py --packing`` meshes a
+set of shapes with ``mesh_shape``, computes the integrals of each and fits the constants
+(c_s is net of the volume nodes the boundary layer displaces, so a fit on the total count
+is what predicts the total count); :data:`PACKING` holds its output.  The generator packs a
 uniform field differently from a graded one, hence one set of constants for each.
 
 The integrals are quadratures built once per domain (:class:`DomainSamples`): the volume by

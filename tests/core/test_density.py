@@ -272,3 +272,27 @@ def test_plots_write_png(tmp_path):
     assert a.stat().st_size > 5000 and b.stat().st_size > 5000
     t, P, h, mus, env = plots.line_samples(field, (0, 0, 0), (10, 0, 0), 11)
     assert mus.shape == (3, 11) and np.allclose(env, mus.max(axis=0))
+
+
+@settings(max_examples=15, deadline=None)
+@given(st.lists(st.tuples(st.sampled_from(["hole", "tip", "shell"]),
+                          st.floats(0, 20), st.floats(0, 10),
+                          st.floats(0.3, 1.0), st.floats(4.0, 9.0)), min_size=2, max_size=4))
+def test_explicit_nodes_rule_for_random_pattern_sets(specs):
+    pats = [cp.UniformCore(3.0)]
+    for kind, x, y, h, ext in specs:
+        if kind == "hole":
+            pats.append(cp.HoleCore(cp.Circle((x, y, 0), (0, 0, 1), 2.0), h, ext))
+        elif kind == "tip":
+            pats.append(cp.CrackTipCore(cp.Point((x, y, 0)), h, ext, normal=(0, 0, 1)))
+        else:
+            pats.append(cp.CrackTipCore(cp.Point((x, y, 0)), h, ext))
+    f = SpacingField(pats)
+    X, own = f.explicit_nodes(return_owner=True)
+    mus = np.array([p.membership(X) for p in f.patterns])
+    assert np.all(mus[own, np.arange(len(X))] >= mus.max(axis=0))
+    if len(X) > 1:
+        hx = f.spacing(X)
+        pr = cKDTree(X).query_pairs(hx.max(), output_type="ndarray")
+        d = np.linalg.norm(X[pr[:, 0]] - X[pr[:, 1]], axis=1)
+        assert np.all(d >= 0.7 * np.minimum(hx[pr[:, 0]], hx[pr[:, 1]]))

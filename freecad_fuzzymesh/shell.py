@@ -399,6 +399,7 @@ def mesh_shell(shape_or_faces, field, order=1, quads=False, quad_dominant=False,
         elements, segs = _second_order(geo, elements, labels, segs)
         etype = {"quad4": "quad8", "tria3": "tria6"}[etype]
     points, kind, entity = geo.points, geo.kind, geo.entity
+    _check_topology(elements, left_tris, shape, stats)
 
     node_groups, element_groups = _groups(dom, elements, labels, segs, kind, entity,
                                           left_tris, left_labels)
@@ -431,6 +432,29 @@ def _edge_label_mixed(parts, edges):
     order = np.argsort(key_e, kind="stable")
     pos = np.searchsorted(key_e[order], key)
     return lab[order][np.clip(pos, 0, len(order) - 1)]
+
+
+def _check_topology(elements, left_tris, shape, stats):
+    """The mesh must be a manifold (every edge in one or two elements, consistently
+    oriented), closed where the faces close a volume: a failure here is a bug, not bad input."""
+    from .core.surface import SurfaceMesh
+    from .errors import MeshingError
+    k = 4 if elements.shape[1] in (4, 8) else 3
+    faces = [elements[:, :k]] if not len(left_tris) else list(elements[:, :k]) + list(left_tris)
+    surf = SurfaceMesh(np.zeros((int(elements.max(initial=0)) + 1, 3)), faces[0] if
+                       len(faces) == 1 else faces)
+    bad = surf.non_manifold_edges()
+    if bad:
+        raise MeshingError("the shell mesh has %d non-manifold edge(s) (first: nodes %s): please "
+                           "report this shape; a different spacing may avoid it"
+                           % (len(bad), bad[0]))
+    e, cnt = surf.edges()
+    stats["free_edges"] = int((cnt == 1).sum())
+    closed = all(sh.isClosed() for sh in shape.Shells) and len(shape.Shells) > 0 and \
+        sum(len(sh.Faces) for sh in shape.Shells) == len(shape.Faces)
+    if closed and stats["free_edges"]:
+        raise MeshingError("the shape's faces close a volume but the mesh has %d free edge(s): "
+                           "please report this shape" % stats["free_edges"])
 
 
 def _groups(dom, elements, labels, seg2edge, kind, entity, left_tris, left_labels):

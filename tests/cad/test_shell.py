@@ -5,6 +5,10 @@ import sys
 import numpy as np
 import pytest
 
+if __name__ == "__main__":
+    sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", ".."))
+    from freecad_fuzzymesh import freecad_env
+    freecad_env.ensure()
 FreeCAD = pytest.importorskip("FreeCAD")
 import Part  # noqa: E402
 
@@ -161,3 +165,17 @@ def test_bellows_example_runs(capsys):
     mesh = ex.main(spacing=6.0)
     out = capsys.readouterr().out
     assert "nodes %d, elements %d (quad4)" % (len(mesh.nodes), len(mesh.elements)) in out
+
+
+if __name__ == "__main__":
+    # figures: /usr/bin/python3 tests/cad/test_shell.py
+    for name in sorted(CASES):
+        make, h0 = CASES[name]
+        shape = make()
+        for f in (0.6, 1.0, 1.7):
+            m = _mesh(shape, h0 * f, quads=True, smoothing=5)
+            r = Q.quad_report(m.nodes, m.elements)
+            print("%-8s h = %5.2f  %5d quads  angles %5.1f .. %5.1f deg  scaled Jacobian min %.2f, "
+                  ">= 0.3 for %.2f %%" % (name, h0 * f, r["quads"], r["min_angle_deg"],
+                                          r["max_angle_deg"], r["min_scaled_jacobian"],
+                                          100 * r["frac_sj_ge_0.3"]))

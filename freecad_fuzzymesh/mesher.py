@@ -140,11 +140,16 @@ def _mesh_solid(shape, field, order, smoothing, target_nodes, progress, max_node
         ns = dom.sample(field)
         stats["t_surface_nodes"] = time.perf_counter() - t1
         t1 = time.perf_counter()
+        _progress(progress, 0.15, "surface mesh")
+        S, S_face = surface_mesh(dom, ns)
+        stats["t_surface_mesh"] = time.perf_counter() - t1
+        # the volume is filled and tested against our own surface mesh when it is closed
+        fv, ft = (ns.points, S) if S is not None else (bverts, btris)
+        t1 = time.perf_counter()
         _progress(progress, 0.25, "volume nodes")
-        lay = explicit_layout_nodes(field, ns.points, ns.h, bverts, btris)
+        lay = explicit_layout_nodes(field, ns.points, ns.h, fv, ft)
         fixed = np.vstack([ns.points, lay])
-        vol = volume_nodes(field, fixed, np.concatenate([ns.h, field.spacing(lay)]),
-                           bverts, btris)
+        vol = volume_nodes(field, fixed, np.concatenate([ns.h, field.spacing(lay)]), fv, ft)
         vol = np.vstack([lay, vol])
         stats["nodes_layout"] = len(lay)
         stats["t_volume_nodes"] = time.perf_counter() - t1
@@ -160,7 +165,14 @@ def _mesh_solid(shape, field, order, smoothing, target_nodes, progress, max_node
                  nodes_face=int((ns.kind == 2).sum()), nodes_volume=len(vol))
 
     stats["t_delaunay"] = stats["t_mismatch"] = 0.0
-    for attempt in range(4):
+    conformed = None
+    if S is not None:
+        t1 = time.perf_counter()
+        _progress(progress, 0.45, "Delaunay and boundary recovery")
+        conformed = conform_solid(dom, field, points, kind, entity, S, S_face, stats)
+        stats["t_delaunay"] = time.perf_counter() - t1
+    stats["conforming"] = conformed is not None
+    for attempt in range(0 if conformed is not None else 4):
         t1 = time.perf_counter()
         _progress(progress, 0.45, "Delaunay tetrahedralisation")
         tets = tetrahedralise(points)
@@ -195,7 +207,11 @@ def _mesh_solid(shape, field, order, smoothing, target_nodes, progress, max_node
         drop = np.zeros(len(points), bool)
         drop[exposed] = True
         points, kind, entity = points[~drop], kind[~drop], entity[~drop]
-    stats["exposed_volume_nodes"] = int(len(exposed))
+    if conformed is not None:
+        points, kind, entity, tets, bfaces, bface_ids = conformed
+        node_faces = _node_face_sets(dom, kind, entity)
+    else:
+        stats["exposed_volume_nodes"] = int(len(exposed))
 
     t1 = time.perf_counter()
     _progress(progress, 0.75, "smoothing and sliver removal")
@@ -235,6 +251,143 @@ def _mesh_solid(shape, field, order, smoothing, target_nodes, progress, max_node
                 element_groups={"Solid1": np.arange(len(elements), dtype=np.int32)},
                 node_groups=node_groups, stats=stats)
     return mesh
+
+
+def surface_mesh(dom, ns):
+    """The surface mesh of the shape's faces (cad.facemesh) as (T, 3) triangles with their
+    CAD face ids, or (None, None) when it is not closed and manifold."""
+    from .cad.facemesh import mesh_faces
+    try:
+        per_face = mesh_faces(dom, ns)
+    except Exception as exc:  # a face the parameter-space mesher cannot take: fall back
+        import FreeCAD
+        FreeCAD.Console.PrintWarning("FuzzyMesh: surface mesh failed (%s); using the "
+                                     "centroid classification\n" % exc)
+        return None, None
+    tris = [np.asarray(t, np.int32).reshape(-1, 3) for _, t in sorted(per_face.items())]
+    fids = [np.full(len(t), fi, np.int32) for fi, t in sorted(per_face.items())]
+    if not tris:
+        return None, None
+    S = np.vstack(tris)
+    S_face = np.concatenate(fids)
+    e = np.sort(np.concatenate([S[:, [0, 1]], S[:, [1, 2]], S[:, [2, 0]]]), axis=1)
+    _, cnt = np.unique(e, axis=0, return_counts=True)
+    if not len(S) or (cnt != 2).any():
+        return None, None
+    return S, S_face
+
+
+def conform_solid(dom, field, points, kind, entity, S, S_face, stats, rounds=12):
+    """Tetrahedra whose boundary is exactly the surface mesh S (core.conform).
+
+    Delaunay of all nodes; while surface triangles are missing, volume nodes that encroach
+    on them are removed, or else the longest edge of each missing triangle is split by a node
+    on the CAD face (or edge); then the tetrahedra are classified by a flood fill that does
+    not cross S.  Returns (points, kind, entity, tets, boundary, boundary_face_ids), or None
+    when the surface could not be recovered.
+    """
+    from .cad.domain import EDGE, FACE, VOLUME
+    from .core import conform
+    ns_surf = int((kind != VOLUME).sum())
+    surf_P, surf_k, surf_e = points[:ns_surf], kind[:ns_surf], entity[:ns_surf]
+    vol_P = points[ns_surf:]
+    splits = removed = flips = 0
+    for _ in range(rounds):
+        P = np.vstack([surf_P, vol_P])
+        tets = tetrahedralise(P)
+        miss = conform.missing_triangles(tets, S, len(P))
+        if not miss.any():
+            break
+        S, nflip = conform.flip_to_match(P, tets, S, S_face, miss)
+        flips += nflip
+        if nflip:
+            miss = conform.missing_triangles(tets, S, len(P))
+            if not miss.any():
+                break
+        movable = np.zeros(len(P), bool)
+        movable[ns_surf:] = True
+        enc = conform.encroaching(P, S[miss], movable)
+        if len(enc):
+            keep = np.ones(len(vol_P), bool)
+            keep[enc - len(surf_P)] = False
+            vol_P = vol_P[keep]
+            removed += len(enc)
+            continue
+        T = S[miss]
+        L = np.stack([np.linalg.norm(P[T[:, (k + 1) % 3]] - P[T[:, k]], axis=1) for k in range(3)], 1)
+        k = L.argmax(axis=1)
+        edges = np.stack([T[np.arange(len(T)), k], T[np.arange(len(T)), (k + 1) % 3]], axis=1)
+        S, S_face, done = conform.split_edges(S, S_face, edges, n0=len(surf_P))
+        if not len(done):
+            return None
+        new_P, new_k, new_e = _split_nodes(dom, surf_P, surf_k, surf_e, S, S_face, done)
+        surf_P = np.vstack([surf_P, new_P])
+        surf_k = np.concatenate([surf_k, new_k])
+        surf_e = np.concatenate([surf_e, new_e])
+        ns_surf = len(surf_P)
+        splits += len(done)
+    else:
+        return None
+    stats["recovery_splits"] = splits
+    stats["recovery_flips"] = flips
+    stats["recovery_removed_volume_nodes"] = removed
+    inside = lambda X: inout.inside(P, S, X, votes=3)  # noqa: E731
+    keep = conform.classify(P, tets, S, inside)
+    tets = tets[keep]
+    kind = np.concatenate([surf_k, np.full(len(vol_P), VOLUME, np.int8)])
+    entity = np.concatenate([surf_e, np.full(len(vol_P), -1, np.int32)])
+    used = np.zeros(len(P), bool)
+    used[tets.ravel()] = True
+    used[S.ravel()] = True
+    remap = np.cumsum(used) - 1
+    P, kind, entity = P[used], kind[used], entity[used]
+    tets = remap[tets].astype(np.int32)
+    S = remap[S].astype(np.int32)
+    # the surface triangles, oriented outward as boundary faces of the kept tetrahedra
+    bf = boundary_faces(tets)
+    m = len(P) + 1
+    bkey = conform._face_keys(bf, m)
+    skey = conform._face_keys(S, m)
+    order = np.argsort(skey)
+    pos = np.searchsorted(skey[order], bkey)
+    if len(bf) != len(S) or (pos >= len(S)).any() or not np.array_equal(skey[order][pos], bkey):
+        return None
+    return P, kind, entity, tets, bf, S_face[order][pos].astype(np.int32)
+
+
+def _split_nodes(dom, P, kind, entity, S, S_face, done):
+    """New surface nodes at the mid-points of split edges, on the CAD edge or face."""
+    from .cad.domain import EDGE, FACE, VERTEX
+    a, b = done[:, 0], done[:, 1]
+    mid = 0.5 * (P[a] + P[b])
+    new_k = np.full(len(done), FACE, np.int8)
+    new_e = np.full(len(done), -1, np.int32)
+    m = done[:, 2]
+    for j in range(len(done)):
+        faces = np.unique(S_face[(S == m[j]).any(axis=1)])
+        ei = _common_edge(dom, kind[a[j]], entity[a[j]], kind[b[j]], entity[b[j]]) \
+            if len(faces) > 1 else -1
+        if ei >= 0:
+            mid[j] = dom.project_to_edge(ei, mid[j:j + 1])[0]
+            new_k[j], new_e[j] = EDGE, ei
+        else:
+            fi = int(faces[0])
+            mid[j] = dom.project_to_face(fi, mid[j:j + 1])[0]
+            new_k[j], new_e[j] = FACE, fi
+    return mid, new_k, new_e
+
+
+def _common_edge(dom, ka, ea, kb, eb):
+    from .cad.domain import EDGE, VERTEX
+    if ka == EDGE:
+        return int(ea)
+    if kb == EDGE:
+        return int(eb)
+    if ka == VERTEX and kb == VERTEX:
+        for ei, vs in enumerate(dom.edge_vertices):
+            if set(vs) == {int(ea), int(eb)}:
+                return ei
+    return -1
 
 
 def volume_nodes(field, fixed, hfixed, bverts, btris, stats=None):

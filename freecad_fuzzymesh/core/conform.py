@@ -1,0 +1,209 @@
+r"""Boundary conformity of a tetrahedral mesh (beyond the paper's section 3.4).
+
+The paper removes mis-match elements by the IN/OUT test of their centroids and avoids
+elements across the boundary by denser boundary nodes.  Here the surface mesh S (triangles
+on the CAD faces) must be made of faces of the tetrahedra, and the elements are classified
+by a flood fill that never crosses S:
+
+1. ``missing_triangles``: the surface triangles that are not faces of the tetrahedra;
+2. ``encroaching``: volume nodes inside the circumsphere (centred in the triangle's plane)
+   of a surface triangle; removing them lets a Delaunay triangulation take the triangle;
+3. ``split_edges``: where surface nodes themselves stop a triangle, its longest edge is split
+   (the caller puts the new node on the CAD face or edge):
+
+        c                 c
+       / \               /|\
+      a---b    ->       a-m-b       (both triangles of edge a-b are split)
+       \ /               \|/
+        d                 d
+
+4. ``classify``: connected components of tetrahedra across faces that are not in S; a
+   component touching the convex hull through a face not in S is outside, the others are
+   decided by the IN/OUT test of their centroids, weighted by volume.
+"""
+import numpy as np
+
+from .mesh import TET_FACES
+
+
+def _face_keys(tris, m):
+    s = np.sort(tris, axis=1).astype(np.int64)
+    return (s[:, 0] * m + s[:, 1]) * m + s[:, 2]
+
+
+def missing_triangles(tets, tris, n_points):
+    """Boolean mask: which surface triangles are not faces of the tetrahedra."""
+    m = int(n_points) + 1
+    tk = np.unique(_face_keys(tets[:, TET_FACES].reshape(-1, 3), m))
+    return ~np.isin(_face_keys(tris, m), tk)
+
+
+def circumspheres(points, tris):
+    """Centres (in the triangles' planes) and radii of the triangles' circumcircles."""
+    a, b, c = points[tris[:, 0]], points[tris[:, 1]], points[tris[:, 2]]
+    ab, ac = b - a, c - a
+    n = np.cross(ab, ac)
+    n2 = np.einsum("ij,ij->i", n, n)
+    n2 = np.where(n2 > 0, n2, np.inf)
+    num = (np.einsum("ij,ij->i", ac, ac)[:, None] * np.cross(n, ab)
+           + np.einsum("ij,ij->i", ab, ab)[:, None] * np.cross(ac, n))
+    centre = a + num / (2.0 * n2[:, None])
+    radius = np.linalg.norm(centre - a, axis=1)
+    return centre, radius
+
+
+def encroaching(points, tris, movable, shrink=1e-9):
+    """Indices of movable nodes strictly inside the circumsphere of some triangle."""
+    from scipy.spatial import cKDTree
+    idx = np.where(movable)[0]
+    if not len(idx) or not len(tris):
+        return np.zeros(0, np.int64)
+    centre, radius = circumspheres(points, tris)
+    ok = np.isfinite(radius)
+    tree = cKDTree(points[idx])
+    hits = tree.query_ball_point(centre[ok], radius[ok] * (1.0 - shrink))
+    found = np.unique(np.concatenate([np.asarray(h, np.int64) for h in hits] + [np.zeros(0, np.int64)]))
+    return idx[found]
+
+
+def split_edges(tris, tri_face, edges, n0):
+    """Split surface edges (K, 2) with new node ids n0, n0 + 1, ...
+
+    Only edges whose two triangles are not touched by another split of the same call are
+    split (call again for the rest).  Returns (new_tris, new_tri_face, split) where split
+    (S, 3) holds a, b, m for each split done, m in order from n0; the caller appends the new
+    nodes (on the CAD geometry) in that order.  Triangles keep their orientation.
+    """
+    tris = np.array(tris, dtype=np.int64).reshape(-1, 3)
+    faces = np.array(tri_face, dtype=np.int32)
+    m = max(int(tris.max()) + 1 if len(tris) else 0, int(n0)) + 1
+    e = np.stack([tris[:, [0, 1]], tris[:, [1, 2]], tris[:, [2, 0]]], axis=1)   # (T, 3, 2)
+    key = np.minimum(e[..., 0], e[..., 1]) * m + np.maximum(e[..., 0], e[..., 1])
+    flat = key.ravel()
+    order = np.argsort(flat, kind="stable")
+    sk = flat[order]
+    used = np.zeros(len(tris), bool)
+    add_t, add_f, done = [], [], []
+    for a, b in np.asarray(edges, dtype=np.int64).reshape(-1, 2):
+        k = min(a, b) * m + max(a, b)
+        lo, hi = np.searchsorted(sk, k), np.searchsorted(sk, k, side="right")
+        owners = order[lo:hi] // 3
+        if len(owners) != 2 or used[owners].any():
+            continue
+        mid = int(n0) + len(done)
+        done.append((a, b, mid))
+        for i in owners:
+            used[i] = True
+            t = tris[i]
+            q = [j for j in range(3) if {int(t[j]), int(t[(j + 1) % 3])} == {int(a), int(b)}][0]
+            x, y, z = int(t[q]), int(t[(q + 1) % 3]), int(t[(q + 2) % 3])
+            tris[i] = (x, mid, z)
+            add_t.append((mid, y, z))
+            add_f.append(faces[i])
+    if add_t:
+        tris = np.vstack([tris, np.array(add_t, np.int64)])
+        faces = np.concatenate([faces, np.array(add_f, np.int32)])
+    return tris.astype(np.int32), faces, np.array(done, np.int64).reshape(-1, 3)
+
+
+def flip_to_match(points, tets, tris, tri_face, missing):
+    r"""Flip surface diagonals so that missing triangles become faces of the tetrahedra.
+
+    Co-circular surface nodes (planar faces sampled on a lattice) let the Delaunay
+    triangulation pick the other diagonal of a quadrilateral of two surface triangles; where
+    both triangles across that diagonal are faces of the tetrahedra and lie on one CAD face,
+    the surface takes that diagonal instead of being refined:
+
+        c---b        c---b
+        | / |   ->   | \ |
+        a---d        a---d
+
+    Returns (tris, number of flips); orientation follows the original triangles' normals.
+    """
+    tris = np.array(tris, dtype=np.int64)
+    m = int(max(tris.max(), tets.max())) + 2
+    tet_keys = np.unique(_face_keys(tets[:, TET_FACES].reshape(-1, 3), m))
+    e = np.stack([tris[:, [0, 1]], tris[:, [1, 2]], tris[:, [2, 0]]], axis=1)
+    ek = (np.minimum(e[..., 0], e[..., 1]) * m + np.maximum(e[..., 0], e[..., 1])).ravel()
+    order = np.argsort(ek, kind="stable")
+    sk = ek[order]
+    used = np.zeros(len(tris), bool)
+    flips = 0
+
+    def present(t):
+        k = _face_keys(np.array([t]), m)[0]
+        i = np.searchsorted(tet_keys, k)
+        return i < len(tet_keys) and tet_keys[i] == k
+
+    for t1 in np.where(missing)[0]:
+        if used[t1]:
+            continue
+        for q in range(3):
+            a, b = tris[t1, q], tris[t1, (q + 1) % 3]
+            c = tris[t1, (q + 2) % 3]
+            k = min(a, b) * m + max(a, b)
+            lo, hi = np.searchsorted(sk, k), np.searchsorted(sk, k, side="right")
+            owners = order[lo:hi] // 3
+            if len(owners) != 2:
+                continue
+            t2 = owners[0] if owners[1] == t1 else owners[1]
+            if used[t2] or tri_face[t2] != tri_face[t1]:
+                continue
+            d = [v for v in tris[t2] if v != a and v != b][0]
+            n_ref = (np.cross(points[b] - points[a], points[c] - points[a]) +
+                     np.cross(points[tris[t2, 1]] - points[tris[t2, 0]],
+                              points[tris[t2, 2]] - points[tris[t2, 0]]))
+            new = []
+            for t in ((a, d, c), (d, b, c)):
+                nn = np.cross(points[t[1]] - points[t[0]], points[t[2]] - points[t[0]])
+                if np.dot(nn, n_ref) <= 0:
+                    t = (t[0], t[2], t[1])
+                new.append(t)
+            if present(new[0]) and present(new[1]):
+                tris[t1], tris[t2] = new
+                used[t1] = used[t2] = True
+                flips += 1
+                break
+    return tris.astype(np.int32), flips
+
+
+def tet_adjacency(tets):
+    """(M, 4) neighbour across each face of TET_FACES (-1 on the hull), and the face keys."""
+    f = tets[:, TET_FACES].reshape(-1, 3)
+    m = int(tets.max()) + 2 if len(tets) else 1
+    key = _face_keys(f, m)
+    order = np.argsort(key, kind="stable")
+    ks = key[order]
+    nb = np.full(len(f), -1, np.int64)
+    same = np.flatnonzero(ks[1:] == ks[:-1])
+    i, j = order[same], order[same + 1]
+    nb[i] = j // 4
+    nb[j] = i // 4
+    return nb.reshape(-1, 4), key.reshape(-1, 4), m
+
+
+def classify(points, tets, tris, inside_fn):
+    """Boolean mask of the tetrahedra inside the surface *tris* (see module docstring)."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+    from .quality import tet_volumes
+    nb, key, m = tet_adjacency(tets)
+    blocked = np.isin(key, _face_keys(tris, m))
+    rows = np.repeat(np.arange(len(tets)), 4)
+    cols = nb.ravel()
+    ok = (cols >= 0) & ~blocked.ravel()
+    g = coo_matrix((np.ones(ok.sum()), (rows[ok], cols[ok])), shape=(len(tets), len(tets)))
+    ncomp, label = connected_components(g, directed=False)
+    hull_open = ((nb < 0) & ~blocked).any(axis=1)
+    outside = np.zeros(ncomp, bool)
+    outside[np.unique(label[hull_open])] = True
+    vol = np.abs(tet_volumes(points, tets))
+    cent = points[tets].mean(axis=1)
+    todo = np.where(~outside[label])[0]
+    ins = np.zeros(len(tets), bool)
+    if len(todo):
+        ins[todo] = inside_fn(cent[todo])
+    w_in = np.bincount(label, weights=vol * ins, minlength=ncomp)
+    w_all = np.bincount(label, weights=vol, minlength=ncomp)
+    comp_inside = ~outside & (w_in > 0.5 * w_all)
+    return comp_inside[label]

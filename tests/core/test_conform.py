@@ -1,0 +1,62 @@
+"""Boundary conformity helpers on hand-made meshes."""
+import numpy as np
+
+from freecad_fuzzymesh.core import conform
+from freecad_fuzzymesh.core.delaunay import delaunay_3d
+
+CUBE_V = np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0],
+                   [0, 0, 1], [1, 0, 1], [1, 1, 1], [0, 1, 1]], float)
+CUBE_T = np.array([[0, 2, 1], [0, 3, 2], [4, 5, 6], [4, 6, 7], [0, 1, 5], [0, 5, 4],
+                   [1, 2, 6], [1, 6, 5], [2, 3, 7], [2, 7, 6], [3, 0, 4], [3, 4, 7]])
+
+
+def _closed_manifold(tris):
+    e = np.sort(np.concatenate([tris[:, [0, 1]], tris[:, [1, 2]], tris[:, [2, 0]]]), axis=1)
+    _, c = np.unique(e, axis=0, return_counts=True)
+    return (c == 2).all()
+
+
+def _signed_volume(P, tris):
+    p = P[tris]
+    return np.einsum("ij,ij->i", p[:, 0], np.cross(p[:, 1], p[:, 2])).sum() / 6
+
+
+def test_split_keeps_surface_closed_and_oriented():
+    tris, faces = CUBE_T.copy(), np.arange(12) // 2
+    edges = np.array([[0, 2], [4, 6], [0, 1]])
+    new_t, new_f, done = conform.split_edges(tris, faces, edges, n0=8)
+    assert len(done) >= 2 and len(new_t) == 12 + 2 * len(done)
+    P = np.vstack([CUBE_V, 0.5 * (CUBE_V[done[:, 0]] + CUBE_V[done[:, 1]])])
+    assert _closed_manifold(new_t)
+    assert np.isclose(_signed_volume(P, new_t), 1.0)
+    # the face of each new triangle is that of the triangle it came from
+    for t, f in zip(new_t, new_f):
+        normal = np.cross(P[t[1]] - P[t[0]], P[t[2]] - P[t[0]])
+        ref = CUBE_T[2 * f]
+        ref_n = np.cross(CUBE_V[ref[1]] - CUBE_V[ref[0]], CUBE_V[ref[2]] - CUBE_V[ref[0]])
+        assert np.dot(normal, ref_n) > 0
+
+
+def test_encroaching_nodes_found():
+    P = np.array([[0, 0, 0], [2, 0, 0], [0, 2, 0], [0.5, 0.5, 0.3], [5, 5, 5]], float)
+    tri = np.array([[0, 1, 2]])
+    movable = np.array([False, False, False, True, True])
+    assert conform.encroaching(P, tri, movable).tolist() == [3]
+
+
+def test_classify_recovers_the_region_a_surface_encloses():
+    from freecad_fuzzymesh.core import inout
+    from freecad_fuzzymesh.core.mesh import TET_FACES
+    rng = np.random.default_rng(2)
+    P = rng.uniform(-1, 2, (3000, 3))
+    tets = delaunay_3d(P)
+    c = P[tets].mean(axis=1)
+    region = np.all((c > 0) & (c < 1), axis=1)
+    # the surface: boundary faces of the region, as a Delaunay mesh has them
+    f = tets[region][:, TET_FACES].reshape(-1, 3)
+    key = np.sort(f, axis=1)
+    _, inv, cnt = np.unique(key, axis=0, return_inverse=True, return_counts=True)
+    S = f[cnt[inv] == 1]
+    assert not conform.missing_triangles(tets, S, len(P)).any()
+    keep = conform.classify(P, tets, S, lambda X: inout.inside(P, S, X, votes=3))
+    assert np.array_equal(keep, region)

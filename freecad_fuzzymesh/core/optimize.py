@@ -50,7 +50,7 @@ def quality_limit(angle_deg):
 
 
 def improve(nodes, tets, boundary_faces=None, fixed_mask=None, target_min_dihedral=18.0,
-            max_passes=6, work_dihedral=40.0, labels=None, flips=True, smoothing=True,
+            max_passes=4, work_dihedral=33.0, labels=None, flips=True, smoothing=True,
             stats=None):
     """Flip and smooth a tetrahedral mesh until its slivers are gone (see module doc).
 

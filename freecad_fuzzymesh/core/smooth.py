@@ -10,10 +10,12 @@ keep that, with two guards that make it safe on any mesh:
   ``project(node_ids, points) -> points`` that puts each point back on the node's CAD face
   or edge (the CAD projection lives in ``cad/``; this module never sees the geometry).
 
-Each iteration computes all targets from the current positions (vectorised), then the
-kernel visits the nodes in order and accepts or refuses each move against the positions
-accepted so far, so that two neighbours moving at once can never fold an element between
-them.  Cost: O(elements) per iteration.
+Interior nodes are swept in the kernel, Gauss-Seidel fashion: each node goes to the mean of
+the other nodes of its tetrahedra (a neighbour counts once per tetrahedron it shares with
+the node) if the guards allow.  Boundary targets are computed for all sliding nodes at once
+(vectorised), projected by one callback call per iteration, then accepted or refused one
+node at a time against the positions accepted so far, so that two neighbours moving at
+once can never fold an element between them.  Cost: O(elements) per iteration.
 """
 import ctypes
 
@@ -26,9 +28,18 @@ from ..errors import InputError
 
 def _lib():
     lib = native.load("smooth")
+    P = ctypes.POINTER
+    g = lib.fm_node_csr
+    g.restype = ctypes.c_int
+    g.argtypes = [P(ctypes.c_int32), ctypes.c_int64, ctypes.c_int32, ctypes.c_int64,
+                  P(ctypes.c_int64), P(ctypes.c_int32)]
+    h = lib.fm_laplace_tets
+    h.restype = ctypes.c_int
+    h.argtypes = [P(ctypes.c_double), ctypes.c_int64, P(ctypes.c_int32), ctypes.c_int64,
+                  P(ctypes.c_int64), P(ctypes.c_int32), P(ctypes.c_int32), ctypes.c_int64,
+                  ctypes.c_int32, P(ctypes.c_int64), ctypes.c_int64]
     f = lib.fm_guarded_moves
     f.restype = ctypes.c_int
-    P = ctypes.POINTER
     f.argtypes = [P(ctypes.c_double), ctypes.c_int64, P(ctypes.c_int32), ctypes.c_int64,
                   ctypes.c_int32, P(ctypes.c_double), P(ctypes.c_int64), P(ctypes.c_int32),
                   P(ctypes.c_int32), ctypes.c_int64, P(ctypes.c_double), ctypes.c_int32,
@@ -38,12 +49,13 @@ def _lib():
 
 def node_element_csr(elems, n):
     """(start, items): the elements around each node, as CSR arrays (int64, int32)."""
-    flat = elems.ravel()
-    order = np.argsort(flat, kind="stable")
-    items = (order // elems.shape[1]).astype(np.int32)
+    e = native.as_i32(elems)
     start = np.zeros(n + 1, dtype=np.int64)
-    np.cumsum(np.bincount(flat, minlength=n), out=start[1:])
-    return start, np.ascontiguousarray(items)
+    items = np.zeros(e.size, dtype=np.int32)
+    st = _lib().fm_node_csr(native.ptr(e, ctypes.c_int32), len(e), e.shape[1], n,
+                            native.ptr(start, ctypes.c_int64), native.ptr(items, ctypes.c_int32))
+    native.check(st, "node-element lists")
+    return start, items
 
 
 def unique_edges(elems, pairs):
@@ -147,22 +159,37 @@ def smooth_tets(nodes, tets, fixed_mask=None, iterations=5, project=None, bounda
     used[t.ravel()] = True
     inner = np.flatnonzero(used & ~bmask & ~fixed).astype(np.int32)
     outer = np.flatnonzero(used & bmask & ~fixed).astype(np.int32) if project is not None else None
-    edges = unique_edges(t, TET_EDGES)
-    sedges = unique_edges(bf, TRIA_EDGES) if outer is not None and len(outer) else None
     csr = node_element_csr(t, n)
     lib = _lib()
     log = []
-    for _ in range(int(iterations)):
-        tg = _neighbour_mean(x, edges, n)
-        mi = _run(lib, x, t, 4, None, csr, inner, tg[inner], True)
-        mo = 0
-        if sedges is not None:
+    if outer is None or not len(outer):
+        # interior nodes only: every sweep in the kernel
+        moves = np.zeros(int(iterations), dtype=np.int64)
+        st = lib.fm_laplace_tets(native.ptr(x, ctypes.c_double), n, native.ptr(t, ctypes.c_int32),
+                                 len(t), native.ptr(csr[0], ctypes.c_int64),
+                                 native.ptr(csr[1], ctypes.c_int32), native.ptr(inner, ctypes.c_int32),
+                                 len(inner), int(iterations), native.ptr(moves, ctypes.c_int64),
+                                 native.memory_cap_bytes())
+        native.check(st, "Laplacian smoothing")
+        log = [(int(m), 0) for m in moves]
+    else:
+        sedges = unique_edges(bf, TRIA_EDGES)
+        one = np.zeros(1, dtype=np.int64)
+        for _ in range(int(iterations)):
+            st = lib.fm_laplace_tets(native.ptr(x, ctypes.c_double), n,
+                                     native.ptr(t, ctypes.c_int32), len(t),
+                                     native.ptr(csr[0], ctypes.c_int64),
+                                     native.ptr(csr[1], ctypes.c_int32),
+                                     native.ptr(inner, ctypes.c_int32), len(inner), 1,
+                                     native.ptr(one, ctypes.c_int64), native.memory_cap_bytes())
+            native.check(st, "Laplacian smoothing")
             sg = _neighbour_mean(x, sedges, n)[outer]
             ok = np.isfinite(sg).all(axis=1)
             ids = outer[ok]
+            mo = 0
             if len(ids):
                 mo = _run(lib, x, t, 4, None, csr, ids, _project(project, ids, sg[ok]), False)
-        log.append((mi, mo))
+            log.append((int(one[0]), mo))
     if stats is not None:
         stats["moves"] = log
     return x

@@ -52,12 +52,15 @@ class MeshObjectProxy:
              "Largest spacing ratio between neighbouring elements (0: off)", 0.0)
         _add(obj, "App::PropertyString", "PatternsData", "FuzzyMesh",
              "Local node patterns as JSON (managed by the pattern objects and the API)", "[]")
+        _add(obj, "App::PropertyLinkList", "Group", "FuzzyMesh",
+             "Local node patterns (NodePattern child objects)")
         _add(obj, "App::PropertyString", "Status", "FuzzyMesh", "Result of the last meshing run", "")
         _add(obj, "App::PropertyInteger", "NodeCount", "FuzzyMesh", "Nodes of the last good mesh", 0)
         _add(obj, "App::PropertyInteger", "ElementCount", "FuzzyMesh", "Elements of the last good mesh", 0)
         for name in ("Status", "NodeCount", "ElementCount"):
             obj.setEditorMode(name, 1)
         obj.setEditorMode("PatternsData", 2)
+        obj.setEditorMode("Group", 1)
 
     # FreeCAD 0.20 pickles proxies through __getstate__/__setstate__, 1.x through dumps/loads
     def __getstate__(self):
@@ -112,11 +115,26 @@ def patterns_of(obj):
     return out
 
 
+def prepare_run(obj):
+    """Everything a run needs, read from the document now: (shape copy, patterns, settings).
+
+    A GUI meshes in a worker thread with ``run_prepared``; only this part touches document
+    objects, so it is called in the GUI thread before the worker starts."""
+    if obj.Shape is None:
+        raise InputError("no shape linked: set the Shape property to a Part object")
+    return obj.Shape.Shape.copy(), patterns_of(obj), settings_of(obj)
+
+
+def run_prepared(job, progress=None):
+    """Mesh a job of ``prepare_run``; touches no document object."""
+    from ..mesher import mesh_shape
+    shape, patterns, settings = job
+    return mesh_shape(shape, patterns, progress=progress, **settings)
+
+
 def run(obj, progress=None):
     """Mesh the object's shape with its settings and patterns; return the Mesh."""
-    from ..mesher import mesh_shape
-    shape = obj.Shape.Shape
-    return mesh_shape(shape, patterns_of(obj), progress=progress, **settings_of(obj))
+    return run_prepared(prepare_run(obj), progress)
 
 
 def apply_mesh(obj, mesh):

@@ -67,9 +67,208 @@ def _active_analysis():
         return None
 
 
-COMMANDS = {"FuzzyMesh_MeshShape": MeshSelectedShape()}
-TOOLBAR = ["FuzzyMesh_MeshShape"]
-MENU = ["FuzzyMesh_MeshShape"]
+def selected_mesh_object():
+    """The FuzzyMesh mesh object that is selected, or the one of the selected pattern or part."""
+    from ..app.meshobject import is_fuzzymesh
+    from ..app.patternobject import is_pattern
+    sel = FreeCADGui.Selection.getSelectionEx()
+    for s in sel:
+        if is_fuzzymesh(s.Object):
+            return s.Object
+        if is_pattern(s.Object):
+            from .taskpanel_pattern import parent_mesh
+            m = parent_mesh(s.Object)
+            if m is not None:
+                return m
+    for s in sel:
+        meshes = [o for o in s.Object.InList if is_fuzzymesh(o) and o.Shape == s.Object]
+        if len(meshes) == 1:
+            return meshes[0]
+    return None
+
+
+def guess_pattern_type(element):
+    """The pattern a picked element most likely wants (a circle: Hole, a vertex: Corner...)."""
+    import Part
+    if isinstance(element, Part.Vertex):
+        return "Corner"
+    if isinstance(element, Part.Edge):
+        return "Hole" if isinstance(element.Curve, Part.Circle) else "EdgeRefinement"
+    if isinstance(element, Part.Face):
+        return "Hole" if isinstance(element.Surface, Part.Cylinder) else "FaceRefinement"
+    return "Region"
+
+
+def selected_element(mesh_obj):
+    """(part object, sub name, element) of a picked vertex/edge/face of *mesh_obj*'s part."""
+    for s in FreeCADGui.Selection.getSelectionEx():
+        if mesh_obj.Shape is not None and s.Object == mesh_obj.Shape and s.SubElementNames:
+            sub = s.SubElementNames[0]
+            return s.Object, sub, s.Object.Shape.getElement(sub)
+    return None
+
+
+def _no_mesh_message():
+    FreeCAD.Console.PrintError(translate(
+        "FuzzyMesh", "Select a FuzzyMesh mesh object (or a pattern of it) first.\n"))
+
+
+class EditMesh:
+    """Open the task panel of the selected FuzzyMesh mesh object."""
+
+    def GetResources(self):
+        return {"Pixmap": icon("FuzzyMesh_EditMesh"),
+                "MenuText": QT_TRANSLATE_NOOP("FuzzyMesh_EditMesh", "Edit mesh"),
+                "ToolTip": QT_TRANSLATE_NOOP(
+                    "FuzzyMesh_EditMesh",
+                    "Settings, node patterns and meshing (with progress and cancel) of the "
+                    "selected FuzzyMesh mesh")}
+
+    def IsActive(self):
+        return FreeCAD.ActiveDocument is not None and selected_mesh_object() is not None
+
+    def Activated(self):
+        obj = selected_mesh_object()
+        if obj is None:
+            return _no_mesh_message()
+        if FreeCADGui.Control.activeDialog():
+            FreeCADGui.Control.closeDialog()
+        FreeCADGui.ActiveDocument.setEdit(obj.Name)
+
+
+class AddPattern:
+    """Add a node pattern to the selected mesh object; a picked edge, vertex or face of its
+    part becomes the anchor (its kind decides the pattern type), else pick it in the panel."""
+
+    def GetResources(self):
+        return {"Pixmap": icon("FuzzyMesh_AddPattern"),
+                "MenuText": QT_TRANSLATE_NOOP("FuzzyMesh_AddPattern", "Add node pattern"),
+                "ToolTip": QT_TRANSLATE_NOOP(
+                    "FuzzyMesh_AddPattern",
+                    "Add a local node pattern (hole, crack tip, corner, edge, face, region) to "
+                    "the selected FuzzyMesh mesh; pick its geometry in the 3-D view")}
+
+    def IsActive(self):
+        return (FreeCAD.ActiveDocument is not None and selected_mesh_object() is not None
+                and not FreeCADGui.Control.activeDialog())
+
+    def Activated(self):
+        from ..app.patternobject import fits, make_pattern
+        obj = selected_mesh_object()
+        if obj is None:
+            return _no_mesh_message()
+        picked = selected_element(obj)
+        kind, ref = "Hole", None
+        if picked is not None:
+            kind = guess_pattern_type(picked[2])
+            if fits(kind, picked[2]):
+                ref = (picked[0], picked[1])
+        base = float(obj.BaseSpacing.getValueAs("mm"))
+        doc = obj.Document
+        doc.openTransaction(translate("FuzzyMesh", "Add node pattern"))
+        p = make_pattern(doc, obj, kind, ref, spacing=round(base / 4.0, 4),
+                         extent=round(3.0 * base, 4))
+        from .taskpanel_pattern import PatternTaskPanel
+        FreeCADGui.Control.showDialog(PatternTaskPanel(p, transaction_open=True))
+
+
+class ColorByQuality:
+    """Colour the selected mesh by element quality (again: back to plain)."""
+
+    def GetResources(self):
+        return {"Pixmap": icon("FuzzyMesh_ColorByQuality"),
+                "MenuText": QT_TRANSLATE_NOOP("FuzzyMesh_ColorByQuality", "Colour by quality"),
+                "ToolTip": QT_TRANSLATE_NOOP(
+                    "FuzzyMesh_ColorByQuality",
+                    "Colour the selected mesh by element quality: red at poor elements "
+                    "(small dihedral or corner angles), green at good ones; again to reset")}
+
+    def IsActive(self):
+        obj = selected_mesh_object()
+        return obj is not None and obj.FemMesh.NodeCount > 0
+
+    def Activated(self):
+        from . import quality
+        obj = selected_mesh_object()
+        if obj is None:
+            return _no_mesh_message()
+        if quality.coloured_nodes(obj):
+            quality.reset_colours(obj)
+        else:
+            quality.colour_by_quality(obj)
+
+
+class QualityHistogram:
+    """A histogram of the element quality of the selected mesh."""
+
+    def GetResources(self):
+        return {"Pixmap": icon("FuzzyMesh_QualityHistogram"),
+                "MenuText": QT_TRANSLATE_NOOP("FuzzyMesh_QualityHistogram", "Quality histogram"),
+                "ToolTip": QT_TRANSLATE_NOOP(
+                    "FuzzyMesh_QualityHistogram",
+                    "Histogram of the smallest dihedral (solids) or corner (shells) angle of "
+                    "the elements of the selected mesh")}
+
+    def IsActive(self):
+        obj = selected_mesh_object()
+        return obj is not None and obj.FemMesh.NodeCount > 0
+
+    def Activated(self):
+        from . import quality
+        obj = selected_mesh_object()
+        if obj is None:
+            return _no_mesh_message()
+        self.dialog = quality.show_histogram(obj)
+
+
+class DensityPreview:
+    """Show (again: hide) the combined node density of the selected mesh's patterns."""
+
+    preview = None
+
+    def GetResources(self):
+        return {"Pixmap": icon("FuzzyMesh_DensityPreview"),
+                "MenuText": QT_TRANSLATE_NOOP("FuzzyMesh_DensityPreview", "Density preview"),
+                "ToolTip": QT_TRANSLATE_NOOP(
+                    "FuzzyMesh_DensityPreview",
+                    "Colour the part's surfaces by the node spacing all patterns of the "
+                    "selected mesh give together (red fine, blue coarse), before meshing; "
+                    "again to hide")}
+
+    def IsActive(self):
+        return self.preview is not None or selected_mesh_object() is not None
+
+    def Activated(self):
+        from .preview import DensityPreview as Preview
+        if self.preview is not None:
+            self.preview.remove()
+            self.preview = None
+            return
+        obj = selected_mesh_object()
+        if obj is None:
+            return _no_mesh_message()
+        self.preview = Preview()
+        try:
+            n, lo, hi = self.preview.show(obj)
+        except Exception as exc:
+            self.preview.remove()
+            self.preview = None
+            FreeCAD.Console.PrintError("FuzzyMesh: %s\n" % exc)
+            return
+        FreeCAD.Console.PrintMessage(translate(
+            "FuzzyMesh", "FuzzyMesh density: spacing {:.3g} mm (red) to {:.3g} mm (blue)\n")
+            .format(lo, hi))
+
+
+COMMANDS = {"FuzzyMesh_MeshShape": MeshSelectedShape(),
+            "FuzzyMesh_EditMesh": EditMesh(),
+            "FuzzyMesh_AddPattern": AddPattern(),
+            "FuzzyMesh_DensityPreview": DensityPreview(),
+            "FuzzyMesh_ColorByQuality": ColorByQuality(),
+            "FuzzyMesh_QualityHistogram": QualityHistogram()}
+TOOLBAR = ["FuzzyMesh_MeshShape", "FuzzyMesh_EditMesh", "FuzzyMesh_AddPattern",
+           "FuzzyMesh_DensityPreview", "FuzzyMesh_ColorByQuality", "FuzzyMesh_QualityHistogram"]
+MENU = list(TOOLBAR)
 
 for _name, _cmd in COMMANDS.items():
     FreeCADGui.addCommand(_name, _cmd)

@@ -1,0 +1,413 @@
+"""Task panel of the FuzzyMesh mesh object: settings, patterns, Mesh with progress and Cancel.
+
+Meshing runs in a worker thread (``MeshRun``): the GUI thread reads everything the run needs
+from the document first (``meshobject.prepare_run``), the worker only computes (the C kernels
+release the GIL), and a QTimer in the GUI thread polls its progress.  The progress callback
+records the fraction and stage and returns False once Cancel was pressed, which stops the
+pipeline at its next stage with CancelledError.  Only a finished run is written to the
+document (``meshobject.apply_mesh``, in the GUI thread); a cancelled or failed run leaves the
+last good FemMesh as it was and shows why.
+
+The panel holds one transaction: OK commits every change made in it (settings, patterns,
+meshes) as one undo step, Cancel aborts it.
+"""
+import os
+import threading
+import time
+
+from PySide import QtCore, QtGui
+
+import FreeCAD
+import FreeCADGui
+
+from ..app import meshobject as mo
+from ..app import patternobject as po
+from ..errors import CancelledError, FuzzyMeshError
+from .icons import ROOT, icon
+
+translate = FreeCAD.Qt.translate
+
+UI = os.path.join(ROOT, "resources", "ui", "MeshPanel.ui")
+
+
+class MeshRun:
+    """One meshing run in a worker thread; poll ``done``, read ``mesh`` or ``error``."""
+
+    def __init__(self, job):
+        self.job = job
+        self.fraction = 0.0
+        self.text = translate("FuzzyMesh", "starting")
+        self.cancel_requested = False
+        self.mesh = None
+        self.quality = None
+        self.error = None
+        self.t0 = time.perf_counter()
+        self.seconds = 0.0
+        self.thread = threading.Thread(target=self._work, name="FuzzyMesh run", daemon=True)
+
+    def start(self):
+        self.thread.start()
+        return self
+
+    def progress(self, fraction, text):
+        self.fraction = float(fraction)
+        self.text = text
+        return not self.cancel_requested
+
+    def cancel(self):
+        self.cancel_requested = True
+
+    @property
+    def done(self):
+        return not self.thread.is_alive()
+
+    def wait(self, timeout=None):
+        self.thread.join(timeout)
+
+    def _work(self):
+        try:
+            mesh = mo.run_prepared(self.job, self.progress)
+            if self.cancel_requested:
+                raise CancelledError("meshing cancelled during: %s" % self.text)
+            self.quality = mesh.quality()
+            self.mesh = mesh
+        except FuzzyMeshError as exc:
+            self.error = exc
+        except Exception as exc:  # an unforeseen bug must reach the panel, not kill the thread
+            self.error = exc
+        finally:
+            self.seconds = time.perf_counter() - self.t0
+
+
+def result_html(mesh, quality, seconds):
+    q = quality or {}
+    rows = [(translate("FuzzyMesh", "Nodes"), "%d" % len(mesh.nodes)),
+            (translate("FuzzyMesh", "Elements"), "%d %s" % (len(mesh.elements), mesh.element_type))]
+    for key, label, fmt in (("min_dihedral_deg", translate("FuzzyMesh", "Smallest dihedral"), "%.1f°"),
+                            ("p1_dihedral_deg", translate("FuzzyMesh", "1st percentile dihedral"), "%.1f°"),
+                            ("min_angle_deg", translate("FuzzyMesh", "Smallest angle"), "%.1f°"),
+                            ("min_sicn", translate("FuzzyMesh", "Smallest SICN"), "%.3f"),
+                            ("mean_sicn", translate("FuzzyMesh", "Mean SICN"), "%.3f"),
+                            ("min_jacobian_ratio", translate("FuzzyMesh", "Smallest Jacobian ratio"), "%.3f"),
+                            ("inverted", translate("FuzzyMesh", "Inverted"), "%d")):
+        if key in q:
+            rows.append((label, fmt % q[key]))
+    rows.append((translate("FuzzyMesh", "Time"), "%.2f s" % seconds))
+    return "<table>" + "".join("<tr><td>%s&nbsp;&nbsp;</td><td><b>%s</b></td></tr>" % r
+                               for r in rows) + "</table>"
+
+
+class MeshTaskPanel:
+    """Task panel of a FuzzyMesh mesh object (double-click in the tree)."""
+
+    current = None          # the open panel, for macros and tests
+
+    def __init__(self, obj):
+        MeshTaskPanel.current = self
+        self.obj = obj
+        self.doc = obj.Document
+        self.form = FreeCADGui.PySideUic.loadUi(UI)
+        self.form.setWindowIcon(QtGui.QIcon(icon("FuzzyMesh_MeshObject")))
+        self.run = None
+        self.last_mesh = None
+        self.last_quality = None
+        self.density = None
+        self.histogram = None
+        self.suggest_dialog = None
+        self.doc.openTransaction(translate("FuzzyMesh", "Edit FuzzyMesh mesh"))
+
+        from .taskpanel_pattern import PatternEditor
+        self.editor = PatternEditor(on_change=lambda o: self.refresh_patterns(keep=o))
+        self.editor.form.setVisible(False)
+        self.form.layout().insertWidget(2, self.editor.form)
+
+        f = self.form
+        f.cb_kind.addItems(obj.getEnumerationsOfProperty("MeshKind"))
+        f.cb_order.addItems(obj.getEnumerationsOfProperty("ElementOrder"))
+        f.cb_add_type.addItems(po.PATTERN_TYPES)
+        f.cb_add_type.setCurrentIndex(po.PATTERN_TYPES.index("Hole"))
+        f.pb_add.clicked.connect(lambda: self.add_pattern(f.cb_add_type.currentText()))
+        f.pb_edit.clicked.connect(self.edit_selected)
+        f.pb_remove.clicked.connect(self.remove_selected)
+        f.lw_patterns.itemDoubleClicked.connect(lambda item: self.edit_selected())
+        f.pb_mesh.clicked.connect(self.start_mesh)
+        f.pb_cancel.clicked.connect(self.cancel_mesh)
+        f.pb_quality.toggled.connect(self.toggle_quality)
+        f.pb_histogram.clicked.connect(self.open_histogram)
+        f.pb_density.toggled.connect(self.toggle_density)
+        f.pb_suggest.clicked.connect(self.suggest)
+        f.pb_suggest.setVisible(suggest_available())
+        self.timer = QtCore.QTimer()
+        self.timer.setInterval(100)
+        self.timer.timeout.connect(self.poll)
+        self.load_settings()
+        self.refresh_patterns()
+        f.l_result.setText(obj.Status or translate("FuzzyMesh", "Not meshed yet."))
+        self.update_buttons()
+
+    def getStandardButtons(self):
+        return int(QtGui.QDialogButtonBox.Ok | QtGui.QDialogButtonBox.Cancel)
+
+    # ---------------------------------------------------------------- settings
+    def load_settings(self):
+        f, obj = self.form, self.obj
+        f.l_shape.setText(obj.Shape.Label if obj.Shape is not None else translate(
+            "FuzzyMesh", "(no shape linked)"))
+        f.qs_base.setProperty("rawValue", float(obj.BaseSpacing.getValueAs("mm")))
+        f.cb_kind.setCurrentIndex(max(0, f.cb_kind.findText(obj.MeshKind)))
+        f.cb_order.setCurrentIndex(max(0, f.cb_order.findText(obj.ElementOrder)))
+        f.sb_smoothing.setValue(int(obj.Smoothing))
+        f.sb_target.setValue(int(obj.TargetNodes))
+        f.ds_gradation.setValue(float(obj.Gradation))
+        f.ck_quads.setChecked(bool(obj.Quads))
+
+    def store_settings(self):
+        f, obj = self.form, self.obj
+        values = dict(BaseSpacing=float(f.qs_base.property("rawValue")),
+                      MeshKind=f.cb_kind.currentText(), ElementOrder=f.cb_order.currentText(),
+                      Smoothing=int(f.sb_smoothing.value()), TargetNodes=int(f.sb_target.value()),
+                      Gradation=float(f.ds_gradation.value()), Quads=f.ck_quads.isChecked())
+        for name, value in values.items():
+            old = getattr(obj, name)
+            old = float(old.getValueAs("mm")) if hasattr(old, "getValueAs") else old
+            if old != value:
+                setattr(obj, name, value)
+
+    def set_base_spacing(self, mm):
+        """Set the base spacing field as a user would (written to the object at once)."""
+        self.form.qs_base.setProperty("rawValue", float(mm))
+        self.store_settings()
+
+    def set_order(self, text):
+        self.form.cb_order.setCurrentIndex(max(0, self.form.cb_order.findText(text)))
+        self.store_settings()
+
+    # ---------------------------------------------------------------- patterns
+    def patterns(self):
+        return [o for o in (getattr(self.obj, "Group", []) or []) if po.is_pattern(o)]
+
+    def refresh_patterns(self, keep=None):
+        lw = self.form.lw_patterns
+        current = keep or self.selected_pattern()
+        lw.blockSignals(True)
+        lw.clear()
+        for o in self.patterns():
+            ref = o.Reference
+            where = "-"
+            if ref is not None and ref[0] is not None:
+                subs = list(ref[1] or [])
+                where = ref[0].Label + ("." + subs[0] if subs else "")
+            item = QtGui.QListWidgetItem(QtGui.QIcon(icon("FuzzyMesh_Pattern%s" % o.PatternType)),
+                                         "%s  %s  h=%g mm, extent %g mm" % (
+                                             o.Label, where, float(o.Spacing.getValueAs("mm")),
+                                             float(o.Extent.getValueAs("mm"))))
+            item.setData(QtCore.Qt.UserRole, o.Name)
+            lw.addItem(item)
+            if current is not None and o.Name == current.Name:
+                lw.setCurrentItem(item)
+        lw.blockSignals(False)
+        if self.density is not None:
+            self.show_density()
+
+    def selected_pattern(self):
+        item = self.form.lw_patterns.currentItem()
+        if item is None:
+            return None
+        return self.doc.getObject(item.data(QtCore.Qt.UserRole))
+
+    def add_pattern(self, pattern_type, reference=None, **numbers):
+        """Add a NodePattern child of *pattern_type* and open it in the editor."""
+        base = float(self.form.qs_base.property("rawValue") or self.obj.BaseSpacing)
+        numbers.setdefault("spacing", round(base / 4.0, 4))
+        numbers.setdefault("extent", round(3.0 * base, 4))
+        p = po.make_pattern(self.doc, self.obj, pattern_type, reference, **numbers)
+        self.refresh_patterns(keep=p)
+        self.edit_pattern(p)
+        return p
+
+    def edit_selected(self):
+        p = self.selected_pattern()
+        if p is not None:
+            self.edit_pattern(p)
+
+    def edit_pattern(self, p):
+        self.editor.release()
+        self.editor.form.setVisible(True)
+        self.editor.edit(p)
+
+    def remove_selected(self):
+        p = self.selected_pattern()
+        if p is None:
+            return
+        if self.editor.obj is p:
+            self.editor.release()
+            self.editor.form.setVisible(False)
+        self.obj.Group = [o for o in self.obj.Group if o != p]
+        self.doc.removeObject(p.Name)
+        self.refresh_patterns()
+
+    # ---------------------------------------------------------------- meshing
+    def start_mesh(self):
+        if self.run is not None:
+            return False
+        self.store_settings()
+        f = self.form
+        try:
+            job = mo.prepare_run(self.obj)
+        except FuzzyMeshError as exc:
+            f.l_stage.setText('<span style="color:#b00">%s</span>' % exc)
+            return False
+        self.run = MeshRun(job).start()
+        f.pr_progress.setValue(0)
+        f.l_stage.setText(translate("FuzzyMesh", "meshing..."))
+        self.timer.start()
+        self.update_buttons()
+        return True
+
+    def cancel_mesh(self):
+        if self.run is not None:
+            self.run.cancel()
+            self.form.l_stage.setText(translate("FuzzyMesh", "cancelling..."))
+
+    @property
+    def running(self):
+        return self.run is not None
+
+    def poll(self):
+        run, f = self.run, self.form
+        if run is None:
+            self.timer.stop()
+            return
+        f.pr_progress.setValue(int(round(100 * run.fraction)))
+        f.l_stage.setText("%s (%.1f s)" % (run.text, time.perf_counter() - run.t0))
+        if not run.done:
+            return
+        self.timer.stop()
+        self.run = None
+        if run.mesh is not None:
+            mo.apply_mesh(self.obj, run.mesh)
+            self.obj.purgeTouched()          # the stored mesh is up to date with the settings
+            for p in self.patterns():
+                p.purgeTouched()
+            self.last_mesh, self.last_quality = run.mesh, run.quality
+            f.pr_progress.setValue(100)
+            f.l_stage.setText(translate("FuzzyMesh", "done"))
+            f.l_result.setText(result_html(run.mesh, run.quality, run.seconds))
+            if f.pb_quality.isChecked():
+                self.toggle_quality(True)
+        else:
+            exc = run.error
+            if isinstance(exc, CancelledError):
+                why = translate("FuzzyMesh", "cancelled, last good mesh kept ({})").format(exc)
+            else:
+                why = translate("FuzzyMesh", "failed, last good mesh kept: {}").format(exc)
+                FreeCAD.Console.PrintError("FuzzyMesh %s: %s\n" % (self.obj.Label, exc))
+            self.obj.Status = why
+            self.obj.purgeTouched()
+            f.pr_progress.setValue(0)
+            f.l_stage.setText('<span style="color:#b00">%s</span>' % why)
+        self.update_buttons()
+
+    def wait(self, timeout=120.0):
+        """Process events until the current run has ended (for scripts and tests)."""
+        t = time.perf_counter()
+        while self.run is not None and time.perf_counter() - t < timeout:
+            QtGui.QApplication.processEvents()
+            time.sleep(0.02)
+            self.poll()
+        return self.run is None
+
+    def update_buttons(self):
+        f = self.form
+        busy = self.run is not None
+        f.pb_mesh.setEnabled(not busy)
+        f.pb_cancel.setEnabled(busy)
+        has_mesh = self.obj.FemMesh.NodeCount > 0
+        f.pb_quality.setEnabled(has_mesh and not busy)
+        f.pb_histogram.setEnabled(has_mesh and not busy)
+
+    # ---------------------------------------------------------------- views
+    def toggle_quality(self, on):
+        from . import quality
+        if on:
+            mesh = self.last_mesh if self.last_mesh is not None and len(
+                self.last_mesh.nodes) == self.obj.FemMesh.NodeCount else None
+            self.quality_values, self.quality_kind = quality.colour_by_quality(self.obj, mesh)
+        else:
+            quality.reset_colours(self.obj)
+
+    def open_histogram(self):
+        from . import quality
+        values = kind = None
+        if self.last_mesh is not None and self.obj.FemMesh.NodeCount == len(self.last_mesh.nodes):
+            m = self.last_mesh
+            kind = "solid" if m.is_solid else "surface"
+            values = quality.element_quality(m.nodes, m.corner_elements().astype("int64"), kind)
+        self.histogram = quality.show_histogram(self.obj, values, kind)
+        return self.histogram
+
+    def toggle_density(self, on):
+        if on:
+            self.show_density()
+        elif self.density is not None:
+            self.density.remove()
+            self.density = None
+
+    def show_density(self):
+        from .preview import DensityPreview
+        if self.density is None:
+            self.density = DensityPreview()
+        self.store_settings()
+        try:
+            n, lo, hi = self.density.show(self.obj)
+        except FuzzyMeshError as exc:
+            self.form.l_stage.setText('<span style="color:#b00">%s</span>' % exc)
+            return None
+        self.form.l_stage.setText(translate(
+            "FuzzyMesh", "density preview: spacing {:.3g} mm (red) to {:.3g} mm (blue) on {} "
+            "surface points").format(lo, hi, n))
+        return n, lo, hi
+
+    def suggest(self):
+        from .suggestdialog import SuggestDialog
+        self.suggest_dialog = SuggestDialog(self)
+        self.suggest_dialog.show()
+        return self.suggest_dialog
+
+    # ---------------------------------------------------------------- closing
+    def _close(self):
+        if self.run is not None:
+            self.run.cancel()
+            self.run.wait()
+            self.run = None
+        self.timer.stop()
+        self.editor.release()
+        self.toggle_density(False)
+        if self.histogram is not None:
+            self.histogram.close()
+        if self.suggest_dialog is not None:
+            self.suggest_dialog.close()
+        FreeCADGui.Selection.clearSelection()
+        if FreeCADGui.ActiveDocument is not None:
+            FreeCADGui.ActiveDocument.resetEdit()
+        FreeCADGui.Control.closeDialog()
+        MeshTaskPanel.current = None
+
+    def accept(self):
+        self.store_settings()    # settings changed after the last run leave the object touched
+        self._close()
+        self.doc.commitTransaction()
+        return True
+
+    def reject(self):
+        self._close()
+        self.doc.abortTransaction()
+        return True
+
+
+def suggest_available():
+    try:
+        from . import suggestdialog  # noqa: F401
+        return True
+    except ImportError:
+        return False

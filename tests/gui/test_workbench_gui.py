@@ -1,0 +1,80 @@
+"""The workbench GUI in the real FreeCAD under xvfb-run (issue 8, "done when").
+
+One FreeCAD GUI session runs ``gui_scenario.py``: activate the workbench, make a mesh object
+from a Part, open its task panel, add a Hole pattern by selecting the hole's edge through
+Gui.Selection, mesh, cancel a long run half-way (the previous mesh stays), colour by quality,
+density preview, save, close and reopen.  Its screenshots go to docs/img (gui_*.png).
+"""
+import json
+import os
+import shutil
+import subprocess
+
+import pytest
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+ROOT = os.path.dirname(os.path.dirname(HERE))
+SCENARIO = os.path.join(HERE, "gui_scenario.py")
+SHOTS = os.path.join(ROOT, "docs", "img")
+
+needs_gui = pytest.mark.skipif(not (shutil.which("freecad") and shutil.which("xvfb-run")),
+                               reason="needs the FreeCAD GUI and xvfb-run")
+
+
+def _mod_linked():
+    mod = os.path.expanduser("~/.local/share/FreeCAD/Mod/FuzzyMesh")
+    return os.path.realpath(mod) == os.path.realpath(ROOT)
+
+
+@pytest.fixture(scope="module")
+def scenario(tmp_path_factory):
+    if not _mod_linked():
+        pytest.skip("the workbench is not linked into FreeCAD's Mod folder: run scripts/setup.sh")
+    work = tmp_path_factory.mktemp("gui")
+    result = work / "result.json"
+    os.makedirs(SHOTS, exist_ok=True)
+    env = dict(os.environ, QTWEBENGINE_DISABLE_SANDBOX="1", FUZZYMESH_GUI_RESULT=str(result),
+               FUZZYMESH_GUI_SHOTS=SHOTS, FUZZYMESH_GUI_WORK=str(work))
+    proc = subprocess.run(["xvfb-run", "-a", "-s", "-screen 0 1600x1000x24", "freecad", SCENARIO],
+                          env=env, cwd=str(work), stdout=subprocess.PIPE,
+                          stderr=subprocess.STDOUT, timeout=240)
+    assert result.exists(), "FreeCAD wrote no result:\n" + proc.stdout.decode(errors="replace")[-3000:]
+    data = json.loads(result.read_text())
+    data["returncode"] = proc.returncode
+    data["log"] = proc.stdout.decode(errors="replace")[-3000:]
+    return data
+
+
+def _step(data, name):
+    for s in data["steps"]:
+        if s["step"] == name:
+            return s
+    failed = [s for s in data["steps"] if not s["ok"]]
+    pytest.fail("step %r not reached; failed steps: %s" % (name, json.dumps(failed, indent=1)))
+
+
+STEPS = ["workbench", "mesh object from a Part", "mesh task panel open",
+         "hole pattern by Gui.Selection", "mesh with the hole pattern",
+         "colour by quality and histogram", "quality colours off",
+         "cancel keeps the last good mesh", "density preview", "panel closed as one undo step",
+         "pattern task panel by double-click", "save, close, reopen"]
+
+
+@needs_gui
+@pytest.mark.parametrize("name", STEPS)
+def test_step(scenario, name):
+    s = _step(scenario, name)
+    assert s["ok"], json.dumps(s, indent=1)
+
+
+@needs_gui
+def test_scenario_finished(scenario):
+    assert scenario["finished"] and scenario["ok"] and scenario["returncode"] == 0, scenario["log"]
+
+
+@needs_gui
+def test_screenshots_written(scenario):
+    for name in ("gui_mesh_panel.png", "gui_pattern_panel.png", "gui_meshed_part.png",
+                 "gui_density.png", "gui_quality_histogram.png"):
+        path = os.path.join(SHOTS, name)
+        assert os.path.getsize(path) > 10000, path

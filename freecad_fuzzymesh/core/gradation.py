@@ -63,6 +63,11 @@ def cone_table(pattern, ratio, scale, hmax):
     _, h = pattern.law_of_distance(d)
     phi = np.where(pattern.in_force(d), h * scale, np.inf)
     psi = g * d + np.minimum.accumulate(phi - g * d)
+    # the cone has no effect once it reaches hmax: trim the table and the box there
+    k = int(np.searchsorted(psi, hmax * (1.0 - 1e-12)))
+    if 0 < k < len(psi) - 1:
+        psi = psi[:k + 2]
+        reach = d[k + 1]
     lo, hi = pattern.anchor.bbox()
     return lo - reach, hi + reach, step, psi, g
 

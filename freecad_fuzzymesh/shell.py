@@ -391,6 +391,7 @@ def mesh_shell(shape_or_faces, field, order=1, quads=False, quad_dominant=False,
         elements = tris
         etype = "tria3"
 
+    _check_topology(elements, left_tris, shape, fm, segs, stats)
     if order == 2:
         if len(left_tris):
             raise InputError("second-order quad-dominant meshes are not supported: use "
@@ -399,7 +400,6 @@ def mesh_shell(shape_or_faces, field, order=1, quads=False, quad_dominant=False,
         elements, segs = _second_order(geo, elements, labels, segs)
         etype = {"quad4": "quad8", "tria3": "tria6"}[etype]
     points, kind, entity = geo.points, geo.kind, geo.entity
-    _check_topology(elements, left_tris, shape, stats)
 
     node_groups, element_groups = _groups(dom, elements, labels, segs, kind, entity,
                                           left_tris, left_labels)
@@ -434,23 +434,41 @@ def _edge_label_mixed(parts, edges):
     return lab[order][np.clip(pos, 0, len(order) - 1)]
 
 
-def _check_topology(elements, left_tris, shape, stats):
-    """The mesh must be a manifold (every edge in one or two elements, consistently
-    oriented), closed where the faces close a volume: a failure here is a bug, not bad input."""
-    from .core.surface import SurfaceMesh
+def _check_topology(elements, left_tris, shape, fm, segs, stats):
+    """Every mesh edge inside a face must join two elements walked in opposite directions;
+    an edge on a CAD edge joins as many elements as the CAD edge has face sides (1 on a free
+    edge, 2 between two faces or on a seam, 3 at a T-joint of a stiffened shell); faces
+    that close a volume give a closed mesh.  A failure here is a bug, not bad input."""
     from .errors import MeshingError
     k = 4 if elements.shape[1] in (4, 8) else 3
-    faces = [elements[:, :k]] if not len(left_tris) else list(elements[:, :k]) + list(left_tris)
-    surf = SurfaceMesh(np.zeros((int(elements.max(initial=0)) + 1, 3)), faces[0] if
-                       len(faces) == 1 else faces)
-    bad = surf.non_manifold_edges()
-    if bad:
-        raise MeshingError("the shell mesh has %d non-manifold edge(s) (first: nodes %s): please "
-                           "report this shape; a different spacing may avoid it"
-                           % (len(bad), bad[0]))
-    e, cnt = surf.edges()
+    parts = [elements[:, :k]] + ([left_tris] if len(left_tris) else [])
+    a = np.concatenate([np.asarray(p)[:, i] for p in parts for i in range(p.shape[1])])
+    b = np.concatenate([np.asarray(p)[:, (i + 1) % p.shape[1]] for p in parts
+                        for i in range(p.shape[1])])
+    key = np.stack([np.minimum(a, b), np.maximum(a, b)], axis=1)
+    edges, inv, cnt = np.unique(key, axis=0, return_inverse=True, return_counts=True)
+    sides = {}
+    for fi in range(len(fm.dom.faces)):
+        for ei, _, seam in fm.face_edge_occurrences(fi):
+            sides[ei] = sides.get(ei, 0) + (2 if seam else 1)
+    want = np.full(len(edges), 2)
+    on_cad = np.zeros(len(edges), bool)
+    for i, (x, y) in enumerate(edges.tolist()):
+        seg = segs.get((x, y))
+        if seg is not None:
+            want[i] = sides.get(seg[0], 1)
+            on_cad[i] = True
+    # inside a face: the two uses run in opposite directions
+    fwd = np.bincount(inv, weights=(a < b).astype(float), minlength=len(edges))
+    wrong = (cnt != want) | (~on_cad & (fwd != 1))
+    if wrong.any():
+        i = int(np.nonzero(wrong)[0][0])
+        raise MeshingError("the shell mesh is not conforming at %d edge(s) (first: nodes %s, "
+                           "%d element(s) where %d belong): please report this shape; a "
+                           "different spacing may avoid it"
+                           % (int(wrong.sum()), tuple(edges[i]), cnt[i], want[i]))
     stats["free_edges"] = int((cnt == 1).sum())
-    closed = all(sh.isClosed() for sh in shape.Shells) and len(shape.Shells) > 0 and \
+    closed = len(shape.Shells) > 0 and all(sh.isClosed() for sh in shape.Shells) and \
         sum(len(sh.Faces) for sh in shape.Shells) == len(shape.Faces)
     if closed and stats["free_edges"]:
         raise MeshingError("the shape's faces close a volume but the mesh has %d free edge(s): "

@@ -126,6 +126,24 @@ def test_faces_picked_from_a_solid_conform():
         sorted("Face%d" % (i + 1) for i in range(len(picked)))
 
 
+def test_t_joint_of_a_stiffened_plate():
+    V = FreeCAD.Vector
+    base = Part.makePlane(40, 40)
+    rib = Part.Face(Part.makePolygon([V(0, 20, 0), V(40, 20, 0), V(40, 20, 10), V(0, 20, 10),
+                                      V(0, 20, 0)]))
+    shape = Part.makeCompound(base.generalFuse([rib])[0].Faces)       # three faces, one T edge
+    mesh = _mesh(shape, 3.0, quads=True, order=2)
+    foot = [i for i, e in enumerate(shape.Edges)
+            if abs(e.BoundBox.YMin - 20) < 1e-9 and abs(e.BoundBox.ZMax) < 1e-9][0]
+    ids = mesh.node_groups["Edge%d" % (foot + 1)]
+    assert np.allclose(mesh.nodes[ids, 1], 20) and np.allclose(mesh.nodes[ids, 2], 0)
+    # the foot's mesh edges each join three quads: the rib and both halves of the plate
+    corner = mesh.elements[:, :4]
+    on_foot = np.isin(corner, ids)
+    edge_hits = on_foot & np.roll(on_foot, -1, axis=1)
+    assert edge_hits.sum() == 3 * (len(ids) - 1) // 2
+
+
 def test_closed_shell_all_quad_is_closed():
     mesh = _mesh(Part.makeBox(10, 8, 6), 2.0, quads=True)
     assert SurfaceMesh(mesh.nodes, mesh.elements).is_closed()

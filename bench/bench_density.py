@@ -114,7 +114,8 @@ def cases():
     yield "plate, h 3", plate, [fm.Uniform(3.0)]
     yield "plate, h 2", plate, [fm.Uniform(2.0)]
     yield "bracket, h 3", br, [fm.Uniform(3.0)]
-    yield "plate, Hole 1/12 on 4", plate, [fm.Uniform(4.0), fm.Hole(hole_faces(plate)[0], 1.0, 12.0)]
+    yield "plate, Hole 1/12 on 4", plate, [fm.Uniform(4.0),
+                                           fm.Hole(hole_faces(plate)[0], 1.0, 12.0)]
     yield "plate, Hole 0.5/15 on 4", plate, [fm.Uniform(4.0),
                                              fm.Hole(hole_faces(plate)[0], 0.5, 15.0)]
     yield "plate, Hole 1/12 on 4, no rings", plate, [
@@ -195,7 +196,11 @@ def bench_target(targets):
             t = time.perf_counter()
             s = nodecount.scale_for_target(field, target, smp)
             scaled = [_scaled_pattern(p, s) for p in pats]
-            m = fm.mesh_shape(shape, scaled, kind="solid", smoothing=0)
+            # the pipeline's memory guard bounds the count by the smallest spacing over the
+            # whole volume; the prediction here is the better estimate, so lift the guard
+            from freecad_fuzzymesh import mesher
+            m = mesher.mesh_shape(shape, scaled, kind="solid", smoothing=0,
+                                  max_nodes=max(20_000_000, int(50 * target)))
             print("  %-18s target %7d  scale %.3f  meshed %7d  error %+.1f %%  (%.0f s)"
                   % (name, target, s, len(m.nodes), 100 * (len(m.nodes) / target - 1),
                      time.perf_counter() - t), flush=True)

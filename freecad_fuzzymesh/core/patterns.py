@@ -673,8 +673,9 @@ class CrackTipCore(GradedCore):
     :class:`Segment` (the crack front).
 
     Layout, the rosette: the tip node, then rings at distances d_k (d_0 such that the spokes
-    of the first ring are one local spacing apart, each further step the local spacing) with max(spokes, round(2 pi d / h)) nodes; spokes keep their
-    angle from ring to ring while the count stays at ``spokes``.  Round a point the rings lie
+    of the first ring are one local spacing apart, each further step the local spacing) with
+    max(spokes, round(2 pi d / h)) nodes; spokes keep their angle from ring to ring while the
+    count stays at ``spokes``.  Round a point the rings lie
     in the plane normal to ``normal`` (when given), otherwise they become spherical shells;
     round a front they lie in the planes normal to the front, at stations along it spaced by
     the ring's own spacing."""

@@ -59,14 +59,12 @@ def test_zone_distances_are_zero_inside():
 def test_sampled_face_plane():
     V = np.array([[0, 0, 0], [10, 0, 0], [10, 10, 0], [0, 10, 0]], float)
     T = np.array([[0, 1, 2], [0, 2, 3]])
-    from freecad_fuzzymesh.core.nodecount import surface_quadrature
     # refine so the samples are small, as cad.anchors does
     fine = cp.SampledFace.from_triangulation(*_refined(V, T, 0.5))
     P = np.column_stack([RNG.uniform(1, 9, 50), RNG.uniform(1, 9, 50), RNG.uniform(-3, 3, 50)])
     assert np.allclose(fine.distance(P), np.abs(P[:, 2]), atol=1e-9)
     out = fine.distance(np.array([[13.0, 5, 4]]))[0]
     assert 5.0 - 0.5 <= out <= 5.0 + 1e-9
-    assert surface_quadrature is not None
 
 
 def _refined(V, T, size):

@@ -27,7 +27,8 @@ For every face:
               d                                      d
 
 5. Triangles outside the trimmed face (holes, the convex hull's extra triangles) are
-   removed by a flood fill that changes side each time it crosses a boundary segment.
+   removed by a flood fill that changes side each time it crosses a boundary segment
+   (not an edge lying inside the face, oriented Internal, which stays a mesh edge).
 6. Edges are flipped where that raises the smallest 3-D angle of the two triangles (the
    flip must stay valid in (u, v) and may not touch a boundary segment): a Delaunay-like
    mesh on the surface itself, which the averaged metric of step 3 cannot give on
@@ -299,6 +300,7 @@ class FaceMesher:
         span = max((u1 - u0) * su, (v1 - v0) * sv, 1e-300)
         tol = 1e-7 * span
         loc_uv, loc_gid, segs = [], [], []
+        inner = set()
         poles = set()
         index = {}
 
@@ -335,7 +337,12 @@ class FaceMesher:
                 else:
                     uvs = self._pcurve_uv(face, ev, pars)
                     li = [local(int(g), uv) for g, uv in zip(ids, uvs)]
-                segs.extend((li[m], li[m + 1]) for m in range(len(li) - 1) if li[m] != li[m + 1])
+                new = [(li[m], li[m + 1]) for m in range(len(li) - 1) if li[m] != li[m + 1]]
+                segs.extend(new)
+                if e.Orientation in ("Internal", "External"):
+                    # an edge lying inside the face (a rib's foot): kept as mesh edges, but
+                    # crossing it does not leave the face
+                    inner.update((min(x, y), max(x, y)) for x, y in new)
         nb = len(loc_uv)
         uv = np.array(loc_uv, dtype=np.float64).reshape(-1, 2)
         if len(interior):
@@ -357,7 +364,7 @@ class FaceMesher:
         lost = [s for s in constrained if not tri.has_edge(*s)]
         for a, b in lost:
             tri.recover(a, b)
-        inside = self._classify(tri, constrained)
+        inside = self._classify(tri, constrained - inner)
         if self.improve and type(face.Surface).__name__ not in ("Plane", "Cylinder"):
             # on planes and cylinders the scaled (u, v) is an isometry: Delaunay there is
             # Delaunay on the surface already

@@ -95,3 +95,52 @@ def test_open_shell_of_picked_faces_shares_edge_nodes():
     s = SurfaceMesh(ns.points, tris)
     assert s.is_manifold() and not s.is_closed()
     assert len(s.boundary_loops()) == 1            # conforming along the shared edges
+
+
+def _hand_nodeset(dom, h):
+    """A NodeSet built here (vertices, edges at about h, a face lattice), independent of
+    Domain.sample: edge nodes shared, face nodes kept h/2 away from the edges."""
+    from freecad_fuzzymesh.cad.domain import NodeSet, VERTEX, EDGE, FACE
+    ns = NodeSet()
+    vids = ns.add(dom.vertex_points, VERTEX, 0, h)
+    ns._ent[-1][:] = np.arange(len(dom.vertices))
+    vpos = dom.vertex_points
+    for ei, e in enumerate(dom.edges):
+        n = max(1, int(round(e.Length / h)))
+        t = np.linspace(e.FirstParameter, e.LastParameter, n + 1)
+        pts = np.array([[p.x, p.y, p.z] for p in (e.valueAt(float(x)) for x in t)])
+        ends = [int(vids[np.argmin(np.linalg.norm(vpos - pts[k], axis=1))]) for k in (0, -1)]
+        ids = ns.add(pts[1:-1], EDGE, ei, h)
+        ns.edge_nodes[ei] = (np.concatenate([[ends[0]], ids, [ends[1]]]).astype(np.int32), t)
+    bnd = ns.points.copy()
+    for fi, f in enumerate(dom.faces):
+        u0, u1, v0, v1 = f.ParameterRange
+        g = np.stack(np.meshgrid(np.arange(u0 + h / 2, u1, h), np.arange(v0 + h / 2, v1, h)),
+                     -1).reshape(-1, 2)
+        g[:, 0] += 0.25 * h * (np.arange(len(g)) % 2)
+        keep = [f.isPartOfDomain(float(a), float(b)) for a, b in g]
+        g = g[np.array(keep, bool)]
+        pts = np.array([[p.x, p.y, p.z] for p in (f.valueAt(float(a), float(b)) for a, b in g)])
+        far = np.array([np.linalg.norm(bnd - p, axis=1).min() > 0.5 * h for p in pts], bool)
+        ns.add(pts[far], FACE, fi, h, uv=g[far])
+    return ns
+
+
+def test_edge_inside_a_face_stays_an_edge_and_keeps_both_sides():
+    V = FreeCAD.Vector
+    base = Part.makePlane(40, 40)
+    rib = Part.makePlane(40, 10, V(0, 20, 0), V(0, 1, 0))        # its foot lies inside base
+    shape = Part.makeCompound(base.generalFuse([rib])[0].Faces)
+    big = [i for i, f in enumerate(shape.Faces) if abs(f.Area - 1600) < 1e-6][0]
+    assert any(e.Orientation == "Internal" for e in shape.Faces[big].Edges)
+    dom = Domain(shape)
+    ns = _hand_nodeset(dom, 2.0)
+    fmr = facemesh.FaceMesher(dom, ns)
+    tris = fmr.mesh_face(big)
+    assert SurfaceMesh(ns.points, tris).area() == pytest.approx(1600.0, rel=1e-9)
+    inner = [i for i, e in enumerate(shape.Faces[big].Edges) if e.Orientation == "Internal"][0]
+    ei = fmr.emap[shape.Faces[big].Edges[inner].hashCode()]
+    ids, _ = fmr.edge_nodes(ei)
+    mesh_edges = {tuple(sorted(x)) for t in tris.tolist() for x in ((t[0], t[1]), (t[1], t[2]),
+                                                                     (t[2], t[0]))}
+    assert all(tuple(sorted((a, b))) in mesh_edges for a, b in zip(ids[:-1], ids[1:]))

@@ -28,7 +28,7 @@ D = E * T ** 3 / (12 * (1 - NU ** 2))
 W_KIRCHHOFF = 0.00406 * Q * A ** 4 / D
 
 
-def plate_analysis(doc, spacing=100.0, order=2):
+def plate_analysis(doc, spacing=100.0, order=2, quads=True):
     import ObjectsFem
     import freecad_fuzzymesh as fm
     from freecad_fuzzymesh import shell
@@ -38,7 +38,7 @@ def plate_analysis(doc, spacing=100.0, order=2):
     part.Shape = Part.makePlane(A, A)
     doc.recompute()
     mesh = shell.mesh_shell(part.Shape, build_field([fm.Uniform(spacing)]), order=order,
-                            quads=True, smoothing=5)
+                            quads=quads, smoothing=5)
     analysis = ObjectsFem.makeAnalysis(doc, "Analysis")
     solver = ObjectsFem.makeSolverCalculixCcxTools(doc, "CalculiXccxTools")
     import tempfile
@@ -80,11 +80,11 @@ def plate_analysis(doc, spacing=100.0, order=2):
     return analysis, mesh
 
 
-def solve_plate(spacing=100.0):
+def solve_plate(spacing=100.0, order=2, quads=True):
     from freecad_fuzzymesh.fem.analysis import run_ccx
     doc = FreeCAD.newDocument("plate")
     try:
-        analysis, mesh = plate_analysis(doc, spacing)
+        analysis, mesh = plate_analysis(doc, spacing, order, quads)
         res = run_ccx(analysis)
         w = max(abs(d.z) for d in res.DisplacementVectors)
         return w, mesh
@@ -121,6 +121,24 @@ def test_simply_supported_plate_matches_kirchhoff():
     assert mesh.element_type == "quad8"
     assert W_KIRCHHOFF == pytest.approx(2.11, abs=0.005)
     assert w == pytest.approx(W_KIRCHHOFF, rel=0.03), (w, W_KIRCHHOFF)
+
+
+@pytest.mark.parametrize("etype, spacing, order, quads, rel", [
+    ("tria6", 60.0, 2, False, 0.03),
+    ("quad4", 40.0, 1, True, 0.03),
+])
+def test_other_shell_elements_match_kirchhoff(etype, spacing, order, quads, rel):
+    w, mesh = solve_plate(spacing, order, quads)
+    assert mesh.element_type == etype
+    assert w == pytest.approx(W_KIRCHHOFF, rel=rel), (etype, w, W_KIRCHHOFF)
+
+
+def test_tria3_shell_is_accepted():
+    # CalculiX expands S3 into linear wedges, which lock in bending (about -80 % here at
+    # h = 40 mm): the mesh is accepted and solved, the element is the limit
+    w, mesh = solve_plate(60.0, 1, False)
+    assert mesh.element_type == "tria3"
+    assert 0 < w < W_KIRCHHOFF
 
 
 # ------------------------------------------------------------------ curved shell, quad8

@@ -6,9 +6,9 @@
 
 Prints, for uniform random points in the unit cube / square, our wall time (best of a few
 runs) and scipy's (one run at 1e6), the speed-up, time(1e6)/time(1e5), and our peak memory
-in bytes per point.  Peak memory is measured in a fresh subprocess per size: ru_maxrss after
-the run minus ru_maxrss after importing numpy, building/loading the kernel and creating the
-input points, with the returned (M, 4) array still alive -- so it counts everything the
+in bytes per point.  Peak memory is measured in a fresh subprocess per size: the resident-set
+high-water mark (VmHWM) after the run minus the same mark after importing numpy,
+building/loading the kernel and creating the input points, with the returned array alive -- so it counts everything the
 triangulation allocates, the returned array included, and not the caller's input array
 (24 bytes a point, shown separately).  The kernel's own allocator accounting (capacities
 counted, touched or not) is printed too.  Figures from a machine shared with other jobs
@@ -30,19 +30,32 @@ from freecad_fuzzymesh.core import delaunay  # noqa: E402
 _MEM_CHILD = r"""
 import json, resource, sys
 import numpy as np
+
+def hwm():
+    # the process's own RSS high-water mark; ru_maxrss would include the parent's, since
+    # Linux keeps it across fork and exec
+    try:
+        with open("/proc/self/status") as f:
+            for line in f:
+                if line.startswith("VmHWM:"):
+                    return int(line.split()[1]) * 1024
+    except OSError:
+        pass
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
+
 sys.path.insert(0, %(root)r)
 from freecad_fuzzymesh.core import delaunay
 dim, n = %(dim)d, %(n)d
 delaunay.delaunay_3d(np.random.default_rng(1).random((10, 3)))   # build + load
 delaunay.delaunay_2d(np.random.default_rng(1).random((10, 2)))
 pts = np.random.default_rng(0).random((n, dim))
-base = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
+base = hwm()
 cls = delaunay.Delaunay3D if dim == 3 else delaunay.Delaunay2D
 d = cls(pts)
 acct = d.allocated_bytes(peak=True)
 del d
 out = (delaunay.delaunay_3d if dim == 3 else delaunay.delaunay_2d)(pts)
-peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
+peak = hwm()
 print(json.dumps({"rss_delta": peak - base, "out_bytes": out.nbytes, "acct_peak": acct,
                   "cells": len(out)}))
 """
@@ -56,13 +69,16 @@ def peak_memory(dim, n):
 
 
 def timed(fn, pts, repeat):
-    best = float("inf")
+    """Best wall time and best CPU time (process_time) of *repeat* runs."""
+    best, best_cpu = float("inf"), float("inf")
     out = None
     for _ in range(repeat):
-        t = time.perf_counter()
+        out = None
+        t, c = time.perf_counter(), time.process_time()
         out = fn(pts)
         best = min(best, time.perf_counter() - t)
-    return best, out
+        best_cpu = min(best_cpu, time.process_time() - c)
+    return best, best_cpu, out
 
 
 def main():
@@ -85,23 +101,26 @@ def main():
         times = {}
         for n in sizes:
             pts = np.random.default_rng(0).random((n, dim))
-            t_ours, out = timed(ours, pts, 3 if n <= 10 ** 5 else 2)
-            times[n] = t_ours
-            line = "%d-D n=%-8d ours %8.3f s  (%d %s)" % (
-                dim, n, t_ours, len(out), "tets" if dim == 3 else "triangles")
+            t_ours, c_ours, out = timed(ours, pts, 3 if n <= 10 ** 5 else 2)
+            times[n] = (t_ours, c_ours)
+            line = "%d-D n=%-8d ours %7.3f s wall %7.3f s cpu (%d %s)" % (
+                dim, n, t_ours, c_ours, len(out), "tets" if dim == 3 else "triangles")
             if not no_scipy:
-                t = time.perf_counter()
+                t, c = time.perf_counter(), time.process_time()
                 ref = scipy.spatial.Delaunay(pts)
-                t_sp = time.perf_counter() - t
-                line += "   scipy %8.3f s (%d)   speed-up %6.1fx" % (t_sp, len(ref.simplices), t_sp / t_ours)
+                t_sp, c_sp = time.perf_counter() - t, time.process_time() - c
+                line += " | scipy %8.3f s wall %8.3f s cpu (%d) | speed-up %5.1fx wall %5.1fx cpu" % (
+                    t_sp, c_sp, len(ref.simplices), t_sp / t_ours, c_sp / c_ours)
                 results[(dim, n)] = (t_ours, t_sp)
                 del ref
             print(line, flush=True)
             del out
-        print("%d-D time(%d)/time(%d) = %.2f" % (dim, sizes[1], sizes[0], times[sizes[1]] / times[sizes[0]]))
+        print("%d-D time(%d)/time(%d) = %.2f wall, %.2f cpu" % (
+            dim, sizes[1], sizes[0], times[sizes[1]][0] / times[sizes[0]][0],
+            times[sizes[1]][1] / times[sizes[0]][1]))
         for n in sizes:
             m = peak_memory(dim, n)
-            print("%d-D n=%-8d peak memory %6.1f bytes/point (ru_maxrss growth, returned array "
+            print("%d-D n=%-8d peak memory %6.1f bytes/point (RSS high-water growth, returned array "
                   "of %.1f bytes/point included; +%d bytes/point for the caller's input); "
                   "kernel allocator peak %.1f bytes/point (capacities)"
                   % (dim, n, m["rss_delta"] / n, m["out_bytes"] / n, 8 * dim, m["acct_peak"] / n),

@@ -572,63 +572,90 @@ static int hash_prepare3(fm_del3 *h, int64_t entries) {
     return FM_OK;
 }
 
-/* insert rank v; 1 = inserted, 0 = duplicate; negative = -status */
+/* make room for `need` entries in a per-insertion buffer; on failure jump to fail */
+#define ROOM(arr, capv, need, loc)                                                         \
+    do {                                                                                   \
+        if ((int64_t)(need) > h->capv) {                                                   \
+            int64_t nc_ = h->capv < 64 ? 64 : 2 * h->capv;                                 \
+            while (nc_ < (int64_t)(need)) nc_ *= 2;                                        \
+            st = bud_resize(&h->bud, (void **)&h->arr, (size_t)h->capv, (size_t)nc_, sizeof(*h->arr), 0); \
+            if (st) goto fail;                                                             \
+            h->capv = nc_;                                                                 \
+            loc = h->arr;                                                                  \
+        }                                                                                  \
+    } while (0)
+
+/* insert vertex v; 1 = inserted, 0 = duplicate; negative = -status.  Pointers into the
+ * handle are kept in locals: the mark stores (bytes) would otherwise force the compiler
+ * to reload every field after each of them. */
 static int insert_one3(fm_del3 *h, int32_t v) {
-    const double *p = P3(h, v);
+    const double *X = h->xyz, *p = X + 3 * (int64_t)v;
     int32_t t0;
     int st = locate3(h, p, &t0);
     if (st) return -st;
-    const int32_t *cv = h->c + 8 * (int64_t)t0;
+    int32_t *C = h->c;
+    uint8_t *M = h->mark;
+    const int32_t *cv = C + 8 * (int64_t)t0;
     if (cv[3] >= 0)
         for (int k = 0; k < 4; k++) {
-            const double *q = P3(h, cv[k]);
+            const double *q = X + 3 * (int64_t)cv[k];
             if (q[0] == p[0] && q[1] == p[1] && q[2] == p[2]) {
                 h->dup[v] = cv[k];
                 return 0;
             }
         }
-    /* grow the cavity */
+    /* grow the cavity: breadth-first over the cells in conflict */
+    int32_t *cav = h->cav, *rej = h->rej, *bnd = h->bnd;
     int64_t ncav = 0, nrej = 0, nbnd = 0;
-    GROW_OR_FAIL(&h->bud, h->cav, h->cavcap, 1, sizeof(int32_t));
-    h->cav[ncav++] = t0;
-    h->mark[t0] = 1;
+    const double isb = h->isb;
+    ROOM(cav, cavcap, 1, cav);
+    cav[ncav++] = t0;
+    M[t0] = 1;
     for (int64_t q = 0; q < ncav; q++) {
-        int32_t t = h->cav[q];
-        const int32_t *ct = h->c + 8 * (int64_t)t;
-        for (int j = 0; j < 4; j++) FM_PREFETCH(h->c + 8 * (int64_t)(ct[4 + j] >> 2));
+        int32_t t = cav[q];
+        const int32_t *ct = C + 8 * (int64_t)t;
         for (int j = 0; j < 4; j++) {
-            int32_t e = ct[4 + j], n = e >> 2;
-            uint8_t m = h->mark[n];
+            int32_t n = ct[4 + j] >> 2;
+            uint8_t m = M[n];
             if (m == 1) continue;
             if (m == 0) {
-                if (conflict3(h, n, p)) {
-                    GROW_OR_FAIL(&h->bud, h->cav, h->cavcap, ncav + 1, sizeof(int32_t));
-                    h->cav[ncav++] = n;
-                    h->mark[n] = 1;
+                const int32_t *cn = C + 8 * (int64_t)n;
+                int in;
+                if (cn[3] >= 0)
+                    in = fm_insphere_sb(X + 3 * (int64_t)cn[0], X + 3 * (int64_t)cn[1], X + 3 * (int64_t)cn[2],
+                                        X + 3 * (int64_t)cn[3], p, isb, h->ws) > 0;
+                else
+                    in = conflict3(h, n, p);
+                if (in) {
+                    ROOM(cav, cavcap, ncav + 1, cav);
+                    cav[ncav++] = n;
+                    M[n] = 1;
                     continue;
                 }
-                GROW_OR_FAIL(&h->bud, h->rej, h->rejcap, nrej + 1, sizeof(int32_t));
-                h->rej[nrej++] = n;
-                h->mark[n] = 2;
+                ROOM(rej, rejcap, nrej + 1, rej);
+                rej[nrej++] = n;
+                M[n] = 2;
             }
-            GROW_OR_FAIL(&h->bud, h->bnd, h->bndcap, nbnd + 1, sizeof(int32_t));
-            h->bnd[nbnd++] = 4 * t + j;
+            ROOM(bnd, bndcap, nbnd + 1, bnd);
+            bnd[nbnd++] = 4 * t + j;
         }
     }
-    for (int64_t q = 0; q < nrej; q++) h->mark[h->rej[q]] = 0;
+    for (int64_t q = 0; q < nrej; q++) M[rej[q]] = 0;
     nrej = 0;
-    /* new cells: boundary face j of cavity cell t gives t with vertex j replaced by v */
-    GROW_OR_FAIL(&h->bud, h->nv4, h->nv4cap, 4 * nbnd, sizeof(int32_t));
-    GROW_OR_FAIL(&h->bud, h->nout, h->noutcap, nbnd, sizeof(int32_t));
-    GROW_OR_FAIL(&h->bud, h->nface, h->nfacecap, nbnd, sizeof(int32_t));
-    GROW_OR_FAIL(&h->bud, h->newc, h->newcap, nbnd, sizeof(int32_t));
+    /* new cells: boundary face j of cavity cell t gives t with vertex j replaced by v;
+     * 6 ints each: 4 vertices, the outside neighbour, j */
+    int32_t *nw = h->nv4;
+    ROOM(nv4, nv4cap, 6 * nbnd, nw);
+    int32_t *newc = h->newc;
+    ROOM(newc, newcap, nbnd, newc);
     for (int64_t b = 0; b < nbnd; b++) {
-        int32_t t = h->bnd[b] >> 2, j = h->bnd[b] & 3;
-        const int32_t *ct = h->c + 8 * (int64_t)t;
-        for (int k = 0; k < 4; k++) h->nv4[4 * b + k] = ct[k];
-        h->nv4[4 * b + j] = v;
-        h->nout[b] = ct[4 + j];
-        h->nface[b] = j;
+        int32_t t = bnd[b] >> 2, j = bnd[b] & 3;
+        const int32_t *ct = C + 8 * (int64_t)t;
+        int32_t *w = nw + 6 * b;
+        w[0] = ct[0]; w[1] = ct[1]; w[2] = ct[2]; w[3] = ct[3];
+        w[j] = v;
+        w[4] = ct[4 + j];
+        w[5] = j;
     }
     /* reserve the extra cells before touching the structure, so that a failure leaves it
      * unchanged (the cavity cells themselves are recycled) */
@@ -638,41 +665,59 @@ static int insert_one3(fm_del3 *h, int32_t v) {
         if (ncap < h->nc + extra + 64) ncap = h->nc + extra + 64;
         st = bud_resize(&h->bud, (void **)&h->c, (size_t)(8 * h->ccap), (size_t)(8 * ncap), sizeof(int32_t), 0);
         if (!st) st = bud_resize(&h->bud, (void **)&h->mark, (size_t)h->ccap, (size_t)ncap, 1, 1);
-        if (st) goto fail;
+        if (st) { C = h->c; M = h->mark; goto fail; }
         h->ccap = ncap;
+        C = h->c;
+        M = h->mark;
     }
     st = hash_prepare3(h, 3 * nbnd);
     if (st) goto fail;
+    /* recycle the cavity cells first, then the free list, then new slots */
+    int64_t nfin = h->nfinite, nc = h->nc;
+    int32_t fl = h->freelist, last = h->last;
     for (int64_t q = 0; q < ncav; q++) {
-        int32_t t = h->cav[q];
-        h->mark[t] = 0;
-        if (h->c[8 * (int64_t)t + 3] >= 0) h->nfinite--;
-        cell_release3(h, t);
+        int32_t t = cav[q];
+        M[t] = 0;
+        if (C[8 * (int64_t)t + 3] >= 0) nfin--;
     }
-    h->nlive -= ncav;
     for (int64_t b = 0; b < nbnd; b++) {
         int32_t s;
-        st = cell_alloc3(h, &s);
-        if (st) return -FM_ERR_INTERNAL; /* cannot happen: capacity reserved above */
-        h->newc[b] = s;
-        int32_t *cs = h->c + 8 * (int64_t)s;
-        memcpy(cs, h->nv4 + 4 * b, 4 * sizeof(int32_t));
-        if (cs[3] >= 0) { h->nfinite++; h->last = s; }
+        if (b < ncav) s = cav[b];
+        else if (fl >= 0) { s = fl; fl = C[8 * (int64_t)s + 4]; }
+        else s = (int32_t)nc++;
+        newc[b] = s;
+        int32_t *cs = C + 8 * (int64_t)s;
+        const int32_t *w = nw + 6 * b;
+        cs[0] = w[0]; cs[1] = w[1]; cs[2] = w[2]; cs[3] = w[3];
+        if (w[3] >= 0) { nfin++; last = s; }
     }
-    h->nlive += nbnd;
-    uint64_t mask = ((uint64_t)1 << h->hbits) - 1;
-    int shift = 64 - h->hbits;
+    for (int64_t q = nbnd; q < ncav; q++) { /* (never: a cavity has more faces than cells) */
+        int32_t t = cav[q];
+        C[8 * (int64_t)t] = FM_FREE;
+        C[8 * (int64_t)t + 4] = fl;
+        fl = t;
+    }
+    h->nfinite = nfin;
+    h->nc = nc;
+    h->freelist = fl;
+    h->last = last;
+    h->nlive += nbnd - ncav;
+    /* neighbours: the outside one across the old face, the new ones across the faces
+     * through v, paired by their edge on the cavity boundary */
+    const int shift = 64 - h->hbits;
+    const uint64_t mask = ((uint64_t)1 << h->hbits) - 1;
     fm_hent3 *ht = h->ht;
-    uint32_t gen = h->gen;
+    const uint32_t gen = h->gen;
     for (int64_t b = 0; b < nbnd; b++) {
-        int32_t s = h->newc[b], j = h->nface[b], e = h->nout[b];
-        int32_t *cs = h->c + 8 * (int64_t)s;
+        int32_t s = newc[b], e = nw[6 * b + 4], j = nw[6 * b + 5];
+        int32_t *cs = C + 8 * (int64_t)s;
         cs[4 + j] = e;
-        h->c[8 * (int64_t)(e >> 2) + 4 + (e & 3)] = 4 * s + j;
+        C[8 * (int64_t)(e >> 2) + 4 + (e & 3)] = 4 * s + j;
         for (int i = 0; i < 4; i++) {
             if (i == j) continue;
             /* face i holds v and the edge of the two vertices other than i and j */
-            uint64_t key = edge_key(cs[EDGE_OTHER[i][j][0]], cs[EDGE_OTHER[i][j][1]]), slot = (key * 0x9E3779B97F4A7C15ull) >> shift;
+            uint64_t key = edge_key(cs[EDGE_OTHER[i][j][0]], cs[EDGE_OTHER[i][j][1]]);
+            uint64_t slot = (key * 0x9E3779B97F4A7C15ull) >> shift;
             for (;;) {
                 fm_hent3 *en = ht + slot;
                 if (en->gen != gen) {
@@ -684,7 +729,7 @@ static int insert_one3(fm_del3 *h, int32_t v) {
                 if (en->key == key) {
                     int32_t o = en->val;
                     cs[4 + i] = o;
-                    h->c[8 * (int64_t)(o >> 2) + 4 + (o & 3)] = 4 * s + i;
+                    C[8 * (int64_t)(o >> 2) + 4 + (o & 3)] = 4 * s + i;
                     en->key = ~0ull; /* consumed; keeps the probe chain intact */
                     break;
                 }

@@ -341,9 +341,62 @@ static inline double fm_incircle_static_bound(double X, double Y) {
     return (6.0 * FM_K_ICC * (1.0 + 32.0 * FM_U)) * (X * Y) * (X * X + Y * Y);
 }
 
+#if defined(__SSE2__)
+#include <emmintrin.h>
+/* The double-precision in-sphere determinant, evaluated two lanes at a time (SSE2, part of
+ * every x86-64).  The expression tree -- hence every rounding -- is the one of the scalar
+ * code in fm_insphere_sb below, so the same error bounds hold.  Returns the determinant. */
+static inline double fm_insphere_det_sse2(const double *a, const double *b, const double *c,
+                                          const double *d, const double *e) {
+    __m128d E = _mm_loadu_pd(e), ez = _mm_set1_pd(e[2]);
+    __m128d A = _mm_sub_pd(_mm_loadu_pd(a), E), B = _mm_sub_pd(_mm_loadu_pd(b), E);
+    __m128d C = _mm_sub_pd(_mm_loadu_pd(c), E), D = _mm_sub_pd(_mm_loadu_pd(d), E);
+    __m128d Zab = _mm_sub_pd(_mm_set_pd(b[2], a[2]), ez), Zcd = _mm_sub_pd(_mm_set_pd(d[2], c[2]), ez);
+    /* [ab, ac] = [ax, ax] * [by, cy] - [bx, cx] * [ay, ay] */
+    __m128d ab_ac = _mm_sub_pd(_mm_mul_pd(_mm_unpacklo_pd(A, A), _mm_unpackhi_pd(B, C)),
+                               _mm_mul_pd(_mm_unpacklo_pd(B, C), _mm_unpackhi_pd(A, A)));
+    /* [ad, bc] = [ax, bx] * [dy, cy] - [dx, cx] * [ay, by] */
+    __m128d ad_bc = _mm_sub_pd(_mm_mul_pd(_mm_unpacklo_pd(A, B), _mm_unpackhi_pd(D, C)),
+                               _mm_mul_pd(_mm_unpacklo_pd(D, C), _mm_unpackhi_pd(A, B)));
+    /* [bd, cd] = [bx, cx] * [dy, dy] - [dx, dx] * [by, cy] */
+    __m128d bd_cd = _mm_sub_pd(_mm_mul_pd(_mm_unpacklo_pd(B, C), _mm_unpackhi_pd(D, D)),
+                               _mm_mul_pd(_mm_unpacklo_pd(D, D), _mm_unpackhi_pd(B, C)));
+    __m128d az2 = _mm_unpacklo_pd(Zab, Zab), bz2 = _mm_unpackhi_pd(Zab, Zab);
+    __m128d cz2 = _mm_unpacklo_pd(Zcd, Zcd), dz2 = _mm_unpackhi_pd(Zcd, Zcd);
+    __m128d cd2 = _mm_unpackhi_pd(bd_cd, bd_cd);
+    /* [bcd, acd] = [bz, az] * [cd, cd] - [cz, cz] * [bd, ad] + [dz, dz] * [bc, ac] */
+    __m128d bz_az = _mm_shuffle_pd(Zab, Zab, 1);
+    __m128d bd_ad = _mm_unpacklo_pd(bd_cd, ad_bc), bc_ac = _mm_unpackhi_pd(ad_bc, ab_ac);
+    __m128d m1 = _mm_add_pd(_mm_sub_pd(_mm_mul_pd(bz_az, cd2), _mm_mul_pd(cz2, bd_ad)),
+                            _mm_mul_pd(dz2, bc_ac));
+    /* [abd, abc] = [az, az] * [bd, bc] - [bz, bz] * [ad, ac] + [dz, cz] * [ab, ab] */
+    __m128d bd_bc = _mm_unpacklo_pd(bd_cd, _mm_unpackhi_pd(ad_bc, ad_bc));
+    __m128d ad_ac = _mm_unpacklo_pd(ad_bc, _mm_unpackhi_pd(ab_ac, ab_ac));
+    __m128d dz_cz = _mm_shuffle_pd(Zcd, Zcd, 1), ab2 = _mm_unpacklo_pd(ab_ac, ab_ac);
+    __m128d m2 = _mm_add_pd(_mm_sub_pd(_mm_mul_pd(az2, bd_bc), _mm_mul_pd(bz2, ad_ac)),
+                            _mm_mul_pd(dz_cz, ab2));
+    /* lifts [aw, bw], [cw, dw] = x^2 + y^2 + z^2 */
+    __m128d xab = _mm_unpacklo_pd(A, B), yab = _mm_unpackhi_pd(A, B);
+    __m128d xcd = _mm_unpacklo_pd(C, D), ycd = _mm_unpackhi_pd(C, D);
+    __m128d wab = _mm_add_pd(_mm_add_pd(_mm_mul_pd(xab, xab), _mm_mul_pd(yab, yab)), _mm_mul_pd(Zab, Zab));
+    __m128d wcd = _mm_add_pd(_mm_add_pd(_mm_mul_pd(xcd, xcd), _mm_mul_pd(ycd, ycd)), _mm_mul_pd(Zcd, Zcd));
+    /* det = (aw*bcd - bw*acd) + (cw*abd - dw*abc) */
+    __m128d p1 = _mm_mul_pd(wab, m1), p2 = _mm_mul_pd(wcd, m2);
+    __m128d q1 = _mm_sub_sd(p1, _mm_unpackhi_pd(p1, p1)), q2 = _mm_sub_sd(p2, _mm_unpackhi_pd(p2, p2));
+    return _mm_cvtsd_f64(_mm_add_sd(q1, q2));
+}
+#endif
+
 /* in-sphere test with a static bound sb first (INFINITY for none) */
 static inline int fm_insphere_sb(const double *a, const double *b, const double *c, const double *d,
                                  const double *e, double sb, double *ws) {
+#if defined(__SSE2__)
+    {
+        double det0 = fm_insphere_det_sse2(a, b, c, d, e);
+        if (det0 > sb) return 1;
+        if (-det0 > sb) return -1;
+    }
+#endif
     double ax = a[0] - e[0], ay = a[1] - e[1], az = a[2] - e[2];
     double bx = b[0] - e[0], by = b[1] - e[1], bz = b[2] - e[2];
     double cx = c[0] - e[0], cy = c[1] - e[1], cz = c[2] - e[2];

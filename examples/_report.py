@@ -21,7 +21,8 @@ def arguments(description, argv=None):
                    help="a coarse mesh of the same model, for the test suite (seconds)")
     p.add_argument("--order", type=int, choices=(1, 2), default=None,
                    help="element order (default: 2 at full size, 1 reduced)")
-    p.add_argument("-o", "--output", help="also write the mesh (.inp .unv .vtk .med .FCStd)")
+    p.add_argument("-o", "--output", help="also write the mesh (.inp .unv .vtk .med .z88)")
+    p.add_argument("--png", help="also render the surface of the mesh to this PNG file")
     return p.parse_args(argv)
 
 
@@ -53,6 +54,45 @@ def report(title, mesh, seconds, paper=None, output=None, shape=None):
         mesh.to_femmesh().write(output)
         print("wrote %s" % output)
     sys.stdout.flush()
+
+
+def render(mesh, path, title, elev=25, azim=-60, size=(7, 5.5)):
+    """Render the surface of *mesh* (boundary faces of a solid, or the shell elements) to a
+    PNG with matplotlib: flat faces lit from the viewer's upper left, element edges drawn."""
+    import numpy as np
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from mpl_toolkits.mplot3d.art3d import Poly3DCollection
+    if mesh.is_solid:
+        faces = mesh.boundary[:, :3]
+    else:
+        faces = mesh.corner_elements()
+    poly = mesh.nodes[faces]
+    n = np.cross(poly[:, 1] - poly[:, 0], poly[:, 2] - poly[:, 0])
+    n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-300)
+    e, a = np.radians(elev), np.radians(azim)
+    eye = np.array([np.cos(e) * np.cos(a), np.cos(e) * np.sin(a), np.sin(e)])
+    light = eye + np.array([0.0, 0.0, 0.6])
+    light /= np.linalg.norm(light)
+    shade = 0.35 + 0.65 * np.abs(n @ light)
+    colours = np.column_stack([0.55 * shade, 0.68 * shade, 0.85 * shade, np.ones(len(shade))])
+    fig = plt.figure(figsize=size)
+    ax = fig.add_subplot(111, projection="3d")
+    ax.add_collection3d(Poly3DCollection(poly, facecolors=colours, edgecolors=(0, 0, 0, 0.45),
+                                         linewidths=0.15))
+    lo, hi = mesh.nodes.min(axis=0), mesh.nodes.max(axis=0)
+    ax.set_xlim(lo[0], hi[0])
+    ax.set_ylim(lo[1], hi[1])
+    ax.set_zlim(lo[2], hi[2])
+    ax.set_box_aspect(np.maximum(hi - lo, 1e-3 * (hi - lo).max()), zoom=1.0)
+    ax.view_init(elev, azim)
+    ax.set_axis_off()
+    ax.set_title(title, fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=130)
+    plt.close(fig)
+    print("rendered %s" % path)
 
 
 class Timer:

@@ -13,7 +13,7 @@ nodes near such boundaries).  The script counts the elements that bridge a crack
     /usr/bin/python3 examples/cracked_plate.py            # full size (paper: 16,252 nodes)
     /usr/bin/python3 examples/cracked_plate.py --reduced  # a coarse mesh, seconds
 """
-from _report import Timer, arguments, freecad, report
+from _report import Timer, arguments, freecad, render, report
 
 PAPER = {"figure": "Fig. 13", "nodes": 16252, "elements": 9059}
 LENGTH, WIDTH, THICK = 120.0, 60.0, 20.0                    # mm
@@ -93,6 +93,9 @@ def main(argv=None):
                                                                 in CRACKS), spacing, tip),
            mesh, t.seconds, PAPER, args.output, shape)
     print("elements bridging a crack: %d" % bridging_elements(mesh))
+    if args.png:
+        render(mesh, args.png, "%s: %d nodes, %d elements" % (PAPER["figure"], len(mesh.nodes),
+                                                               len(mesh.elements)))
     return mesh
 
 

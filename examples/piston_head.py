@@ -9,7 +9,7 @@ crown meets the skirt inside and the two roots of the ring groove.
     /usr/bin/python3 examples/piston_head.py            # full size (paper: 27,458 nodes)
     /usr/bin/python3 examples/piston_head.py --reduced  # a coarse mesh, seconds
 """
-from _report import Timer, arguments, freecad, report
+from _report import Timer, arguments, freecad, render, report
 
 PAPER = {"figure": "Fig. 11", "nodes": 27458, "elements": 14250}
 R, R_IN, HEIGHT, CROWN = 50.0, 44.0, 55.0, 15.0            # mm
@@ -50,7 +50,7 @@ def four_corners(shape):
 def main(argv=None):
     args = arguments(__doc__.splitlines()[0], argv)
     import freecad_fuzzymesh as fm
-    spacing, corner = (10.0, 4.0) if args.reduced else (4.3, 1.0)
+    spacing, corner = (10.0, 4.0) if args.reduced else (3.8, 0.9)
     order = args.order or (1 if args.reduced else 2)
     shape = piston_half()
     patterns = [fm.Uniform(spacing=spacing)]
@@ -60,6 +60,10 @@ def main(argv=None):
     report("half piston head: %d faces, volume %.0f mm^3, base spacing %g mm, four corners "
            "at %g mm" % (len(shape.Faces), shape.Volume, spacing, corner),
            mesh, t.seconds, PAPER, args.output, shape)
+    if args.png:
+        render(mesh, args.png, "%s: %d nodes, %d elements" % (PAPER["figure"], len(mesh.nodes),
+                                                               len(mesh.elements)),
+               elev=18, azim=-70)
     return mesh
 
 

@@ -11,7 +11,7 @@ to the base spacing above it.
 """
 import math
 
-from _report import Timer, arguments, freecad, report
+from _report import Timer, arguments, freecad, render, report
 
 PAPER = {"figure": "Fig. 12", "nodes": 16252, "elements": 9059}
 CHORD, THICKNESS, CAMBER, SPAN = 60.0, 0.13, 0.08, 90.0       # mm, fractions of the chord
@@ -56,7 +56,7 @@ def blade():
 def main(argv=None):
     args = arguments(__doc__.splitlines()[0], argv)
     import freecad_fuzzymesh as fm
-    spacing = 6.0 if args.reduced else 3.2
+    spacing = 6.0 if args.reduced else 3.8
     order = args.order or (1 if args.reduced else 2)
     shape = blade()
     FreeCAD = freecad()
@@ -71,6 +71,9 @@ def main(argv=None):
     report("turbine blade: %d faces (%s), volume %.0f mm^3, spacing %g mm"
            % (len(shape.Faces), ", ".join(kinds), shape.Volume, spacing),
            mesh, t.seconds, PAPER, args.output, shape)
+    if args.png:
+        render(mesh, args.png, "%s: %d nodes, %d elements" % (PAPER["figure"], len(mesh.nodes),
+                                                               len(mesh.elements)))
     return mesh
 
 

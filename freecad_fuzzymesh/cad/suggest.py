@@ -40,9 +40,10 @@ QUARTER_ELEMENTS = 4  # elements on a quarter turn of a fillet
 class Suggestion:
     """One proposed pattern: ``type``, ``ref`` (sub-element name), numbers, and a reason."""
 
-    def __init__(self, type, ref, spacing, extent, reason, depth=0.0, rank=0):
+    def __init__(self, type, ref, spacing, extent, reason, depth=0.0, rank=0, related=()):
         self.type = type
         self.ref = ref
+        self.related = [ref] + [r for r in related if r != ref]   # e.g. a hole's rim edges
         self.spacing = float(spacing)
         self.extent = float(extent)
         self.depth = float(depth)
@@ -50,7 +51,8 @@ class Suggestion:
         self.rank = rank
 
     def as_dict(self):
-        return {"type": self.type, "ref": self.ref, "spacing": self.spacing,
+        return {"type": self.type, "ref": self.ref, "related": self.related,
+                "spacing": self.spacing,
                 "extent": self.extent, "depth": self.depth, "reason": self.reason}
 
     def __repr__(self):
@@ -174,7 +176,7 @@ def suggest(shape, base_spacing):
             h = _nice(min(base / 2.0, 2 * math.pi * R / RING_NODES))
             out.append(Suggestion("Hole", "Face%d" % (i + 1), h, _nice(2.0 * R),
                                   "hole R=%.3g mm (rims %s)" % (R, ", ".join(rims) or "-"),
-                                  rank=0))
+                                  rank=0, related=rims))
 
     reentrant = {}
     for j, e in enumerate(edges):

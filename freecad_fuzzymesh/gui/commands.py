@@ -260,13 +260,42 @@ class DensityPreview:
             .format(lo, hi))
 
 
+class SuggestPatterns:
+    """Open the mesh panel of the selected mesh with pattern proposals for its part."""
+
+    def GetResources(self):
+        return {"Pixmap": icon("FuzzyMesh_SuggestPatterns"),
+                "MenuText": QT_TRANSLATE_NOOP("FuzzyMesh_SuggestPatterns", "Suggest patterns"),
+                "ToolTip": QT_TRANSLATE_NOOP(
+                    "FuzzyMesh_SuggestPatterns",
+                    "Find holes, re-entrant edges and corners and fillets of the selected "
+                    "mesh's part and propose node patterns to accept or drop")}
+
+    def IsActive(self):
+        return FreeCAD.ActiveDocument is not None and selected_mesh_object() is not None
+
+    def Activated(self):
+        from .taskpanel_mesh import MeshTaskPanel
+        obj = selected_mesh_object()
+        if obj is None:
+            return _no_mesh_message()
+        if MeshTaskPanel.current is None or MeshTaskPanel.current.obj != obj:
+            if FreeCADGui.Control.activeDialog():
+                FreeCADGui.Control.closeDialog()
+            FreeCADGui.ActiveDocument.setEdit(obj.Name)
+        if MeshTaskPanel.current is not None:
+            MeshTaskPanel.current.suggest()
+
+
 COMMANDS = {"FuzzyMesh_MeshShape": MeshSelectedShape(),
             "FuzzyMesh_EditMesh": EditMesh(),
             "FuzzyMesh_AddPattern": AddPattern(),
+            "FuzzyMesh_SuggestPatterns": SuggestPatterns(),
             "FuzzyMesh_DensityPreview": DensityPreview(),
             "FuzzyMesh_ColorByQuality": ColorByQuality(),
             "FuzzyMesh_QualityHistogram": QualityHistogram()}
 TOOLBAR = ["FuzzyMesh_MeshShape", "FuzzyMesh_EditMesh", "FuzzyMesh_AddPattern",
+           "FuzzyMesh_SuggestPatterns",
            "FuzzyMesh_DensityPreview", "FuzzyMesh_ColorByQuality", "FuzzyMesh_QualityHistogram"]
 MENU = list(TOOLBAR)
 

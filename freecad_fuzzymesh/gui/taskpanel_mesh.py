@@ -113,13 +113,16 @@ class MeshTaskPanel:
         self.last_quality = None
         self.density = None
         self.histogram = None
-        self.suggest_dialog = None
+        self.suggestions = None
         self.doc.openTransaction(translate("FuzzyMesh", "Edit FuzzyMesh mesh"))
 
         from .taskpanel_pattern import PatternEditor
         self.editor = PatternEditor(on_change=lambda o: self.refresh_patterns(keep=o))
         self.editor.form.setVisible(False)
         self.form.layout().insertWidget(2, self.editor.form)
+        from .suggestbox import SuggestBox
+        self.suggestions = SuggestBox(self)
+        self.form.layout().insertWidget(2, self.suggestions.box)
 
         f = self.form
         f.cb_kind.addItems(obj.getEnumerationsOfProperty("MeshKind"))
@@ -136,7 +139,6 @@ class MeshTaskPanel:
         f.pb_histogram.clicked.connect(self.open_histogram)
         f.pb_density.toggled.connect(self.toggle_density)
         f.pb_suggest.clicked.connect(self.suggest)
-        f.pb_suggest.setVisible(suggest_available())
         self.timer = QtCore.QTimer()
         self.timer.setInterval(100)
         self.timer.timeout.connect(self.poll)
@@ -369,10 +371,9 @@ class MeshTaskPanel:
         return n, lo, hi
 
     def suggest(self):
-        from .suggestdialog import SuggestDialog
-        self.suggest_dialog = SuggestDialog(self)
-        self.suggest_dialog.show()
-        return self.suggest_dialog
+        """Propose patterns for the part's features (accept or drop them in the panel)."""
+        self.store_settings()
+        return self.suggestions.find()
 
     # ---------------------------------------------------------------- closing
     def _close(self):
@@ -385,8 +386,7 @@ class MeshTaskPanel:
         self.toggle_density(False)
         if self.histogram is not None:
             self.histogram.close()
-        if self.suggest_dialog is not None:
-            self.suggest_dialog.close()
+        self.suggestions.close()
         FreeCADGui.Selection.clearSelection()
         if FreeCADGui.ActiveDocument is not None:
             FreeCADGui.ActiveDocument.resetEdit()
@@ -404,10 +404,3 @@ class MeshTaskPanel:
         self.doc.abortTransaction()
         return True
 
-
-def suggest_available():
-    try:
-        from . import suggestdialog  # noqa: F401
-        return True
-    except ImportError:
-        return False

@@ -87,7 +87,8 @@ def main():
 
     doc = FreeCAD.newDocument("GuiScenario")
     part = doc.addObject("Part::Feature", "Plate")
-    part.Shape = Part.makeBox(60, 30, 8).cut(Part.makeCylinder(5, 8, FreeCAD.Vector(30, 15, 0)))
+    part.Shape = (Part.makeBox(60, 30, 8).cut(Part.makeCylinder(5, 8, FreeCAD.Vector(30, 15, 0)))
+                  .cut(Part.makeBox(10, 10, 8, FreeCAD.Vector(50, 20, 0))))   # a notch
     doc.recompute()
     FreeCADGui.SendMsgToActiveView("ViewFit")
     FreeCADGui.ActiveDocument.ActiveView.viewIsometric()
@@ -192,6 +193,15 @@ def main():
            gui_ticks=ticks, longest_gui_gap_s=longest)
     panel.set_base_spacing(3.0)
 
+    panel.form.pb_suggest.click()
+    pump(0.3)
+    proposed = [(sg.type, sg.ref) for sg in panel.suggestions.suggestions]
+    shot_panel("gui_suggest.png")
+    made = panel.suggestions.accept()
+    pump()
+    record("suggest patterns", proposed == [("EdgeRefinement", proposed[0][1] if proposed else "")]
+           and len(made) == 1 and len(obj.Group) == 2, proposed=proposed)
+
     panel.form.pb_density.setChecked(True)
     pump(0.5)
     n_density = panel.density.cloud.point_count if panel.density else 0
@@ -236,13 +246,13 @@ def main():
     pump()
     obj = next(o for o in doc.Objects if is_fuzzymesh(o))
     pats = [o for o in obj.Group if is_pattern(o)]
-    ok = (obj.FemMesh.NodeCount == fine and len(pats) == 1 and pats[0].PatternType == "Hole"
+    ok = (obj.FemMesh.NodeCount == fine and len(pats) == 2 and pats[0].PatternType == "Hole"
           and pats[0].Reference[0].Name == "Plate" and list(pats[0].Reference[1]) == [rim]
           and abs(float(pats[0].Spacing) - pattern_spacing) < 1e-9)
     from freecad_fuzzymesh.app.meshobject import patterns_of
     kinds = [type(p).__name__ for p in patterns_of(obj)]
     vp = obj.ViewObject.Proxy
-    record("save, close, reopen", ok and kinds == ["Uniform", "Hole"]
+    record("save, close, reopen", ok and kinds == ["Uniform", "Hole", "EdgeRefinement"]
            and pats[0] in vp.claimChildren(), nodes=obj.FemMesh.NodeCount, patterns=kinds)
     FreeCAD.closeDocument(doc.Name)
     finish(0 if all(s["ok"] for s in steps) else 1)

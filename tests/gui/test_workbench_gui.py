@@ -56,7 +56,7 @@ def _step(data, name):
 STEPS = ["workbench", "mesh object from a Part", "mesh task panel open",
          "hole pattern by Gui.Selection", "mesh with the hole pattern",
          "colour by quality and histogram", "quality colours off",
-         "cancel keeps the last good mesh", "density preview", "panel closed as one undo step",
+         "cancel keeps the last good mesh", "suggest patterns", "density preview", "panel closed as one undo step",
          "pattern task panel by double-click", "save, close, reopen"]
 
 
@@ -75,6 +75,6 @@ def test_scenario_finished(scenario):
 @needs_gui
 def test_screenshots_written(scenario):
     for name in ("gui_mesh_panel.png", "gui_pattern_panel.png", "gui_meshed_part.png",
-                 "gui_density.png", "gui_quality_histogram.png"):
+                 "gui_density.png", "gui_quality_histogram.png", "gui_suggest.png"):
         path = os.path.join(SHOTS, name)
         assert os.path.getsize(path) > 10000, path

@@ -482,8 +482,8 @@ def cmd_mesh(args):
     except CancelledError as exc:
         raise CliError(EXIT_MESH, "fuzzymesh: %s: %s" % (args.input, exc))
     except FuzzyMeshError as exc:
-        raise CliError(EXIT_MESH, "fuzzymesh: %s: cannot mesh it: %s"
-                       % (args.input, _one_line(exc)))
+        msg = _one_line(exc).replace("target_nodes", "--target-nodes")
+        raise CliError(EXIT_MESH, "fuzzymesh: %s: cannot mesh it: %s" % (args.input, msg))
     try:
         groups = fg.mesh_groups(mesh, shape, named)
     except InputError as exc:

@@ -12,15 +12,15 @@ import FreeCAD
 
 translate = FreeCAD.Qt.translate
 
-MAX_SAMPLES = 60000
+MAX_SAMPLES = 30000
 
 
 def surface_samples(shape, size=None):
     """(N, 3) points on the faces of *shape*, no two triangle corners further than *size*
-    apart (default: 1/120 of the bounding-box diagonal), at most about MAX_SAMPLES."""
+    apart (default: 1/90 of the bounding-box diagonal), at most about MAX_SAMPLES."""
     from ..cad.anchors import refine_triangles
     diag = max(shape.BoundBox.DiagonalLength, 1e-9)
-    size = float(size or diag / 120.0)
+    size = float(size or diag / 90.0)
     floor = np.sqrt(max(shape.Area, 1e-12) / MAX_SAMPLES)
     size = max(size, floor)
     out = []

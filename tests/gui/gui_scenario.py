@@ -20,10 +20,11 @@ RESULT = os.environ.get("FUZZYMESH_GUI_RESULT", "/tmp/fuzzymesh_gui_result.json"
 SHOTS = os.environ.get("FUZZYMESH_GUI_SHOTS", "")
 WORK = os.environ.get("FUZZYMESH_GUI_WORK", "/tmp")
 steps = []
+T0 = time.perf_counter()
 
 
 def record(name, ok, **detail):
-    steps.append(dict(step=name, ok=bool(ok), **detail))
+    steps.append(dict(step=name, ok=bool(ok), t=round(time.perf_counter() - T0, 2), **detail))
     with open(RESULT, "w") as f:
         json.dump({"steps": steps, "finished": False}, f, indent=1, default=str)
 
@@ -170,14 +171,14 @@ def main():
     record("quality colours off", coloured_nodes(obj) == 0)
 
     # a long run, cancelled half-way: the previous mesh stays
-    panel.set_base_spacing(0.9)
+    panel.set_base_spacing(1.1)
     pattern_spacing = float(pattern.Spacing)
     panel.start_mesh()
     run = panel.run
     t = time.perf_counter()
     ticks, longest = 0, 0.0
     last = time.perf_counter()
-    while run.fraction < 0.45 and not run.done and time.perf_counter() - t < 60:
+    while run.fraction < 0.25 and not run.done and time.perf_counter() - t < 60:
         QtGui.QApplication.processEvents()
         now = time.perf_counter()
         longest = max(longest, now - last)
@@ -236,6 +237,29 @@ def main():
     pump()
     record("pattern task panel by double-click", opened and float(pattern.Extent) == 9.0
            and doc.UndoNames[:1] == ["Edit node pattern"], undo=list(doc.UndoNames))
+    doc.undo()
+    undone = float(pattern.Extent)
+    doc.redo()
+    record("undo and redo of a panel edit", undone == 8.0 and float(pattern.Extent) == 9.0,
+           undone=undone)
+
+    bottom = next("Edge%d" % (i + 1) for i, e in enumerate(part.Shape.Edges)
+                  if isinstance(e.Curve, Part.Circle) and abs(e.Vertexes[0].Point.z) < 1e-6)
+    FreeCADGui.Selection.clearSelection()
+    FreeCADGui.Selection.addSelection(obj)
+    FreeCADGui.Selection.addSelection(part, bottom)
+    FreeCADGui.runCommand("FuzzyMesh_AddPattern")
+    pump(0.3)
+    ppanel = PatternTaskPanel.current
+    added = ppanel.obj if ppanel else None
+    name = added.Name if added else ""
+    guessed = (added is not None and added.PatternType == "Hole"
+               and list(added.Reference[1]) == [bottom] and len(obj.Group) == 3)
+    ppanel.reject()
+    pump()
+    record("add pattern command, then cancel", guessed and doc.getObject(name) is None
+           and len(obj.Group) == 2 and not FreeCADGui.Control.activeDialog(),
+           guessed=guessed, group=len(obj.Group))
     obj.ViewObject.Visibility = True
 
     path = os.path.join(WORK, "gui_scenario.FCStd")

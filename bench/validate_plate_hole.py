@@ -8,6 +8,11 @@ hole's rim on x = 0; with the net-section stress sigma_net = sigma W / (W - d),
 
     Kt = sigma_max / sigma_net,   Heywood: Kt = 2 + (1 - d / W) ** 3
 
+Heywood's formula is a plane-stress result; in the 3-D plate sigma_xx along the rim line
+varies through the thickness (a little higher at mid-plane, lower at the faces), and its
+thickness average is the plane-stress value.  So Kt is taken from the average of sigma_xx
+over the rim line (CalculiX's nodal stresses, trapezoidal rule in z); "Kt mid" is the
+largest nodal value, for reference.
 Two families of quadratic (tetra10) meshes: a uniform spacing h, and a coarser uniform base
 with a Hole pattern graded from a fine rim spacing.  For each mesh the script prints nodes,
 Kt and its error against Heywood, and, per family, the fewest nodes that came within 2 %.
@@ -24,11 +29,13 @@ import sys
 import tempfile
 import time
 
+import numpy as np
+
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
 
 L, W, T, D = 50.0, 40.0, 2.0, 10.0        # half length, width, thickness, hole diameter (mm)
 SIGMA, E, NU = 10.0, 210000.0, 0.3
-UNIFORM = (2.0, 1.4, 1.0, 0.7, 0.5)
+UNIFORM = (2.0, 1.4, 1.0, 0.7)
 HOLE = ((3.0, 0.8), (3.0, 0.5), (3.0, 0.35), (3.0, 0.25), (2.0, 0.18))    # (base, rim)
 HOLE_EXTENT = 10.0
 
@@ -86,7 +93,6 @@ S
 def solve(mesh, shape, workdir):
     """Kt of one mesh: write the .inp with the groups, run CalculiX, read sigma_xx on the
     rim's nodes at x = 0."""
-    import numpy as np
     from freecad_fuzzymesh.fem import groups as fg
     named = faces(shape)
     groups = fg.mesh_groups(mesh, shape, named)
@@ -106,9 +112,14 @@ def solve(mesh, shape, workdir):
     t_ccx = time.perf_counter() - t
     if r.returncode != 0 or "Job finished" not in r.stdout:
         raise RuntimeError("CalculiX failed in %s:\n%s" % (workdir, r.stdout[-1500:]))
-    sxx = [s[0] for s in frd_stresses(os.path.join(workdir, "plate.frd")).values()]
+    stress = frd_stresses(os.path.join(workdir, "plate.frd"))
+    z = np.array([mesh.nodes[n - 1, 2] for n in stress])
+    sxx = np.array([s[0] for s in stress.values()])
+    order = np.argsort(z)
+    z, sxx = z[order], sxx[order]
+    mean = np.sum(0.5 * (sxx[1:] + sxx[:-1]) * np.diff(z)) / (z[-1] - z[0])
     sigma_net = SIGMA * W / (W - D)
-    return max(sxx) / sigma_net, t_ccx
+    return mean / sigma_net, sxx.max() / sigma_net, t_ccx
 
 
 def frd_stresses(path):
@@ -145,12 +156,14 @@ def run(family, settings):
         t_mesh = time.perf_counter() - t
         work = tempfile.mkdtemp(prefix="fuzzymesh_kt_")
         try:
-            kt, t_ccx = solve(mesh, shape, work)
+            kt, kt_max, t_ccx = solve(mesh, shape, work)
         finally:
             shutil.rmtree(work, ignore_errors=True)
         err = 100.0 * (kt / heywood() - 1.0)
-        rows.append((family, label, len(mesh.nodes), len(mesh.elements), kt, err, t_mesh, t_ccx))
-        print("| %-7s | %-17s | %7d | %7d | %.3f | %+6.2f %% | %5.1f s | %5.1f s |" % rows[-1])
+        rows.append((family, label, len(mesh.nodes), len(mesh.elements), kt, err, kt_max,
+                     t_mesh, t_ccx))
+        print("| %-7s | %-17s | %7d | %7d | %.3f | %+6.2f %% | %.3f | %5.1f s | %5.1f s |"
+              % rows[-1])
         sys.stdout.flush()
     return rows
 
@@ -162,8 +175,10 @@ def main(argv=None):
     uni, hole = (UNIFORM[:2], HOLE[:2]) if args.quick else (UNIFORM, HOLE)
     print("plate 2x%g x %g x %g mm, hole d = %g mm (d/W = %.2f): Heywood Kt = %.4f"
           % (L, W, T, D, D / W, heywood()))
-    print("| mesh    | pattern           |   nodes | tetra10 |  Kt   |  error   |  mesh   |  ccx    |")
-    print("|---------|-------------------|--------:|--------:|------:|---------:|--------:|--------:|")
+    print("| mesh    | pattern           |   nodes | tetra10 |  Kt   |  error   | Kt mid  |  mesh   "
+          "|  ccx    |")
+    print("|---------|-------------------|--------:|--------:|------:|---------:|--------:|--------:"
+          "|--------:|")
     rows = run("uniform", uni) + run("hole", hole)
     for fam in ("uniform", "hole"):
         ok = [r for r in rows if r[0] == fam and abs(r[5]) <= 2.0]

@@ -13,8 +13,9 @@ optimisation steps).  Every mesh is scored by ``core.quality.tet_summary`` so th
 figures mean the same thing for all.  Each mesher's size is calibrated by a coarse run so
 that all reach about ``--tets`` tetrahedra.  Times are wall-clock seconds of the whole
 volume meshing call (surface included), and of the 3-D stage alone where the mesher
-reports it (for ours also the smoothing + optimisation stage, t_sm+opt); the machine is
-shared, so read them as ratios between rows.
+reports it (for ours also the smoothing + optimisation stage, t_sm+opt), and the CPU
+seconds of the meshing process (cpu), which a shared machine disturbs less than the wall
+clock; read them as ratios between rows.
 """
 import argparse
 import json
@@ -53,12 +54,12 @@ def worker(args):
         gmsh.option.setNumber("Mesh.MeshSizeFromCurvature", 0)
         gmsh.model.occ.importShapes(step)
         gmsh.model.occ.synchronize()
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         gmsh.model.mesh.generate(2)
-        t1 = time.perf_counter()
+        t1, c1 = time.perf_counter(), time.process_time()
         gmsh.model.mesh.generate(3)
-        t2 = time.perf_counter()
-        t.update(total=t2 - t0, volume=t2 - t1)
+        t2, c2 = time.perf_counter(), time.process_time()
+        t.update(total=t2 - t0, volume=t2 - t1, cpu=c2 - c0, cpu_volume=c2 - c1)
         tags, coords, _ = gmsh.model.mesh.getNodes()
         x = np.zeros((int(tags.max()) + 1, 3))
         x[tags.astype(np.int64)] = coords.reshape(-1, 3)
@@ -74,9 +75,9 @@ def worker(args):
         except Exception:
             pass
         geo = OCCGeometry(step)
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         mesh = geo.GenerateMesh(maxh=size)
-        t.update(total=time.perf_counter() - t0)
+        t.update(total=time.perf_counter() - t0, cpu=time.process_time() - c0)
         x = np.array([list(p.p) for p in mesh.Points()])
         x = np.vstack([np.zeros((1, 3)), x])  # 1-based point ids
         els = mesh.Elements3D().NumPy()
@@ -137,22 +138,22 @@ def run_ours(shape, h, smoothing):
     sys.path.insert(0, ROOT)
     import freecad_fuzzymesh as fm
     from freecad_fuzzymesh.core import optimize, smooth
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     m = fm.mesh_shape(shape, [fm.Uniform(spacing=h)], kind="solid", smoothing=smoothing)
-    t1 = time.perf_counter()
+    t1, c1 = time.perf_counter(), time.process_time()
     st = m.stats
     x, t = m.nodes, m.elements
-    extra = 0.0
+    extra = cextra = 0.0
     if "optimize" not in st and "t_optimize" not in st:  # pipeline without the optimiser
         fixed = np.zeros(len(x), bool)
         k = st.get("nodes_kind")
         if k is not None:
             fixed = np.asarray(k) != 3
         x, t = optimize.improve(x, t, m.boundary, fixed_mask=fixed)
-        extra = time.perf_counter() - t1
+        extra, cextra = time.perf_counter() - t1, time.process_time() - c1
     vol_stage = sum(st.get(k, 0.0) for k in ("t_volume_nodes", "t_delaunay", "t_mismatch",
                                                "t_smooth", "t_optimize")) + extra
-    return x, t, {"total": t1 - t0 + extra, "volume": vol_stage,
+    return x, t, {"total": t1 - t0 + extra, "volume": vol_stage, "cpu": c1 - c0 + cextra,
                   "smooth_opt": st.get("t_smooth", 0.0) + extra}
 
 
@@ -220,7 +221,8 @@ def main():
     print_table(rows)
 
 
-HEAD = ("part", "mesher", "size", "nodes", "tets", "t_total", "t_3d", "t_sm+opt", "min_dih", "p1_dih",
+HEAD = ("part", "mesher", "size", "nodes", "tets", "t_total", "t_3d", "t_sm+opt", "cpu",
+        "min_dih", "p1_dih",
         "max_dih", "min_SICN", "mean_SICN", "min_gamma", "inverted")
 
 
@@ -229,6 +231,7 @@ def fmt(row):
     return (name, kind, "%.3f" % h, "%d" % nn, "%d" % s["elements"], "%.2f" % times["total"],
             "%.2f" % times["volume"] if "volume" in times else "-",
             "%.2f" % times["smooth_opt"] if "smooth_opt" in times else "-",
+            "%.2f" % times["cpu"] if "cpu" in times else "-",
             "%.1f" % s["min_dihedral_deg"], "%.1f" % s["p1_dihedral_deg"],
             "%.1f" % s["max_dihedral_deg"], "%.3f" % s["min_sicn"], "%.3f" % s["mean_sicn"],
             "%.3f" % s["min_gamma"], "%d" % s["inverted"])

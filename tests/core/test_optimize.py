@@ -215,3 +215,78 @@ def test_bad_input():
     # an empty mesh comes back empty
     x2, t2 = optimize.improve(x, np.zeros((0, 4), np.int32), None)
     assert len(t2) == 0
+
+
+SAN_FLAGS = "-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined -g"
+SAN_DRIVER = r"""
+import sys
+import numpy as np
+sys.path.insert(0, %(root)r)
+sys.path.insert(0, %(here)r)
+from test_optimize import kuhn_box
+from freecad_fuzzymesh.core import optimize, smooth, quality as q
+from freecad_fuzzymesh.errors import MemoryLimitError
+for n, j, seed in ((1, 0.0, 0), (3, 0.3, 1)):
+    x, t, nface = kuhn_box(n, j, seed)
+    hull = smooth.hull_faces(t)
+    lab = (np.arange(len(t)) %% 2).astype(np.int32)
+    optimize.improve(x, t, hull)
+    optimize.improve(x, t, None, fixed_mask=nface > 0, labels=lab)
+    # a flat and an inverted element in the input
+    y = x.copy(); t2 = t.copy(); t2[0] = t2[0][[0, 2, 1, 3]]
+    optimize.improve(y, t2, hull)
+    xs = smooth.smooth_tets(x, t, iterations=3, fixed_mask=nface >= 2,
+                            project=lambda ids, p: p)
+    smooth.smooth_tets(x, t, iterations=3)
+optimize.improve(np.zeros((0, 3)), np.zeros((0, 4), np.int32), None)
+g = np.stack(np.meshgrid(np.arange(6.0), np.arange(6.0), indexing="ij"), -1).reshape(-1, 2)
+g[(g > 0).all(1) & (g < 5).all(1)] += 0.3
+e = np.array([[i * 6 + j, i * 6 + j + 6, i * 6 + j + 7] for i in range(5) for j in range(5)]
+             + [[i * 6 + j, i * 6 + j + 7, i * 6 + j + 1] for i in range(5) for j in range(5)], np.int32)
+smooth.smooth_surface(np.c_[g, np.zeros(len(g))], e, iterations=3)
+import os
+os.environ["FUZZYMESH_MEMORY_CAP_MB"] = "0.01"
+x, t, nface = kuhn_box(4, 0.3, 3)
+try:
+    optimize.improve(x, t, None); raise SystemExit("no MemoryLimitError")
+except MemoryLimitError:
+    pass
+print("SANITIZED-RUN-OK")
+"""
+
+
+def _asan_runtime():
+    import shutil
+    import subprocess
+    cc = shutil.which("gcc")
+    if not cc:
+        return None
+    path = subprocess.run([cc, "-print-file-name=libasan.so"], capture_output=True,
+                          text=True).stdout.strip()
+    return path if path and os.path.isabs(path) and os.path.exists(path) else None
+
+
+import os  # noqa: E402
+
+
+@pytest.mark.skipif(_asan_runtime() is None, reason="gcc with libasan is needed")
+def test_kernels_under_asan_and_ubsan(tmp_path):
+    import shutil
+    import subprocess
+    import sys
+    here = os.path.dirname(os.path.abspath(__file__))
+    root = os.path.dirname(os.path.dirname(here))
+    env = dict(os.environ)
+    env.update({"FUZZYMESH_CC": shutil.which("gcc"), "FUZZYMESH_CFLAGS": SAN_FLAGS,
+                "FUZZYMESH_BUILD_DIR": str(tmp_path / "build"), "LD_PRELOAD": _asan_runtime(),
+                "ASAN_OPTIONS": "detect_leaks=0:abort_on_error=0:halt_on_error=1",
+                "UBSAN_OPTIONS": "print_stacktrace=1:halt_on_error=1"})
+    env.pop("FUZZYMESH_MEMORY_CAP_MB", None)
+    res = subprocess.run([sys.executable, "-c", SAN_DRIVER % {"root": root, "here": here}],
+                         env=env, capture_output=True, text=True, timeout=600)
+    report = res.stdout[-3000:] + "\n" + res.stderr[-6000:]
+    for marker in ("AddressSanitizer", "runtime error", "UndefinedBehaviorSanitizer"):
+        assert marker not in res.stderr, report
+    assert res.returncode == 0, report
+    assert "SANITIZED-RUN-OK" in res.stdout, report
+    assert len(os.listdir(str(tmp_path / "build"))) >= 2

@@ -431,11 +431,14 @@ static int ball(M *m, int32_t v, int32_t *out) {
     return n;
 }
 
-static double ball_quality(M *m, const int32_t *B, int nb, int32_t *worst) {
+/* worst quality of the ball, or any value <= floor as soon as one element is that bad
+ * (the caller accepts a position only above floor) */
+static double ball_quality(M *m, const int32_t *B, int nb, int32_t *worst, double floor) {
     double q = 2.0;
     for (int k = 0; k < nb; k++) {
         double qq = fm_tet_quality_idx(m->xyz, m->tet + 4 * (int64_t)B[k]);
         if (qq < q) { q = qq; if (worst) *worst = B[k]; }
+        if (q <= floor) return q;
     }
     return q;
 }
@@ -456,8 +459,9 @@ static int smooth_vertex(M *m, int32_t v) {
     }
     double *p = m->xyz + 3 * (int64_t)v;
     double p0[3] = {p[0], p[1], p[2]};
-    int32_t worst = 0;
-    double q0 = ball_quality(m, B, nb, &worst);
+    int32_t worst = B[0];
+    double q0 = 2.0;
+    for (int k = 0; k < nb; k++) if (m->q[B[k]] < q0) { q0 = m->q[B[k]]; worst = B[k]; }
     double c[3] = {0, 0, 0}, len = 0;
     int cnt = 0;
     for (int k = 0; k < nb; k++) {
@@ -476,7 +480,7 @@ static int smooth_vertex(M *m, int32_t v) {
         double w = s == 0 ? 1.0 : 0.5;
         for (int d = 0; d < 3; d++) p[d] = p0[d] + w * (c[d] - p0[d]);
         int32_t wk = worst;
-        double qq = ball_quality(m, B, nb, &wk);
+        double qq = ball_quality(m, B, nb, &wk, qbest + EPS_IMPROVE);
         if (qq > qbest + EPS_IMPROVE) { qbest = qq; memcpy(pb, p, sizeof pb); worst = wk; break; }
     }
     memcpy(p, pb, sizeof pb);
@@ -499,7 +503,7 @@ static int smooth_vertex(M *m, int32_t v) {
         for (double step = 0.2 * len; step > 0.004 * len; step *= 0.5) {
             for (int d = 0; d < 3; d++) p[d] = base[d] + step * gr[d] / gn;
             int32_t wk = worst;
-            double qq = ball_quality(m, B, nb, &wk);
+            double qq = ball_quality(m, B, nb, &wk, qbest + EPS_IMPROVE);
             if (qq > qbest + EPS_IMPROVE) { qbest = qq; worst = wk; moved = 1; break; }
         }
         if (!moved) { memcpy(p, base, sizeof base); break; }

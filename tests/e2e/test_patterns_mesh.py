@@ -103,3 +103,31 @@ def test_overlapping_patterns_with_gradation_have_no_spacing_jump():
     raw = fm.mesh_shape(box, pats, kind="solid")
     jump, rel_len = edge_jumps(raw)
     assert np.percentile(jump / ((1.0 + (ratio - 1.0) * rel_len) * noise), 99) > 1.0
+
+
+def domain_samples(shape, field):
+    from freecad_fuzzymesh.core import inout, nodecount
+    pts, tris = shape.tessellate(1e-3 * shape.BoundBox.DiagonalLength)
+    V = np.array([[p.x, p.y, p.z] for p in pts])
+    T = np.array(tris, dtype=np.int32)
+    bb = shape.BoundBox
+    edges = [np.array([[p.x, p.y, p.z] for p in e.discretize(Number=max(8, int(e.Length)))])
+             for e in shape.Edges if not e.Degenerated]
+    return nodecount.DomainSamples.build(
+        field, bbox=((bb.XMin, bb.YMin, bb.ZMin), (bb.XMax, bb.YMax, bb.ZMax)),
+        inside=lambda P: inout.inside(V, T, P), surface=(V, T), edges=edges,
+        n_vertices=len(shape.Vertexes))
+
+
+def test_node_count_prediction_guards_the_packing_constants():
+    """The measured constants (core.nodecount.PACKING) predict an unseen case within 10 %;
+    when this fails the node generator has changed: re-run bench_density.py --packing."""
+    from freecad_fuzzymesh.core import nodecount
+    from freecad_fuzzymesh.core.density import SpacingField
+    shape = plate_with_hole()
+    pats = [fm.Uniform(3.5), fm.Hole(walls(shape)[0], 0.7, 10.0)]
+    field = SpacingField([p.to_core() for p in pats])
+    pred = nodecount.predict(field, domain_samples(shape, field))
+    m = fm.mesh_shape(shape, pats, kind="solid", smoothing=0)
+    print("predicted %.0f, meshed %d" % (pred, len(m.nodes)))
+    assert pred == pytest.approx(len(m.nodes), rel=0.10)

@@ -34,9 +34,15 @@ def surface_samples(shape, size=None):
     if not out:
         return np.zeros((0, 3))
     P = np.vstack(out)
-    key = np.round(P / (0.25 * size)).astype(np.int64)
+    # one sample per cell of half the sample size (the 1-to-4 splits of thin triangles
+    # crowd points along their short sides), then a seeded thinning down to the cap
+    key = np.floor(P / (0.5 * size)).astype(np.int64)
     _, keep = np.unique(key, axis=0, return_index=True)
-    return P[np.sort(keep)]
+    P = P[np.sort(keep)]
+    if len(P) > MAX_SAMPLES:
+        pick = np.random.default_rng(0).choice(len(P), MAX_SAMPLES, replace=False)
+        P = P[np.sort(pick)]
+    return P
 
 
 def spacing_colours(h, lo=None, hi=None):

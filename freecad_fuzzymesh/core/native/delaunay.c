@@ -34,10 +34,10 @@
  * Degeneracies: exact predicates (fm_predicates.h) and symbolic perturbation of the lifted
  *   coordinate (H. Edelsbrunner, E. P. Muecke, "Simulation of Simplicity", ACM TOG 9, 1990;
  *   O. Devillers, M. Teillaud, "Perturbations for Delaunay and weighted Delaunay 3D
- *   triangulations", CGTA 44, 2011): the lifted coordinate |p|^2 of the vertex of rank i is
- *   raised by eps^(1/(i+1)), ranks being insertion ranks.  When an in-sphere determinant is
- *   exactly zero, the dominant perturbation term is the one of the highest-ranked of the
- *   five points, which is always the point being inserted; its coefficient is the
+ *   triangulations", CGTA 44, 2011): the lifted coordinate |p|^2 of the i-th point inserted
+ *   is raised by eps^(1/(i+1)).  When an in-sphere determinant is exactly zero, the
+ *   dominant perturbation term is the one of the latest inserted of the five points, which
+ *   is always the point being inserted; its coefficient is the
  *   orientation of the (positive) element, so the perturbed answer is "outside".  Hence an
  *   element is in conflict exactly when the in-sphere test is strictly positive, and for an
  *   infinite element when the point is strictly beyond its hull face, or in the plane
@@ -46,13 +46,17 @@
  *
  * Storage (3-D): a cell is 8 int32 -- 4 vertices, then 4 neighbour references 4*cell+face
  *   (face i is opposite vertex i) -- plus one mark byte: 33 bytes a cell, ~6.7 cells a
- *   point.  Freed cells go on a free list threaded through their neighbour slot.  Vertices
- *   are numbered by insertion rank; their coordinates are copied in that order, so walks
- *   touch memory in Hilbert order, and orig[] maps a rank back to the caller's index.
+ *   point.  Freed cells go on a free list threaded through their neighbour slot; a new cell
+ *   takes a cavity cell's slot first.  The coordinates of each batch of points are copied
+ *   in Hilbert order (so that points close in space are close in memory), orig[] maps a
+ *   vertex back to the caller's index, and the points waiting for insertion are kept in
+ *   BRIO order in pend[].
  * Duplicates (exactly equal coordinates) are detected at location and recorded in dup[]
- *   (rank of the vertex kept), never inserted.
+ *   (the vertex kept), never inserted.
  * Memory: every allocation is counted against the caller's byte cap; exceeding it returns
- *   FM_ERR_LIMIT (FM_ERR_NOMEM when the system refuses) and leaves the object unchanged.
+ *   FM_ERR_LIMIT (FM_ERR_NOMEM when the system refuses).  A failed insertion changes
+ *   nothing: the triangulation stays valid, and the points not yet inserted stay pending
+ *   (the next insert call inserts them first).
  * No global state: everything lives in the handle, so triangulations are independent.
  */
 #include "fm_common.h"
@@ -267,10 +271,10 @@ typedef struct { uint32_t key; int32_t val; uint32_t gen; } fm_hent2;
 
 typedef struct {
     fm_budget bud;
-    /* vertices, by insertion rank */
+    /* vertices: coordinates of each batch in Hilbert order */
     double *xyz;
     int32_t *orig, *dup;
-    int64_t nv, vcap;   /* ranks stored */
+    int64_t nv, vcap;   /* vertices stored */
     int64_t norig;      /* points received (caller indices 0..norig-1) */
     int64_t nins;       /* points inserted or recorded as duplicates */
     int32_t *pend;      /* points received but not inserted yet, in insertion order */
@@ -478,7 +482,7 @@ static int incircle3d(fm_del3 *h, const double *a, const double *b, const double
     return 0;
 }
 
-/* is cell t in conflict with point p (of rank higher than all of t's vertices)? */
+/* is cell t in conflict with point p (inserted after all of its vertices)? */
 static inline int conflict3(fm_del3 *h, int32_t t, const double *p) {
     const int32_t *cv = h->c + 8 * (int64_t)t;
     if (cv[3] >= 0)
@@ -621,10 +625,12 @@ static int insert_one3(fm_del3 *h, int32_t v) {
             if (m == 0) {
                 const int32_t *cn = C + 8 * (int64_t)n;
                 int in;
-                if (cn[3] >= 0)
-                    in = fm_insphere_sb(X + 3 * (int64_t)cn[0], X + 3 * (int64_t)cn[1], X + 3 * (int64_t)cn[2],
-                                        X + 3 * (int64_t)cn[3], p, isb, h->ws) > 0;
-                else
+                if (cn[3] >= 0) {
+                    const double *q0 = X + 3 * (int64_t)cn[0], *q1 = X + 3 * (int64_t)cn[1];
+                    const double *q2 = X + 3 * (int64_t)cn[2], *q3 = X + 3 * (int64_t)cn[3];
+                    double det = fm_insphere_fast(q0, q1, q2, q3, p);
+                    in = det > isb ? 1 : -det > isb ? 0 : fm_insphere_sb(q0, q1, q2, q3, p, INFINITY, h->ws) > 0;
+                } else
                     in = conflict3(h, n, p);
                 if (in) {
                     ROOM(cav, cavcap, ncav + 1, cav);

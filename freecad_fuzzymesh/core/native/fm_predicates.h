@@ -385,7 +385,27 @@ static inline double fm_insphere_det_sse2(const double *a, const double *b, cons
     __m128d q1 = _mm_sub_sd(p1, _mm_unpackhi_pd(p1, p1)), q2 = _mm_sub_sd(p2, _mm_unpackhi_pd(p2, p2));
     return _mm_cvtsd_f64(_mm_add_sd(q1, q2));
 }
+
+#else
+/* the same determinant in scalar code, same expression tree */
+static inline double fm_insphere_det_sse2(const double *a, const double *b, const double *c,
+                                          const double *d, const double *e) {
+    double ax = a[0] - e[0], ay = a[1] - e[1], az = a[2] - e[2];
+    double bx = b[0] - e[0], by = b[1] - e[1], bz = b[2] - e[2];
+    double cx = c[0] - e[0], cy = c[1] - e[1], cz = c[2] - e[2];
+    double dx = d[0] - e[0], dy = d[1] - e[1], dz = d[2] - e[2];
+    double ab = ax * by - bx * ay, ac = ax * cy - cx * ay, ad = ax * dy - dx * ay;
+    double bc = bx * cy - cx * by, bd = bx * dy - dx * by, cd = cx * dy - dx * cy;
+    double bcd = bz * cd - cz * bd + dz * bc, acd3 = az * cd - cz * ad + dz * ac;
+    double abd3 = az * bd - bz * ad + dz * ab, abc = az * bc - bz * ac + cz * ab;
+    double aw = ax * ax + ay * ay + az * az, bw = bx * bx + by * by + bz * bz;
+    double cw = cx * cx + cy * cy + cz * cz, dw = dx * dx + dy * dy + dz * dz;
+    return (aw * bcd - bw * acd3) + (cw * abd3 - dw * abc);
+}
 #endif
+/* fm_insphere_fast(...): the double-precision determinant alone, for callers that apply
+ * their own static bound and call fm_insphere_sb only when it is inconclusive */
+#define fm_insphere_fast fm_insphere_det_sse2
 
 /* in-sphere test with a static bound sb first (INFINITY for none) */
 static inline int fm_insphere_sb(const double *a, const double *b, const double *c, const double *d,

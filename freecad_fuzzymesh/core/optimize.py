@@ -55,20 +55,26 @@ def improve(nodes, tets, boundary_faces=None, fixed_mask=None, target_min_dihedr
     """Flip and smooth a tetrahedral mesh until its slivers are gone (see module doc).
 
     nodes          (N, 3) float64; not modified (a moved copy is returned)
-    tets           (M, 4) int32, SMESH-oriented (positive ``quality.tet_volumes``), none flat
+    tets           (M, 4) int32, SMESH-oriented (positive ``quality.tet_volumes``); flat or
+                   inverted elements are accepted, scored <= 0 and worked on first
     boundary_faces (F, 3) int32 triangles that must remain faces of the mesh (the surface
                    mesh, internal interfaces); their nodes never move.  Hull faces of the
                    mesh are kept and their nodes frozen whether listed or not.
     fixed_mask     (N,) bool, nodes that must not move (CAD vertices, edges...)
-    target_min_dihedral  passes stop early once no element is under this angle *and*
-                   none is under *work_dihedral* that could still be improved
+    target_min_dihedral  the angle the worst element should reach; the work limit below is
+                   never set under it
     work_dihedral  elements whose worst dihedral angle (or 180 - the largest) is under this
-                   are worked on; it sets how far the low tail is pushed (1st percentile)
+                   are worked on: it sets how far the low tail is pushed (the 1st percentile
+                   ends a little above it) and the cost (33 degrees: about a second of CPU for
+                   400 000 tetrahedra)
+    max_passes     passes over the elements under the limit; a pass that changes nothing
+                   ends the run
     labels         optional (M,) int labels (regions); flips never mix two labels, and the
                    labels of the returned tetrahedra are returned as a third value
     flips, smoothing  switch either part off (tests, studies)
     stats          optional dict, filled with passes / edge_removals / flips23 / moves /
-                   left (elements still under the work limit) / cpu_flips / cpu_smoothing
+                   left (elements still under the work limit) / cpu_flips / cpu_smoothing /
+                   cpu_adjacency (CPU seconds of the kernel's stages)
 
     Returns (nodes, tets) or (nodes, tets, labels).
     """
@@ -109,9 +115,8 @@ def improve(nodes, tets, boundary_faces=None, fixed_mask=None, target_min_dihedr
         limit, int(max_passes), int(bool(flips)) | 2 * int(bool(smoothing)),
         native.ptr(st, ctypes.c_int64), native.memory_cap_bytes())
     if status == native.FM_ERR_ARG:
-        raise InputError("improve: the mesh has inverted or flat tetrahedra, non-manifold "
-                         "faces or non-finite coordinates; it must be a valid SMESH-oriented "
-                         "tetrahedral mesh")
+        raise InputError("improve: the mesh has a face shared by more than two tetrahedra or "
+                         "non-finite coordinates; it must be a manifold tetrahedral mesh")
     native.check(status, "mesh optimisation")
     if stats is not None:
         stats.update(passes=int(st[0]), edge_removals=int(st[1]), flips23=int(st[2]),

@@ -233,11 +233,13 @@ def test_scale_for_target_hits_the_prediction():
         k = nodecount.scale_for_target(g, target, s, constants=c)
         assert nodecount.predict(g.scaled(k), s, c) == pytest.approx(target, rel=1e-3)
     # with the domain as keywords; a graded field gets samples rebuilt for the finer field
-    g = f.graded(1.3)
-    k = nodecount.scale_for_target(g, 14000, constants=c, **_box_kw())
+    g = SpacingField([cp.UniformCore(1.0),
+                      cp.GradedCore(cp.Point((5, 2.5, 2.5)), 0.2, 2.0)]).graded(1.3)
+    kw = _box_kw((10.0, 5.0, 5.0))
+    k = nodecount.scale_for_target(g, 3000, constants=c, **kw)
     assert k < 0.5
-    fine = nodecount.DomainSamples.build(g.scaled(k), **_box_kw())
-    assert nodecount.predict(g.scaled(k), fine, c) == pytest.approx(14000, rel=0.03)
+    fine = nodecount.DomainSamples.build(g.scaled(k), **kw)
+    assert nodecount.predict(g.scaled(k), fine, c) == pytest.approx(3000, rel=0.03)
     with pytest.raises(InputError, match="target"):
         nodecount.scale_for_target(f, 0, s)
     with pytest.raises(InputError, match="vertices"):
@@ -275,10 +277,11 @@ def test_plots_write_png(tmp_path):
 
 
 @settings(max_examples=15, deadline=None)
-@given(st.lists(st.tuples(st.sampled_from(["hole", "tip", "shell"]),
-                          st.floats(0, 20), st.floats(0, 10),
-                          st.floats(0.3, 1.0), st.floats(4.0, 9.0)), min_size=2, max_size=4))
-def test_explicit_nodes_rule_for_random_pattern_sets(specs):
+@given(st.integers(0, 2 ** 31 - 1), st.integers(2, 4))
+def test_explicit_nodes_rule_for_random_pattern_sets(seed, count):
+    r = np.random.default_rng(seed)
+    specs = [(r.choice(["hole", "tip", "shell"]), r.uniform(0, 20), r.uniform(0, 10),
+              r.uniform(0.3, 1.0), r.uniform(4.0, 9.0)) for _ in range(count)]
     pats = [cp.UniformCore(3.0)]
     for kind, x, y, h, ext in specs:
         if kind == "hole":

@@ -36,7 +36,7 @@ sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."
 L, W, T, D = 50.0, 40.0, 2.0, 10.0        # half length, width, thickness, hole diameter (mm)
 SIGMA, E, NU = 10.0, 210000.0, 0.3
 UNIFORM = (2.0, 1.4, 1.0, 0.7)
-HOLE = ((3.0, 0.8), (3.0, 0.5), (3.0, 0.35), (3.0, 0.25), (2.0, 0.18))    # (base, rim)
+HOLE = ((3.0, 0.8), (3.0, 0.5), (3.0, 0.35), (3.0, 0.25))    # (base spacing, rim spacing)
 HOLE_EXTENT = 10.0
 
 

@@ -77,9 +77,12 @@ def test_incremental_batches_3d(batches, scale, dl_oracle):
     check_all(p, tri, tri.tetrahedra(), dl_oracle)
 
 
+# arbitrary doubles, within the range the predicates assume (no underflow: see fm_predicates.h)
+coord_f = st.floats(-1e3, 1e3).filter(lambda x: x == 0 or abs(x) > 1e-6)
+
+
 @settings(max_examples=40, deadline=None)
-@given(pts=st.lists(st.tuples(st.floats(-1e3, 1e3), st.floats(-1e3, 1e3), st.floats(-1e3, 1e3)),
-                    min_size=5, max_size=25))
+@given(pts=st.lists(st.tuples(coord_f, coord_f, coord_f), min_size=5, max_size=25))
 def test_delaunay_3d_arbitrary_floats(pts, dl_oracle):
     p = np.array(pts, dtype=float)
     tri = delaunay.Delaunay3D(p)

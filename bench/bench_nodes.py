@@ -9,7 +9,8 @@ uniform field and for a field graded toward the hole, from 1e4 to 1e6 nodes; the
 triangulation's vertices are the fixed nodes.  Prints accepted volume nodes a second and
 time(1e6) / time(1e5), and the median of nearest-neighbour distance / h.
 Pipeline: freecad_fuzzymesh.mesh_shape on the same plate (FreeCAD), total time from
-Mesh.stats, drawn into docs/img/fig15_time_vs_nodes.png.
+Mesh.stats, drawn into docs/img/fig15_time_vs_nodes.png (data beside it, .csv; redraw with
+--replot docs/img/fig15_time_vs_nodes.csv).
 """
 import argparse
 import os
@@ -182,9 +183,20 @@ def pipeline(targets, out_png):
         total = float(st.get("t_total", wall))
         stages = " ".join("%s=%.2f" % (k[2:], v) for k, v in st.items()
                           if k.startswith("t_") and k != "t_total" and isinstance(v, float))
-        rows.append((len(mesh.nodes), total))
+        rows.append((len(mesh.nodes), total, float(st.get("t_volume_nodes", 0.0)),
+                     float(st.get("t_surface_nodes", 0.0))))
         print("%9.0e %10d %10.2f %s" % (target, len(mesh.nodes), total, stages))
         sys.stdout.flush()
+    with open(os.path.splitext(out_png)[0] + ".csv", "w") as fh:
+        fh.write("nodes,total_s,volume_nodes_s,surface_nodes_s\n")
+        for r in rows:
+            fh.write("%d,%.3f,%.3f,%.3f\n" % r)
+    plot_fig15(rows, out_png)
+    return rows
+
+
+def plot_fig15(rows, out_png):
+    """Total meshing time and node generation time against the node count (paper Fig. 15)."""
     n = np.array([r[0] for r in rows], float)
     t = np.array([r[1] for r in rows], float)
     if len(rows) >= 2:
@@ -194,18 +206,27 @@ def pipeline(targets, out_png):
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    fig, ax = plt.subplots(figsize=(5.5, 4.2))
-    ax.plot(n, t, "o-", color="k", label="FuzzyMesh, plate with a hole")
+    fig, ax = plt.subplots(figsize=(5.8, 4.3))
+    ax.plot(n, t, "o-", color="k", label="total meshing time")
+    ax.plot(n, [r[2] + r[3] for r in rows], "s--", color="0.45",
+            label="node generation (surface + volume)")
     ax.set_xlabel("total number of nodes")
     ax.set_ylabel("processing time (s)")
-    ax.set_title("Processing time vs. total number of nodes (cf. paper Fig. 15)")
+    ax.set_title("Processing time vs. number of nodes\n(plate with a hole; cf. paper Fig. 15)",
+                 fontsize=10)
     ax.grid(True, alpha=0.3)
-    ax.legend()
+    ax.legend(loc="upper left", fontsize=9)
     fig.tight_layout()
     os.makedirs(os.path.dirname(out_png), exist_ok=True)
     fig.savefig(out_png, dpi=120)
+    plt.close(fig)
     print("wrote", out_png)
-    return rows
+
+
+def replot(csv, out_png):
+    rows = [tuple(float(x) for x in line.split(","))
+            for line in open(csv).read().splitlines()[1:] if line.strip()]
+    plot_fig15(rows, out_png)
 
 
 def main():
@@ -213,10 +234,14 @@ def main():
     ap.add_argument("--max-nodes", type=float, default=1e6)
     ap.add_argument("--pipeline", action="store_true", help="also time mesh_shape (FreeCAD)")
     ap.add_argument("--no-nodes", action="store_true", help="skip the node generation part")
+    ap.add_argument("--replot", metavar="CSV", help="redraw Fig. 15 from a saved CSV and stop")
     ap.add_argument("--repeat", type=int, default=3, help="runs per size (best is kept)")
     ap.add_argument("--png", default=os.path.join(os.path.dirname(HERE), "docs", "img",
                                                   "fig15_time_vs_nodes.png"))
     a = ap.parse_args()
+    if a.replot:
+        replot(a.replot, a.png)
+        return
     targets = [x for x in (1e4, 3e4, 1e5, 3e5, 1e6) if x <= a.max_nodes]
     if not a.no_nodes:
         node_generation(targets, a.repeat)

@@ -261,7 +261,8 @@ def _buckets(field, lo_bb, hi_bb, vol, hmin, hmax, margin, lattice, cap):
         # estimated nodes per cube: its part of the bounding box, at the solid's fill ratio
         part = np.prod(np.clip(np.minimum(c_lo + s, hi_bb) - np.maximum(c_lo, lo_bb), 0, None),
                        axis=1)
-        dens = part * fill * np.mean(h ** -3.0, axis=1) * DENSITY
+        hm = h.mean(axis=1)
+        dens = part * (fill * DENSITY) / (hm * hm * hm)
         est_done += float(dens[~split].sum())
         est_all = est_done + float(dens[split].sum())
         nsplit = int(np.count_nonzero(split))

@@ -67,8 +67,7 @@ class _Geometry:
     uv (N, 2): the face parameters of face nodes (NaN for the others).  Face points are
     found by Newton's method on the surface from a nearby (u, v), a few microseconds each,
     where ``Surface.parameter`` (a global projection) costs a millisecond on B-spline and
-    revolved surfaces; periodic parameters are unwrapped so that a mid-point next to a seam
-    is taken on the right side of it.
+    revolved surfaces.  Working from 3-D positions, seams and poles need no special case.
     """
 
     def __init__(self, dom, ns):
@@ -78,12 +77,19 @@ class _Geometry:
         self.uv = ns.uv.astype(np.float64).copy()
         self.points = ns.points.copy()
         self.periods = []
+        self.bounds = []
         self.planes = {}
         for fi, f in enumerate(dom.faces):
             s = f.Surface
             pu = s.UPeriod() if s.isUPeriodic() else None
             pv = s.VPeriod() if s.isVPeriodic() else None
             self.periods.append((pu, pv))
+            try:
+                b = s.bounds()
+            except Exception:           # some surfaces have none: no clamping then
+                b = (-np.inf, np.inf, -np.inf, np.inf)
+            self.bounds.append((-np.inf if pu else b[0], np.inf if pu else b[1],
+                                -np.inf if pv else b[2], np.inf if pv else b[3]))
             if type(s).__name__ == "Plane":
                 o = f.valueAt(0.0, 0.0)
                 du, dv = f.derivative1At(0.0, 0.0)
@@ -111,7 +117,9 @@ class _Geometry:
         if fi in self.planes:
             return tuple(self.plane_uv(fi, p)[0])
         face = self.dom.faces[fi]
-        u, v = float(guess[0]), float(guess[1])
+        lo_u, hi_u, lo_v, hi_v = self.bounds[fi]
+        u = min(max(float(guess[0]), lo_u), hi_u)
+        v = min(max(float(guess[1]), lo_v), hi_v)
         for _ in range(iters):
             q = face.valueAt(u, v)
             du, dv = face.derivative1At(u, v)
@@ -121,16 +129,21 @@ class _Geometry:
             c = dv.x * dv.x + dv.y * dv.y + dv.z * dv.z
             ru = du.x * r[0] + du.y * r[1] + du.z * r[2]
             rv = dv.x * r[0] + dv.y * r[1] + dv.z * r[2]
-            lam = 1e-12 * (a + c) + 1e-300
-            a += lam
-            c += lam
-            det = a * c - b * b
-            if det <= 0:
-                break
-            su = (c * ru - b * rv) / det
-            sv = (a * rv - b * ru) / det
-            u += su
-            v += sv
+            if a < 1e-10 * (a + c) or c < 1e-10 * (a + c):
+                # at a pole one parameter does not move the point: step in the other only,
+                # keep the first one where the guess put it
+                if a >= c:
+                    su, sv = ru / a, 0.0
+                else:
+                    su, sv = 0.0, rv / (c + 1e-300)
+            else:
+                det = a * c - b * b
+                if det <= 0:
+                    break
+                su = (c * ru - b * rv) / det
+                sv = (a * rv - b * ru) / det
+            u = min(max(u + su, lo_u), hi_u)   # never past the edge of a non-periodic
+            v = min(max(v + sv, lo_v), hi_v)   # parameter (past a pole lies a fold)
             if su * su * a + sv * sv * c < 1e-24 * (1.0 + a + c):
                 break
         return u, v
@@ -154,18 +167,23 @@ class _Geometry:
         return np.array([u, v])
 
     def face_point(self, fi, ids, positions=None):
-        """Point and (u, v) on face fi at the parameter mean of nodes *ids* (mid-points,
-        centres of elements), every parameter taken next to the first known one."""
+        """Point and (u, v) on face fi for a new node among nodes *ids* (an edge's mid-point,
+        an element's centre): the projection of their 3-D mean onto the surface, by Newton
+        steps from the (u, v) of the nearest of them.
+
+        The mean of the nodes' (u, v) would do on most faces, but not next to a pole, where
+        nodes a few millimetres apart can differ in u by anything up to the period."""
         P = self.points if positions is None else positions
-        ref = self._guess(fi, ids)
-        acc = np.zeros(2)
-        for n in ids:
-            if self.kind[n] == FACE and self.entity[n] == fi and not np.isnan(self.uv[n, 0]):
-                uv = self.uv[n]
-            else:
-                uv = self.newton(fi, P[n], ref)
-            acc += self._unwrap(fi, uv, ref)
-        m = acc / len(ids)
+        ids = list(ids)
+        c = P[ids].mean(axis=0)
+        known = [n for n in ids if self.kind[n] == FACE and self.entity[n] == fi
+                 and not np.isnan(self.uv[n, 0])]
+        if known:
+            near = min(known, key=lambda n: float(np.sum((P[n] - c) ** 2)))
+            guess = self.uv[near]
+        else:
+            guess = self._guess(fi, ids)
+        m = np.array(self.newton(fi, c, guess))
         q = self.dom.faces[fi].valueAt(float(m[0]), float(m[1]))
         return (q.x, q.y, q.z), m
 
@@ -403,6 +421,18 @@ def mesh_shell(shape_or_faces, field, order=1, quads=False, quad_dominant=False,
 
     node_groups, element_groups = _groups(dom, elements, labels, segs, kind, entity,
                                           left_tris, left_labels)
+    # a node no element uses (none is expected) would be a free node for the solver
+    used = np.zeros(len(points), bool)
+    used[np.asarray(elements).ravel()] = True
+    if len(left_tris):
+        used[np.asarray(left_tris).ravel()] = True
+    if not used.all():
+        remap = np.cumsum(used) - 1
+        points, kind, entity = points[used], kind[used], entity[used]
+        elements = remap[elements]
+        left_tris = remap[left_tris] if len(left_tris) else left_tris
+        node_groups = {k: remap[v[used[v]]].astype(np.int32) for k, v in node_groups.items()}
+        stats["unused_nodes_dropped"] = int((~used).sum())
     stats["t_total"] = time.perf_counter() - t0
     stats["nodes_kind"] = kind
     stats["nodes_entity"] = entity

@@ -54,6 +54,19 @@ def _orient(p, a, b, c):
     return (p[b][0] - p[a][0]) * (p[c][1] - p[a][1]) - (p[b][1] - p[a][1]) * (p[c][0] - p[a][0])
 
 
+def _snap_iso(uv, su, sv, span, rel=1e-9):
+    """Make an (almost) iso-parametric p-curve exactly so: a seam at u = 0 evaluated from a
+    B-spline p-curve wobbles by 1e-16, enough to leave slivers along it (see
+    FaceMesher._remove_boundary_slivers)."""
+    uv = np.array(uv, dtype=np.float64).reshape(-1, 2)
+    if len(uv) > 1:
+        for c, scale in ((0, su), (1, sv)):
+            col = uv[:, c]
+            if (col.max() - col.min()) * scale < rel * span:
+                uv[:, c] = col[0]
+    return uv
+
+
 class _Triangulation:
     """A mutable 2-D triangulation: triangles (lists, CCW) and neighbours (opposite corner k)."""
 
@@ -331,11 +344,12 @@ class FaceMesher:
                     length = math.hypot((b[0] - a[0]) * su, (b[1] - a[1]) * sv)
                     h = h_face if h_face else float(ns.h[ids[0]])
                     k = max(3, int(round(length / h)))
-                    uvs = [a + (b - a) * s for s in np.linspace(0, 1, k + 1)]
+                    uvs = _snap_iso(np.array([a + (b - a) * s for s in np.linspace(0, 1, k + 1)]),
+                                    su, sv, span)
                     li = [local(int(ids[0]), uv) for uv in uvs]
                     poles.add(int(ids[0]))
                 else:
-                    uvs = self._pcurve_uv(face, ev, pars)
+                    uvs = _snap_iso(self._pcurve_uv(face, ev, pars), su, sv, span)
                     li = [local(int(g), uv) for g, uv in zip(ids, uvs)]
                 new = [(li[m], li[m + 1]) for m in range(len(li) - 1) if li[m] != li[m + 1]]
                 segs.extend(new)
@@ -365,6 +379,7 @@ class FaceMesher:
         for a, b in lost:
             tri.recover(a, b)
         inside = self._classify(tri, constrained - inner)
+        self._remove_boundary_slivers(tri, constrained, inside)
         if self.improve and type(face.Surface).__name__ not in ("Plane", "Cylinder"):
             # on planes and cylinders the scaled (u, v) is an isometry: Delaunay there is
             # Delaunay on the surface already
@@ -381,11 +396,111 @@ class FaceMesher:
             G = G[:, [0, 2, 1]]
         return G.astype(np.int32)
 
+    @staticmethod
+    def _remove_boundary_slivers(tri, constrained, inside, rel=1e-10):
+        """Flip away inside triangles of (nearly) zero area in (u, v) with two boundary sides.
+
+        Three consecutive nodes of a straight boundary (a seam, an iso-parametric p-curve)
+        are collinear up to rounding; when the middle one lies a hair outside, Delaunay
+        fills the hair with a sliver that the flood fill counts as inside.  Flipping its
+        third side gives two proper triangles (the quad is convex: the middle node bulges).
+        """
+        p = tri.p
+        for _ in range(3):
+            changed = False
+            for t in range(len(tri.t)):
+                if not inside[t]:
+                    continue
+                a, b, c = tri.t[t]
+                area2 = _orient(p, a, b, c)
+                l2 = max((p[x][0] - p[y][0]) ** 2 + (p[x][1] - p[y][1]) ** 2
+                         for x, y in ((a, b), (b, c), (c, a)))
+                if area2 > rel * l2:
+                    continue
+                for k in range(3):
+                    x, y = tri.t[t][(k + 1) % 3], tri.t[t][(k + 2) % 3]
+                    u = tri.n[t][k]
+                    if (min(x, y), max(x, y)) in constrained or u < 0 or not inside[u]:
+                        continue
+                    if tri.flip(t, k):
+                        changed = True
+                        break
+            if not changed:
+                break
+
+    def _refan(self, pole, ring, ref, fixed_edges, extra=()):
+        """Triangles of the cavity round *pole* bounded by *ring* (directed edges x -> y of
+        the removed triangles (pole, x, y)), made in the pole's tangent plane: Delaunay of
+        the projected ring and pole, ring edges recovered, outside removed.  None when the
+        ring is not one simple chain or the projection folds."""
+        P = self.points
+        succ = {}
+        for x, y in ring:
+            if x in succ:
+                return None
+            succ[x] = y
+        targets = set(succ.values())
+        heads = [x for x in succ if x not in targets]
+        if len(heads) > 1:
+            return None
+        start = heads[0] if heads else next(iter(succ))
+        order = [start]
+        while order[-1] in succ and len(order) <= len(succ):
+            nxt = succ[order[-1]]
+            if nxt == start:
+                break
+            order.append(nxt)
+        closed = bool(order) and succ.get(order[-1]) == start
+        if len(order) != len(succ) + (0 if closed else 1):
+            return None
+        poly = order if closed else [pole] + order
+        pts = poly + ([pole] if closed else [])
+        pts += sorted(set(extra) - set(pts))    # nodes of the cavity off its ring (folds)
+        if len(set(pts)) != len(pts):
+            return None
+        e1 = np.cross(ref, [1.0, 0.0, 0.0])
+        if np.linalg.norm(e1) < 0.5:
+            e1 = np.cross(ref, [0.0, 1.0, 0.0])
+        e1 /= np.linalg.norm(e1)
+        e2 = np.cross(ref, e1)
+        X = np.array([[(P[g] - P[pole]) @ e1, (P[g] - P[pole]) @ e2] for g in pts])
+        try:
+            tris, nbr = _triangulate(X)
+        except MeshingError:
+            return None
+        tri = _Triangulation([tuple(q) for q in X.tolist()], tris.tolist(), nbr.tolist())
+        bound = [(k, (k + 1) % len(poly)) for k in range(len(poly))]
+        index = {g: k for k, g in enumerate(pts)}
+        interior = [(index[a], index[b]) for a, b in fixed_edges if a in index and b in index]
+        interior = [e for e in interior if (min(e), max(e)) not in
+                    {(min(x), max(x)) for x in bound}]
+        for a, b in bound + interior:
+            if not tri.recover(a, b):
+                return None
+        walls = {(min(a, b), max(a, b)) for a, b in bound}
+        if any(not tri.has_edge(a, b) for a, b in walls):
+            return None
+        inside = self._classify(tri, walls)
+        out = [[pts[v] for v in t] for t, ok in zip(tri.t, inside) if ok]
+        if len({v for t in out for v in t}) != len(pts):
+            return None                         # a node would be left out
+        for t in out:
+            n = np.cross(P[t[1]] - P[t[0]], P[t[2]] - P[t[0]])
+            if n @ ref <= 0:
+                return None
+        return out
+
     def _improve_poles(self, G, poles, fixed_edges, passes=6):
-        """Flip the edges of the fans round collapsed poles where the smallest 3-D angle of
-        the two triangles grows (the flips of step 6 cannot reach them: in (u, v) a pole is
-        a segment of distinct points).  A flip is refused when a new triangle would turn
-        against the old pair's normal, or the new edge exists already."""
+        """Rebuild and improve the triangles round collapsed poles (step 7).
+
+        In (u, v) a pole is a segment of distinct points, and near it the averaged metric is
+        far off: a triangle there may join the pole to two nodes of one meridian (a needle
+        in 3-D) or fold over its neighbour, which step 6 cannot see.  Each pole's triangles
+        are replaced, when one of them is folded or flat, by a triangulation of their cavity
+        made in the pole's tangent plane (:meth:`_refan`); then the spokes are flipped where
+        the smallest 3-D angle grows and both new triangles face the way the old pair did.
+        A pole whose cavity cannot be redone that way keeps its triangles.
+        """
         P = self.points
         G = [list(t) for t in G.tolist()]
 
@@ -393,44 +508,74 @@ class FaceMesher:
             a, b, c = P[t[0]], P[t[1]], P[t[2]]
             return np.cross(b - a, c - a)
 
-        for _ in range(passes):
-            edges = {}
-            for i, t in enumerate(G):
-                for k in range(3):
-                    a, b = t[k], t[(k + 1) % 3]
-                    edges.setdefault((min(a, b), max(a, b)), []).append(i)
-            flipped = False
-            done = set()
-            for (a, b), ts in list(edges.items()):
-                if len(ts) != 2 or (a not in poles and b not in poles) or (a, b) in fixed_edges:
+        def angle(t):
+            return _min_angles(P, *[np.array([v]) for v in t])[0]
+
+        for pole in poles:
+            fan = [i for i, t in enumerate(G) if pole in t]
+            if len(fan) < 2:
+                continue
+            ref = sum(normal(G[i]) for i in fan)
+            nref = np.linalg.norm(ref)
+            if nref == 0:
+                continue
+            ref = ref / nref
+            out = {}
+            folded = False
+            for i in fan:
+                t = G[i]
+                k = t.index(pole)
+                x, y = t[(k + 1) % 3], t[(k + 2) % 3]
+                if x == pole or y == pole:
                     continue
-                i, j = ts
-                if i in done or j in done:
-                    continue
-                c = [v for v in G[i] if v != a and v != b][0]
-                d = [v for v in G[j] if v != a and v != b][0]
-                if c == d or (min(c, d), max(c, d)) in edges:
-                    continue
-                # keep each triangle's orientation: G[i] runs a->b or b->a
-                ti = G[i]
-                k = ti.index(a)
-                if ti[(k + 1) % 3] == b:           # G[i] = (a, b, c), G[j] = (b, a, d)
-                    n1, n2 = [a, d, c], [d, b, c]
-                else:                              # G[i] = (b, a, c), G[j] = (a, b, d)
-                    n1, n2 = [a, c, d], [c, b, d]
-                ref = normal(G[i]) + normal(G[j])
-                if normal(n1) @ ref <= 0 or normal(n2) @ ref <= 0:
-                    continue
-                now = min(_min_angles(P, *[np.array([v]) for v in G[i]])[0],
-                          _min_angles(P, *[np.array([v]) for v in G[j]])[0])
-                new = min(_min_angles(P, *[np.array([v]) for v in n1])[0],
-                          _min_angles(P, *[np.array([v]) for v in n2])[0])
-                if new > now + 1e-9:
-                    G[i], G[j] = n1, n2
-                    done.update((i, j))
-                    flipped = True
-            if not flipped:
-                break
+                if (y, x) in out:
+                    del out[(y, x)]          # a folded pair: the edge is inside the fan
+                    folded = True
+                else:
+                    out[(x, y)] = True
+                e2 = max(float(np.sum((P[t[m]] - P[t[m - 1]]) ** 2)) for m in range(3))
+                if normal(t) @ ref <= 1e-3 * e2:
+                    folded = True            # a needle, or a triangle turned over
+            if folded:
+                new = self._refan(pole, out, ref, fixed_edges,
+                                  extra=[v for i in fan for v in G[i] if v != pole])
+                if new is not None:
+                    fan_set = set(fan)
+                    G = [t for i, t in enumerate(G) if i not in fan_set] + new
+            # flips of the spokes where the 3-D angle criterion asks for them
+            for _ in range(passes):
+                edges = {}
+                for i, t in enumerate(G):
+                    for k in range(3):
+                        a, b = t[k], t[(k + 1) % 3]
+                        edges.setdefault((min(a, b), max(a, b)), []).append(i)
+                flipped = False
+                done = set()
+                for (a, b), ts in list(edges.items()):
+                    if len(ts) != 2 or pole not in (a, b) or (a, b) in fixed_edges:
+                        continue
+                    i, j = ts
+                    if i in done or j in done:
+                        continue
+                    c = [v for v in G[i] if v != a and v != b][0]
+                    d = [v for v in G[j] if v != a and v != b][0]
+                    if c == d or (min(c, d), max(c, d)) in edges:
+                        continue
+                    ti = G[i]
+                    k = ti.index(a)
+                    if ti[(k + 1) % 3] == b:       # G[i] = (a, b, c), G[j] = (b, a, d)
+                        n1, n2 = [a, d, c], [d, b, c]
+                    else:                          # G[i] = (b, a, c), G[j] = (a, b, d)
+                        n1, n2 = [a, c, d], [c, b, d]
+                    pair = normal(G[i]) + normal(G[j])
+                    if normal(n1) @ pair <= 0 or normal(n2) @ pair <= 0:
+                        continue
+                    if min(angle(n1), angle(n2)) > min(angle(G[i]), angle(G[j])) + 1e-9:
+                        G[i], G[j] = n1, n2
+                        done.update((i, j))
+                        flipped = True
+                if not flipped:
+                    break
         return np.array(G, dtype=np.int64).reshape(-1, 3)
 
     @staticmethod

@@ -47,8 +47,14 @@ def bellows():
     return ex.bellows_shape()
 
 
+def ellipsoid():
+    m = FreeCAD.Matrix(2, 0, 0, 0, 0, 1, 0, 0, 0, 0, 0.7, 0, 0, 0, 0, 1)
+    return Part.makeSphere(10).transformGeometry(m)      # a B-spline surface with two poles
+
+
 CASES = {"cylinder": (cylinder_side, 2.0), "cap": (spherical_cap, 2.5),
-         "bspline": (bspline_face, 2.5), "bellows": (bellows, 4.0)}
+         "bspline": (bspline_face, 2.5), "bellows": (bellows, 4.0),
+         "ellipsoid": (ellipsoid, 2.0)}
 
 
 def _mesh(shape, h, **kw):

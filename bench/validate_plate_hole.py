@@ -22,7 +22,6 @@ Kt and its error against Heywood, and, per family, the fewest nodes that came wi
 """
 import argparse
 import os
-import re
 import shutil
 import subprocess
 import sys
@@ -175,10 +174,10 @@ def main(argv=None):
     uni, hole = (UNIFORM[:2], HOLE[:2]) if args.quick else (UNIFORM, HOLE)
     print("plate 2x%g x %g x %g mm, hole d = %g mm (d/W = %.2f): Heywood Kt = %.4f"
           % (L, W, T, D, D / W, heywood()))
-    print("| mesh    | pattern           |   nodes | tetra10 |  Kt   |  error   | Kt mid  |  mesh   "
-          "|  ccx    |")
-    print("|---------|-------------------|--------:|--------:|------:|---------:|--------:|--------:"
-          "|--------:|")
+    print("| mesh    | pattern           |   nodes | tetra10 |  Kt   |  error   | Kt mid  "
+          "|  mesh   |  ccx    |")
+    print("|---------|-------------------|--------:|--------:|------:|---------:|--------:"
+          "|--------:|--------:|")
     rows = run("uniform", uni) + run("hole", hole)
     for fam in ("uniform", "hole"):
         ok = [r for r in rows if r[0] == fam and abs(r[5]) <= 2.0]

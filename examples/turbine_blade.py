@@ -1,8 +1,9 @@
 """The paper's Fig. 12: part of a turbine blade, a solid bounded by free-form faces.
 
-The airfoil is a smooth cambered teardrop section interpolated by a periodic B-spline; four sections, each smaller and twisted
-further than the one below, are lofted into a solid whose side is one B-spline surface,
-closed by planar root and tip faces.  A uniform base pattern, and a Region pattern of half
+The airfoil is a smooth cambered teardrop section interpolated by a periodic B-spline; four
+sections, each smaller and twisted further than the one below, are lofted into a solid
+whose side is B-spline surfaces (OpenCASCADE splits the loft into four faces at the knots
+of the section curves), closed by planar root and tip faces.  A uniform base pattern, and a Region pattern of half
 the spacing over the root, where a blade carries its largest bending stress, graded back
 to the base spacing above it.
 

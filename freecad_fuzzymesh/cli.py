@@ -265,7 +265,8 @@ def solid_of(shape, path):
         except Exception:
             pass
         raise CliError(EXIT_INPUT, "fuzzymesh: %s: the shape has %d face(s) but no solid, and "
-                       "they do not close into one: mesh it with --kind shell"
+                       "they do not sew into a closed shell: mesh it with --kind shell, or "
+                       "export the part as STEP, which keeps its solids"
                        % (path, len(shape.Faces)))
     raise CliError(EXIT_INPUT, "fuzzymesh: %s: the shape has no solid and no faces (%d edges): "
                    "a solid mesh needs a solid" % (path, len(shape.Edges)))

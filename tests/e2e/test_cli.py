@@ -236,3 +236,20 @@ def test_fcstd_input_patterns_and_groups(tmp_path):
     assert "bad.json" in line and "pattern 1 (Hole)" in line and "circular" in line
     r = fuzzymesh("mesh", src, "--spacing", "5", "--object", "Nope", "-o", out)
     assert r.returncode == 3 and "Nope" in one_line(r.stderr)
+
+
+def test_iges_faces_make_a_solid_and_info_lists_them(tmp_path):
+    """IGES carries faces, not solids: for --kind solid the CLI sews them into one.  (A
+    cylinder comes back from FreeCAD's IGES as a surface of revolution whose seam does not
+    sew, so the block has a square hole.)"""
+    path = str(tmp_path / "block.igs")
+    Part.makeBox(30, 20, 10).cut(Part.makeBox(6, 6, 10, FreeCAD.Vector(12, 7, 0))).exportIges(path)
+    assert not Part.read(path).Solids
+    out = str(tmp_path / "block.inp")
+    r = fuzzymesh("mesh", path, "--spacing", "5", "--order", "1", "-q", "-o", out)
+    assert r.returncode == 0, r.stderr
+    assert "TYPE=C3D4" in open(out).read()
+    r = fuzzymesh("info", path)
+    assert r.returncode == 0, r.stderr
+    assert re.search(r"^Face10\s+Plane\s+area 60\s", r.stdout, re.M), r.stdout
+    assert re.search(r"^Edge\d+\s+Line\s+length 6$", r.stdout, re.M), r.stdout

@@ -123,6 +123,7 @@ class MeshTaskPanel:
         from .suggestbox import SuggestBox
         self.suggestions = SuggestBox(self)
         self.form.layout().insertWidget(2, self.suggestions.box)
+        self.form.layout().addStretch(1)     # hidden boxes leave no gaps between the others
 
         f = self.form
         f.cb_kind.addItems(obj.getEnumerationsOfProperty("MeshKind"))

@@ -73,7 +73,7 @@ def main():
                                                            "White")
 
     mw = FreeCADGui.getMainWindow()
-    mw.resize(1500, 950)
+    mw.resize(1500, 1150)
     from PySide import QtCore
     dock = next(d for d in mw.findChildren(QtGui.QDockWidget) if d.objectName() == "Combo View")
     mw.resizeDocks([dock], [460], QtCore.Qt.Horizontal)

@@ -35,7 +35,7 @@ def scenario(tmp_path_factory):
     os.makedirs(SHOTS, exist_ok=True)
     env = dict(os.environ, QTWEBENGINE_DISABLE_SANDBOX="1", FUZZYMESH_GUI_RESULT=str(result),
                FUZZYMESH_GUI_SHOTS=SHOTS, FUZZYMESH_GUI_WORK=str(work))
-    proc = subprocess.run(["xvfb-run", "-a", "-s", "-screen 0 1600x1000x24", "freecad", SCENARIO],
+    proc = subprocess.run(["xvfb-run", "-a", "-s", "-screen 0 1600x1200x24", "freecad", SCENARIO],
                           env=env, cwd=str(work), stdout=subprocess.PIPE,
                           stderr=subprocess.STDOUT, timeout=240)
     assert result.exists(), "FreeCAD wrote no result:\n" + proc.stdout.decode(errors="replace")[-3000:]

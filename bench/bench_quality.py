@@ -153,8 +153,12 @@ def run_ours(shape, h, smoothing):
         extra, cextra = time.perf_counter() - t1, time.process_time() - c1
     vol_stage = sum(st.get(k, 0.0) for k in ("t_volume_nodes", "t_delaunay", "t_mismatch",
                                                "t_smooth", "t_optimize")) + extra
+    opt = st.get("optimize") or {}
+    stages = {k: round(float(v), 3) for k, v in st.items()
+              if k.startswith("t_") and isinstance(v, (int, float))}
+    stages.update({"improve_" + k: v for k, v in opt.items() if k.startswith("cpu_")})
     return x, t, {"total": t1 - t0 + extra, "volume": vol_stage, "cpu": c1 - c0 + cextra,
-                  "smooth_opt": st.get("t_smooth", 0.0) + extra}
+                  "smooth_opt": st.get("t_smooth", 0.0) + extra, "stages": stages}
 
 
 def run_worker(benchpy, kind, step, size):
@@ -216,6 +220,8 @@ def main():
             s = orient_and_score(x, t)
             rows.append((name, kind, h, len(x), times, s))
             print_row(rows[-1])
+            if "stages" in times:
+                print("    stages (s): %s" % times["stages"])
             sys.stdout.flush()
     print()
     print_table(rows)

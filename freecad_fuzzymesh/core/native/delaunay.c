@@ -180,8 +180,8 @@ static int brio_order(fm_budget *bud, const double *pts, int nd, int64_t n, uint
             if (v > hi[k]) hi[k] = v;
         }
     /* a few bits per axis finer than the mean spacing are enough for locality */
-    int bits = 4;
-    while (bits < (nd == 3 ? 20 : 30) && ((int64_t)1 << (nd * (bits - 4))) < n) bits++;
+    int bits = 3;
+    while (bits < (nd == 3 ? 20 : 30) && ((int64_t)1 << (nd * (bits - 3))) < n) bits++;
     double scale[3];
     for (int k = 0; k < nd; k++) {
         double ext = hi[k] - lo[k];
@@ -609,7 +609,7 @@ static int insert_one3(fm_del3 *h, int32_t v) {
             }
         }
     /* grow the cavity: breadth-first over the cells in conflict */
-    int32_t *cav = h->cav, *rej = h->rej, *bnd = h->bnd;
+    int32_t *cav = h->cav, *rej = h->rej, *nw = h->nv4;
     int64_t ncav = 0, nrej = 0, nbnd = 0;
     const double isb = h->isb;
     ROOM(cav, cavcap, 1, cav);
@@ -642,27 +642,20 @@ static int insert_one3(fm_del3 *h, int32_t v) {
                 rej[nrej++] = n;
                 M[n] = 2;
             }
-            ROOM(bnd, bndcap, nbnd + 1, bnd);
-            bnd[nbnd++] = 4 * t + j;
+            /* boundary face j of t: its new cell is t with vertex j replaced by v; record
+             * 6 ints: the 4 vertices, the outside neighbour, j */
+            ROOM(nv4, nv4cap, 6 * (nbnd + 1), nw);
+            int32_t *w = nw + 6 * nbnd++;
+            w[0] = ct[0]; w[1] = ct[1]; w[2] = ct[2]; w[3] = ct[3];
+            w[j] = v;
+            w[4] = ct[4 + j];
+            w[5] = j;
         }
     }
     for (int64_t q = 0; q < nrej; q++) M[rej[q]] = 0;
     nrej = 0;
-    /* new cells: boundary face j of cavity cell t gives t with vertex j replaced by v;
-     * 6 ints each: 4 vertices, the outside neighbour, j */
-    int32_t *nw = h->nv4;
-    ROOM(nv4, nv4cap, 6 * nbnd, nw);
     int32_t *newc = h->newc;
     ROOM(newc, newcap, nbnd, newc);
-    for (int64_t b = 0; b < nbnd; b++) {
-        int32_t t = bnd[b] >> 2, j = bnd[b] & 3;
-        const int32_t *ct = C + 8 * (int64_t)t;
-        int32_t *w = nw + 6 * b;
-        w[0] = ct[0]; w[1] = ct[1]; w[2] = ct[2]; w[3] = ct[3];
-        w[j] = v;
-        w[4] = ct[4 + j];
-        w[5] = j;
-    }
     /* reserve the extra cells before touching the structure, so that a failure leaves it
      * unchanged (the cavity cells themselves are recycled) */
     int64_t extra = nbnd - ncav;

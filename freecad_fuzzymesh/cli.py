@@ -125,6 +125,9 @@ def build_parser():
     m.add_argument("--gradation", type=_positive(float, "--gradation"),
                    help="largest spacing ratio between neighbouring elements")
     m.add_argument("--patterns", metavar="FILE.json", help="node patterns (see below)")
+    m.add_argument("--suggest", action="store_true",
+                   help="add the automatic pattern suggestions (holes, re-entrant edges and "
+                        "corners, fillets) to the patterns (solids)")
     m.add_argument("--group", action="append", default=[], metavar="NAME=Face3,Face5",
                    help="a node and face group of the named faces (repeatable)")
     m.add_argument("--object", metavar="NAME",
@@ -466,6 +469,9 @@ def cmd_mesh(args):
             raise CliError(EXIT_USAGE, "fuzzymesh: give --spacing (mm), a Uniform pattern in "
                            "--patterns, or --target-nodes")
         patterns = [pat.Uniform(_spacing_for(shape, args.target_nodes, args.kind))] + patterns
+    prog = _Progress(args.quiet)
+    if args.suggest:
+        patterns += suggested_patterns(shape, patterns, args, prog)
     for name, subs in file_groups.items():
         named[name] = named.get(name, []) + subs
     for name, subs in fg.pattern_groups(patterns, shape).items():
@@ -473,7 +479,6 @@ def cmd_mesh(args):
     settings = dict(kind=args.kind, order=args.order, smoothing=args.smoothing,
                     target_nodes=args.target_nodes, quads=args.quads,
                     gradation=args.gradation)
-    prog = _Progress(args.quiet)
     prog.say("%s: %d solid(s), %d faces, %d edges; %s" % (
         source, len(shape.Solids), len(shape.Faces), len(shape.Edges),
         ", ".join(repr(p) for p in patterns)))
@@ -499,6 +504,42 @@ def cmd_mesh(args):
         (", groups " + " ".join(sorted(groups))) if groups else "", figures,
         time.perf_counter() - t))
     return EXIT_OK
+
+
+def suggested_patterns(shape, patterns, args, prog):
+    """Patterns from ``cad.suggest`` at the base spacing, except on sub-elements that a given
+    pattern already references."""
+    from . import patterns as pat
+    from .errors import FuzzyMeshError
+    if args.kind != "solid":
+        raise CliError(EXIT_USAGE, "fuzzymesh: --suggest works on solids (it tells re-entrant "
+                       "edges by what is inside): use it with --kind solid")
+    from .cad import suggest
+    base = min(p.spacing for p in patterns if isinstance(p, pat.Uniform))
+    taken = {getattr(p, "ref", None) for p in patterns}
+    try:
+        found = suggest.suggest(shape, base)
+    except FuzzyMeshError as exc:
+        raise CliError(EXIT_MESH, "fuzzymesh: %s: --suggest: %s" % (args.input, _one_line(exc)))
+    out = []
+    for sug in found:
+        if sug.ref in taken:
+            continue
+        kw = dict(spacing=sug.spacing, extent=sug.extent)
+        if sug.type == "Hole" and sug.depth > 0:
+            kw["depth"] = sug.depth
+        try:
+            p = pat.PATTERN_TYPES[sug.type]((shape, sug.ref), **kw)
+        except FuzzyMeshError as exc:
+            prog.say("suggestion %s on %s left out: %s" % (sug.type, sug.ref, _one_line(exc)))
+            continue
+        p.ref = sug.ref
+        out.append(p)
+        prog.say("suggested %s on %s: spacing %g, extent %g (%s)"
+                 % (sug.type, sug.ref, sug.spacing, sug.extent, sug.reason))
+    if not found:
+        prog.say("no suggestions for this shape")
+    return out
 
 
 def _spacing_for(shape, n, kind):

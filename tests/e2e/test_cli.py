@@ -253,3 +253,17 @@ def test_iges_faces_make_a_solid_and_info_lists_them(tmp_path):
     assert r.returncode == 0, r.stderr
     assert re.search(r"^Face10\s+Plane\s+area 60\s", r.stdout, re.M), r.stdout
     assert re.search(r"^Edge\d+\s+Line\s+length 6$", r.stdout, re.M), r.stdout
+
+
+def test_suggest_adds_a_hole_pattern(bar_step, tmp_path):
+    out = str(tmp_path / "bar.inp")
+    r = fuzzymesh("mesh", bar_step, "--spacing", "6", "--order", "1", "-o", out)
+    assert r.returncode == 0, r.stderr
+    plain = int(re.search(r"wrote .*?: (\d+) nodes", r.stderr).group(1))
+    r = fuzzymesh("mesh", bar_step, "--spacing", "6", "--order", "1", "--suggest", "-o", out)
+    assert r.returncode == 0, r.stderr
+    assert re.search(r"suggested Hole on Face\d+", r.stderr), r.stderr
+    assert int(re.search(r"wrote .*?: (\d+) nodes", r.stderr).group(1)) > 1.5 * plain
+    assert "*NSET, NSET=Hole1" in open(out).read()
+    r = fuzzymesh("mesh", bar_step, "--spacing", "6", "--kind", "shell", "--suggest", "-o", out)
+    assert r.returncode == 2 and "--suggest" in one_line(r.stderr)

@@ -72,6 +72,11 @@ def main():
             FreeCADGui.ActiveDocument.ActiveView.saveImage(os.path.join(SHOTS, name), 1000, 700,
                                                            "White")
 
+    def near_line(obj, x, y, r=2.0):
+        import numpy as np
+        P = np.array([tuple(v) for v in obj.FemMesh.Nodes.values()])
+        return int((np.hypot(P[:, 0] - x, P[:, 1] - y) < r).sum())
+
     mw = FreeCADGui.getMainWindow()
     mw.resize(1500, 1150)
     from PySide import QtCore
@@ -202,6 +207,14 @@ def main():
     pump()
     record("suggest patterns", proposed == [("EdgeRefinement", proposed[0][1] if proposed else "")]
            and len(made) == 1 and len(obj.Group) == 2, proposed=proposed)
+    notch_before = near_line(obj, 50, 20)
+    panel.start_mesh()
+    panel.wait(90)
+    fine = obj.FemMesh.NodeCount
+    notch_after = near_line(obj, 50, 20)
+    record("mesh with the accepted suggestion", notch_after > 2 * notch_before
+           and "ok" in obj.Status, nodes=fine, near_notch_before=notch_before,
+           near_notch_after=notch_after)
 
     panel.form.pb_density.setChecked(True)
     pump(0.5)

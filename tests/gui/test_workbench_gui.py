@@ -56,7 +56,8 @@ def _step(data, name):
 STEPS = ["workbench", "mesh object from a Part", "mesh task panel open",
          "hole pattern by Gui.Selection", "mesh with the hole pattern",
          "colour by quality and histogram", "quality colours off",
-         "cancel keeps the last good mesh", "suggest patterns", "density preview", "panel closed as one undo step",
+         "cancel keeps the last good mesh", "suggest patterns",
+         "mesh with the accepted suggestion", "density preview", "panel closed as one undo step",
          "pattern task panel by double-click", "undo and redo of a panel edit",
          "add pattern command, then cancel", "save, close, reopen"]
 

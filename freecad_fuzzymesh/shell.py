@@ -60,6 +60,17 @@ def shell_shape(shape_or_faces):
     return shape_or_faces
 
 
+def _max_metric(face, k=7):
+    """Largest |S_u| and |S_v| over a k x k grid of the face's parameter box."""
+    u0, u1, v0, v1 = face.ParameterRange
+    mu = mv = 0.0
+    for u in np.linspace(u0, u1, k):
+        for v in np.linspace(v0, v1, k):
+            du, dv = face.derivative1At(float(u), float(v))
+            mu, mv = max(mu, du.Length), max(mv, dv.Length)
+    return mu, mv
+
+
 class _Geometry:
     """Where each node lies on the CAD shape, and how new nodes are put on it.
 
@@ -67,7 +78,8 @@ class _Geometry:
     uv (N, 2): the face parameters of face nodes (NaN for the others).  Face points are
     found by Newton's method on the surface from a nearby (u, v), a few microseconds each,
     where ``Surface.parameter`` (a global projection) costs a millisecond on B-spline and
-    revolved surfaces.  Working from 3-D positions, seams and poles need no special case.
+    revolved surfaces; periodic parameters are unwrapped so that a mid-point next to a seam
+    is taken on the right side of it, and next to a pole the 3-D mean is projected.
     """
 
     def __init__(self, dom, ns):
@@ -78,12 +90,14 @@ class _Geometry:
         self.points = ns.points.copy()
         self.periods = []
         self.bounds = []
+        self.metric = []
         self.planes = {}
         for fi, f in enumerate(dom.faces):
             s = f.Surface
             pu = s.UPeriod() if s.isUPeriodic() else None
             pv = s.VPeriod() if s.isVPeriodic() else None
             self.periods.append((pu, pv))
+            self.metric.append(_max_metric(f))
             try:
                 b = s.bounds()
             except Exception:           # some surfaces have none: no clamping then
@@ -168,22 +182,32 @@ class _Geometry:
 
     def face_point(self, fi, ids, positions=None):
         """Point and (u, v) on face fi for a new node among nodes *ids* (an edge's mid-point,
-        an element's centre): the projection of their 3-D mean onto the surface, by Newton
-        steps from the (u, v) of the nearest of them.
+        an element's centre).
 
-        The mean of the nodes' (u, v) would do on most faces, but not next to a pole, where
-        nodes a few millimetres apart can differ in u by anything up to the period."""
+        Normally the surface point at the mean of their (u, v) (periodic parameters taken
+        next to the first one): it stays on the surface between them even where the face
+        bends sharply.  Next to a pole nodes a few millimetres apart can differ in u by
+        anything up to the period; where the parameter spread is much longer than the
+        nodes' 3-D spread the new node is the projection of their 3-D mean instead."""
         P = self.points if positions is None else positions
         ids = list(ids)
+        ref = self._guess(fi, ids)
+        uvs = []
+        for n in ids:
+            if self.kind[n] == FACE and self.entity[n] == fi and not np.isnan(self.uv[n, 0]):
+                uv = self.uv[n]
+            else:
+                uv = self.newton(fi, P[n], ref)
+            uvs.append(self._unwrap(fi, uv, ref))
+        uvs = np.array(uvs)
         c = P[ids].mean(axis=0)
-        known = [n for n in ids if self.kind[n] == FACE and self.entity[n] == fi
-                 and not np.isnan(self.uv[n, 0])]
-        if known:
-            near = min(known, key=lambda n: float(np.sum((P[n] - c) ** 2)))
-            guess = self.uv[near]
+        spread = 2.0 * max(float(np.linalg.norm(P[n] - c)) for n in ids)
+        mu, mv = self.metric[fi]
+        if (np.ptp(uvs[:, 0]) * mu > 4.0 * spread or np.ptp(uvs[:, 1]) * mv > 4.0 * spread):
+            near = min(range(len(ids)), key=lambda k: float(np.sum((P[ids[k]] - c) ** 2)))
+            m = np.array(self.newton(fi, c, uvs[near]))
         else:
-            guess = self._guess(fi, ids)
-        m = np.array(self.newton(fi, c, guess))
+            m = uvs.mean(axis=0)
         q = self.dom.faces[fi].valueAt(float(m[0]), float(m[1]))
         return (q.x, q.y, q.z), m
 

@@ -3,7 +3,7 @@
  * Quality q = scaled minimum dihedral sine (fm_tetgeom.h).  Each pass visits the
  * tetrahedra whose q is under a threshold, worst first, and tries in turn
  *
- *   edge removal (3-2, 4-4, 5-6, 6-8, 7-10) on each of its six edges:
+ *   edge removal (3-2, 4-4, 5-6, 6-8, 7-10) on the best of its six edges:
  *
  *          a                     the m tetrahedra around the edge ab (ring r0..r_{m-1})
  *         /|\                    are replaced by 2(m-2) tetrahedra: a and b joined to
@@ -290,8 +290,10 @@ static int replace(M *m, const int32_t *old, int nold, int32_t (*nw)[4], int nne
 }
 
 /* ------------------------------------------------------------------ edge removal */
-/* try removing edge (a, b) of tet t0; returns 1 if done, 0 if not, -1 on error */
-static int try_edge_removal(M *m, int32_t t0, int32_t a, int32_t b, double qlimit) {
+/* try removing edge (a, b) of tet t0; returns 1 if done, 0 if not, -1 on error.  With
+ * dry != NULL nothing changes: *dry receives the worst quality the removal would leave
+ * when that is an improvement. */
+static int try_edge_removal(M *m, int32_t t0, int32_t a, int32_t b, double qlimit, double *dry) {
     int32_t T[MAXRING + 1], r[MAXRING + 2];
     const int32_t *t = m->tet + 4 * (int64_t)t0;
     int32_t lab = m->label ? m->label[t0] : 0;
@@ -351,6 +353,7 @@ static int try_edge_removal(M *m, int32_t t0, int32_t a, int32_t b, double qlimi
         }
     }
     if (!(best[0][mr - 1] > qold + EPS_IMPROVE)) return 0;
+    if (dry) { *dry = best[0][mr - 1]; return 0; }
     /* rebuild the triangulation */
     int32_t nw[2 * MAXRING][4];
     int nn = 0, stack[2 * MAXRING][2], sp = 0;
@@ -602,11 +605,20 @@ int fm_improve(double *nodes, int64_t nn, int32_t *tets, int64_t *nt_io, int64_t
             }
             int done_flip = 0;
             static const int E[6][2] = {{0, 1}, {1, 2}, {0, 2}, {0, 3}, {1, 3}, {2, 3}};
-            for (int e = 0; e < 6 && !done_flip; e++) {
+            {   /* the edge whose removal leaves the best worst element */
                 const int32_t *tv = m.tet + 4 * (int64_t)t;
-                int r = try_edge_removal(&m, t, tv[E[e][0]], tv[E[e][1]], qlimit);
-                if (r < 0) { status = FM_ERR_INTERNAL; goto done; }
-                done_flip = r;
+                double bq = -3; int be = -1;
+                for (int e = 0; e < 6; e++) {
+                    double val = -3;
+                    int r = try_edge_removal(&m, t, tv[E[e][0]], tv[E[e][1]], qlimit, &val);
+                    if (r < 0) { status = FM_ERR_INTERNAL; goto done; }
+                    if (val > bq) { bq = val; be = e; }
+                }
+                if (be >= 0) {
+                    int r = try_edge_removal(&m, t, tv[E[be][0]], tv[E[be][1]], qlimit, NULL);
+                    if (r < 0) { status = FM_ERR_INTERNAL; goto done; }
+                    done_flip = r;
+                }
             }
             for (int i = 0; i < 4 && !done_flip; i++) {
                 int r = try_flip23(&m, t, i, qlimit);

@@ -6,7 +6,7 @@
           ──► quads=True: core.quads, the paper's section 3.6 (pairs -> quads, then every
               quad in four and every left-over triangle in three); quad_dominant=True keeps
               the pairs and the left-over triangles instead
-          ──► smoothing again, new nodes projected onto their CAD face
+          ──► smoothing again (core.smooth), nodes kept on their CAD face by Newton steps
           ──► order 2: mid-side nodes on the CAD edge or face ──► Mesh
 
 Shells are made by picking faces of a solid (the paper's Fig. 1): the input may be a
@@ -358,9 +358,10 @@ def mesh_shell(shape_or_faces, field, order=1, quads=False, quad_dominant=False,
     quads          True: all-quad mesh by the paper's conversion (section 3.6);
                    "dominant": the same as quad_dominant=True
     quad_dominant  with quads=True: pair triangles into quads, keep the left-over triangles
-                   (linear elements only; mixed meshes are returned as quad4 + a "Triangles"
-                   element group is not possible in one Mesh, so they are returned as the
-                   quads in ``elements`` and the triangles in ``stats["triangles"]``)
+                   (order 1 only).  A Mesh holds one element type, so the quads are the
+                   ``elements`` (quad4) and the left-over triangles are
+                   ``stats["triangles"]`` (with their faces in ``stats["triangle_faces"]``);
+                   ``to_femmesh()`` does not see those triangles yet
     smoothing      Laplacian iterations (before and after the conversion)
     min_quality    smallest scaled Jacobian of a triangle pair accepted as a quad; default
                    core.quads.MIN_PAIR_QUALITY (0.75) for all-quad meshes, whose pair quads

@@ -194,7 +194,8 @@ def main():
     panel.form.pb_cancel.click()
     panel.wait(60)
     record("cancel keeps the last good mesh", obj.FemMesh.NodeCount == fine and 0 < half < 1
-           and "cancelled" in obj.Status and panel.form.pb_mesh.isEnabled(),
+           and "cancelled" in obj.Status and panel.form.pb_mesh.isEnabled()
+           and ticks >= 2 and longest < 3.0,      # the GUI kept processing events
            fraction_at_cancel=half, nodes=obj.FemMesh.NodeCount, status=obj.Status,
            gui_ticks=ticks, longest_gui_gap_s=longest)
     panel.set_base_spacing(3.0)

@@ -331,3 +331,24 @@ def test_hole_pattern_field():
     assert 0.85 <= np.median(q) <= 1.15
     rho = np.hypot(P[:, 0], P[:, 1])
     assert np.median(q[rho < 3.0]) < 1.15
+
+
+def spacing_rule_violations(P, fixed, hfixed, field, ratio=nodes.RATIO):
+    """Pairs (volume-volume or volume-fixed) closer than ratio * (h_i + h_j) / 2."""
+    allp = np.vstack([fixed, P]) if len(fixed) else P
+    hall = np.concatenate([np.broadcast_to(hfixed, (len(fixed),)), field.spacing(P)])
+    pairs = cKDTree(allp).query_pairs(ratio * hall.max(), output_type="ndarray")
+    pairs = pairs[pairs[:, 1] >= len(fixed)]          # query_pairs gives i < j
+    d = np.linalg.norm(allp[pairs[:, 0]] - allp[pairs[:, 1]], axis=1)
+    lim = ratio * 0.5 * (hall[pairs[:, 0]] + hall[pairs[:, 1]])
+    return int(np.count_nonzero(d < lim * (1 - 1e-12)))
+
+
+@pytest.mark.parametrize("graded", [False, True])
+def test_spacing_rule_holds_exactly(graded):
+    V, T = holed_box_surface(5.0, 1.5, 3.0, 48)
+    f = LinearField([0, 0, 1.5], 0.25, 0.15, hmax=1.0) if graded else uniform(0.4)
+    fixed = V[nodes.accept(V, f.spacing(V), ratio=nodes.RATIO)]
+    hf = f.spacing(fixed)
+    P = nodes.fill_volume(V, T, f, fixed, hf)
+    assert spacing_rule_violations(P, fixed, hf, f) == 0

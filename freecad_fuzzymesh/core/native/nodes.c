@@ -171,6 +171,8 @@ typedef struct {
     double *side;            /* per tree node */
     double *hhi;             /* per tree node: max spacing of its samples and fixed nodes */
     int64_t *head;           /* per tree node (leaves): first accepted node, -1 none */
+    int64_t *parent;         /* per tree node: parent, -1 for a root */
+    int8_t *filled;          /* per tree node: some node lies in its subtree */
     double rlo[3], S0;
     double hroot;            /* max of hhi over the roots */
     int64_t rn[3];
@@ -238,6 +240,7 @@ static int add_node(Ctx *c, int64_t leaf, const double *p, double h) {
     c->nxt[c->np] = c->head[leaf];
     c->head[leaf] = c->np;
     c->np++;
+    for (int64_t t = leaf; t >= 0 && !c->filled[t]; t = c->parent[t]) c->filled[t] = 1;
     return FM_OK;
 }
 
@@ -319,6 +322,20 @@ static int64_t neighbour_list(Ctx *c, int64_t leaf, double ratio, int64_t **list
     double ls = c->side[leaf], hl = c->hhi[leaf];
     double R = ratio * 0.5 * (hl + c->hroot);
     int64_t i0[3], i1[3], n = 0;
+    if (*cap < 64) {
+        size_t add = (size_t)(64 - *cap) * (sizeof(int64_t) + sizeof(double));
+        if (c->cap && (add > c->cap || c->used > c->cap - add)) return -FM_ERR_LIMIT;
+        int64_t *nl = realloc(*list, 64 * sizeof(int64_t));
+        if (!nl) return -FM_ERR_NOMEM;
+        *list = nl;
+        double *nd = realloc(*dist, 64 * sizeof(double));
+        if (!nd) return -FM_ERR_NOMEM;
+        *dist = nd;
+        c->used += add;
+        *cap = 64;
+    }
+    (*list)[n] = leaf;     /* the bucket itself first */
+    (*dist)[n++] = -1.0;
     for (int d = 0; d < 3; d++) {
         double a = floor((llo[d] - R - c->rlo[d]) / c->S0), b = floor((llo[d] + ls + R - c->rlo[d]) / c->S0);
         i0[d] = a < 0 ? 0 : a >= (double)c->rn[d] ? c->rn[d] - 1 : (int64_t)a;
@@ -331,6 +348,7 @@ static int64_t neighbour_list(Ctx *c, int64_t leaf, double ratio, int64_t **list
                 stack[sp++] = (a * c->rn[1] + b) * c->rn[2] + e;
                 while (sp > 0) {
                     int64_t t = stack[--sp];
+                    if (!c->filled[t] || t == leaf) continue;   /* no node there yet; itself */
                     double r = ratio * 0.5 * (hl + c->hhi[t]);
                     double d2 = box_box_dist2(llo, ls, c->lo + 3 * t, c->side[t]);
                     if (d2 >= r * r) continue;
@@ -339,7 +357,6 @@ static int64_t neighbour_list(Ctx *c, int64_t leaf, double ratio, int64_t **list
                         for (int j = 7; j >= 0; j--) stack[sp++] = c->child[t] + j;
                         continue;
                     }
-                    if (c->head[t] < 0 && t != leaf) continue;   /* empty so far */
                     if (n == *cap) {
                         int64_t nc = *cap < 64 ? 64 : 2 * *cap;
                         size_t add = (size_t)(nc - *cap) * (sizeof(int64_t) + sizeof(double));
@@ -353,8 +370,8 @@ static int64_t neighbour_list(Ctx *c, int64_t leaf, double ratio, int64_t **list
                         c->used += add;
                         *cap = nc;
                     }
-                    /* insertion by distance, the bucket itself (distance -1) first */
-                    double key = t == leaf ? -1.0 : d2;
+                    /* insertion by distance, after the bucket itself (distance -1) */
+                    double key = d2;
                     int64_t j = n++;
                     while (j > 0 && (*dist)[j - 1] > key) {
                         (*list)[j] = (*list)[j - 1];
@@ -682,6 +699,10 @@ int fm_fill_volume(const double *verts, int64_t nv, const int32_t *tris, int64_t
     c.side = budget_alloc(&c, (size_t)ntree, sizeof(double));
     c.hhi = budget_alloc(&c, (size_t)ntree, sizeof(double));
     c.head = budget_alloc(&c, (size_t)ntree, sizeof(int64_t));
+    c.parent = budget_alloc(&c, (size_t)ntree, sizeof(int64_t));
+    c.filled = budget_alloc(&c, (size_t)ntree, sizeof(int8_t));
+    if (!c.parent || !c.filled) { st = FM_ERR_NOMEM; goto cleanup; }
+    for (int64_t t = 0; t < ntree; t++) c.parent[t] = -1;
     parent_seen = budget_alloc(&c, (size_t)ntree, sizeof(int64_t));
     if (!c.lo || !c.side || !c.hhi || !c.head || !parent_seen) { st = FM_ERR_NOMEM; goto cleanup; }
     memset(c.head, 0xff, (size_t)ntree * sizeof(int64_t));
@@ -707,6 +728,7 @@ int fm_fill_volume(const double *verts, int64_t nv, const int32_t *tris, int64_t
         for (int j = 0; j < 8; j++) {
             if (parent_seen[k + j]) { st = FM_ERR_ARG; goto cleanup; }  /* two parents */
             parent_seen[k + j] = parent_seen[t] + 1;
+            c.parent[k + j] = t;
             if (parent_seen[t] + 1 > depth) depth = (int)(parent_seen[t] + 1);
             c.side[k + j] = hs;
             c.lo[3 * (k + j)] = c.lo[3 * t] + ((j >> 2) & 1) * hs;
@@ -959,6 +981,7 @@ int fm_fill_volume(const double *verts, int64_t nv, const int32_t *tris, int64_t
 
 cleanup:
     free(c.lo); free(c.side); free(c.hhi); free(c.head); free(c.P); free(c.nxt);
+    free(c.parent); free(c.filled);
     free(parent_seen); free(ustack); free(par); free(nstart); free(nitems); free(nfill);
     free(order); free(cls); free(comp_cls); free(nbl); free(nbd); free(tmeta); free(ri.start); free(ri.items);
     return st;

@@ -31,9 +31,18 @@ import math
 
 import numpy as np
 
-from ..errors import InputError, GeometryError
+from ..errors import InputError, GeometryError, MemoryLimitError
 
 GRADING_LAWS = ("geometric", "linear", "quadratic", "smooth")
+LAYOUT_MAX_NODES = 20_000_000     # an explicit layout larger than this is refused
+
+
+def _layout_guard(count, kind):
+    if count > LAYOUT_MAX_NODES:
+        raise MemoryLimitError(
+            "the %s pattern's explicit layout would have more than %d nodes: use a larger "
+            "spacing or a smaller extent, or switch the layout off (rings=False / "
+            "rosette=False)" % (kind, LAYOUT_MAX_NODES))
 
 
 # --------------------------------------------------------------------------- checks
@@ -612,8 +621,9 @@ class GradedCore:
         d = self.hc * scale if start is None else start
         stop = self.r1 if stop is None else stop
         out = []
-        while d < stop - 1e-9 * max(stop, 1.0) and len(out) < 100000:
+        while d < stop - 1e-9 * max(stop, 1.0):
             out.append(d)
+            _layout_guard(len(out), self.kind)
             h0 = self.law_of_distance(np.array([d]))[1][0] * scale
             h1 = self.law_of_distance(np.array([d + 0.5 * h0]))[1][0] * scale
             d += h1
@@ -654,6 +664,8 @@ class HoleCore(GradedCore):
             return None
         A = self.anchor
         out = []
+        plan = []
+        total = 0
         for k, d in enumerate(self._radial_stations(scale)):
             h = self.law_of_distance(np.array([d]))[1][0] * scale
             rho = A.R + d
@@ -663,6 +675,10 @@ class HoleCore(GradedCore):
                 zs = np.linspace(-A.hl, A.hl, nz + 1)
             else:
                 zs = np.zeros(1)
+            total += m * len(zs)
+            _layout_guard(total, self.kind)
+            plan.append((k, rho, m, zs))
+        for k, rho, m, zs in plan:
             for j, z in enumerate(zs):
                 out.append(_ring(A.c + z * A.n, A.e1, A.e2, rho, m, 0.5 * ((k + j) % 2)))
         return np.vstack(out) if out else np.zeros((0, 3))
@@ -717,6 +733,8 @@ class CrackTipCore(GradedCore):
         hs = self.law_of_distance(stations)[1] * scale if len(stations) else stations
         if isinstance(A, Point):
             out = [A.c[None, :]]
+            _layout_guard(sum(max(self.spokes, 4.0 * math.pi * d * d / (0.866 * h * h))
+                              for d, h in zip(stations, hs)), self.kind)
             if self.normal is not None:
                 e1, e2 = _basis(self.normal)
                 for k, (d, h) in enumerate(zip(stations, hs)):
@@ -731,6 +749,9 @@ class CrackTipCore(GradedCore):
         line = A if isinstance(A, Polyline) else Polyline([A.a, A.b])
         X0, _ = line.resample(self.hc * scale)
         out = [X0]
+        L = line.length()
+        _layout_guard(sum(self._count(d, h) * (L / h + 1) for d, h in zip(stations, hs)),
+                      self.kind)
         for k, (d, h) in enumerate(zip(stations, hs)):
             X, T = line.resample(h)
             m = self._count(d, h)

@@ -241,3 +241,14 @@ def test_public_patterns_numeric_and_json_round_trip():
         fm.pattern_from_dict({"type": "Blob"})
     with pytest.raises(InputError, match="lacks"):
         fm.pattern_from_dict({"type": "Hole", "anchor": pats[3].anchor.to_dict()})
+
+
+def test_a_huge_layout_is_refused_before_it_is_built():
+    from freecad_fuzzymesh.errors import MemoryLimitError
+    p = cp.HoleCore(cp.Circle((0, 0, 0), (0, 0, 1), 50.0, 50.0), 0.001, 100.0,
+                    outer_spacing=5.0)
+    with pytest.raises(MemoryLimitError, match="rings=False"):
+        p.layout()
+    q = cp.CrackTipCore(cp.Segment((0, 0, 0), (1000, 0, 0)), 0.001, 10.0, outer_spacing=5.0)
+    with pytest.raises(MemoryLimitError, match="larger spacing"):
+        q.layout()

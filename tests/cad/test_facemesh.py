@@ -1,6 +1,7 @@
 """Per-face triangles in (u, v): watertight, outward, seams and poles, boundary recovery."""
 import numpy as np
 import pytest
+from hypothesis import given, settings, strategies as st
 
 FreeCAD = pytest.importorskip("FreeCAD")
 import Part  # noqa: E402
@@ -147,3 +148,15 @@ def test_edge_inside_a_face_stays_an_edge_and_keeps_both_sides():
     mesh_edges = {tuple(sorted(x)) for t in tris.tolist() for x in ((t[0], t[1]), (t[1], t[2]),
                                                                      (t[2], t[0]))}
     assert all(tuple(sorted((a, b))) in mesh_edges for a, b in zip(ids[:-1], ids[1:]))
+
+
+@settings(max_examples=8, deadline=None)
+@given(st.sampled_from(["box", "cylinder", "sphere", "torus", "plate_with_hole", "cap"]),
+       st.floats(0.7, 2.5))
+def test_watertight_at_any_spacing(name, h):
+    shape = SOLIDS[name]()
+    dom, ns, per_face, tris = _mesh(shape, h)
+    s = SurfaceMesh(ns.points, tris)
+    assert s.is_closed()
+    assert s.euler_characteristic() == 2 - 2 * (name in ("torus", "plate_with_hole"))
+    assert _signed_volume(ns.points, tris) > 0

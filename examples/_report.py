@@ -69,16 +69,26 @@ def render(mesh, path, title, elev=25, azim=-60, size=(7, 5.5)):
     else:
         faces = mesh.corner_elements()
     poly = mesh.nodes[faces]
-    n = np.cross(poly[:, 1] - poly[:, 0], poly[:, 2] - poly[:, 0])
+    if poly.shape[1] == 4:      # a quad need not be flat: the normal of its diagonals
+        n = np.cross(poly[:, 2] - poly[:, 0], poly[:, 3] - poly[:, 1])
+    else:
+        n = np.cross(poly[:, 1] - poly[:, 0], poly[:, 2] - poly[:, 0])
     n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-300)
     e, a = np.radians(elev), np.radians(azim)
     eye = np.array([np.cos(e) * np.cos(a), np.cos(e) * np.sin(a), np.sin(e)])
     light = eye + np.array([0.0, 0.0, 0.6])
     light /= np.linalg.norm(light)
+    # back faces off (outward normals): matplotlib sorts polygons by depth only roughly, and
+    # the faces turned away from the viewer are what shows through where it gets it wrong
+    front = n @ eye > 0
+    if front.sum() < 0.2 * len(front):          # inward-oriented shell: the other side
+        front = ~front
+    poly, n = poly[front], n[front]
     shade = 0.35 + 0.65 * np.abs(n @ light)
     colours = np.column_stack([0.55 * shade, 0.68 * shade, 0.85 * shade, np.ones(len(shade))])
     fig = plt.figure(figsize=size)
     ax = fig.add_subplot(111, projection="3d")
+    ax.set_proj_type("ortho")
     ax.add_collection3d(Poly3DCollection(poly, facecolors=colours, edgecolors=(0, 0, 0, 0.45),
                                          linewidths=0.15))
     lo, hi = mesh.nodes.min(axis=0), mesh.nodes.max(axis=0)

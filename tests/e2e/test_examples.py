@@ -31,7 +31,8 @@ def figures(out):
                                                ("turbine_blade.py", "Fig. 12"),
                                                ("cracked_plate.py", "Fig. 13")])
 def test_solid_example_reduced(script, paper_fig, tmp_path):
-    out = run(script, "--reduced", "-o", str(tmp_path / "mesh.inp"))
+    png = str(tmp_path / "mesh.png")
+    out = run(script, "--reduced", "-o", str(tmp_path / "mesh.inp"), "--png", png)
     nodes, elements, etype = figures(out)
     assert nodes > 100 and elements > nodes, out
     assert etype == "tetra4"
@@ -43,6 +44,8 @@ def test_solid_example_reduced(script, paper_fig, tmp_path):
     assert re.search(r"times: nodes [\d.]+ s, elements [\d.]+ s, total [\d.]+ s", out)
     text = open(str(tmp_path / "mesh.inp")).read()
     assert "TYPE=C3D4" in text
+    with open(png, "rb") as f:
+        assert f.read(8) == b"\x89PNG\r\n\x1a\n"
 
 
 def test_cracked_plate_keeps_the_cracks_open():

@@ -292,6 +292,32 @@ def main():
     vp = obj.ViewObject.Proxy
     record("save, close, reopen", ok and kinds == ["Uniform", "Hole", "EdgeRefinement"]
            and pats[0] in vp.claimChildren(), nodes=obj.FemMesh.NodeCount, patterns=kinds)
+
+    # the toolbar commands on the reopened mesh (outside the panel)
+    from freecad_fuzzymesh.gui.quality import coloured_nodes
+    FreeCADGui.Selection.clearSelection()
+    FreeCADGui.Selection.addSelection(obj)
+    FreeCADGui.runCommand("FuzzyMesh_ColorByQuality")
+    pump()
+    on = coloured_nodes(obj)
+    FreeCADGui.runCommand("FuzzyMesh_ColorByQuality")
+    pump()
+    off = coloured_nodes(obj)
+    FreeCADGui.runCommand("FuzzyMesh_QualityHistogram")
+    pump()
+    hist = commands.COMMANDS["FuzzyMesh_QualityHistogram"].dialog
+    hist_ok = hist is not None and hist.isVisible()
+    hist.close()
+    FreeCADGui.runCommand("FuzzyMesh_DensityPreview")
+    pump()
+    dens = commands.COMMANDS["FuzzyMesh_DensityPreview"].preview
+    dens_points = dens.cloud.point_count if dens is not None else 0
+    FreeCADGui.runCommand("FuzzyMesh_DensityPreview")
+    pump()
+    record("toolbar commands on the reopened mesh", on == obj.FemMesh.NodeCount and off == 0
+           and hist_ok and dens_points > 500
+           and commands.COMMANDS["FuzzyMesh_DensityPreview"].preview is None,
+           coloured=on, density_points=dens_points)
     FreeCAD.closeDocument(doc.Name)
     finish(0 if all(s["ok"] for s in steps) else 1)
 

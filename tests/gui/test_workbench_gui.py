@@ -59,7 +59,8 @@ STEPS = ["workbench", "mesh object from a Part", "mesh task panel open",
          "cancel keeps the last good mesh", "suggest patterns",
          "mesh with the accepted suggestion", "density preview", "panel closed as one undo step",
          "pattern task panel by double-click", "undo and redo of a panel edit",
-         "add pattern command, then cancel", "save, close, reopen"]
+         "add pattern command, then cancel", "save, close, reopen",
+         "toolbar commands on the reopened mesh"]
 
 
 @needs_gui

@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 hypothesis = pytest.importorskip("hypothesis")
+pytest.importorskip("scipy.spatial")   # the oracle's convex hull
 from hypothesis import HealthCheck, given, settings, strategies as st  # noqa: E402
 
 from freecad_fuzzymesh.core import delaunay  # noqa: E402

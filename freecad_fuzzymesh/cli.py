@@ -344,12 +344,23 @@ def pattern_of(d, shape):
         a = (shape, anchor)
     else:
         a = anchor
-    if t == "Region":
-        if "extent" in kw:
-            kw["transition"] = kw.pop("extent")
+    if t == "Region" and "extent" in kw:
+        kw["transition"] = kw.pop("extent")
+    try:
         p = cls(a, **kw)
-    else:
-        p = cls(a, **kw)
+    except TypeError as exc:
+        import inspect
+        params = list(inspect.signature(cls.__init__).parameters.values())[2:]
+        known = [q.name for q in params]
+        unknown = sorted(set(kw) - set(known))
+        if not unknown:
+            lacking = [q.name for q in params if q.default is q.empty and q.name not in kw]
+            if lacking:
+                raise InputError("lacks %s" % ", ".join(lacking)) from None
+            raise InputError(_one_line(exc)) from None
+        raise InputError("unknown key%s %s; a %s takes %s" % (
+            "s" if len(unknown) > 1 else "", ", ".join(unknown), t,
+            ", ".join(k for k in known if k != "ref"))) from None
     if isinstance(anchor, str):
         p.ref = anchor
     return p

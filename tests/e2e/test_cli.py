@@ -267,3 +267,21 @@ def test_suggest_adds_a_hole_pattern(bar_step, tmp_path):
     assert "*NSET, NSET=Hole1" in open(out).read()
     r = fuzzymesh("mesh", bar_step, "--spacing", "6", "--kind", "shell", "--suggest", "-o", out)
     assert r.returncode == 2 and "--suggest" in one_line(r.stderr)
+
+
+def test_patterns_file_faults_exit_3(bar_step, tmp_path):
+    cases = {"bad.json": ("{not json", "not valid JSON"),
+             "key.json": ('[{"type": "Hole", "anchor": "Edge1", "spacing": 1, "extent": 5, '
+                          '"radius": 3}]', "unknown key radius"),
+             "type.json": ('[{"type": "Blob", "spacing": 1}]', "Blob"),
+             "ref.json": ('[{"type": "Corner", "anchor": "Vertex99", "spacing": 1, '
+                          '"extent": 5}]', "no Vertex99")}
+    for name, (text, want) in cases.items():
+        path = str(tmp_path / name)
+        with open(path, "w") as f:
+            f.write(text)
+        r = fuzzymesh("mesh", bar_step, "--spacing", "5", "--patterns", path,
+                      "-o", str(tmp_path / "x.inp"))
+        assert r.returncode == 3, (name, r.stderr)
+        line = one_line(r.stderr)
+        assert name in line and want in line, line

@@ -42,6 +42,8 @@ exit codes:
      or it holds no shape of the kind asked for (no solid for --kind solid)
   4  geometry or meshing: the shape cannot be meshed with these settings
   5  output: the output file cannot be written
+progress goes to stderr, one line per stage; a failure is the last line, and with -q the
+only one.
 
 patterns file (--patterns): a JSON list of pattern dicts, e.g.
   [{"type": "Uniform", "spacing": 4},
@@ -99,6 +101,8 @@ def build_parser():
     p = _Parser(prog="fuzzymesh", description="FuzzyMesh: finite-element meshes of CAD "
                 "shapes by fuzzy node patterns (solid tetrahedra, shell triangles or quads).",
                 epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
+    from . import __version__
+    p.add_argument("--version", action="version", version="fuzzymesh %s" % __version__)
     sub = p.add_subparsers(dest="command", metavar="COMMAND")
     sub.required = True
     m = sub.add_parser("mesh", help="mesh a CAD file and write the mesh",

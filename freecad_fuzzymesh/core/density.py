@@ -39,14 +39,15 @@ CHUNK = 65536          # points per pass: keeps the temporaries in cache
 
 def _lookup(d, step, vals, slope):
     """Linear interpolation in a table sampled every ``step`` from 0, continued with
-    ``slope`` past its end."""
-    u = d * (1.0 / step)
+    ``slope`` past its end (+inf stays +inf)."""
     last = len(vals) - 1
+    u = d * (1.0 / step)
+    far = u > last
+    np.minimum(u, last, out=u)
     i = np.minimum(u.astype(np.int64), last - 1)
     f = u - i
     out = vals[i] * (1.0 - f)
     out += vals[i + 1] * f
-    far = u > last
     if far.any():
         out[far] = vals[last] + slope * (d[far] - last * step)
     return out
@@ -129,6 +130,10 @@ class SpacingField:
                             for _, p in self._local]
         return self._tables
 
+    def _graded_reach(self):
+        """Largest anchor distance at which each pattern's cone still matters."""
+        return [len(t[3]) * t[2] for t in self._graded_tables()]
+
     def _evaluate(self, P, owner=False):
         if len(P) <= CHUNK:
             return self._evaluate_chunk(P, owner)
@@ -147,6 +152,9 @@ class SpacingField:
         if graded:
             tables = self._graded_tables()
             cone = np.full(n, np.inf)
+            reach = self._graded_reach()
+        else:
+            reach = [p.r1 for _, p in self._local]
         for j, (k, pat) in enumerate(self._local):
             if graded:
                 lo, hi, step, vals, slope = tables[j]
@@ -155,7 +163,7 @@ class SpacingField:
             idx = _cull(P, lo, hi)
             if idx.size == 0:
                 continue
-            d = pat.anchor.distance(P[idx])
+            d = pat.distance(P[idx], reach[j])
             if graded:
                 cone[idx] = np.minimum(cone[idx], _lookup(d, step, vals, slope))
             f = pat.in_force(d)
@@ -219,14 +227,14 @@ class SpacingField:
             if X is None or len(X) == 0:
                 continue
             X = _points(X)
-            mu_own, _ = pat.law_of_distance(pat.anchor.distance(X))
+            mu_own, _ = pat.law_of_distance(pat.distance(X))
             keep = mu_own > 0
             for k2, other in self._local:
                 if k2 == k:
                     continue
                 idx = _cull(X, other.lo, other.hi)
                 if idx.size:
-                    mu_o = other.law_of_distance(other.anchor.distance(X[idx]))[0]
+                    mu_o = other.law_of_distance(other.distance(X[idx]))[0]
                     keep[idx] &= mu_own[idx] >= mu_o
             X_all.append(X[keep])
             mu_all.append(mu_own[keep])

@@ -102,6 +102,21 @@ def _norm_rows(V):
     return np.sqrt(np.einsum("ij,ij->i", V, V))
 
 
+def _segments_distance(P, A, U, L2):
+    """Distance from each point to the nearest of the segments A + t U, t in [0, 1]."""
+    n = len(P)
+    out = np.full(n, np.inf)
+    m = len(A)
+    step = max(1, 2_000_000 // max(m, 1))
+    for s in range(0, n, step):
+        Q = P[s:s + step]
+        D = Q[:, None, :] - A[None, :, :]                    # (q, m, 3)
+        t = np.clip(np.einsum("qmk,mk->qm", D, U) / L2, 0.0, 1.0)
+        D -= t[:, :, None] * U[None, :, :]
+        out[s:s + step] = np.sqrt(np.einsum("qmk,qmk->qm", D, D).min(axis=1))
+    return out
+
+
 def _basis(n):
     """Two unit vectors that make (e1, e2, n) a right-handed orthonormal frame."""
     a = np.array([1.0, 0.0, 0.0]) if abs(n[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
@@ -195,17 +210,38 @@ class Polyline(Anchor):
         self.U = self.V[1:] - self.V[:-1]
         self.L2 = np.einsum("ij,ij->i", self.U, self.U)
 
-    def distance(self, P):
-        n = len(P)
-        out = np.full(n, np.inf)
-        m = len(self.A)
-        step = max(1, 2_000_000 // max(m, 1))
-        for s in range(0, n, step):
-            Q = P[s:s + step]
-            D = Q[:, None, :] - self.A[None, :, :]                    # (q, m, 3)
-            t = np.clip(np.einsum("qmk,mk->qm", D, self.U) / self.L2, 0.0, 1.0)
-            D -= t[:, :, None] * self.U[None, :, :]
-            out[s:s + step] = np.sqrt(np.einsum("qmk,qmk->qm", D, D).min(axis=1))
+    def distance(self, P, cap=None):
+        """Distance to the chain.  With ``cap``, distances beyond it come back as +inf (a
+        pattern has no use for them), and only the segments of chunks whose box grown by
+        ``cap`` holds a point are measured, so the cost stays near that of a few segments."""
+        P = np.ascontiguousarray(P, dtype=np.float64).reshape(-1, 3)
+        if cap is None or not np.isfinite(cap) or len(self.A) <= 8:
+            return _segments_distance(P, self.A, self.U, self.L2)
+        if not hasattr(self, "_chunks"):
+            G = 8
+            self._chunks = []
+            for s in range(0, len(self.A), G):
+                A, U = self.A[s:s + G], self.U[s:s + G]
+                lo = np.minimum(A, A + U).min(axis=0)
+                hi = np.maximum(A, A + U).max(axis=0)
+                self._chunks.append((lo, hi, A, U, self.L2[s:s + G]))
+        out = np.full(len(P), np.inf)
+        x = P[:, 0]
+        for lo, hi, A, U, L2 in self._chunks:
+            lo_c, hi_c = lo - cap, hi + cap
+            m = (x >= lo_c[0]) & (x <= hi_c[0])
+            idx = np.flatnonzero(m)
+            if idx.size == 0:
+                continue
+            Q = P[idx]
+            m = ((Q[:, 1] >= lo_c[1]) & (Q[:, 1] <= hi_c[1]) & (Q[:, 2] >= lo_c[2])
+                 & (Q[:, 2] <= hi_c[2]))
+            if not m.any():
+                continue
+            idx = idx[m]
+            d = _segments_distance(Q[m], A, U, L2)
+            out[idx] = np.minimum(out[idx], d)
+        out[out > cap] = np.inf
         return out
 
     def bbox(self):
@@ -596,7 +632,12 @@ class GradedCore:
         """Where the pattern takes part in the superposition (mu > 0)."""
         return d <= self.r0 if self.r1 == self.r0 else d < self.r1
 
-    def distance(self, P):
+    def distance(self, P, cap=None):
+        """Anchor distance; with ``cap`` (default: the extent) a chain anchor may answer +inf
+        beyond it."""
+        cap = self.r1 if cap is None else cap
+        if isinstance(self.anchor, Polyline):
+            return self.anchor.distance(_points(P), cap)
         return self.anchor.distance(_points(P))
 
     def membership(self, P):

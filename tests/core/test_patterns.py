@@ -252,3 +252,18 @@ def test_a_huge_layout_is_refused_before_it_is_built():
     q = cp.CrackTipCore(cp.Segment((0, 0, 0), (1000, 0, 0)), 0.001, 10.0, outer_spacing=5.0)
     with pytest.raises(MemoryLimitError, match="larger spacing"):
         q.layout()
+
+
+def test_long_polyline_capped_distance_is_exact_within_the_cap():
+    t = np.linspace(0, np.pi, 101)
+    V = np.column_stack([50 + 40 * np.cos(t), 20 + 15 * np.sin(t), np.full_like(t, 5)])
+    pl = cp.Polyline(V)
+    P = RNG.uniform([0, 0, 0], [100, 40, 10], (20000, 3))
+    full = pl.distance(P)
+    capped = pl.distance(P, 5.0)
+    near = full < 5.0
+    assert np.allclose(capped[near], full[near], atol=1e-12)
+    assert np.all(np.isinf(capped[~near]) | (capped[~near] >= 5.0))
+    p = cp.GradedCore(pl, 0.5, 5.0, outer_spacing=4.0)
+    assert np.allclose(p.membership(P), cp.GradedCore(cp.Polyline(V), 0.5, 5.0,
+                                                      outer_spacing=4.0).law_of_distance(full)[0])

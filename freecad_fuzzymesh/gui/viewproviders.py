@@ -53,6 +53,17 @@ class ViewProviderMesh(_Base):
     def claimChildren(self):
         return list(getattr(self.Object, "Group", []) or [])
 
+    def onDelete(self, vobj, subelements):
+        """Deleting the mesh deletes its NodePattern children (in the same undo step)."""
+        from ..app.patternobject import is_pattern
+        obj = vobj.Object
+        children = [o for o in (getattr(obj, "Group", []) or []) if is_pattern(o)]
+        obj.Group = []
+        for child in children:
+            if child.Document is not None and child.InList == []:
+                child.Document.removeObject(child.Name)
+        return True
+
     def setEdit(self, vobj, mode=0):
         if mode != 0:
             return None

@@ -318,6 +318,16 @@ def main():
            and hist_ok and dens_points > 500
            and commands.COMMANDS["FuzzyMesh_DensityPreview"].preview is None,
            coloured=on, density_points=dens_points)
+
+    names = [p.Name for p in obj.Group]
+    FreeCADGui.Selection.clearSelection()
+    FreeCADGui.Selection.addSelection(obj)
+    FreeCADGui.runCommand("Std_Delete")
+    pump()
+    record("deleting the mesh deletes its patterns", not any(o for o in doc.Objects
+                                                             if is_fuzzymesh(o))
+           and all(doc.getObject(n) is None for n in names) and doc.getObject("Plate"),
+           patterns=names)
     FreeCAD.closeDocument(doc.Name)
     finish(0 if all(s["ok"] for s in steps) else 1)
 

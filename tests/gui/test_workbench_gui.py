@@ -60,7 +60,7 @@ STEPS = ["workbench", "mesh object from a Part", "mesh task panel open",
          "mesh with the accepted suggestion", "density preview", "panel closed as one undo step",
          "pattern task panel by double-click", "undo and redo of a panel edit",
          "add pattern command, then cancel", "save, close, reopen",
-         "toolbar commands on the reopened mesh"]
+         "toolbar commands on the reopened mesh", "deleting the mesh deletes its patterns"]
 
 
 @needs_gui

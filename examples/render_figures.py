@@ -1,6 +1,7 @@
 """Render the paper's examples at full size into docs/img (the README's pictures).
 
-    /usr/bin/python3 examples/render_figures.py [--reduced]
+    /usr/bin/python3 examples/render_figures.py             # docs/img, a few minutes
+    /usr/bin/python3 examples/render_figures.py --reduced   # coarse, into out/figures
 
 Figs. 11-13 run their example's main() with --png; Fig. 14 meshes examples/bellows.py's
 shape with its defaults and renders it the same way.
@@ -16,8 +17,10 @@ IMG = os.path.join(ROOT, "docs", "img")
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--reduced", action="store_true", help="the coarse test meshes instead")
-    ap.add_argument("--outdir", default=IMG)
+    ap.add_argument("--outdir", help="default docs/img, or out/figures with --reduced")
     args = ap.parse_args(argv)
+    if args.outdir is None:
+        args.outdir = os.path.join(ROOT, "out", "figures") if args.reduced else IMG
     os.makedirs(args.outdir, exist_ok=True)
     extra = ["--reduced"] if args.reduced else []
     import piston_head

@@ -566,10 +566,18 @@ def _spacing_for(shape, n, kind):
 
 def cmd_info(args):
     shape, source, _ = load_shape(args.input, args.object, kind="shell")
+    note = ""
+    if not shape.Solids and shape.Faces:
+        # number the sub-elements as 'mesh --kind solid' will see them (IGES faces sewn)
+        try:
+            shape = solid_of(shape, args.input)
+            note = " (faces sewn into a solid, as 'mesh --kind solid' numbers them)"
+        except CliError:
+            pass
     out = sys.stdout
-    out.write("%s: %s, %d solid(s), %d faces, %d edges, %d vertices, volume %.6g, area %.6g\n"
+    out.write("%s: %s, %d solid(s), %d faces, %d edges, %d vertices, volume %.6g, area %.6g%s\n"
               % (source, shape.ShapeType, len(shape.Solids), len(shape.Faces),
-                 len(shape.Edges), len(shape.Vertexes), shape.Volume, shape.Area))
+                 len(shape.Edges), len(shape.Vertexes), shape.Volume, shape.Area, note))
     for i, f in enumerate(shape.Faces):
         c = f.CenterOfMass
         out.write("Face%d  %s  area %.6g  centre (%.4g, %.4g, %.4g)\n"

@@ -434,7 +434,8 @@ class SampledFace(Anchor):
                                  _norm_rows(C[ok] - cen)])
         return cls(cen, nrm, radii=rad)
 
-    def _query(self, P, k):
+    def _query(self, P, k, bound=np.inf):
+        """Indices (n, k) of the k nearest samples; len(X) where none lies within ``bound``."""
         k = min(k, len(self.X))
         try:
             from scipy.spatial import cKDTree
@@ -443,24 +444,35 @@ class SampledFace(Anchor):
         if cKDTree is not None:
             if self._tree is None:
                 self._tree = cKDTree(self.X)
-            _, idx = self._tree.query(P, k=k)
+            _, idx = self._tree.query(P, k=k, distance_upper_bound=bound)
             return idx.reshape(len(P), k)
         idx = np.empty((len(P), k), np.int64)
         step = max(1, 4_000_000 // len(self.X))
         for s in range(0, len(P), step):
             D = ((P[s:s + step, None, :] - self.X[None]) ** 2).sum(-1)
-            idx[s:s + step] = np.argpartition(D, k - 1, axis=1)[:, :k]
+            part = np.argpartition(D, k - 1, axis=1)[:, :k]
+            far = np.take_along_axis(D, part, axis=1) > bound * bound
+            part[far] = len(self.X)
+            idx[s:s + step] = part
         return idx
 
-    def distance(self, P):
+    def distance(self, P, cap=None):
+        """Distance to the nearest disc among the 8 nearest samples; with ``cap``, +inf for
+        points farther than that from every sample (the k-d tree then prunes early)."""
+        P = np.ascontiguousarray(P, dtype=np.float64).reshape(-1, 3)
         if len(P) == 0:
             return np.zeros(0)
-        idx = self._query(P, 8)
+        bound = np.inf if cap is None else float(cap) + float(self.r.max())
+        idx = self._query(P, 8, bound)
+        valid = idx < len(self.X)
+        idx = np.where(valid, idx, 0)
         D = P[:, None, :] - self.X[idx]                              # (n, k, 3)
         dn = np.einsum("nkc,nkc->nk", D, self.N[idx])
         lat = np.sqrt(np.maximum(np.einsum("nkc,nkc->nk", D, D) - dn * dn, 0.0))
         lat = np.maximum(lat - self.r[idx], 0.0)
-        return np.sqrt(lat * lat + dn * dn).min(axis=1)
+        d = np.sqrt(lat * lat + dn * dn)
+        d[~valid] = np.inf
+        return d.min(axis=1)
 
     def bbox(self):
         return (self.X - self.r[:, None]).min(axis=0), (self.X + self.r[:, None]).max(axis=0)
@@ -636,7 +648,7 @@ class GradedCore:
         """Anchor distance; with ``cap`` (default: the extent) a chain anchor may answer +inf
         beyond it."""
         cap = self.r1 if cap is None else cap
-        if isinstance(self.anchor, Polyline):
+        if isinstance(self.anchor, (Polyline, SampledFace)):
             return self.anchor.distance(_points(P), cap)
         return self.anchor.distance(_points(P))
 

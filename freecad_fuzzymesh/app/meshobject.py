@@ -77,6 +77,9 @@ class MeshObjectProxy:
 
     def onDocumentRestored(self, obj):
         self.add_properties(obj)
+        if FreeCAD.GuiUp:                  # a file saved without the GUI has no view provider
+            from ..gui import viewproviders
+            viewproviders.ensure_attached(obj, viewproviders.attach_mesh)
 
     def execute(self, obj):
         if obj.Shape is None:

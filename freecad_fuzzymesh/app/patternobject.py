@@ -117,6 +117,9 @@ class NodePatternProxy:
 
     def onDocumentRestored(self, obj):
         self.add_properties(obj)
+        if FreeCAD.GuiUp:                  # a file saved without the GUI has no view provider
+            from ..gui import viewproviders
+            viewproviders.ensure_attached(obj, viewproviders.attach_pattern)
 
     def execute(self, obj):
         return None

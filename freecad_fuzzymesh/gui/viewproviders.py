@@ -107,3 +107,10 @@ def attach_mesh(vobj):
 def attach_pattern(vobj):
     if vobj is not None:
         ViewProviderPattern(vobj)
+
+
+def ensure_attached(obj, attach):
+    """Give *obj* its view provider when it has none (a document made without the GUI)."""
+    vobj = getattr(obj, "ViewObject", None)
+    if vobj is not None and getattr(vobj, "Proxy", None) is None:
+        attach(vobj)

@@ -329,6 +329,19 @@ def main():
            and all(doc.getObject(n) is None for n in names) and doc.getObject("Plate"),
            patterns=names)
     FreeCAD.closeDocument(doc.Name)
+
+    headless = os.environ.get("FUZZYMESH_GUI_HEADLESS_DOC")
+    if headless:
+        from freecad_fuzzymesh.gui.viewproviders import ViewProviderMesh, ViewProviderPattern
+        doc = FreeCAD.openDocument(headless)
+        pump()
+        m = next(o for o in doc.Objects if is_fuzzymesh(o))
+        kids = [o for o in m.Group if is_pattern(o)]
+        record("a file made without the GUI gets its view providers",
+               isinstance(m.ViewObject.Proxy, ViewProviderMesh) and len(kids) == 1
+               and isinstance(kids[0].ViewObject.Proxy, ViewProviderPattern)
+               and kids[0] in m.ViewObject.Proxy.claimChildren())
+        FreeCAD.closeDocument(doc.Name)
     finish(0 if all(s["ok"] for s in steps) else 1)
 
 

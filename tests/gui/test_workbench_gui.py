@@ -26,6 +26,27 @@ def _mod_linked():
     return os.path.realpath(mod) == os.path.realpath(ROOT)
 
 
+def _headless_document(path):
+    """A document with a mesh object and one pattern, saved without the GUI."""
+    import FreeCAD
+    import Part
+    import freecad_fuzzymesh as fm
+    from freecad_fuzzymesh.app.patternobject import make_pattern
+    doc = FreeCAD.newDocument("fmheadless")
+    try:
+        part = doc.addObject("Part::Feature", "Plate")
+        part.Shape = Part.makeBox(20, 10, 4).cut(Part.makeCylinder(2, 4, FreeCAD.Vector(10, 5, 0)))
+        doc.recompute()
+        obj = fm.make_mesh(doc, part, [fm.Uniform(spacing=2.0)], order=1)
+        rim = next("Edge%d" % (i + 1) for i, e in enumerate(part.Shape.Edges)
+                   if isinstance(e.Curve, Part.Circle))
+        make_pattern(doc, obj, "Hole", (part, rim), spacing=0.5, extent=3.0)
+        doc.saveAs(path)
+    finally:
+        FreeCAD.closeDocument(doc.Name)
+    return path
+
+
 @pytest.fixture(scope="module")
 def scenario(tmp_path_factory):
     if not _mod_linked():
@@ -34,7 +55,8 @@ def scenario(tmp_path_factory):
     result = work / "result.json"
     os.makedirs(SHOTS, exist_ok=True)
     env = dict(os.environ, QTWEBENGINE_DISABLE_SANDBOX="1", FUZZYMESH_GUI_RESULT=str(result),
-               FUZZYMESH_GUI_SHOTS=SHOTS, FUZZYMESH_GUI_WORK=str(work))
+               FUZZYMESH_GUI_SHOTS=SHOTS, FUZZYMESH_GUI_WORK=str(work),
+               FUZZYMESH_GUI_HEADLESS_DOC=_headless_document(str(work / "headless.FCStd")))
     proc = subprocess.run(["xvfb-run", "-a", "-s", "-screen 0 1600x1200x24", "freecad", SCENARIO],
                           env=env, cwd=str(work), stdout=subprocess.PIPE,
                           stderr=subprocess.STDOUT, timeout=240)
@@ -60,7 +82,8 @@ STEPS = ["workbench", "mesh object from a Part", "mesh task panel open",
          "mesh with the accepted suggestion", "density preview", "panel closed as one undo step",
          "pattern task panel by double-click", "undo and redo of a panel edit",
          "add pattern command, then cancel", "save, close, reopen",
-         "toolbar commands on the reopened mesh", "deleting the mesh deletes its patterns"]
+         "toolbar commands on the reopened mesh", "deleting the mesh deletes its patterns",
+         "a file made without the GUI gets its view providers"]
 
 
 @needs_gui

@@ -53,10 +53,32 @@ def bench_rate(n=2_000_000, repeat=5):
             cpu = min(cpu, time.process_time() - c)
         print("  %-22s %6.2f M points/s wall, %6.2f M points/s of CPU time (best of %d)"
               % (name, n / best * 1e-6, n / cpu * 1e-6, repeat))
+    # the mesher's candidates come bucket by bucket: the same points in x order
+    S = P[np.argsort(P[:, 0], kind="stable")]
+    for name, f in (("x-ordered points", field), ("x-ordered, graded", field.graded(1.3))):
+        c = time.process_time()
+        f.spacing(S)
+        print("  %-22s %6.2f M points/s of CPU time" % (name, n / (time.process_time() - c) * 1e-6))
     X = field.explicit_nodes()
     t = time.perf_counter()
     X = field.explicit_nodes()
     print("  explicit layout nodes  %d kept in %.3f s" % (len(X), time.perf_counter() - t))
+    # patterns on curved anchors cost more per point in their zone
+    t_ = np.linspace(0, np.pi, 101)
+    arc = cp.Polyline(np.column_stack([50 + 40 * np.cos(t_), 20 + 15 * np.sin(t_),
+                                       np.full_like(t_, 5.0)]))
+    x, y = np.meshgrid(np.arange(0.25, 100, 0.5), np.arange(0.25, 40, 0.5))
+    top = cp.SampledFace(np.column_stack([x.ravel(), y.ravel(), np.full(x.size, 10.0)]),
+                         np.tile([0.0, 0.0, 1.0], (x.size, 1)), radii=np.full(x.size, 0.36))
+    Q = P[: n // 4]
+    for name, pat in (("a 100-segment arc edge", cp.GradedCore(arc, 0.5, 5.0, kind="edge")),
+                      ("a sampled face (16000)", cp.GradedCore(top, 0.5, 3.0, kind="face"))):
+        f = SpacingField([cp.UniformCore(4.0), pat])
+        f.spacing(Q[:1000])
+        c = time.process_time()
+        f.spacing(Q)
+        print("  one pattern on %-22s %6.2f M points/s of CPU time"
+              % (name, len(Q) / (time.process_time() - c) * 1e-6))
 
 
 # --------------------------------------------------------------------------- FreeCAD parts

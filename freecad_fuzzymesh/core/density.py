@@ -145,6 +145,9 @@ class SpacingField:
 
     def _evaluate_chunk(self, P, owner):
         n = len(P)
+        if n == 0:
+            z = np.zeros(0)
+            return z, z, (np.zeros(0, np.int64) if owner else None)
         best_mu = np.zeros(n)
         best_h = np.full(n, self.base)
         who = np.full(n, self._base_index, dtype=np.int64) if owner else None
@@ -155,11 +158,14 @@ class SpacingField:
             reach = self._graded_reach()
         else:
             reach = [p.r1 for _, p in self._local]
+        plo, phi = P.min(axis=0), P.max(axis=0)      # spatially coherent input skips patterns
         for j, (k, pat) in enumerate(self._local):
             if graded:
                 lo, hi, step, vals, slope = tables[j]
             else:
                 lo, hi = pat.lo, pat.hi
+            if np.any(lo > phi) or np.any(hi < plo):
+                continue
             idx = _cull(P, lo, hi)
             if idx.size == 0:
                 continue

@@ -18,8 +18,8 @@ How the volume fill follows a graded field
 ------------------------------------------
 The spacing field is a Python object, so it is sampled here, once, on a background grid
 and the C kernel interpolates it.  The super box is a grid of root cubes of side
-``S0 = 2 h_max`` (h_max capped at half the box); a cube is split into 8 while half its side is larger than the smallest
-spacing sampled on it, so buckets (the leaves) have a side of one to two local spacings,
+``S0 = 2 h_max`` (h_max capped at half the box); a cube is split into 8 while half its side
+is larger than the smallest spacing sampled on it, so buckets (the leaves) have a side of one to two local spacings,
 small where the field is fine and large where it is coarse (an octree per root cube).  Each
 bucket carries 27 samples, on the corners of its 8 half-cells, and the kernel interpolates
 trilinearly in a half-cell, a background cell no larger than the local spacing.  A uniform
@@ -330,7 +330,8 @@ def fill_volume(surface_vertices, surface_triangles, field, fixed_points, fixed_
             HF = np.ascontiguousarray(np.broadcast_to(np.asarray(fixed_spacing, dtype=np.float64),
                                                       (len(F),)))
         except ValueError:
-            raise InputError("fixed_spacing must be a number or one value per fixed point") from None
+            raise InputError("fixed_spacing must be a number or one value per fixed "
+                             "point") from None
     if len(HF) and not (np.all(np.isfinite(HF)) and np.all(HF > 0)):
         raise InputError("fixed_spacing must be positive lengths")
     HF = np.ascontiguousarray(HF, dtype=np.float64)

@@ -63,7 +63,8 @@ def sphere_surface(radius, n_lat, n_lon, center=(0.0, 0.0, 0.0)):
         tris.append((0, r(0, j), r(0, j + 1)))
         tris.append((south, r(n_lat - 2, j + 1), r(n_lat - 2, j)))
         for i in range(n_lat - 2):
-            tris += [(r(i, j), r(i + 1, j), r(i + 1, j + 1)), (r(i, j), r(i + 1, j + 1), r(i, j + 1))]
+            tris += [(r(i, j), r(i + 1, j), r(i + 1, j + 1)),
+                     (r(i, j), r(i + 1, j + 1), r(i, j + 1))]
     return V, np.array(tris)
 
 
@@ -77,7 +78,8 @@ def holed_box_surface(a, radius, height, n):
     circ = np.column_stack([radius * c, radius * s])
     sq = np.column_stack([c, s]) * (a / np.maximum(np.abs(c), np.abs(s)))[:, None]
     V = np.vstack([np.column_stack([circ, np.zeros(n)]), np.column_stack([sq, np.zeros(n)]),
-                   np.column_stack([circ, np.full(n, height)]), np.column_stack([sq, np.full(n, height)])])
+                   np.column_stack([circ, np.full(n, height)]),
+                   np.column_stack([sq, np.full(n, height)])])
     cb, sb, ct, st = 0, n, 2 * n, 3 * n
     T = []
     for i in range(n):
@@ -94,7 +96,8 @@ class LinearField:
         self.c, self.h0, self.g, self.hmax = np.asarray(c, float), h0, g, hmax
 
     def spacing(self, P):
-        return np.minimum(self.h0 + self.g * np.linalg.norm(np.asarray(P) - self.c, axis=1), self.hmax)
+        d = np.linalg.norm(np.asarray(P) - self.c, axis=1)
+        return np.minimum(self.h0 + self.g * d, self.hmax)
 
     def min_spacing(self):
         return self.h0
@@ -110,8 +113,7 @@ def uniform(h):
 def point_tri_dist(P, V, T):
     """Distance of each point to the triangulation (brute force over the triangles)."""
     A, B, C = V[T[:, 0]], V[T[:, 1]], V[T[:, 2]]
-    # sample each triangle densely enough for a lower bound within 2 %: use the exact
-    # formula via barycentric projection and clamping to the three edges
+    # exact: the plane distance where the projection falls inside, else the nearest edge
     best = np.full(len(P), np.inf)
     for a, b, c in zip(A, B, C):
         ab, ac = b - a, c - a

@@ -193,10 +193,17 @@ static void *budget_alloc(Ctx *c, size_t n, size_t size) {
     return p;
 }
 
-static int grow_nodes(Ctx *c) {
+/* room for at least `want` nodes (1.5 x growth, less near the memory cap) */
+static int grow_nodes(Ctx *c, int64_t want) {
     int64_t ncap = c->npcap < 1024 ? 1024 : c->npcap + c->npcap / 2;
-    size_t add = (size_t)(ncap - c->npcap) * (4 * sizeof(double) + sizeof(int64_t));
-    if (c->cap && (add > c->cap || c->used > c->cap - add)) return FM_ERR_LIMIT;
+    if (ncap < want) ncap = want;
+    const size_t per = 4 * sizeof(double) + sizeof(int64_t);
+    size_t add = (size_t)(ncap - c->npcap) * per;
+    if (c->cap && (add > c->cap || c->used > c->cap - add)) {
+        ncap = c->npcap + 1024 > want ? c->npcap + 1024 : want;
+        add = (size_t)(ncap - c->npcap) * per;
+        if (c->cap && (add > c->cap || c->used > c->cap - add)) return FM_ERR_LIMIT;
+    }
     double *P = realloc(c->P, (size_t)ncap * 4 * sizeof(double));
     if (!P) return FM_ERR_NOMEM;
     c->P = P;
@@ -232,7 +239,7 @@ static int64_t locate(const Ctx *c, const double *p) {
 
 static int add_node(Ctx *c, int64_t leaf, const double *p, double h) {
     if (c->np == c->npcap) {
-        int st = grow_nodes(c);
+        int st = grow_nodes(c, c->np + 1);
         if (st != FM_OK) return st;
     }
     double *q = c->P + 4 * c->np;
@@ -878,6 +885,8 @@ int fm_fill_volume(const double *verts, int64_t nv, const int32_t *tris, int64_t
     c.used -= (size_t)ntree * (sizeof(int64_t) + sizeof(int8_t));
 
     /* ---- fixed nodes ---- */
+    /* reserve the expected count (the caller's output capacity), or grow as needed */
+    if (grow_nodes(&c, nf + out_cap) != FM_OK && (st = grow_nodes(&c, nf + 1)) != FM_OK) goto cleanup;
     for (int64_t i = 0; i < nf; i++) {
         int64_t leaf = locate(&c, fixed + 3 * i);
         st = add_node(&c, leaf, fixed + 3 * i, hfixed[i]);

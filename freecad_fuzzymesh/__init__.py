@@ -9,7 +9,8 @@ it import it when called.
 from .errors import (FuzzyMeshError, InputError, GeometryError, NativeError,  # noqa: F401
                      MemoryLimitError, MeshingError, CancelledError)
 from .patterns import (Pattern, Uniform, Region, Hole, CrackTip, Corner,  # noqa: F401
-                       EdgeRefinement, FaceRefinement, pattern_from_dict)
+                       EdgeRefinement, FaceRefinement, pattern_from_dict,
+                       save_patterns, load_patterns)
 from .core.mesh import Mesh  # noqa: F401
 
 __version__ = "0.1.0"

@@ -371,3 +371,26 @@ def pattern_from_dict(d):
         raise InputError("%s pattern description lacks %s" % (t, e)) from None
     p.ref_object = d.get("ref_object")
     return p
+
+
+def save_patterns(patterns, path):
+    """Write patterns to a JSON pattern file (a list of ``to_dict()``s)."""
+    import json
+    data = {"format": "fuzzymesh-patterns", "version": 1,
+            "patterns": [p.to_dict() for p in patterns]}
+    with open(path, "w") as fh:
+        json.dump(data, fh, indent=1)
+
+
+def load_patterns(path):
+    """Read a pattern file written by :func:`save_patterns`."""
+    import json
+    try:
+        with open(path) as fh:
+            data = json.load(fh)
+    except (OSError, ValueError) as e:
+        raise InputError("cannot read the pattern file %s: %s" % (path, e)) from None
+    if not isinstance(data, dict) or data.get("format") != "fuzzymesh-patterns":
+        raise InputError("%s is not a FuzzyMesh pattern file (no 'format': "
+                         "'fuzzymesh-patterns')" % path)
+    return [pattern_from_dict(d) for d in data.get("patterns", [])]

@@ -267,3 +267,18 @@ def test_long_polyline_capped_distance_is_exact_within_the_cap():
     p = cp.GradedCore(pl, 0.5, 5.0, outer_spacing=4.0)
     assert np.allclose(p.membership(P), cp.GradedCore(cp.Polyline(V), 0.5, 5.0,
                                                       outer_spacing=4.0).law_of_distance(full)[0])
+
+
+def test_pattern_file_round_trip(tmp_path):
+    pats = [fm.Uniform(4.0), fm.Corner((0, 0, 0), 0.3, 5.0),
+            fm.Hole(cp.Circle((5, 5, 0), (0, 0, 1), 2.0, 1.0), 0.5, 6.0)]
+    path = tmp_path / "p.json"
+    fm.save_patterns(pats, str(path))
+    back = fm.load_patterns(str(path))
+    assert [p.to_dict() for p in back] == [p.to_dict() for p in pats]
+    bad = tmp_path / "bad.json"
+    bad.write_text("{\"x\": 1}")
+    with pytest.raises(InputError, match="not a FuzzyMesh pattern file"):
+        fm.load_patterns(str(bad))
+    with pytest.raises(InputError, match="cannot read"):
+        fm.load_patterns(str(tmp_path / "missing.json"))

@@ -504,6 +504,7 @@ static int locate3(fm_del3 *h, const double *p, int32_t *out) {
     /* phase 1: floating point, bounded */
     for (int step = 0; step < WALK_FAST_STEPS; step++) {
         const int32_t *cv = h->c + 8 * (int64_t)t;
+        for (int k = 0; k < 4; k++) FM_PREFETCH(h->c + 8 * (int64_t)(cv[4 + k] >> 2));
         int r = (int)(rng_next(&h->rng) & 3), moved = 0;
         for (int k = 0; k < 4; k++) {
             int i = (r + k) & 3;
@@ -636,6 +637,8 @@ static int insert_one3(fm_del3 *h, int32_t v) {
                     ROOM(cav, cavcap, ncav + 1, cav);
                     cav[ncav++] = n;
                     M[n] = 1;
+                    /* its neighbours are tested soon: start loading them */
+                    for (int k = 0; k < 4; k++) FM_PREFETCH(C + 8 * (int64_t)(cn[4 + k] >> 2));
                     continue;
                 }
                 ROOM(rej, rejcap, nrej + 1, rej);

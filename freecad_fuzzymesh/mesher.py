@@ -55,8 +55,6 @@ def check_solid_shape(shape):
         if any(not sh.isClosed() for sh in solid.Shells) or solid.Volume <= 0:
             raise GeometryError("solid %d is not closed (it is built from an open shell): "
                                 "close its boundary, or mesh it with kind='shell'" % (i + 1))
-    if len(solids) > 1 and shape.ShapeType == "CompSolid":
-        raise GeometryError("CompSolids are not supported yet: mesh each solid on its own")
     return solids
 
 
@@ -121,8 +119,11 @@ def _mesh_solid(shape, field, order, smoothing, target_nodes, progress, max_node
     from .cad.domain import Domain, VOLUME
     t0 = time.perf_counter()
     stats = {}
-    check_solid_shape(shape)
+    solids = check_solid_shape(shape)
     dom = Domain(shape)
+    fmap = {f.hashCode(): i for i, f in enumerate(dom.faces)}
+    solid_faces = [sorted({fmap[f.hashCode()] for f in so.Faces if f.hashCode() in fmap})
+                   for so in solids]
     est = estimate_nodes(shape.Volume, shape.Area, field)
     if est > max_nodes and target_nodes is None:
         raise MemoryLimitError(
@@ -141,10 +142,19 @@ def _mesh_solid(shape, field, order, smoothing, target_nodes, progress, max_node
         stats["t_surface_nodes"] = time.perf_counter() - t1
         t1 = time.perf_counter()
         _progress(progress, 0.15, "surface mesh")
-        S, S_face = surface_mesh(dom, ns)
+        S, S_face = surface_mesh(dom, ns, solid_faces)
         stats["t_surface_mesh"] = time.perf_counter() - t1
+        if S is None and len(solids) > 1:
+            raise MeshingError("the surface mesh of the %d solids is not closed, so the solids "
+                               "cannot be meshed together: mesh each solid on its own, or use "
+                               "a finer spacing" % len(solids))
         # the volume is filled and tested against our own surface mesh when it is closed
-        fv, ft = (ns.points, S) if S is not None else (bverts, btris)
+        # (its outer part: faces of one solid only)
+        if S is not None:
+            outer = _outer_faces(solid_faces, len(dom.faces))
+            fv, ft = ns.points, S[outer[S_face]]
+        else:
+            fv, ft = bverts, btris
         t1 = time.perf_counter()
         _progress(progress, 0.25, "volume nodes")
         lay = explicit_layout_nodes(field, ns.points, ns.h, fv, ft)
@@ -169,7 +179,12 @@ def _mesh_solid(shape, field, order, smoothing, target_nodes, progress, max_node
     if S is not None:
         t1 = time.perf_counter()
         _progress(progress, 0.45, "Delaunay and boundary recovery")
-        conformed = conform_solid(dom, field, points, kind, entity, S, S_face, stats)
+        conformed = conform_solid(dom, field, points, kind, entity, S, S_face, stats,
+                                  solid_faces)
+        if conformed is None and len(solids) > 1:
+            raise MeshingError("the boundary of the %d solids could not be recovered in the "
+                               "tetrahedra: mesh each solid on its own, or use a finer spacing"
+                               % len(solids))
         stats["t_delaunay"] = time.perf_counter() - t1
     stats["conforming"] = conformed is not None
     for attempt in range(0 if conformed is not None else 4):
@@ -208,9 +223,10 @@ def _mesh_solid(shape, field, order, smoothing, target_nodes, progress, max_node
         drop[exposed] = True
         points, kind, entity = points[~drop], kind[~drop], entity[~drop]
     if conformed is not None:
-        points, kind, entity, tets, bfaces, bface_ids = conformed
+        points, kind, entity, tets, bfaces, bface_ids, region, S, S_face = conformed
         node_faces = _node_face_sets(dom, kind, entity)
     else:
+        region = np.zeros(len(tets), np.int32)
         stats["exposed_volume_nodes"] = int(len(exposed))
 
     t1 = time.perf_counter()
@@ -222,11 +238,16 @@ def _mesh_solid(shape, field, order, smoothing, target_nodes, progress, max_node
                                     boundary_faces=bfaces)
     if optimise:
         opt = {}
-        points, tets = optimize.improve(points, tets, boundary_faces=bfaces, fixed_mask=fixed_mask,
-                                        stats=opt)
+        keep_faces = S if conformed is not None else bfaces
+        points, tets, region = optimize.improve(points, tets, boundary_faces=keep_faces,
+                                                fixed_mask=fixed_mask, labels=region, stats=opt)
+        region = np.asarray(region, np.int32)
         stats["optimize"] = {k: v for k, v in opt.items() if np.isscalar(v)}
         bfaces = boundary_faces(tets)
-        bface_ids = _classify_boundary_faces(bfaces, node_faces)
+        if conformed is not None:
+            bface_ids = _match_faces(bfaces, S, S_face)
+        else:
+            bface_ids = _classify_boundary_faces(bfaces, node_faces)
     stats["t_smooth"] = time.perf_counter() - t1
     node_groups = {}
     for fi in range(len(dom.faces)):
@@ -248,14 +269,37 @@ def _mesh_solid(shape, field, order, smoothing, target_nodes, progress, max_node
     stats["t_total"] = time.perf_counter() - t0
     _progress(progress, 1.0, "done")
     mesh = Mesh(points, elements, etype, boundary=boundary, boundary_face_ids=bface_ids,
-                element_groups={"Solid1": np.arange(len(elements), dtype=np.int32)},
+                element_groups={"Solid%d" % (k + 1): np.where(region == k)[0].astype(np.int32)
+                                for k in range(len(solids))},
                 node_groups=node_groups, stats=stats)
     return mesh
 
 
-def surface_mesh(dom, ns):
+def _outer_faces(solid_faces, n_faces):
+    """Mask of the faces that belong to one solid only (the outer boundary)."""
+    count = np.zeros(n_faces, np.int32)
+    for fs in solid_faces:
+        count[fs] += 1
+    return count == 1
+
+
+def _match_faces(bf, S, S_face):
+    """CAD face ids of the triangles *bf*, looked up among the surface triangles S."""
+    from .core import conform
+    m = int(max(bf.max(initial=0), S.max(initial=0))) + 2
+    skey = conform._face_keys(S, m)
+    order = np.argsort(skey)
+    sk = skey[order]
+    bkey = conform._face_keys(bf, m)
+    pos = np.clip(np.searchsorted(sk, bkey), 0, len(sk) - 1)
+    ids = S_face[order][pos].astype(np.int32)
+    ids[sk[pos] != bkey] = -1
+    return ids
+
+
+def surface_mesh(dom, ns, solid_faces=None):
     """The surface mesh of the shape's faces (cad.facemesh) as (T, 3) triangles with their
-    CAD face ids, or (None, None) when it is not closed and manifold."""
+    CAD face ids, or (None, None) when the surface of some solid is not closed and manifold."""
     from .cad.facemesh import mesh_faces
     try:
         per_face = mesh_faces(dom, ns)
@@ -270,14 +314,16 @@ def surface_mesh(dom, ns):
         return None, None
     S = np.vstack(tris)
     S_face = np.concatenate(fids)
-    e = np.sort(np.concatenate([S[:, [0, 1]], S[:, [1, 2]], S[:, [2, 0]]]), axis=1)
-    _, cnt = np.unique(e, axis=0, return_counts=True)
-    if not len(S) or (cnt != 2).any():
-        return None, None
+    for fs in (solid_faces or [list(range(len(dom.faces)))]):
+        T = S[np.isin(S_face, fs)]
+        e = np.sort(np.concatenate([T[:, [0, 1]], T[:, [1, 2]], T[:, [2, 0]]]), axis=1)
+        _, cnt = np.unique(e, axis=0, return_counts=True)
+        if not len(T) or (cnt != 2).any():
+            return None, None
     return S, S_face
 
 
-def conform_solid(dom, field, points, kind, entity, S, S_face, stats, rounds=12):
+def conform_solid(dom, field, points, kind, entity, S, S_face, stats, solid_faces, rounds=12):
     """Tetrahedra whose boundary is exactly the surface mesh S (core.conform).
 
     Delaunay of all nodes; while surface triangles are missing, volume nodes that encroach
@@ -331,9 +377,15 @@ def conform_solid(dom, field, points, kind, entity, S, S_face, stats, rounds=12)
     stats["recovery_splits"] = splits
     stats["recovery_flips"] = flips
     stats["recovery_removed_volume_nodes"] = removed
-    inside = lambda X: inout.inside(P, S, X, votes=3)  # noqa: E731
+    outer = _outer_faces(solid_faces, len(dom.faces))
+    S_outer = S[outer[S_face]]
+    inside = lambda X: inout.inside(P, S_outer, X, votes=3)  # noqa: E731
     keep = conform.classify(P, tets, S, inside)
     tets = tets[keep]
+    region = np.zeros(len(tets), np.int32)
+    if len(solid_faces) > 1:
+        region = conform.regions(P, tets, S, [S[np.isin(S_face, fs)] for fs in solid_faces],
+                                 lambda T, X: inout.inside(P, T, X, votes=3))
     kind = np.concatenate([surf_k, np.full(len(vol_P), VOLUME, np.int8)])
     entity = np.concatenate([surf_e, np.full(len(vol_P), -1, np.int32)])
     used = np.zeros(len(P), bool)
@@ -343,16 +395,12 @@ def conform_solid(dom, field, points, kind, entity, S, S_face, stats, rounds=12)
     P, kind, entity = P[used], kind[used], entity[used]
     tets = remap[tets].astype(np.int32)
     S = remap[S].astype(np.int32)
-    # the surface triangles, oriented outward as boundary faces of the kept tetrahedra
+    # the outer surface triangles, oriented outward as boundary faces of the kept tetrahedra
     bf = boundary_faces(tets)
-    m = len(P) + 1
-    bkey = conform._face_keys(bf, m)
-    skey = conform._face_keys(S, m)
-    order = np.argsort(skey)
-    pos = np.searchsorted(skey[order], bkey)
-    if len(bf) != len(S) or (pos >= len(S)).any() or not np.array_equal(skey[order][pos], bkey):
+    ids = _match_faces(bf, S, S_face)
+    if len(bf) != int(outer[S_face].sum()) or (ids < 0).any():
         return None
-    return P, kind, entity, tets, bf, S_face[order][pos].astype(np.int32)
+    return P, kind, entity, tets, bf, ids, region, S, S_face
 
 
 def _split_nodes(dom, P, kind, entity, S, S_face, done):
@@ -449,10 +497,9 @@ def remove_mismatch(points, tets, bverts, btris, field):
 
 def boundary_faces(tets):
     """Faces used by exactly one tetrahedron, oriented outward (counter-clockwise)."""
-    f = tets[:, TET_FACES].reshape(-1, 3)
-    key = np.sort(f, axis=1)
-    _, inv, cnt = np.unique(key, axis=0, return_inverse=True, return_counts=True)
-    return f[cnt[inv] == 1].astype(np.int32)
+    from .core.conform import tet_adjacency
+    nb, _, _ = tet_adjacency(tets)
+    return tets[:, TET_FACES][nb < 0].astype(np.int32)
 
 
 def tet_neighbourhood(tets, n):

@@ -31,11 +31,30 @@ def _face_keys(tris, m):
     return (s[:, 0] * m + s[:, 1]) * m + s[:, 2]
 
 
+def _member(keys, table_keys):
+    """Which of *keys* occur in *table_keys*; only the small *keys* array is sorted."""
+    order = np.argsort(keys, kind="stable")
+    sk = keys[order]
+    found = np.zeros(len(keys), bool)
+    if not len(sk) or not len(table_keys):
+        return found
+    pos = np.clip(np.searchsorted(sk, table_keys), 0, len(sk) - 1)
+    hit = sk[pos] == table_keys
+    found_sorted = np.zeros(len(sk), bool)
+    found_sorted[pos[hit]] = True            # marks the first copy of each key found
+    found[order] = found_sorted[np.searchsorted(sk, sk)]   # every copy as its first
+    return found
+
+
+def faces_present(tets, tris, n_points):
+    """Boolean mask: which triangles are faces of the tetrahedra."""
+    m = int(n_points) + 1
+    return _member(_face_keys(tris, m), _face_keys(tets[:, TET_FACES].reshape(-1, 3), m))
+
+
 def missing_triangles(tets, tris, n_points):
     """Boolean mask: which surface triangles are not faces of the tetrahedra."""
-    m = int(n_points) + 1
-    tk = np.unique(_face_keys(tets[:, TET_FACES].reshape(-1, 3), m))
-    return ~np.isin(_face_keys(tris, m), tk)
+    return ~faces_present(tets, tris, n_points)
 
 
 def circumspheres(points, tris):
@@ -122,49 +141,60 @@ def flip_to_match(points, tets, tris, tri_face, missing):
     """
     tris = np.array(tris, dtype=np.int64)
     m = int(max(tris.max(), tets.max())) + 2
-    tet_keys = np.unique(_face_keys(tets[:, TET_FACES].reshape(-1, 3), m))
     e = np.stack([tris[:, [0, 1]], tris[:, [1, 2]], tris[:, [2, 0]]], axis=1)
     ek = (np.minimum(e[..., 0], e[..., 1]) * m + np.maximum(e[..., 0], e[..., 1])).ravel()
     order = np.argsort(ek, kind="stable")
     sk = ek[order]
+    # phase 1: every candidate flip of a missing triangle with a neighbour on its CAD face
+    M = np.where(missing)[0]
+    parts = []
+    for q in range(3):
+        a, b, c = tris[M, q], tris[M, (q + 1) % 3], tris[M, (q + 2) % 3]
+        k = np.minimum(a, b) * m + np.maximum(a, b)
+        lo = np.searchsorted(sk, k)
+        hi = np.searchsorted(sk, k, side="right")
+        two = (hi - lo) == 2
+        lo2 = np.where(two, lo, 0)
+        ta, tb = order[lo2] // 3, order[np.minimum(lo2 + 1, len(order) - 1)] // 3
+        t2 = np.where(ta == M, tb, ta)
+        ok = two & (tri_face[t2] == tri_face[M])
+        d = tris[t2].sum(axis=1) - a - b
+        sel = np.where(ok)[0]
+        parts.append((M[sel], t2[sel], a[sel], b[sel], c[sel], d[sel]))
+    t1, t2, a, b, c, d = (np.concatenate(x) for x in zip(*parts))
+    if not len(t1):
+        return tris.astype(np.int32), 0
+    P = points
+    n_ref = (np.cross(P[b] - P[a], P[c] - P[a]) +
+             np.cross(P[tris[t2, 1]] - P[tris[t2, 0]], P[tris[t2, 2]] - P[tris[t2, 0]]))
+    new = []
+    for t in (np.stack([a, d, c], 1), np.stack([d, b, c], 1)):
+        nn = np.cross(P[t[:, 1]] - P[t[:, 0]], P[t[:, 2]] - P[t[:, 0]])
+        rev = np.einsum("ij,ij->i", nn, n_ref) <= 0
+        t[rev] = t[rev][:, [0, 2, 1]]
+        new.append(t)
+    cands = list(zip(t1.tolist(), t2.tolist(), new[0], new[1]))
+    # phase 2: one membership test for all candidate triangles, then the disjoint flips
+    new_tris = np.array([c[2] for c in cands] + [c[3] for c in cands], dtype=np.int64)
+    ok = faces_present(tets, new_tris, m - 1)
+    ok = ok[:len(cands)] & ok[len(cands):]
     used = np.zeros(len(tris), bool)
     flips = 0
-
-    def present(t):
-        k = _face_keys(np.array([t]), m)[0]
-        i = np.searchsorted(tet_keys, k)
-        return i < len(tet_keys) and tet_keys[i] == k
-
-    for t1 in np.where(missing)[0]:
-        if used[t1]:
-            continue
-        for q in range(3):
-            a, b = tris[t1, q], tris[t1, (q + 1) % 3]
-            c = tris[t1, (q + 2) % 3]
-            k = min(a, b) * m + max(a, b)
-            lo, hi = np.searchsorted(sk, k), np.searchsorted(sk, k, side="right")
-            owners = order[lo:hi] // 3
-            if len(owners) != 2:
-                continue
-            t2 = owners[0] if owners[1] == t1 else owners[1]
-            if used[t2] or tri_face[t2] != tri_face[t1]:
-                continue
-            d = [v for v in tris[t2] if v != a and v != b][0]
-            n_ref = (np.cross(points[b] - points[a], points[c] - points[a]) +
-                     np.cross(points[tris[t2, 1]] - points[tris[t2, 0]],
-                              points[tris[t2, 2]] - points[tris[t2, 0]]))
-            new = []
-            for t in ((a, d, c), (d, b, c)):
-                nn = np.cross(points[t[1]] - points[t[0]], points[t[2]] - points[t[0]])
-                if np.dot(nn, n_ref) <= 0:
-                    t = (t[0], t[2], t[1])
-                new.append(t)
-            if present(new[0]) and present(new[1]):
-                tris[t1], tris[t2] = new
-                used[t1] = used[t2] = True
-                flips += 1
-                break
+    for (t1, t2, n1, n2), good in zip(cands, ok):
+        if good and not used[t1] and not used[t2]:
+            tris[t1], tris[t2] = n1, n2
+            used[t1] = used[t2] = True
+            flips += 1
     return tris.astype(np.int32), flips
+
+
+def _in_table(keys, table):
+    """Which of the (many) *keys* occur in the (small) *table*: sorts the table only."""
+    st = np.sort(table)
+    if not len(st):
+        return np.zeros(len(keys), bool)
+    pos = np.clip(np.searchsorted(st, keys), 0, len(st) - 1)
+    return st[pos] == keys
 
 
 def tet_adjacency(tets):
@@ -188,7 +218,7 @@ def classify(points, tets, tris, inside_fn):
     from scipy.sparse.csgraph import connected_components
     from .quality import tet_volumes
     nb, key, m = tet_adjacency(tets)
-    blocked = np.isin(key, _face_keys(tris, m))
+    blocked = _in_table(key.ravel(), _face_keys(tris, m)).reshape(key.shape)
     rows = np.repeat(np.arange(len(tets)), 4)
     cols = nb.ravel()
     ok = (cols >= 0) & ~blocked.ravel()
@@ -207,3 +237,28 @@ def classify(points, tets, tris, inside_fn):
     w_all = np.bincount(label, weights=vol, minlength=ncomp)
     comp_inside = ~outside & (w_in > 0.5 * w_all)
     return comp_inside[label]
+
+
+def regions(points, tets, tris, solid_tris, inside_fn):
+    """Region (solid) index of each tetrahedron of a mesh of several solids.
+
+    Components of tetrahedra that do not cross the surface *tris* (outer and shared faces)
+    each lie in one solid; the solid is the one whose closed surface ``solid_tris[k]``
+    contains most of the component's volume (``inside_fn(T, X)`` tests points X against
+    the triangles T)."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+    from .quality import tet_volumes
+    nb, key, m = tet_adjacency(tets)
+    blocked = _in_table(key.ravel(), _face_keys(tris, m)).reshape(key.shape)
+    rows = np.repeat(np.arange(len(tets)), 4)
+    cols = nb.ravel()
+    ok = (cols >= 0) & ~blocked.ravel()
+    g = coo_matrix((np.ones(ok.sum()), (rows[ok], cols[ok])), shape=(len(tets), len(tets)))
+    ncomp, label = connected_components(g, directed=False)
+    vol = np.abs(tet_volumes(points, tets))
+    cent = points[tets].mean(axis=1)
+    score = np.zeros((ncomp, len(solid_tris)))
+    for k, T in enumerate(solid_tris):
+        score[:, k] = np.bincount(label, weights=vol * inside_fn(T, cent), minlength=ncomp)
+    return score.argmax(axis=1)[label].astype(np.int32)

@@ -158,7 +158,10 @@ class SpacingField:
             reach = self._graded_reach()
         else:
             reach = [p.r1 for _, p in self._local]
-        plo, phi = P.min(axis=0), P.max(axis=0)      # spatially coherent input skips patterns
+        # a spatially coherent chunk (the mesher's bucketed candidates) skips most patterns
+        # (per-column reductions: a reduction over axis 0 of an (N, 3) array is far slower)
+        plo = np.array([P[:, 0].min(), P[:, 1].min(), P[:, 2].min()]) if n else np.zeros(3)
+        phi = np.array([P[:, 0].max(), P[:, 1].max(), P[:, 2].max()]) if n else np.zeros(3)
         for j, (k, pat) in enumerate(self._local):
             if graded:
                 lo, hi, step, vals, slope = tables[j]

@@ -102,6 +102,16 @@ def _norm_rows(V):
     return np.sqrt(np.einsum("ij,ij->i", V, V))
 
 
+def _offsets(P, c):
+    """x, y, z of P - c as three contiguous arrays (column arithmetic is several times
+    faster than row arithmetic on (N, 3) arrays)."""
+    T = np.array(P.T, dtype=np.float64, order="C", copy=True)   # never a view of P
+    T[0] -= c[0]
+    T[1] -= c[1]
+    T[2] -= c[2]
+    return T[0], T[1], T[2]
+
+
 def _segments_distance(P, A, U, L2):
     """Distance from each point to the nearest of the segments A + t U, t in [0, 1]."""
     n = len(P)
@@ -150,8 +160,13 @@ class Point(Anchor):
         self.c = _vec3(centre, "point")
 
     def distance(self, P):
-        V = P - self.c
-        return np.sqrt(np.einsum("ij,ij->i", V, V))
+        x, y, z = _offsets(P, self.c)
+        x *= x
+        y *= y
+        z *= z
+        x += y
+        x += z
+        return np.sqrt(x, out=x)
 
     def bbox(self):
         return self.c.copy(), self.c.copy()
@@ -173,10 +188,21 @@ class Segment(Anchor):
                                 "or use a point anchor")
 
     def distance(self, P):
-        V = P - self.a
-        t = np.clip(V @ self.u / self.L2, 0.0, 1.0)
-        V -= t[:, None] * self.u
-        return _norm_rows(V)
+        x, y, z = _offsets(P, self.a)
+        u = self.u
+        t = x * (u[0] / self.L2)
+        t += y * (u[1] / self.L2)
+        t += z * (u[2] / self.L2)
+        np.clip(t, 0.0, 1.0, out=t)
+        x -= t * u[0]
+        y -= t * u[1]
+        z -= t * u[2]
+        x *= x
+        y *= y
+        z *= z
+        x += y
+        x += z
+        return np.sqrt(x, out=x)
 
     def bbox(self):
         return np.minimum(self.a, self.b), np.maximum(self.a, self.b)
@@ -284,23 +310,30 @@ class Circle(Anchor):
         self.e1, self.e2 = _basis(self.n)
 
     def distance(self, P):
-        V = P - self.c
-        z = V @ self.n
-        r2 = np.einsum("ij,ij->i", V, V)
-        z *= z
-        r2 -= z                                        # squared distance from the axis
-        np.maximum(r2, 0.0, out=r2)
-        dr = np.sqrt(r2)
+        x, y, w = _offsets(P, self.c)
+        n = self.n
+        z = x * n[0]
+        z += y * n[1]
+        z += w * n[2]
+        x *= x
+        y *= y
+        w *= w
+        x += y
+        x += w
+        z2 = z * z
+        x -= z2                                        # squared distance from the axis
+        np.maximum(x, 0.0, out=x)
+        dr = np.sqrt(x, out=x)
         dr -= self.R
         dr *= dr
         if self.hl > 0:
-            dz = np.sqrt(z)
-            dz -= self.hl
-            np.maximum(dz, 0.0, out=dz)
-            dz *= dz
-            dr += dz
-        else:
+            np.abs(z, out=z)
+            z -= self.hl
+            np.maximum(z, 0.0, out=z)
+            z *= z
             dr += z
+        else:
+            dr += z2
         return np.sqrt(dr, out=dr)
 
     def bbox(self):
@@ -327,8 +360,19 @@ class Box(Anchor):
                                 % (self.hi.tolist(), self.lo.tolist()))
 
     def distance(self, P):
-        Q = np.maximum(np.maximum(self.lo - P, P - self.hi), 0.0)
-        return _norm_rows(Q)
+        c = 0.5 * (self.lo + self.hi)
+        half = 0.5 * (self.hi - self.lo)
+        out = None
+        for k, a in enumerate(_offsets(P, c)):
+            np.abs(a, out=a)
+            a -= half[k]
+            np.maximum(a, 0.0, out=a)
+            a *= a
+            if out is None:
+                out = a
+            else:
+                out += a
+        return np.sqrt(out, out=out)
 
     def bbox(self):
         return self.lo.copy(), self.hi.copy()
@@ -347,7 +391,15 @@ class Sphere(Anchor):
         self.R = check_length(radius, "sphere radius", allow_zero=False)
 
     def distance(self, P):
-        return np.maximum(_norm_rows(P - self.c) - self.R, 0.0)
+        x, y, z = _offsets(P, self.c)
+        x *= x
+        y *= y
+        z *= z
+        x += y
+        x += z
+        np.sqrt(x, out=x)
+        x -= self.R
+        return np.maximum(x, 0.0, out=x)
 
     def bbox(self):
         return self.c - self.R, self.c + self.R
@@ -369,12 +421,28 @@ class Cylinder(Anchor):
         self.hl = check_length(half_length, "cylinder half_length", allow_zero=False)
 
     def distance(self, P):
-        V = P - self.c
-        z = V @ self.n
-        rho = np.sqrt(np.maximum(np.einsum("ij,ij->i", V, V) - z * z, 0.0))
-        dr = np.maximum(rho - self.R, 0.0)
-        dz = np.maximum(np.abs(z) - self.hl, 0.0)
-        return np.sqrt(dr * dr + dz * dz)
+        x, y, w = _offsets(P, self.c)
+        n = self.n
+        z = x * n[0]
+        z += y * n[1]
+        z += w * n[2]
+        x *= x
+        y *= y
+        w *= w
+        x += y
+        x += w
+        x -= z * z
+        np.maximum(x, 0.0, out=x)
+        dr = np.sqrt(x, out=x)
+        dr -= self.R
+        np.maximum(dr, 0.0, out=dr)
+        dr *= dr
+        np.abs(z, out=z)
+        z -= self.hl
+        np.maximum(z, 0.0, out=z)
+        z *= z
+        dr += z
+        return np.sqrt(dr, out=dr)
 
     def bbox(self):
         ext = self.R * np.sqrt(np.maximum(1.0 - self.n ** 2, 0.0)) + self.hl * np.abs(self.n)

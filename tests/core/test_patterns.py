@@ -282,3 +282,14 @@ def test_pattern_file_round_trip(tmp_path):
         fm.load_patterns(str(bad))
     with pytest.raises(InputError, match="cannot read"):
         fm.load_patterns(str(tmp_path / "missing.json"))
+
+
+@pytest.mark.parametrize("k", range(len(ANCHORS)))
+def test_distance_leaves_its_input_alone(k):
+    a = ANCHORS[k]
+    for P in (np.array([[1.0, 2.0, 3.0]]), np.asfortranarray(RNG.uniform(-3, 3, (40, 3))),
+              RNG.uniform(-3, 3, (5, 3))):
+        Q = P.copy()
+        d1 = a.distance(P)
+        assert np.array_equal(P, Q)
+        assert np.allclose(a.distance(P), d1)

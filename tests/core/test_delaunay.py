@@ -123,10 +123,7 @@ def assert_valid(points, tri, cells, oracle, sample=25, seed=0):
 @pytest.mark.parametrize("scale", SCALES)
 @pytest.mark.parametrize("name", sorted(SETS3))
 def test_valid_3d(name, scale, dl_oracle):
-    if name == "uniform_1e5" and scale != 1.0:
-        pts = uniform3(20_000) * scale     # the 1e5 set at scale 1; scaled copies smaller
-    else:
-        pts = SETS3[name]() * scale
+    pts = SETS3[name]() * scale
     tri = delaunay.Delaunay3D(pts)
     tets = tri.tetrahedra()
     assert len(tets) > 0

@@ -310,7 +310,9 @@ static int try_edge_removal(M *m, int32_t t0, int32_t a, int32_t b, double qlimi
     double qold = m->q[t0];
     for (;;) {
         const int32_t *tc = m->tet + 4 * (int64_t)cur;
-        int32_t nxt = m->nei[4 * (int64_t)cur + slot_of(tc, r[n - 1])];
+        int sl = slot_of(tc, r[n - 1]);
+        if (sl < 0) return -1;
+        int32_t nxt = m->nei[4 * (int64_t)cur + sl];
         if (nxt < 0) return 0;
         if (faceset_has(&m->cons, a, b, r[n])) return 0;
         if (m->label && m->label[nxt] != lab) return 0;
@@ -319,6 +321,7 @@ static int try_edge_removal(M *m, int32_t t0, int32_t a, int32_t b, double qlimi
         const int32_t *tn = m->tet + 4 * (int64_t)nxt;
         int32_t w = -1;
         for (int k = 0; k < 4; k++) if (tn[k] != a && tn[k] != b && tn[k] != r[n]) w = tn[k];
+        if (w < 0 || slot_of(tn, a) < 0 || slot_of(tn, b) < 0) return -1;
         T[n] = nxt;
         r[n + 1] = w;
         if (m->q[nxt] < qold) qold = m->q[nxt];

@@ -112,7 +112,7 @@ def mesh_shape(shape, patterns, kind="solid", order=1, smoothing=5, target_nodes
 def estimate_nodes(volume, area, field):
     """Rough node count for a uniform field at its smallest spacing (an upper bound)."""
     h = field.min_spacing()
-    return 1.2 * volume / h ** 3 + 2.0 * area / h ** 2
+    return 1.45 * volume / h ** 3 + 2.0 * area / h ** 2
 
 
 def _mesh_solid(shape, field, order, smoothing, target_nodes, progress, max_nodes, optimise=True):
@@ -130,9 +130,7 @@ def _mesh_solid(shape, field, order, smoothing, target_nodes, progress, max_node
             "spacing %g would need about %.3g nodes (limit %d), more than memory allows: use a "
             "larger spacing, local patterns for the fine zones, or target_nodes"
             % (field.min_spacing(), est, max_nodes))
-    _progress(progress, 0.02, "boundary triangulation")
-    bverts, btris = dom.boundary_triangulation()
-    stats["t_boundary"] = time.perf_counter() - t0
+    bverts = btris = None   # FreeCAD's tessellation: only for the centroid fallback
 
     attempt = 0
     while True:
@@ -154,6 +152,10 @@ def _mesh_solid(shape, field, order, smoothing, target_nodes, progress, max_node
             outer = _outer_faces(solid_faces, len(dom.faces))
             fv, ft = ns.points, S[outer[S_face]]
         else:
+            if bverts is None:
+                t1 = time.perf_counter()
+                bverts, btris = dom.boundary_triangulation()
+                stats["t_boundary"] = time.perf_counter() - t1
             fv, ft = bverts, btris
         t1 = time.perf_counter()
         _progress(progress, 0.25, "volume nodes")
@@ -187,6 +189,8 @@ def _mesh_solid(shape, field, order, smoothing, target_nodes, progress, max_node
                                % len(solids))
         stats["t_delaunay"] = time.perf_counter() - t1
     stats["conforming"] = conformed is not None
+    if conformed is None and bverts is None:
+        bverts, btris = dom.boundary_triangulation()
     for attempt in range(0 if conformed is not None else 4):
         t1 = time.perf_counter()
         _progress(progress, 0.45, "Delaunay tetrahedralisation")
@@ -323,7 +327,7 @@ def surface_mesh(dom, ns, solid_faces=None):
     return S, S_face
 
 
-def conform_solid(dom, field, points, kind, entity, S, S_face, stats, solid_faces, rounds=12):
+def conform_solid(dom, field, points, kind, entity, S, S_face, stats, solid_faces, rounds=16):
     """Tetrahedra whose boundary is exactly the surface mesh S (core.conform).
 
     Delaunay of all nodes; while surface triangles are missing, volume nodes that encroach
@@ -338,12 +342,19 @@ def conform_solid(dom, field, points, kind, entity, S, S_face, stats, solid_face
     surf_P, surf_k, surf_e = points[:ns_surf], kind[:ns_surf], entity[:ns_surf]
     vol_P = points[ns_surf:]
     splits = removed = flips = 0
+    history = []
     for _ in range(rounds):
         P = np.vstack([surf_P, vol_P])
         tets = tetrahedralise(P)
         miss = conform.missing_triangles(tets, S, len(P))
         if not miss.any():
             break
+        history.append(int(miss.sum()))
+        if len(history) >= 4 and history[-1] > max(history[-4:-1]):
+            # refinement that makes more triangles go missing than it recovers diverges
+            stats["conform_failure"] = "surface recovery diverged (%s triangles missing)" % \
+                ", ".join(map(str, history))
+            return None
         S, nflip = conform.flip_to_match(P, tets, S, S_face, miss)
         flips += nflip
         if nflip:
@@ -352,19 +363,22 @@ def conform_solid(dom, field, points, kind, entity, S, S_face, stats, solid_face
                 break
         movable = np.zeros(len(P), bool)
         movable[ns_surf:] = True
-        enc = conform.encroaching(P, S[miss], movable)
+        enc, blocked = conform.encroaching(P, S[miss], movable, per_triangle=True)
         if len(enc):
             keep = np.ones(len(vol_P), bool)
             keep[enc - len(surf_P)] = False
             vol_P = vol_P[keep]
             removed += len(enc)
+        # triangles that no volume node stops: surface nodes do, so refine the surface
+        T = S[miss][~blocked]
+        if not len(T):
             continue
-        T = S[miss]
         L = np.stack([np.linalg.norm(P[T[:, (k + 1) % 3]] - P[T[:, k]], axis=1) for k in range(3)], 1)
         k = L.argmax(axis=1)
         edges = np.stack([T[np.arange(len(T)), k], T[np.arange(len(T)), (k + 1) % 3]], axis=1)
         S, S_face, done = conform.split_edges(S, S_face, edges, n0=len(surf_P))
         if not len(done):
+            stats["conform_failure"] = "%d surface triangles missing, no edge to split" % miss.sum()
             return None
         new_P, new_k, new_e = _split_nodes(dom, surf_P, surf_k, surf_e, S, S_face, done)
         surf_P = np.vstack([surf_P, new_P])
@@ -373,6 +387,8 @@ def conform_solid(dom, field, points, kind, entity, S, S_face, stats, solid_face
         ns_surf = len(surf_P)
         splits += len(done)
     else:
+        stats["conform_failure"] = "%d surface triangles still missing after %d rounds" % (
+            miss.sum(), rounds)
         return None
     stats["recovery_splits"] = splits
     stats["recovery_flips"] = flips
@@ -399,6 +415,8 @@ def conform_solid(dom, field, points, kind, entity, S, S_face, stats, solid_face
     bf = boundary_faces(tets)
     ids = _match_faces(bf, S, S_face)
     if len(bf) != int(outer[S_face].sum()) or (ids < 0).any():
+        stats["conform_failure"] = "%d boundary faces of the tetrahedra for %d surface " \
+            "triangles (%d not on the surface)" % (len(bf), int(outer[S_face].sum()), (ids < 0).sum())
         return None
     return P, kind, entity, tets, bf, ids, region, S, S_face
 

@@ -88,6 +88,8 @@ def _in_plane_domain(face, UV):
     size = face.BoundBox.DiagonalLength
     inside = np.zeros(len(UV), bool)
     for wire in face.Wires:
+        if not wire.isClosed():   # an edge inside the face bounds no area (and OCC's
+            continue              # discretisation of such a wire can end the process)
         pts = wire.discretize(Deflection=max(1e-5 * size, 1e-9))
         poly = np.array([surf.parameter(p) for p in pts])
         inside ^= Path(poly).contains_points(UV)
@@ -217,11 +219,13 @@ class Domain:
         params = np.array([edge.getParameterByLength(float(x)) for x in s_nodes])
         pts = _vec_array([edge.valueAt(float(t)) for t in params])
         ids = ns.add(pts, EDGE, ei, field.spacing(pts) if len(pts) else np.zeros(0))
+        # Edge.Vertexes are not always in parameter order: match the ends by position
         ends = self.edge_vertices[ei]
-        first = vids[ends[0]]
-        last = vids[ends[-1]]
-        if edge.Orientation == "Reversed":
-            pass  # parameters run First->Last on the underlying curve either way
+        first, last = vids[ends[0]], vids[ends[-1]]
+        p0 = np.array(tuple(edge.valueAt(edge.FirstParameter)))
+        if (np.linalg.norm(self.vertex_points[ends[-1]] - p0) <
+                np.linalg.norm(self.vertex_points[ends[0]] - p0)):
+            first, last = last, first
         order = np.concatenate([[first], ids, [last]]).astype(np.int32)
         pars = np.concatenate([[edge.FirstParameter], params, [edge.LastParameter]])
         ns.edge_nodes[ei] = (order, pars)

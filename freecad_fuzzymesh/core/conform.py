@@ -71,18 +71,22 @@ def circumspheres(points, tris):
     return centre, radius
 
 
-def encroaching(points, tris, movable, shrink=1e-9):
-    """Indices of movable nodes strictly inside the circumsphere of some triangle."""
+def encroaching(points, tris, movable, shrink=1e-9, per_triangle=False):
+    """Indices of movable nodes strictly inside the circumsphere of some triangle; with
+    ``per_triangle`` also a (T,) bool: which triangles have such a node."""
     from scipy.spatial import cKDTree
     idx = np.where(movable)[0]
+    hit_any = np.zeros(len(tris), bool)
     if not len(idx) or not len(tris):
-        return np.zeros(0, np.int64)
+        return (np.zeros(0, np.int64), hit_any) if per_triangle else np.zeros(0, np.int64)
     centre, radius = circumspheres(points, tris)
-    ok = np.isfinite(radius)
+    ok = np.where(np.isfinite(radius))[0]
     tree = cKDTree(points[idx])
     hits = tree.query_ball_point(centre[ok], radius[ok] * (1.0 - shrink))
+    for t, h in zip(ok, hits):
+        hit_any[t] = len(h) > 0
     found = np.unique(np.concatenate([np.asarray(h, np.int64) for h in hits] + [np.zeros(0, np.int64)]))
-    return idx[found]
+    return (idx[found], hit_any) if per_triangle else idx[found]
 
 
 def split_edges(tris, tri_face, edges, n0):

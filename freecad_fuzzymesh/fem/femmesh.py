@@ -41,8 +41,9 @@ def to_femmesh(mesh):
 
 def femmesh_arrays(femmesh):
     """(nodes (N,3), volumes (M,k) 0-based) of a Fem.FemMesh whose node ids are 1..N."""
-    ids = sorted(femmesh.Nodes)
-    pts = np.array([tuple(femmesh.Nodes[i]) for i in ids])
+    nodes = femmesh.Nodes          # FreeCAD builds this dict anew at each access: read it once
+    ids = sorted(nodes)
+    pts = np.array([tuple(nodes[i]) for i in ids])
     index = {nid: k for k, nid in enumerate(ids)}
     vols = [[index[n] for n in femmesh.getElementNodes(v)] for v in femmesh.Volumes]
     return pts, np.array(vols, dtype=np.int32)

@@ -68,3 +68,23 @@ def test_trimmed_curved_face_matches_exact_test():
     exact = np.array([side.isPartOfDomain(float(a), float(b)) for a, b in UV])
     assert (~exact).sum() > 100
     assert np.array_equal(got, exact)
+
+
+def test_edge_nodes_run_along_the_curve_parameter():
+    shape = Part.makeBox(10, 20, 30)
+    dom = Domain(shape)
+    ns = dom.sample(SpacingField([fm.Uniform(3.0).to_core()]))
+    P = ns.points
+    for ei, edge in enumerate(dom.edges):
+        ids, pars = ns.edge_nodes[ei]
+        ref = np.array([tuple(edge.valueAt(float(t))) for t in pars])
+        assert np.abs(P[ids] - ref).max() < 1e-9, ei
+
+
+def test_face_with_an_inner_edge():
+    # a plane split by an edge inside it (an open wire of the face): sampled, not a crash
+    s = Part.makePlane(40, 40).generalFuse([Part.makePlane(40, 10, V(0, 20, 0), V(0, 1, 0))])[0]
+    dom = Domain(s)
+    ns = dom.sample(SpacingField([fm.Uniform(4.0).to_core()]))
+    big = [i for i, f in enumerate(dom.faces) if abs(f.Area - 1600) < 1e-6][0]
+    assert (ns.entity[ns.kind == FACE] == big).sum() > 50

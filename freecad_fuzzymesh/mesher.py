@@ -708,29 +708,40 @@ def _classify_boundary_faces(bfaces, node_faces):
 
 def make_second_order(dom, points, tets, bfaces, bface_ids, kind, entity):
     """tetra10 (and tria6 boundary faces) with mid-side nodes of boundary edges on the CAD shape."""
-    from .cad.domain import EDGE
+    import Part
     e = tets[:, TET_EDGES].reshape(-1, 2)
-    key = np.sort(e, axis=1)
-    uniq, inv = np.unique(key, axis=0, return_inverse=True)
+    key = np.sort(e, axis=1).astype(np.int64)
+    m = len(points) + 1
+    uk, inv = np.unique(key[:, 0] * m + key[:, 1], return_inverse=True)
+    uniq = np.stack([uk // m, uk % m], axis=1)
     mids = 0.5 * (points[uniq[:, 0]] + points[uniq[:, 1]])
-    # boundary edges: the edges of boundary faces, each with its CAD face
+    # boundary edges, with the CAD faces of the two boundary triangles on each
     be = bfaces[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2)
     bkey = np.sort(be, axis=1)
     bface_of_edge = np.repeat(bface_ids, 3)
     pos = _row_lookup(uniq, bkey)
-    target_face = np.full(len(uniq), -1)
-    target_face[pos] = bface_of_edge
-    # both ends on the same CAD edge: project on the edge
-    a, b = uniq[:, 0], uniq[:, 1]
-    same_edge = (kind[a] == EDGE) & (kind[b] == EDGE) & (entity[a] == entity[b]) & (target_face >= 0)
-    import Part
-    for ei in np.unique(entity[a[same_edge]]):
-        sel = np.where(same_edge & (entity[a] == ei))[0]
+    f_lo = np.full(len(uniq), np.iinfo(np.int32).max)
+    f_hi = np.full(len(uniq), -1)
+    np.minimum.at(f_lo, pos, bface_of_edge)
+    np.maximum.at(f_hi, pos, bface_of_edge)
+    boundary = f_hi >= 0
+    # an edge between two CAD faces lies on the CAD edge they share: project on that edge
+    on_edge = np.where(boundary & (f_lo != f_hi))[0]
+    edge_of = np.full(len(uniq), -1)
+    for j in on_edge:
+        a, b = uniq[j]
+        ei = _common_edge(dom, kind[a], entity[a], kind[b], entity[b])
+        if ei < 0:
+            shared = set(dom.face_edges[f_lo[j]]) & set(dom.face_edges[f_hi[j]])
+            ei = min(shared) if len(shared) == 1 else -1
+        edge_of[j] = ei
+    for ei in np.unique(edge_of[edge_of >= 0]):
+        sel = np.where(edge_of == ei)[0]
         if not isinstance(dom.edges[ei].Curve, Part.Line):
             mids[sel] = dom.project_to_edge(int(ei), mids[sel])
-    on_face = (target_face >= 0) & ~same_edge
-    for fi in np.unique(target_face[on_face]):
-        sel = np.where(on_face & (target_face == fi))[0]
+    on_face = boundary & (edge_of < 0)
+    for fi in np.unique(f_hi[on_face]):
+        sel = np.where(on_face & (f_hi == fi))[0]
         if not isinstance(dom.faces[fi].Surface, Part.Plane):
             mids[sel] = dom.project_to_face(int(fi), mids[sel])
     n0 = len(points)

@@ -143,8 +143,19 @@ def run(obj, progress=None):
 def apply_mesh(obj, mesh):
     """Store *mesh* in the object (the one place the FemMesh property is written)."""
     t = time.perf_counter()
-    obj.FemMesh = mesh.to_femmesh()
+    fem = mesh.to_femmesh()
+    if not mesh.is_solid and obj.Shape is not None:
+        # FreeCAD 0.20's CalculiX writer finds the faces of shell constraints only through
+        # mesh groups named after the constraints, as FreeCAD's Gmsh object makes them
+        from ..fem import shellgroups
+        analysis = shellgroups.analysis_of(obj)
+        if analysis is not None:
+            shellgroups.add_analysis_groups(fem, analysis, mesh, obj.Shape.Shape)
+    obj.FemMesh = fem
     mesh.stats["t_femmesh"] = time.perf_counter() - t
+    proxy = getattr(obj, "Proxy", None)
+    if proxy is not None:
+        proxy.mesh = mesh   # transient: the arrays of the last good mesh (not saved)
     obj.NodeCount = len(mesh.nodes)
     obj.ElementCount = len(mesh.elements)
     q = mesh.quality()

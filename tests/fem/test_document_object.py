@@ -54,3 +54,28 @@ def test_failed_run_keeps_last_good_mesh():
         assert obj.FemMesh.NodeCount == good
     finally:
         FreeCAD.closeDocument(doc.Name)
+
+
+def test_shell_mesh_object_in_an_analysis_gets_constraint_groups():
+    import ObjectsFem
+    doc = FreeCAD.newDocument("fmshell")
+    try:
+        part = doc.addObject("Part::Feature", "Plate")
+        part.Shape = Part.makePlane(100, 50)
+        doc.recompute()
+        analysis = ObjectsFem.makeAnalysis(doc, "Analysis")
+        pressure = ObjectsFem.makeConstraintPressure(doc, "ConstraintPressure")
+        pressure.References = [(part, "Face1")]
+        analysis.addObject(pressure)
+        obj = fm.make_mesh(doc, part, [fm.Uniform(spacing=10.0)], kind="shell", order=2, quads=True)
+        analysis.addObject(obj)
+        doc.recompute()
+        assert obj.Status.startswith("ok"), obj.Status
+        fem = obj.FemMesh
+        names = {fem.getGroupName(g): fem.getGroupElementType(g) for g in fem.Groups}
+        assert names.get("ConstraintPressure_Faces") == "Face"
+        faces = [g for g in fem.Groups if fem.getGroupName(g) == "ConstraintPressure_Faces"][0]
+        assert len(fem.getGroupElements(faces)) == fem.FaceCount > 0
+        assert obj.Proxy.mesh.element_type == "quad8"
+    finally:
+        FreeCAD.closeDocument(doc.Name)

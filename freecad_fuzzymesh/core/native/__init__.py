@@ -17,6 +17,7 @@ import os
 import shutil
 import subprocess
 import threading
+import zlib
 
 import numpy as np
 
@@ -66,7 +67,7 @@ def _sources(name):
 
 def library_path(name):
     flags = os.environ.get("FUZZYMESH_CFLAGS", "").strip()
-    suffix = "" if not flags else "_" + format(abs(hash(flags)) % (1 << 32), "08x")
+    suffix = "" if not flags else "_" + format(zlib.crc32(flags.encode()), "08x")
     return os.path.join(build_dir(), "libfm_%s%s.so" % (name, suffix))
 
 

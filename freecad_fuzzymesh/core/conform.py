@@ -216,11 +216,11 @@ def tet_adjacency(tets):
     return nb.reshape(-1, 4), key.reshape(-1, 4), m
 
 
-def classify(points, tets, tris, inside_fn):
-    """Boolean mask of the tetrahedra inside the surface *tris* (see module docstring)."""
+def components(tets, tris):
+    """Connected components of tetrahedra joined across faces that are not in *tris*:
+    (count, label per tetrahedron, neighbours (M, 4), blocked (M, 4))."""
     from scipy.sparse import coo_matrix
     from scipy.sparse.csgraph import connected_components
-    from .quality import tet_volumes
     nb, key, m = tet_adjacency(tets)
     blocked = _in_table(key.ravel(), _face_keys(tris, m)).reshape(key.shape)
     rows = np.repeat(np.arange(len(tets)), 4)
@@ -228,6 +228,13 @@ def classify(points, tets, tris, inside_fn):
     ok = (cols >= 0) & ~blocked.ravel()
     g = coo_matrix((np.ones(ok.sum()), (rows[ok], cols[ok])), shape=(len(tets), len(tets)))
     ncomp, label = connected_components(g, directed=False)
+    return ncomp, label, nb, blocked
+
+
+def classify(points, tets, tris, inside_fn):
+    """Boolean mask of the tetrahedra inside the surface *tris* (see module docstring)."""
+    from .quality import tet_volumes
+    ncomp, label, nb, blocked = components(tets, tris)
     hull_open = ((nb < 0) & ~blocked).any(axis=1)
     outside = np.zeros(ncomp, bool)
     outside[np.unique(label[hull_open])] = True
@@ -250,16 +257,8 @@ def regions(points, tets, tris, solid_tris, inside_fn):
     each lie in one solid; the solid is the one whose closed surface ``solid_tris[k]``
     contains most of the component's volume (``inside_fn(T, X)`` tests points X against
     the triangles T)."""
-    from scipy.sparse import coo_matrix
-    from scipy.sparse.csgraph import connected_components
     from .quality import tet_volumes
-    nb, key, m = tet_adjacency(tets)
-    blocked = _in_table(key.ravel(), _face_keys(tris, m)).reshape(key.shape)
-    rows = np.repeat(np.arange(len(tets)), 4)
-    cols = nb.ravel()
-    ok = (cols >= 0) & ~blocked.ravel()
-    g = coo_matrix((np.ones(ok.sum()), (rows[ok], cols[ok])), shape=(len(tets), len(tets)))
-    ncomp, label = connected_components(g, directed=False)
+    ncomp, label, nb, blocked = components(tets, tris)
     vol = np.abs(tet_volumes(points, tets))
     cent = points[tets].mean(axis=1)
     score = np.zeros((ncomp, len(solid_tris)))

@@ -470,25 +470,6 @@ def mesh_shell(shape_or_faces, field, order=1, quads=False, quad_dominant=False,
                 node_groups=node_groups, stats=stats)
 
 
-def _edge_label_mixed(parts, edges):
-    """A face label for each edge, from any element of the (elements, labels) parts using it."""
-    es, ls = [], []
-    for el, lab in parts:
-        if len(el):
-            k = el.shape[1]
-            table = np.array([[i, (i + 1) % k] for i in range(k)])
-            es.append(np.sort(el[:, table].reshape(-1, 2), axis=1))
-            ls.append(np.repeat(lab, k))
-    e = np.vstack(es)
-    lab = np.concatenate(ls)
-    m = int(max(edges.max(initial=0), e.max(initial=0))) + 1
-    key_e = e[:, 0].astype(np.int64) * m + e[:, 1]
-    key = edges[:, 0].astype(np.int64) * m + edges[:, 1]
-    order = np.argsort(key_e, kind="stable")
-    pos = np.searchsorted(key_e[order], key)
-    return lab[order][np.clip(pos, 0, len(order) - 1)]
-
-
 def _check_topology(elements, left_tris, shape, fm, segs, stats):
     """Every mesh edge inside a face must join two elements walked in opposite directions;
     an edge on a CAD edge joins as many elements as the CAD edge has face sides (1 on a free

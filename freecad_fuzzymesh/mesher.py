@@ -247,10 +247,8 @@ def _mesh_solid(shape, field, order, smoothing, target_nodes, progress, max_node
                                                 fixed_mask=fixed_mask, labels=region, stats=opt)
         region = np.asarray(region, np.int32)
         stats["optimize"] = {k: v for k, v in opt.items() if np.isscalar(v)}
-        bfaces = boundary_faces(tets)
-        if conformed is not None:
-            bface_ids = _match_faces(bfaces, S, S_face)
-        else:
+        if conformed is None:   # (improve keeps the surface triangles of a conforming mesh)
+            bfaces = boundary_faces(tets)
             bface_ids = _classify_boundary_faces(bfaces, node_faces)
     stats["t_smooth"] = time.perf_counter() - t1
     node_groups = {}
@@ -395,7 +393,7 @@ def conform_solid(dom, field, points, kind, entity, S, S_face, stats, solid_face
     stats["recovery_removed_volume_nodes"] = removed
     outer = _outer_faces(solid_faces, len(dom.faces))
     S_outer = S[outer[S_face]]
-    inside = lambda X: inout.inside(P, S_outer, X, votes=3)  # noqa: E731
+    inside = lambda X: inout.inside(P, S_outer, X)  # noqa: E731  (S is watertight: one ray)
     keep = conform.classify(P, tets, S, inside)
     tets = tets[keep]
     region = np.zeros(len(tets), np.int32)

@@ -238,16 +238,27 @@ def classify(points, tets, tris, inside_fn):
     hull_open = ((nb < 0) & ~blocked).any(axis=1)
     outside = np.zeros(ncomp, bool)
     outside[np.unique(label[hull_open])] = True
-    vol = np.abs(tet_volumes(points, tets))
-    cent = points[tets].mean(axis=1)
-    todo = np.where(~outside[label])[0]
-    ins = np.zeros(len(tets), bool)
-    if len(todo):
-        ins[todo] = inside_fn(cent[todo])
-    w_in = np.bincount(label, weights=vol * ins, minlength=ncomp)
-    w_all = np.bincount(label, weights=vol, minlength=ncomp)
+    # a component lies wholly on one side of the surface: test a sample of its elements
+    todo = sample_per_component(label, ncomp, ~outside)
+    vol = np.abs(tet_volumes(points, tets[todo]))
+    ins = inside_fn(points[tets[todo]].mean(axis=1)) if len(todo) else np.zeros(0, bool)
+    w_in = np.bincount(label[todo], weights=vol * ins, minlength=ncomp)
+    w_all = np.bincount(label[todo], weights=vol, minlength=ncomp)
     comp_inside = ~outside & (w_in > 0.5 * w_all)
     return comp_inside[label]
+
+
+def sample_per_component(label, ncomp, wanted, per=64):
+    """Indices of up to *per* elements of each wanted component (evenly spread)."""
+    order = np.argsort(label, kind="stable")
+    starts = np.searchsorted(label[order], np.arange(ncomp))
+    ends = np.searchsorted(label[order], np.arange(ncomp), side="right")
+    picks = []
+    for c in np.where(wanted)[0]:
+        n = ends[c] - starts[c]
+        if n:
+            picks.append(order[starts[c] + np.unique(np.linspace(0, n - 1, min(n, per)).astype(np.int64))])
+    return np.concatenate(picks) if picks else np.zeros(0, np.int64)
 
 
 def regions(points, tets, tris, solid_tris, inside_fn):
@@ -259,9 +270,10 @@ def regions(points, tets, tris, solid_tris, inside_fn):
     the triangles T)."""
     from .quality import tet_volumes
     ncomp, label, nb, blocked = components(tets, tris)
-    vol = np.abs(tet_volumes(points, tets))
-    cent = points[tets].mean(axis=1)
+    todo = sample_per_component(label, ncomp, np.ones(ncomp, bool))
+    vol = np.abs(tet_volumes(points, tets[todo]))
+    cent = points[tets[todo]].mean(axis=1)
     score = np.zeros((ncomp, len(solid_tris)))
     for k, T in enumerate(solid_tris):
-        score[:, k] = np.bincount(label, weights=vol * inside_fn(T, cent), minlength=ncomp)
+        score[:, k] = np.bincount(label[todo], weights=vol * inside_fn(T, cent), minlength=ncomp)
     return score.argmax(axis=1)[label].astype(np.int32)

@@ -228,7 +228,6 @@ def _mesh_solid(shape, field, order, smoothing, target_nodes, progress, max_node
         points, kind, entity = points[~drop], kind[~drop], entity[~drop]
     if conformed is not None:
         points, kind, entity, tets, bfaces, bface_ids, region, S, S_face = conformed
-        node_faces = _node_face_sets(dom, kind, entity)
     else:
         region = np.zeros(len(tets), np.int32)
         stats["exposed_volume_nodes"] = int(len(exposed))
@@ -344,7 +343,8 @@ def conform_solid(dom, field, points, kind, entity, S, S_face, stats, solid_face
     for _ in range(rounds):
         P = np.vstack([surf_P, vol_P])
         tets = tetrahedralise(P)
-        miss = conform.missing_triangles(tets, S, len(P))
+        tkeys = conform.tet_face_keys(tets, len(P))
+        miss = conform.missing_triangles(tets, S, len(P), tkeys)
         if not miss.any():
             break
         history.append(int(miss.sum()))
@@ -353,10 +353,10 @@ def conform_solid(dom, field, points, kind, entity, S, S_face, stats, solid_face
             stats["conform_failure"] = "surface recovery diverged (%s triangles missing)" % \
                 ", ".join(map(str, history))
             return None
-        S, nflip = conform.flip_to_match(P, tets, S, S_face, miss)
+        S, nflip = conform.flip_to_match(P, tets, S, S_face, miss, tkeys)
         flips += nflip
         if nflip:
-            miss = conform.missing_triangles(tets, S, len(P))
+            miss = conform.missing_triangles(tets, S, len(P), tkeys)
             if not miss.any():
                 break
         movable = np.zeros(len(P), bool)
@@ -394,8 +394,9 @@ def conform_solid(dom, field, points, kind, entity, S, S_face, stats, solid_face
     outer = _outer_faces(solid_faces, len(dom.faces))
     S_outer = S[outer[S_face]]
     inside = lambda X: inout.inside(P, S_outer, X)  # noqa: E731  (S is watertight: one ray)
-    keep = conform.classify(P, tets, S, inside)
+    keep = conform.classify(P, tets, S, inside, tkeys)
     tets = tets[keep]
+    tkeys = tkeys[keep]
     region = np.zeros(len(tets), np.int32)
     if len(solid_faces) > 1:
         region = conform.regions(P, tets, S, [S[np.isin(S_face, fs)] for fs in solid_faces],
@@ -410,7 +411,8 @@ def conform_solid(dom, field, points, kind, entity, S, S_face, stats, solid_face
     tets = remap[tets].astype(np.int32)
     S = remap[S].astype(np.int32)
     # the outer surface triangles, oriented outward as boundary faces of the kept tetrahedra
-    bf = boundary_faces(tets)
+    # (face keys stay valid: the renumbering keeps the order of the nodes)
+    bf = boundary_faces(tets, tkeys, len(used))
     ids = _match_faces(bf, S, S_face)
     if len(bf) != int(outer[S_face].sum()) or (ids < 0).any():
         stats["conform_failure"] = "%d boundary faces of the tetrahedra for %d surface " \
@@ -511,10 +513,10 @@ def remove_mismatch(points, tets, bverts, btris, field):
     return inside & ~flat
 
 
-def boundary_faces(tets):
+def boundary_faces(tets, keys=None, n_points=None):
     """Faces used by exactly one tetrahedron, oriented outward (counter-clockwise)."""
     from .core.conform import tet_adjacency
-    nb, _, _ = tet_adjacency(tets)
+    nb, _, _ = tet_adjacency(tets, keys, n_points)
     return tets[:, TET_FACES][nb < 0].astype(np.int32)
 
 

@@ -46,15 +46,23 @@ def _member(keys, table_keys):
     return found
 
 
-def faces_present(tets, tris, n_points):
+def tet_face_keys(tets, n_points):
+    """(M, 4) integer keys of the faces of TET_FACES, for a mesh of *n_points* nodes; build
+    them once per triangulation and pass them as ``keys`` to the functions below."""
+    return _face_keys(tets[:, TET_FACES].reshape(-1, 3), int(n_points) + 1).reshape(-1, 4)
+
+
+def faces_present(tets, tris, n_points, keys=None):
     """Boolean mask: which triangles are faces of the tetrahedra."""
     m = int(n_points) + 1
-    return _member(_face_keys(tris, m), _face_keys(tets[:, TET_FACES].reshape(-1, 3), m))
+    if keys is None:
+        keys = tet_face_keys(tets, n_points)
+    return _member(_face_keys(tris, m), keys.ravel())
 
 
-def missing_triangles(tets, tris, n_points):
+def missing_triangles(tets, tris, n_points, keys=None):
     """Boolean mask: which surface triangles are not faces of the tetrahedra."""
-    return ~faces_present(tets, tris, n_points)
+    return ~faces_present(tets, tris, n_points, keys)
 
 
 def circumspheres(points, tris):
@@ -129,7 +137,7 @@ def split_edges(tris, tri_face, edges, n0):
     return tris.astype(np.int32), faces, np.array(done, np.int64).reshape(-1, 3)
 
 
-def flip_to_match(points, tets, tris, tri_face, missing):
+def flip_to_match(points, tets, tris, tri_face, missing, keys=None):
     r"""Flip surface diagonals so that missing triangles become faces of the tetrahedra.
 
     Co-circular surface nodes (planar faces sampled on a lattice) let the Delaunay
@@ -180,7 +188,7 @@ def flip_to_match(points, tets, tris, tri_face, missing):
     cands = list(zip(t1.tolist(), t2.tolist(), new[0], new[1]))
     # phase 2: one membership test for all candidate triangles, then the disjoint flips
     new_tris = np.array([c[2] for c in cands] + [c[3] for c in cands], dtype=np.int64)
-    ok = faces_present(tets, new_tris, m - 1)
+    ok = faces_present(tets, new_tris, len(points), keys)
     ok = ok[:len(cands)] & ok[len(cands):]
     used = np.zeros(len(tris), bool)
     flips = 0
@@ -201,14 +209,17 @@ def _in_table(keys, table):
     return st[pos] == keys
 
 
-def tet_adjacency(tets):
-    """(M, 4) neighbour across each face of TET_FACES (-1 on the hull), and the face keys."""
-    f = tets[:, TET_FACES].reshape(-1, 3)
-    m = int(tets.max()) + 2 if len(tets) else 1
-    key = _face_keys(f, m)
+def tet_adjacency(tets, keys=None, n_points=None):
+    """(M, 4) neighbour across each face of TET_FACES (-1 on the hull), the face keys and
+    their base m (keys from ``tet_face_keys(tets, n_points)`` may be passed in)."""
+    if keys is None:
+        n_points = int(tets.max()) + 1 if len(tets) else 0
+        keys = tet_face_keys(tets, n_points)
+    m = int(n_points) + 1
+    key = keys.ravel()
     order = np.argsort(key, kind="stable")
     ks = key[order]
-    nb = np.full(len(f), -1, np.int64)
+    nb = np.full(len(key), -1, np.int64)
     same = np.flatnonzero(ks[1:] == ks[:-1])
     i, j = order[same], order[same + 1]
     nb[i] = j // 4
@@ -216,12 +227,12 @@ def tet_adjacency(tets):
     return nb.reshape(-1, 4), key.reshape(-1, 4), m
 
 
-def components(tets, tris):
+def components(tets, tris, keys=None, n_points=None):
     """Connected components of tetrahedra joined across faces that are not in *tris*:
     (count, label per tetrahedron, neighbours (M, 4), blocked (M, 4))."""
     from scipy.sparse import coo_matrix
     from scipy.sparse.csgraph import connected_components
-    nb, key, m = tet_adjacency(tets)
+    nb, key, m = tet_adjacency(tets, keys, n_points)
     blocked = _in_table(key.ravel(), _face_keys(tris, m)).reshape(key.shape)
     rows = np.repeat(np.arange(len(tets)), 4)
     cols = nb.ravel()
@@ -231,10 +242,11 @@ def components(tets, tris):
     return ncomp, label, nb, blocked
 
 
-def classify(points, tets, tris, inside_fn):
-    """Boolean mask of the tetrahedra inside the surface *tris* (see module docstring)."""
+def classify(points, tets, tris, inside_fn, keys=None):
+    """Boolean mask of the tetrahedra inside the surface *tris* (see module docstring);
+    *keys*: ``tet_face_keys(tets, len(points))`` when already built."""
     from .quality import tet_volumes
-    ncomp, label, nb, blocked = components(tets, tris)
+    ncomp, label, nb, blocked = components(tets, tris, keys, len(points))
     hull_open = ((nb < 0) & ~blocked).any(axis=1)
     outside = np.zeros(ncomp, bool)
     outside[np.unique(label[hull_open])] = True

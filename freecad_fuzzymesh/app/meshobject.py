@@ -11,23 +11,18 @@ import time
 
 import FreeCAD
 
+from .proxy import ProxyBase, add_property as _add
 from ..errors import FuzzyMeshError, InputError
 
 TYPE = "Fem::FemMeshObjectPython"
 PROXY_TYPE = "FuzzyMesh::MeshObject"
 
 
-def _add(obj, typ, name, group, doc, value=None):
-    if name not in obj.PropertiesList:
-        obj.addProperty(typ, name, group, doc)
-        if value is not None:
-            setattr(obj, name, value)
-
-
-class MeshObjectProxy:
+class MeshObjectProxy(ProxyBase):
     """Proxy of the FuzzyMesh mesh object (see module docstring)."""
 
     Type = PROXY_TYPE
+    view_provider = "attach_mesh"
 
     def __init__(self, obj):
         obj.Proxy = self
@@ -61,25 +56,6 @@ class MeshObjectProxy:
             obj.setEditorMode(name, 1)
         obj.setEditorMode("PatternsData", 2)
         obj.setEditorMode("Group", 1)
-
-    # FreeCAD 0.20 pickles proxies through __getstate__/__setstate__, 1.x through dumps/loads
-    def __getstate__(self):
-        return {"Type": self.Type}
-
-    def __setstate__(self, state):
-        return None
-
-    def dumps(self):
-        return self.__getstate__()
-
-    def loads(self, state):
-        return None
-
-    def onDocumentRestored(self, obj):
-        self.add_properties(obj)
-        if FreeCAD.GuiUp:                  # a file saved without the GUI has no view provider
-            from ..gui import viewproviders
-            viewproviders.ensure_attached(obj, viewproviders.attach_mesh)
 
     def execute(self, obj):
         if obj.Shape is None:

@@ -21,6 +21,7 @@ when the Part changes.  No FreeCADGui import here.
 """
 import FreeCAD
 
+from .proxy import ProxyBase, add_property as _add
 from ..errors import GeometryError, InputError
 
 TYPE = "App::FeaturePython"
@@ -32,13 +33,6 @@ GRADINGS = ["geometric", "linear", "quadratic", "smooth"]
 # which sub-elements each pattern type can be anchored on ("" is the whole object)
 ACCEPTS = {"Hole": ("Edge", "Face"), "CrackTip": ("Vertex", "Edge"), "Corner": ("Vertex",),
            "EdgeRefinement": ("Edge",), "FaceRefinement": ("Face",), "Region": ("",)}
-
-
-def _add(obj, typ, name, group, doc, value=None):
-    if name not in obj.PropertiesList:
-        obj.addProperty(typ, name, group, doc)
-        if value is not None:
-            setattr(obj, name, value)
 
 
 def fits(pattern_type, element):
@@ -71,10 +65,11 @@ def fits(pattern_type, element):
     return False
 
 
-class NodePatternProxy:
+class NodePatternProxy(ProxyBase):
     """Proxy of the NodePattern object (see module docstring)."""
 
     Type = PROXY_TYPE
+    view_provider = "attach_pattern"
 
     def __init__(self, obj):
         obj.Proxy = self
@@ -102,24 +97,6 @@ class NodePatternProxy:
              "Hole on a rim edge: extend the rim along the axis by this length (0: rim only)", 0.0)
         _add(obj, "App::PropertyInteger", "Spokes", "Pattern",
              "Crack tip: nodes on the first ring of the rosette", 8)
-
-    def __getstate__(self):
-        return {"Type": self.Type}
-
-    def __setstate__(self, state):
-        return None
-
-    def dumps(self):
-        return self.__getstate__()
-
-    def loads(self, state):
-        return None
-
-    def onDocumentRestored(self, obj):
-        self.add_properties(obj)
-        if FreeCAD.GuiUp:                  # a file saved without the GUI has no view provider
-            from ..gui import viewproviders
-            viewproviders.ensure_attached(obj, viewproviders.attach_pattern)
 
     def execute(self, obj):
         return None

@@ -520,18 +520,6 @@ def boundary_faces(tets, keys=None, n_points=None):
     return tets[:, TET_FACES][nb < 0].astype(np.int32)
 
 
-def tet_neighbourhood(tets, n):
-    """Node adjacency as a CSR (indptr, indices) from the tetrahedra's edges."""
-    e = tets[:, TET_EDGES].reshape(-1, 2)
-    e = np.unique(np.sort(e, axis=1), axis=0)
-    a = np.concatenate([e[:, 0], e[:, 1]])
-    b = np.concatenate([e[:, 1], e[:, 0]])
-    order = np.argsort(a, kind="stable")
-    a, b = a[order], b[order]
-    indptr = np.searchsorted(a, np.arange(n + 1))
-    return indptr, b
-
-
 def peel_boundary_slivers(points, all_tets, keep, on_boundary, min_dihedral=12.0, passes=4):
     """Remove flat tetrahedra that lie against the boundary with all four nodes on it.
 

@@ -4,8 +4,6 @@ Node ids are 1-based (node i of the Mesh is id i + 1).  Solid meshes get their b
 faces as well (tria3 / tria6), numbered first, as FreeCAD's Gmsh meshes have them, so that
 face-based constraints (force, pressure) find their elements; volumes follow.
 """
-import numpy as np
-
 import Fem
 
 from ..errors import InputError
@@ -37,13 +35,3 @@ def to_femmesh(mesh):
     else:
         raise InputError("cannot make a FemMesh of %s elements" % mesh.element_type)
     return fm
-
-
-def femmesh_arrays(femmesh):
-    """(nodes (N,3), volumes (M,k) 0-based) of a Fem.FemMesh whose node ids are 1..N."""
-    nodes = femmesh.Nodes          # FreeCAD builds this dict anew at each access: read it once
-    ids = sorted(nodes)
-    pts = np.array([tuple(nodes[i]) for i in ids])
-    index = {nid: k for k, nid in enumerate(ids)}
-    vols = [[index[n] for n in femmesh.getElementNodes(v)] for v in femmesh.Volumes]
-    return pts, np.array(vols, dtype=np.int32)

@@ -12,28 +12,9 @@
  * is counted exactly once.  Triangles seen edge-on are never counted.
  */
 #include "fm_common.h"
+#include "fm_ray.h"
 #include <math.h>
 #include <string.h>
-
-typedef struct { double u, v; } P2;
-
-static int lexless(P2 a, P2 b) { return a.u < b.u || (a.u == b.u && a.v < b.v); }
-
-/* sign of orient(a, b, p) with p perturbed by (eps, eps^2); never 0 unless a == b */
-static int orient_pert(P2 a, P2 b, P2 p) {
-    int flip = 0;
-    if (lexless(b, a)) { P2 t = a; a = b; b = t; flip = 1; }
-    double d = (b.u - a.u) * (p.v - a.v) - (b.v - a.v) * (p.u - a.u);
-    int s;
-    if (d > 0) s = 1;
-    else if (d < 0) s = -1;
-    else {
-        double c1 = -(b.v - a.v);  /* coefficient of eps */
-        double c2 = (b.u - a.u);   /* coefficient of eps^2 */
-        s = c1 > 0 ? 1 : c1 < 0 ? -1 : (c2 > 0 ? 1 : c2 < 0 ? -1 : 0);
-    }
-    return flip ? -s : s;
-}
 
 /* classify np points; out[i] = 1 inside, 0 outside.  axis = 0, 1, 2: ray direction. */
 int fm_inout(const double *verts, int64_t nv, const int32_t *tris, int64_t nt,
@@ -111,7 +92,7 @@ int fm_inout(const double *verts, int64_t nv, const int32_t *tris, int64_t nt,
                     const double *A = verts + 3 * (int64_t)tr[0], *B = verts + 3 * (int64_t)tr[1],
                                  *C = verts + 3 * (int64_t)tr[2];
                     P2 a2 = { A[iu], A[iv] }, b2 = { B[iu], B[iv] }, c2 = { C[iu], C[iv] };
-                    int s0 = orient_pert(a2, b2, p), s1 = orient_pert(b2, c2, p), s2 = orient_pert(c2, a2, p);
+                    int s0 = fm_orient_pert2(a2, b2, p), s1 = fm_orient_pert2(b2, c2, p), s2 = fm_orient_pert2(c2, a2, p);
                     if (s0 == 0 || s0 != s1 || s1 != s2) continue;
                     /* barycentric weights are the sub-areas opposite each vertex */
                     double wa = (b2.u - p.u) * (c2.v - p.v) - (b2.v - p.v) * (c2.u - p.u);

@@ -15,6 +15,7 @@
  * followed on its coarse side as well as on its fine side).
  */
 #include "fm_common.h"
+#include "fm_ray.h"
 #include <math.h>
 #include <string.h>
 
@@ -477,9 +478,8 @@ static int tri_near_box(const double *tlo, const double *thi, const double *n, d
     return 1;
 }
 
-/* ---- IN/OUT by ray parity along +x (the rule of inout.c, repeated here) ---- */
+/* ---- IN/OUT by ray parity along +x (the rule of fm_ray.h, as in inout.c) ---- */
 
-typedef struct { double u, v; } P2;
 
 typedef struct {
     double ulo, vlo, du, dv, uhi, vhi;
@@ -487,23 +487,6 @@ typedef struct {
     int64_t *start, *items;
 } RayIndex;
 
-static int lexless2(P2 a, P2 b) { return a.u < b.u || (a.u == b.u && a.v < b.v); }
-
-/* sign of orient(a, b, p) with p perturbed by (eps, eps^2); an edge is always evaluated with
- * its endpoints in lexicographic order, so two triangles sharing it see opposite signs */
-static int orient_pert2(P2 a, P2 b, P2 p) {
-    int flip = 0;
-    if (lexless2(b, a)) { P2 t = a; a = b; b = t; flip = 1; }
-    double d = (b.u - a.u) * (p.v - a.v) - (b.v - a.v) * (p.u - a.u);
-    int s;
-    if (d > 0) s = 1;
-    else if (d < 0) s = -1;
-    else {
-        double c1 = -(b.v - a.v), c2 = (b.u - a.u);
-        s = c1 > 0 ? 1 : c1 < 0 ? -1 : (c2 > 0 ? 1 : c2 < 0 ? -1 : 0);
-    }
-    return flip ? -s : s;
-}
 
 static int ray_build(Ctx *c, RayIndex *ri, const double *V, int64_t nv, const int32_t *T, int64_t nt) {
     ri->ulo = INFINITY; ri->uhi = -INFINITY; ri->vlo = INFINITY; ri->vhi = -INFINITY;
@@ -572,7 +555,7 @@ static int ray_inside(const RayIndex *ri, const double *V, const int32_t *T, con
         const double *A, *B, *C;
         tri_pts(V, T, ri->items[j], &A, &B, &C);
         P2 a2 = { A[1], A[2] }, b2 = { B[1], B[2] }, c2 = { C[1], C[2] };
-        int s0 = orient_pert2(a2, b2, p), s1 = orient_pert2(b2, c2, p), s2 = orient_pert2(c2, a2, p);
+        int s0 = fm_orient_pert2(a2, b2, p), s1 = fm_orient_pert2(b2, c2, p), s2 = fm_orient_pert2(c2, a2, p);
         if (s0 == 0 || s0 != s1 || s1 != s2) continue;
         double wa = (b2.u - p.u) * (c2.v - p.v) - (b2.v - p.v) * (c2.u - p.u);
         double wb = (c2.u - p.u) * (a2.v - p.v) - (c2.v - p.v) * (a2.u - p.u);

@@ -1,0 +1,28 @@
+/* The perturbed 2-D orientation behind the ray-parity IN/OUT tests (inout.c, nodes.c).
+ *
+ * orient(a, b, p) with the query p symbolically perturbed by (eps, eps^2).  An edge is always
+ * evaluated with its endpoints in lexicographic order, so the two triangles sharing it see
+ * exactly opposite signs and a ray through an edge or vertex is counted once.  Returns 0
+ * only when a == b. */
+#ifndef FM_RAY_H
+#define FM_RAY_H
+
+typedef struct { double u, v; } P2;
+
+static inline int fm_lexless2(P2 a, P2 b) { return a.u < b.u || (a.u == b.u && a.v < b.v); }
+
+static inline int fm_orient_pert2(P2 a, P2 b, P2 p) {
+    int flip = 0;
+    if (fm_lexless2(b, a)) { P2 t = a; a = b; b = t; flip = 1; }
+    double d = (b.u - a.u) * (p.v - a.v) - (b.v - a.v) * (p.u - a.u);
+    int s;
+    if (d > 0) s = 1;
+    else if (d < 0) s = -1;
+    else {
+        double c1 = -(b.v - a.v);  /* coefficient of eps */
+        double c2 = (b.u - a.u);   /* coefficient of eps^2 */
+        s = c1 > 0 ? 1 : c1 < 0 ? -1 : (c2 > 0 ? 1 : c2 < 0 ? -1 : 0);
+    }
+    return flip ? -s : s;
+}
+#endif

@@ -153,6 +153,41 @@ def hull_measure(points):
     return float(ConvexHull(points).volume)
 
 
+def measures(points, cells):
+    """(total measure of the cells, measure of the convex hull).  Both in floating point
+    (cells with math.fsum, hull by Qhull); where Qhull gives up on a nearly flat 2-D set,
+    both exactly in rationals (the cells' signed areas; the hull by monotone chain), since
+    the floating-point cell sum is then as unreliable as Qhull."""
+    from scipy.spatial import QhullError
+    try:
+        return measure_sum(points, cells), hull_measure(points)
+    except QhullError:
+        if np.asarray(points).shape[1] != 2:
+            raise
+    from fractions import Fraction
+    X = [(Fraction(float(x)), Fraction(float(y))) for x, y in np.asarray(points)]
+
+    def cross(o, a, b):
+        return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
+    cells_area = sum((cross(X[i], X[j], X[k]) for i, j, k in np.asarray(cells).tolist()),
+                     Fraction(0)) / 2
+    P = sorted(set(X))
+    lower, upper = [], []
+    for p in P:
+        while len(lower) >= 2 and cross(lower[-2], lower[-1], p) <= 0:
+            lower.pop()
+        lower.append(p)
+    for p in reversed(P):
+        while len(upper) >= 2 and cross(upper[-2], upper[-1], p) <= 0:
+            upper.pop()
+        upper.append(p)
+    hull = lower[:-1] + upper[:-1]
+    n = len(hull)
+    twice = sum((hull[i][0] * hull[(i + 1) % n][1] - hull[(i + 1) % n][0] * hull[i][1]
+                 for i in range(n)), Fraction(0)) if n >= 3 else Fraction(0)
+    return float(cells_area), float(abs(twice) / 2)
+
+
 def check_neighbors(cells, nbrs):
     """Neighbour relation symmetric and consistent with shared faces.  Returns bad count."""
     m, k = cells.shape
@@ -223,6 +258,6 @@ def _rank(rows):
 def dl_oracle():
     """The checks above, as a namespace: dl_oracle.check_orientation(points, cells), ..."""
     names = ["det_exact", "orient_exact", "insphere_exact", "circumcenter_exact",
-             "check_orientation", "check_empty_spheres", "measure_sum", "hull_measure",
+             "check_orientation", "check_empty_spheres", "measure_sum", "hull_measure", "measures",
              "check_neighbors", "affine_dim_exact"]
     return types.SimpleNamespace(**{n: globals()[n] for n in names})

@@ -36,8 +36,8 @@ def check_all(points, tri, cells, oracle):
     for c in cells:                          # no point strictly inside a circumsphere
         inside = [oracle.insphere_exact(points[c], q) for j, q in enumerate(points) if j not in c]
         assert max(inside, default=-1) <= 0
-    vol = oracle.measure_sum(points, cells)
-    assert vol == pytest.approx(oracle.hull_measure(points), rel=1e-9, abs=0)
+    vol, hull = oracle.measures(points, cells)
+    assert vol == pytest.approx(hull, rel=1e-9, abs=0)
     assert oracle.check_neighbors(cells, tri.neighbors()) == 0
     dup = tri.duplicates()
     used = np.zeros(len(points), dtype=bool)

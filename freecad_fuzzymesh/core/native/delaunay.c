@@ -269,10 +269,18 @@ static int brio_order(fm_budget *bud, const double *pts, int nd, int64_t n, uint
 typedef struct { uint64_t key; int32_t val; uint32_t gen; } fm_hent3;
 typedef struct { uint32_t key; int32_t val; uint32_t gen; } fm_hent2;
 
+#define LOC_MAX 64
+
+/* a vertex: its coordinates and, while a cavity is re-starred, its local number on the
+ * cavity boundary (-1 otherwise), kept beside the coordinates the in-sphere tests have
+ * just read; 32 bytes */
+typedef struct { double x[3]; int32_t lid, pad_; } fm_vert3;
+
 typedef struct {
     fm_budget bud;
-    /* vertices: coordinates of each batch in Hilbert order */
-    double *xyz;
+    /* vertices: coordinates of each batch in Hilbert order; vx[-1] is the infinite
+     * vertex (no coordinates, a local number only) */
+    fm_vert3 *vx;
     int32_t *orig, *dup;
     int64_t nv, vcap;   /* vertices stored */
     int64_t norig;      /* points received (caller indices 0..norig-1) */
@@ -301,9 +309,16 @@ typedef struct {
     double *ws;
     double lo[3], hi[3], isb; /* bounding box of the points, static in-sphere bound */
     int consumed;
+    /* pairing of the new faces by the local numbers of the boundary vertices: lv[] lists
+     * the numbered vertices, etab[LOC_MAX * a + b] is the new face through the directed
+     * boundary edge a->b */
+    int32_t *etab;
+    int32_t lv[LOC_MAX + 3];
+    int nloc;
 } fm_del3;
 
-#define P3(h, v) ((h)->xyz + 3 * (int64_t)(v))
+
+#define P3(h, v) ((h)->vx[(int64_t)(v)].x)
 
 static inline int cell_alloc3(fm_del3 *h, int32_t *out) {
     if (h->freelist >= 0) {
@@ -356,9 +371,10 @@ int fm_del3_new(int64_t cap_bytes, void **out) {
 void fm_del3_free(void *hp) {
     fm_del3 *h = hp;
     if (!h) return;
-    free(h->xyz); free(h->orig); free(h->dup); free(h->c); free(h->mark); free(h->pend);
+    if (h->vx) free(h->vx - 1);
+    free(h->orig); free(h->dup); free(h->c); free(h->mark); free(h->pend);
     free(h->cav); free(h->rej); free(h->bnd); free(h->newc); free(h->nv4); free(h->nout);
-    free(h->nface); free(h->ht); free(h->ws);
+    free(h->nface); free(h->ht); free(h->ws); free(h->etab);
     free(h);
 }
 
@@ -577,6 +593,79 @@ static int hash_prepare3(fm_del3 *h, int64_t entries) {
     return FM_OK;
 }
 
+/* EDGE_DIR[i][j]: for a cell whose vertex j is the new point, the boundary edge of its
+ * face i (i != j) as the ordered pair (k, l) with (j, k, l, i) an even permutation.  The
+ * cell on the other side of that face holds the same edge the other way round, so a face
+ * is paired by looking up the reversed edge. */
+static const int8_t EDGE_DIR[4][4][2] = {
+    { { 0, 0 }, { 3, 2 }, { 1, 3 }, { 2, 1 } }, { { 2, 3 }, { 0, 0 }, { 3, 0 }, { 0, 2 } },
+    { { 3, 1 }, { 0, 3 }, { 0, 0 }, { 1, 0 } }, { { 1, 2 }, { 2, 0 }, { 0, 1 }, { 0, 0 } } };
+
+/* FACE_EDGE[j][m] = { i, k, l }: the m-th face i != j of a new cell whose vertex j is the
+ * new point, and the directed boundary edge (k, l) = EDGE_DIR[i][j] of that face */
+static const int8_t FACE_EDGE[4][3][3] = {
+    { { 1, 2, 3 }, { 2, 3, 1 }, { 3, 1, 2 } }, { { 0, 3, 2 }, { 2, 0, 3 }, { 3, 2, 0 } },
+    { { 0, 1, 3 }, { 1, 3, 0 }, { 3, 0, 1 } }, { { 0, 2, 1 }, { 1, 0, 2 }, { 2, 1, 0 } } };
+
+/* First half of the pairing of the new faces through the new point, before the structure
+ * is touched.  The vertices of the cavity boundary get local numbers 0, 1, ... (nw: 6
+ * ints a boundary face b, the 4 vertices of its new cell, the outside neighbour, the index
+ * j of the new point), and each face i of the new cell b is written, as 4 b + i, under
+ * its directed edge.  The cell across that face holds the same edge the other way round,
+ * so link_local3 finds it under the reversed edge.  Returns 0, with nothing numbered,
+ * when the boundary has more than LOC_MAX vertices (never below 2 LOC_MAX - 4 faces: a
+ * closed triangulated sphere with F faces has F / 2 + 2 vertices).  No data-dependent
+ * branch: the cavity boundary of a random point is different every time. */
+static int number_local3(fm_del3 *h, const int32_t *nw, int64_t nbnd) {
+    fm_vert3 *V = h->vx;
+    int32_t *T = h->etab, *lv = h->lv;
+    int nl = 0;
+    if (nbnd > 2 * LOC_MAX - 4) return 0;
+    for (int64_t b = 0; b < nbnd; b++) {
+        const int32_t *w = nw + 6 * b;
+        const int j = w[5];
+        int32_t l[4];
+        for (int m = 0; m < 3; m++) {
+            int k = FACE_EDGE[j][m][0];
+            int32_t x = w[k], cur = V[x].lid;
+            int fresh = cur < 0;
+            l[k] = fresh ? nl : cur;
+            V[x].lid = l[k];
+            lv[nl] = x;
+            nl += fresh;
+        }
+        if (nl > LOC_MAX) { /* (not for a sphere: see above) */
+            for (int q = 0; q < nl && q < LOC_MAX + 3; q++) V[lv[q]].lid = -1;
+            return 0;
+        }
+        for (int m = 0; m < 3; m++) {
+            const int8_t *fe = FACE_EDGE[j][m];
+            T[LOC_MAX * l[fe[1]] + l[fe[2]]] = (int32_t)(4 * b + fe[0]);
+        }
+    }
+    h->nloc = nl;
+    return 1;
+}
+
+/* Second half: each face of a new cell reads its neighbour under the reversed edge (every
+ * entry read was written by the same insertion, the cavity boundary being closed, so the
+ * table is never cleared), then the local numbers are reset. */
+static void link_local3(fm_del3 *h, int32_t *C, const int32_t *nw, const int32_t *newc, int64_t nbnd) {
+    fm_vert3 *V = h->vx;
+    const int32_t *T = h->etab;
+    for (int64_t b = 0; b < nbnd; b++) {
+        const int32_t *w = nw + 6 * b;
+        const int j = w[5];
+        int32_t *cs = C + 8 * (int64_t)newc[b];
+        for (int m = 0; m < 3; m++) {
+            const int8_t *fe = FACE_EDGE[j][m];
+            int32_t o = T[LOC_MAX * V[w[fe[2]]].lid + V[w[fe[1]]].lid];
+            cs[4 + fe[0]] = 4 * newc[o >> 2] + (o & 3);
+        }
+    }
+    for (int q = 0; q < h->nloc; q++) V[h->lv[q]].lid = -1;
+}
+
 /* make room for `need` entries in a per-insertion buffer; on failure jump to fail */
 #define ROOM(arr, capv, need, loc)                                                         \
     do {                                                                                   \
@@ -594,7 +683,8 @@ static int hash_prepare3(fm_del3 *h, int64_t entries) {
  * handle are kept in locals: the mark stores (bytes) would otherwise force the compiler
  * to reload every field after each of them. */
 static int insert_one3(fm_del3 *h, int32_t v) {
-    const double *X = h->xyz, *p = X + 3 * (int64_t)v;
+    const fm_vert3 *X = h->vx;
+    const double *p = X[v].x;
     int32_t t0;
     int st = locate3(h, p, &t0);
     if (st) return -st;
@@ -603,7 +693,7 @@ static int insert_one3(fm_del3 *h, int32_t v) {
     const int32_t *cv = C + 8 * (int64_t)t0;
     if (cv[3] >= 0)
         for (int k = 0; k < 4; k++) {
-            const double *q = X + 3 * (int64_t)cv[k];
+            const double *q = X[cv[k]].x;
             if (q[0] == p[0] && q[1] == p[1] && q[2] == p[2]) {
                 h->dup[v] = cv[k];
                 return 0;
@@ -627,8 +717,8 @@ static int insert_one3(fm_del3 *h, int32_t v) {
                 const int32_t *cn = C + 8 * (int64_t)n;
                 int in;
                 if (cn[3] >= 0) {
-                    const double *q0 = X + 3 * (int64_t)cn[0], *q1 = X + 3 * (int64_t)cn[1];
-                    const double *q2 = X + 3 * (int64_t)cn[2], *q3 = X + 3 * (int64_t)cn[3];
+                    const double *q0 = X[cn[0]].x, *q1 = X[cn[1]].x;
+                    const double *q2 = X[cn[2]].x, *q3 = X[cn[3]].x;
                     double det = fm_insphere_fast(q0, q1, q2, q3, p);
                     in = det > isb ? 1 : -det > isb ? 0 : fm_insphere_sb(q0, q1, q2, q3, p, INFINITY, h->ws) > 0;
                 } else
@@ -672,8 +762,13 @@ static int insert_one3(fm_del3 *h, int32_t v) {
         C = h->c;
         M = h->mark;
     }
-    st = hash_prepare3(h, 3 * nbnd);
-    if (st) goto fail;
+    /* number the boundary vertices for the face pairing (the hash table serves the rare
+     * cavities with more than LOC_MAX of them) */
+    int local = number_local3(h, nw, nbnd);
+    if (!local) {
+        st = hash_prepare3(h, 3 * nbnd);
+        if (st) goto fail;
+    }
     /* recycle the cavity cells first, then the free list, then new slots */
     int64_t nfin = h->nfinite, nc = h->nc;
     int32_t fl = h->freelist, last = h->last;
@@ -706,15 +801,22 @@ static int insert_one3(fm_del3 *h, int32_t v) {
     h->nlive += nbnd - ncav;
     /* neighbours: the outside one across the old face, the new ones across the faces
      * through v, paired by their edge on the cavity boundary */
+    for (int64_t b = 0; b < nbnd; b++) {
+        int32_t s = newc[b], e = nw[6 * b + 4], j = nw[6 * b + 5];
+        C[8 * (int64_t)s + 4 + j] = e;
+        C[8 * (int64_t)(e >> 2) + 4 + (e & 3)] = 4 * s + j;
+    }
+    if (local) {
+        link_local3(h, C, nw, newc, nbnd);
+        return 1;
+    }
     const int shift = 64 - h->hbits;
     const uint64_t mask = ((uint64_t)1 << h->hbits) - 1;
     fm_hent3 *ht = h->ht;
     const uint32_t gen = h->gen;
     for (int64_t b = 0; b < nbnd; b++) {
-        int32_t s = newc[b], e = nw[6 * b + 4], j = nw[6 * b + 5];
+        int32_t s = newc[b], j = nw[6 * b + 5];
         int32_t *cs = C + 8 * (int64_t)s;
-        cs[4 + j] = e;
-        C[8 * (int64_t)(e >> 2) + 4 + (e & 3)] = 4 * s + j;
         for (int i = 0; i < 4; i++) {
             if (i == j) continue;
             /* face i holds v and the edge of the two vertices other than i and j */
@@ -760,11 +862,19 @@ int fm_del3_insert(void *hp, const double *pts, int64_t n) {
     if (h->nv + n > h->vcap) {
         int64_t ncap = h->nv + n;
         if (h->vcap && ncap < h->vcap + h->vcap / 2) ncap = h->vcap + h->vcap / 2;
-        int st = bud_resize(&h->bud, (void **)&h->xyz, (size_t)(3 * h->vcap), (size_t)(3 * ncap), sizeof(double), 0);
-        if (!st) st = bud_resize(&h->bud, (void **)&h->orig, (size_t)h->vcap, (size_t)ncap, sizeof(int32_t), 0);
+        void *base = h->vx ? (void *)(h->vx - 1) : NULL;
+        int st = bud_resize(&h->bud, &base, (size_t)(h->vx ? h->vcap + 1 : 0), (size_t)(ncap + 1), sizeof(fm_vert3), 0);
+        if (st) return st;
+        if (!h->vx) ((fm_vert3 *)base)[0].lid = -1;
+        h->vx = (fm_vert3 *)base + 1;
+        st = bud_resize(&h->bud, (void **)&h->orig, (size_t)h->vcap, (size_t)ncap, sizeof(int32_t), 0);
         if (!st) st = bud_resize(&h->bud, (void **)&h->dup, (size_t)h->vcap, (size_t)ncap, sizeof(int32_t), 0);
         if (st) return st;
         h->vcap = ncap;
+    }
+    if (!h->etab) {
+        int st = bud_resize(&h->bud, (void **)&h->etab, 0, LOC_MAX * LOC_MAX, sizeof(int32_t), 0);
+        if (st) return st;
     }
     int64_t np0 = h->npend;
     if (np0 + n > h->pendcap) {
@@ -778,7 +888,8 @@ int fm_del3_insert(void *hp, const double *pts, int64_t n) {
     if (st) return st;
     for (int64_t k = 0; k < n; k++) {
         int64_t i = h->orig[nv0 + k];
-        memcpy(h->xyz + 3 * (nv0 + k), pts + 3 * i, 3 * sizeof(double));
+        memcpy(h->vx[nv0 + k].x, pts + 3 * i, 3 * sizeof(double));
+        h->vx[nv0 + k].lid = -1;
         h->orig[nv0 + k] = (int32_t)(h->norig + i);
         h->dup[nv0 + k] = -1;
     }
@@ -786,7 +897,7 @@ int fm_del3_insert(void *hp, const double *pts, int64_t n) {
     h->npend = np0 + n;
     for (int64_t i = nv0; i < nv0 + n; i++)
         for (int k = 0; k < 3; k++) {
-            double x = h->xyz[3 * i + k];
+            double x = h->vx[i].x[k];
             if (x < h->lo[k]) h->lo[k] = x;
             if (x > h->hi[k]) h->hi[k] = x;
         }

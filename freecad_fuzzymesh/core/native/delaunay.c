@@ -45,8 +45,8 @@
  *   Co-spherical lattice points are no special case.
  *
  * Storage (3-D): a cell is 8 int32 -- 4 vertices, then 4 neighbour references 4*cell+face
- *   (face i is opposite vertex i) -- plus one mark byte: 33 bytes a cell, ~6.7 cells a
- *   point.  Freed cells go on a free list threaded through their neighbour slot; a new cell
+ *   (face i is opposite vertex i), whose free sign bits hold the marks of the cavity
+ *   search: 32 bytes a cell, ~6.7 cells a point.  Freed cells go on a free list threaded through their neighbour slot; a new cell
  *   takes a cavity cell's slot first.  The coordinates of each batch of points are copied
  *   in Hilbert order (so that points close in space are close in memory), orig[] maps a
  *   vertex back to the caller's index, and the points waiting for insertion are kept in
@@ -291,7 +291,6 @@ typedef struct {
     int started;
     /* cells */
     int32_t *c;
-    uint8_t *mark;
     int64_t nc, ccap, nfinite, nlive;
     int32_t freelist, last;
     uint64_t rng;
@@ -332,8 +331,6 @@ static inline int cell_alloc3(fm_del3 *h, int32_t *out) {
         int64_t ncap = h->ccap < 64 ? 64 : h->ccap + h->ccap / 4;
         int st = bud_resize(&h->bud, (void **)&h->c, (size_t)(8 * h->ccap), (size_t)(8 * ncap), sizeof(int32_t), 0);
         if (st) return st;
-        st = bud_resize(&h->bud, (void **)&h->mark, (size_t)h->ccap, (size_t)ncap, 1, 1);
-        if (st) return st;
         h->ccap = ncap;
     }
     *out = (int32_t)h->nc++;
@@ -372,7 +369,7 @@ void fm_del3_free(void *hp) {
     fm_del3 *h = hp;
     if (!h) return;
     if (h->vx) free(h->vx - 1);
-    free(h->orig); free(h->dup); free(h->c); free(h->mark); free(h->pend);
+    free(h->orig); free(h->dup); free(h->c); free(h->pend);
     free(h->cav); free(h->rej); free(h->bnd); free(h->newc); free(h->nv4); free(h->nout);
     free(h->nface); free(h->ht); free(h->ws); free(h->etab);
     free(h);
@@ -679,9 +676,13 @@ static void link_local3(fm_del3 *h, int32_t *C, const int32_t *nw, const int32_t
         }                                                                                  \
     } while (0)
 
-/* insert vertex v; 1 = inserted, 0 = duplicate; negative = -status.  Pointers into the
- * handle are kept in locals: the mark stores (bytes) would otherwise force the compiler
- * to reload every field after each of them. */
+/* marks of the cells met by the cavity search, in the sign bits of two neighbour
+ * references (free: a reference 4 * cell + face is below 2^31): in the cavity, rejected */
+#define MARK_IN(C, t) ((C)[8 * (int64_t)(t) + 4])
+#define MARK_OUT(C, t) ((C)[8 * (int64_t)(t) + 5])
+#define REF_BITS INT32_MAX
+
+/* insert vertex v; 1 = inserted, 0 = duplicate; negative = -status */
 static int insert_one3(fm_del3 *h, int32_t v) {
     const fm_vert3 *X = h->vx;
     const double *p = X[v].x;
@@ -689,7 +690,6 @@ static int insert_one3(fm_del3 *h, int32_t v) {
     int st = locate3(h, p, &t0);
     if (st) return -st;
     int32_t *C = h->c;
-    uint8_t *M = h->mark;
     const int32_t *cv = C + 8 * (int64_t)t0;
     if (cv[3] >= 0)
         for (int k = 0; k < 4; k++) {
@@ -705,16 +705,15 @@ static int insert_one3(fm_del3 *h, int32_t v) {
     const double isb = h->isb;
     ROOM(cav, cavcap, 1, cav);
     cav[ncav++] = t0;
-    M[t0] = 1;
+    MARK_IN(C, t0) |= INT32_MIN;
     for (int64_t q = 0; q < ncav; q++) {
         int32_t t = cav[q];
         const int32_t *ct = C + 8 * (int64_t)t;
         for (int j = 0; j < 4; j++) {
-            int32_t n = ct[4 + j] >> 2;
-            uint8_t m = M[n];
-            if (m == 1) continue;
-            if (m == 0) {
-                const int32_t *cn = C + 8 * (int64_t)n;
+            int32_t e = ct[4 + j] & REF_BITS, n = e >> 2;
+            const int32_t *cn = C + 8 * (int64_t)n;
+            if (cn[4] < 0) continue;   /* in the cavity */
+            if (cn[5] >= 0) {          /* not tested yet */
                 int in;
                 if (cn[3] >= 0) {
                     const double *q0 = X[cn[0]].x, *q1 = X[cn[1]].x;
@@ -726,14 +725,14 @@ static int insert_one3(fm_del3 *h, int32_t v) {
                 if (in) {
                     ROOM(cav, cavcap, ncav + 1, cav);
                     cav[ncav++] = n;
-                    M[n] = 1;
                     /* its neighbours are tested soon: start loading them */
                     for (int k = 0; k < 4; k++) FM_PREFETCH(C + 8 * (int64_t)(cn[4 + k] >> 2));
+                    MARK_IN(C, n) |= INT32_MIN;
                     continue;
                 }
                 ROOM(rej, rejcap, nrej + 1, rej);
                 rej[nrej++] = n;
-                M[n] = 2;
+                MARK_OUT(C, n) |= INT32_MIN;
             }
             /* boundary face j of t: its new cell is t with vertex j replaced by v; record
              * 6 ints: the 4 vertices, the outside neighbour, j */
@@ -741,11 +740,11 @@ static int insert_one3(fm_del3 *h, int32_t v) {
             int32_t *w = nw + 6 * nbnd++;
             w[0] = ct[0]; w[1] = ct[1]; w[2] = ct[2]; w[3] = ct[3];
             w[j] = v;
-            w[4] = ct[4 + j];
+            w[4] = e;
             w[5] = j;
         }
     }
-    for (int64_t q = 0; q < nrej; q++) M[rej[q]] = 0;
+    for (int64_t q = 0; q < nrej; q++) MARK_OUT(C, rej[q]) &= REF_BITS;
     nrej = 0;
     int32_t *newc = h->newc;
     ROOM(newc, newcap, nbnd, newc);
@@ -756,11 +755,9 @@ static int insert_one3(fm_del3 *h, int32_t v) {
         int64_t ncap = h->ccap + h->ccap / 4;
         if (ncap < h->nc + extra + 64) ncap = h->nc + extra + 64;
         st = bud_resize(&h->bud, (void **)&h->c, (size_t)(8 * h->ccap), (size_t)(8 * ncap), sizeof(int32_t), 0);
-        if (!st) st = bud_resize(&h->bud, (void **)&h->mark, (size_t)h->ccap, (size_t)ncap, 1, 1);
-        if (st) { C = h->c; M = h->mark; goto fail; }
-        h->ccap = ncap;
         C = h->c;
-        M = h->mark;
+        if (st) goto fail;
+        h->ccap = ncap;
     }
     /* number the boundary vertices for the face pairing (the hash table serves the rare
      * cavities with more than LOC_MAX of them) */
@@ -773,8 +770,7 @@ static int insert_one3(fm_del3 *h, int32_t v) {
     int64_t nfin = h->nfinite, nc = h->nc;
     int32_t fl = h->freelist, last = h->last;
     for (int64_t q = 0; q < ncav; q++) {
-        int32_t t = cav[q];
-        M[t] = 0;
+        int32_t t = cav[q];   /* (its marks go: all 4 references are rewritten below) */
         if (C[8 * (int64_t)t + 3] >= 0) nfin--;
     }
     for (int64_t b = 0; b < nbnd; b++) {
@@ -844,8 +840,8 @@ static int insert_one3(fm_del3 *h, int32_t v) {
     return 1;
 fail:
     /* nothing was changed yet but the marks */
-    for (int64_t q = 0; q < ncav; q++) h->mark[h->cav[q]] = 0;
-    for (int64_t q = 0; q < nrej; q++) h->mark[h->rej[q]] = 0;
+    for (int64_t q = 0; q < ncav; q++) MARK_IN(h->c, h->cav[q]) &= REF_BITS;
+    for (int64_t q = 0; q < nrej; q++) MARK_OUT(h->c, h->rej[q]) &= REF_BITS;
     return -st;
 }
 
@@ -915,7 +911,6 @@ int fm_del3_insert(void *hp, const double *pts, int64_t n) {
     if (h->ccap < 7 * h->nv) {
         int64_t ncap = 7 * h->nv + 64;
         st = bud_resize(&h->bud, (void **)&h->c, (size_t)(8 * h->ccap), (size_t)(8 * ncap), sizeof(int32_t), 0);
-        if (!st) st = bud_resize(&h->bud, (void **)&h->mark, (size_t)h->ccap, (size_t)ncap, 1, 1);
         if (st) goto keep_pending;
         h->ccap = ncap;
     }
@@ -992,8 +987,6 @@ int fm_del3_take(void *hp, int32_t **out, int64_t *m) {
         k++;
     }
     h->consumed = 1;
-    free(h->mark);
-    h->mark = NULL;
     if (k == 0) {
         free(h->c);
         h->c = NULL;

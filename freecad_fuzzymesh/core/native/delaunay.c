@@ -150,8 +150,12 @@ static uint64_t hilbert_key(uint32_t *X, int nd, int bits) {
     for (Q = M; Q > 1; Q >>= 1) {
         P = Q - 1;
         for (int i = 0; i < nd; i++) {
-            if (X[i] & Q) X[0] ^= P;
-            else { t = (X[0] ^ X[i]) & P; X[0] ^= t; X[i] ^= t; }
+            /* if bit Q of X[i] is set, invert the low bits of X[0]; else exchange them
+             * with those of X[i] (without a branch: the bits are random) */
+            uint32_t set = 0u - ((X[i] & Q) != 0);
+            t = (X[0] ^ X[i]) & P & ~set;
+            X[0] ^= (P & set) | t;
+            X[i] ^= t;
         }
     }
     for (int i = 1; i < nd; i++) X[i] ^= X[i - 1];

@@ -316,6 +316,10 @@ typedef struct {
      * the numbered vertices, etab[LOC_MAX * a + b] is the new face through the directed
      * boundary edge a->b */
     int32_t *etab;
+    uint32_t *rk;
+    int64_t rkcap;
+    int8_t *cavf;       /* face through which each cavity cell was reached (4: the first) */
+    int64_t cavfcap;
     int32_t lv[LOC_MAX + 3];
     int nloc;
 } fm_del3;
@@ -375,7 +379,7 @@ void fm_del3_free(void *hp) {
     if (h->vx) free(h->vx - 1);
     free(h->orig); free(h->dup); free(h->c); free(h->pend);
     free(h->cav); free(h->rej); free(h->bnd); free(h->newc); free(h->nv4); free(h->nout);
-    free(h->nface); free(h->ht); free(h->ws); free(h->etab);
+    free(h->nface); free(h->ht); free(h->ws); free(h->etab); free(h->rk); free(h->cavf);
     free(h);
 }
 
@@ -515,32 +519,46 @@ static inline const double *vptr3(const fm_del3 *h, const int32_t *cv, int k, in
     return k == i ? p : P3(h, cv[k]);
 }
 
+/* The face of the finite cell (a, b, c, d) across which p lies farthest beyond, in
+ * floating point: the one with the most negative orientation of the cell with that vertex
+ * replaced by p; -1 when there is none.  The four orientations share the 2x2 minors of
+ * the vertices' (x, y) relative to p, and choosing among them needs no branch. */
+static inline int walk_face3(const double *a, const double *b, const double *c, const double *d,
+                             const double *p) {
+    double ax = a[0] - p[0], ay = a[1] - p[1], az = a[2] - p[2];
+    double bx = b[0] - p[0], by = b[1] - p[1], bz = b[2] - p[2];
+    double cx = c[0] - p[0], cy = c[1] - p[1], cz = c[2] - p[2];
+    double dx = d[0] - p[0], dy = d[1] - p[1], dz = d[2] - p[2];
+    double ab = ax * by - bx * ay, ac = ax * cy - cx * ay, ad = ax * dy - dx * ay;
+    double bc = bx * cy - cx * by, bd = bx * dy - dx * by, cd = cx * dy - dx * cy;
+    /* orient(p,b,c,d) = |B C D|, orient(a,p,c,d) = -|A C D|, orient(a,b,p,d) = |A B D|,
+     * orient(a,b,c,p) = -|A B C| with A = a - p, ... */
+    double o0 = bz * cd - cz * bd + dz * bc;
+    double o1 = -(az * cd - cz * ad + dz * ac);
+    double o2 = az * bd - bz * ad + dz * ab;
+    double o3 = -(az * bc - bz * ac + cz * ab);
+    int i01 = o1 < o0, i23 = o3 < o2;
+    double m01 = i01 ? o1 : o0, m23 = i23 ? o3 : o2;
+    int i = m23 < m01 ? 2 + i23 : i01;
+    double m = m23 < m01 ? m23 : m01;
+    return m < 0 ? i : -1;
+}
+
 static int locate3(fm_del3 *h, const double *p, int32_t *out) {
     int32_t t = h->last;
     int from = -1;
-    /* phase 1: floating point, bounded */
+    const fm_vert3 *X = h->vx;
+    /* phase 1: floating point, bounded: a visibility walk that crosses the face p is
+     * farthest beyond (in a Delaunay triangulation every such walk ends) */
     for (int step = 0; step < WALK_FAST_STEPS; step++) {
         const int32_t *cv = h->c + 8 * (int64_t)t;
-        for (int k = 0; k < 4; k++) FM_PREFETCH(h->c + 8 * (int64_t)(cv[4 + k] >> 2));
-        int r = (int)(rng_next(&h->rng) & 3), moved = 0;
-        for (int k = 0; k < 4; k++) {
-            int i = (r + k) & 3;
-            if (i == from) continue;
-            double o = fm_orient3d_fast(vptr3(h, cv, 0, i, p), vptr3(h, cv, 1, i, p),
-                                        vptr3(h, cv, 2, i, p), vptr3(h, cv, 3, i, p));
-            if (o < 0) {
-                int32_t e = cv[4 + i], nt = e >> 2;
-                if (cell_infinite3(h, nt)) break;
-                t = nt;
-                from = e & 3;
-                moved = 1;
-                break;
-            }
-        }
-        if (!moved) break;
+        int i = walk_face3(X[cv[0]].x, X[cv[1]].x, X[cv[2]].x, X[cv[3]].x, p);
+        if (i < 0) break;
+        int32_t nt = cv[4 + i] >> 2;
+        if (cell_infinite3(h, nt)) break;
+        t = nt;
     }
     /* phase 2: exact */
-    from = -1;
     int64_t limit = 4 * h->nlive + 1000;
     for (int64_t step = 0; step < limit; step++) {
         const int32_t *cv = h->c + 8 * (int64_t)t;
@@ -563,6 +581,10 @@ static int locate3(fm_del3 *h, const double *p, int32_t *out) {
     }
     return FM_ERR_INTERNAL;
 }
+
+/* FACE_ORDER[f]: the faces of a cell but f (all four for f = 4) */
+static const int8_t FACE_ORDER[5][4] = {
+    { 1, 2, 3, 0 }, { 0, 2, 3, 1 }, { 0, 1, 3, 2 }, { 0, 1, 2, 3 }, { 0, 1, 2, 3 } };
 
 /* EDGE_OTHER[i][j]: the two indices of 0..3 other than i and j (i != j) */
 static const int8_t EDGE_OTHER[4][4][2] = {
@@ -611,13 +633,15 @@ static const int8_t FACE_EDGE[4][3][3] = {
 /* First half of the pairing of the new faces through the new point, before the structure
  * is touched.  The vertices of the cavity boundary get local numbers 0, 1, ... (nw: 6
  * ints a boundary face b, the 4 vertices of its new cell, the outside neighbour, the index
- * j of the new point), and each face i of the new cell b is written, as 4 b + i, under
- * its directed edge.  The cell across that face holds the same edge the other way round,
- * so link_local3 finds it under the reversed edge.  Returns 0, with nothing numbered,
+ * j of the new point; newc[b]: the slot of that new cell), and each face i of the new
+ * cell is written, as 4 newc[b] + i, under its directed edge.  The cell across that face
+ * holds the same edge the other way round: rk[3 b + m] keeps where to look it up (the
+ * reversed edge) and which face it is (low 2 bits).  Returns 0, with nothing numbered,
  * when the boundary has more than LOC_MAX vertices (never below 2 LOC_MAX - 4 faces: a
  * closed triangulated sphere with F faces has F / 2 + 2 vertices).  No data-dependent
  * branch: the cavity boundary of a random point is different every time. */
-static int number_local3(fm_del3 *h, const int32_t *nw, int64_t nbnd) {
+static int number_local3(fm_del3 *h, const int32_t *nw, const int32_t *newc, int64_t nbnd,
+                         uint32_t *rk) {
     fm_vert3 *V = h->vx;
     int32_t *T = h->etab, *lv = h->lv;
     int nl = 0;
@@ -625,13 +649,15 @@ static int number_local3(fm_del3 *h, const int32_t *nw, int64_t nbnd) {
     for (int64_t b = 0; b < nbnd; b++) {
         const int32_t *w = nw + 6 * b;
         const int j = w[5];
-        int32_t l[4];
+        const int32_t s4 = 4 * newc[b];
+        uint32_t l[4];
         for (int m = 0; m < 3; m++) {
             int k = FACE_EDGE[j][m][0];
             int32_t x = w[k], cur = V[x].lid;
             int fresh = cur < 0;
-            l[k] = fresh ? nl : cur;
-            V[x].lid = l[k];
+            int32_t sel = -(int32_t)fresh; /* all ones for a fresh vertex (no branch) */
+            l[k] = (uint32_t)((nl & sel) | (cur & ~sel));
+            V[x].lid = (int32_t)l[k];
             lv[nl] = x;
             nl += fresh;
         }
@@ -641,7 +667,8 @@ static int number_local3(fm_del3 *h, const int32_t *nw, int64_t nbnd) {
         }
         for (int m = 0; m < 3; m++) {
             const int8_t *fe = FACE_EDGE[j][m];
-            T[LOC_MAX * l[fe[1]] + l[fe[2]]] = (int32_t)(4 * b + fe[0]);
+            T[LOC_MAX * l[fe[1]] + l[fe[2]]] = s4 + fe[0];
+            rk[3 * b + m] = ((LOC_MAX * l[fe[2]] + l[fe[1]]) << 2) | (uint32_t)fe[0];
         }
     }
     h->nloc = nl;
@@ -651,18 +678,15 @@ static int number_local3(fm_del3 *h, const int32_t *nw, int64_t nbnd) {
 /* Second half: each face of a new cell reads its neighbour under the reversed edge (every
  * entry read was written by the same insertion, the cavity boundary being closed, so the
  * table is never cleared), then the local numbers are reset. */
-static void link_local3(fm_del3 *h, int32_t *C, const int32_t *nw, const int32_t *newc, int64_t nbnd) {
+static void link_local3(fm_del3 *h, int32_t *C, const int32_t *newc, int64_t nbnd, const uint32_t *rk) {
     fm_vert3 *V = h->vx;
     const int32_t *T = h->etab;
     for (int64_t b = 0; b < nbnd; b++) {
-        const int32_t *w = nw + 6 * b;
-        const int j = w[5];
-        int32_t *cs = C + 8 * (int64_t)newc[b];
-        for (int m = 0; m < 3; m++) {
-            const int8_t *fe = FACE_EDGE[j][m];
-            int32_t o = T[LOC_MAX * V[w[fe[2]]].lid + V[w[fe[1]]].lid];
-            cs[4 + fe[0]] = 4 * newc[o >> 2] + (o & 3);
-        }
+        int32_t *cs = C + 8 * (int64_t)newc[b] + 4;
+        const uint32_t *r = rk + 3 * b;
+        cs[r[0] & 3] = T[r[0] >> 2];
+        cs[r[1] & 3] = T[r[1] >> 2];
+        cs[r[2] & 3] = T[r[2] >> 2];
     }
     for (int q = 0; q < h->nloc; q++) V[h->lv[q]].lid = -1;
 }
@@ -705,15 +729,22 @@ static int insert_one3(fm_del3 *h, int32_t v) {
         }
     /* grow the cavity: breadth-first over the cells in conflict */
     int32_t *cav = h->cav, *rej = h->rej, *nw = h->nv4;
+    int8_t *cavf = h->cavf;
     int64_t ncav = 0, nrej = 0, nbnd = 0;
     const double isb = h->isb;
     ROOM(cav, cavcap, 1, cav);
-    cav[ncav++] = t0;
+    ROOM(cavf, cavfcap, 1, cavf);
+    cav[ncav] = t0;
+    cavf[ncav++] = 4;
     MARK_IN(C, t0) |= INT32_MIN;
     for (int64_t q = 0; q < ncav; q++) {
         int32_t t = cav[q];
         const int32_t *ct = C + 8 * (int64_t)t;
-        for (int j = 0; j < 4; j++) {
+        /* the faces of t but the one it was reached through (its neighbour there is in
+         * the cavity: no need to look) */
+        const int8_t *fo = FACE_ORDER[cavf[q]];
+        for (int m = 0, nm = cavf[q] == 4 ? 4 : 3; m < nm; m++) {
+            const int j = fo[m];
             int32_t e = ct[4 + j] & REF_BITS, n = e >> 2;
             const int32_t *cn = C + 8 * (int64_t)n;
             if (cn[4] < 0) continue;   /* in the cavity */
@@ -728,7 +759,9 @@ static int insert_one3(fm_del3 *h, int32_t v) {
                     in = conflict3(h, n, p);
                 if (in) {
                     ROOM(cav, cavcap, ncav + 1, cav);
-                    cav[ncav++] = n;
+                    ROOM(cavf, cavfcap, ncav + 1, cavf);
+                    cav[ncav] = n;
+                    cavf[ncav++] = (int8_t)(e & 3);
                     /* its neighbours are tested soon: start loading them */
                     for (int k = 0; k < 4; k++) FM_PREFETCH(C + 8 * (int64_t)(cn[4 + k] >> 2));
                     MARK_IN(C, n) |= INT32_MIN;
@@ -763,26 +796,32 @@ static int insert_one3(fm_del3 *h, int32_t v) {
         if (st) goto fail;
         h->ccap = ncap;
     }
-    /* number the boundary vertices for the face pairing (the hash table serves the rare
-     * cavities with more than LOC_MAX of them) */
-    int local = number_local3(h, nw, nbnd);
-    if (!local) {
-        st = hash_prepare3(h, 3 * nbnd);
-        if (st) goto fail;
-    }
-    /* recycle the cavity cells first, then the free list, then new slots */
+    /* slots of the new cells: the cavity cells first, then the free list, then new ones */
     int64_t nfin = h->nfinite, nc = h->nc;
     int32_t fl = h->freelist, last = h->last;
-    for (int64_t q = 0; q < ncav; q++) {
-        int32_t t = cav[q];   /* (its marks go: all 4 references are rewritten below) */
-        if (C[8 * (int64_t)t + 3] >= 0) nfin--;
-    }
     for (int64_t b = 0; b < nbnd; b++) {
         int32_t s;
         if (b < ncav) s = cav[b];
         else if (fl >= 0) { s = fl; fl = C[8 * (int64_t)s + 4]; }
         else s = (int32_t)nc++;
         newc[b] = s;
+    }
+    /* number the boundary vertices for the face pairing (the hash table serves the rare
+     * cavities with more than LOC_MAX of them) */
+    uint32_t *rk = h->rk;
+    ROOM(rk, rkcap, 3 * nbnd, rk);
+    int local = number_local3(h, nw, newc, nbnd, rk);
+    if (!local) {
+        st = hash_prepare3(h, 3 * nbnd);
+        if (st) goto fail;
+    }
+    /* from here on the structure changes, and nothing can fail */
+    for (int64_t q = 0; q < ncav; q++) {
+        int32_t t = cav[q];   /* (its marks go: all 4 references are rewritten below) */
+        if (C[8 * (int64_t)t + 3] >= 0) nfin--;
+    }
+    for (int64_t b = 0; b < nbnd; b++) {
+        int32_t s = newc[b];
         int32_t *cs = C + 8 * (int64_t)s;
         const int32_t *w = nw + 6 * b;
         cs[0] = w[0]; cs[1] = w[1]; cs[2] = w[2]; cs[3] = w[3];
@@ -807,7 +846,7 @@ static int insert_one3(fm_del3 *h, int32_t v) {
         C[8 * (int64_t)(e >> 2) + 4 + (e & 3)] = 4 * s + j;
     }
     if (local) {
-        link_local3(h, C, nw, newc, nbnd);
+        link_local3(h, C, newc, nbnd, rk);
         return 1;
     }
     const int shift = 64 - h->hbits;

@@ -648,28 +648,33 @@ static int number_local3(fm_del3 *h, const int32_t *nw, const int32_t *newc, int
     if (nbnd > 2 * LOC_MAX - 4) return 0;
     for (int64_t b = 0; b < nbnd; b++) {
         const int32_t *w = nw + 6 * b;
-        const int j = w[5];
+        /* (j, x0, x1, x2) is an even permutation: face x0 holds the edge x1 -> x2, face x1
+         * the edge x2 -> x0, face x2 the edge x0 -> x1 */
+        const int8_t *x = FACE_EDGE[w[5]][0];
+        const int x0 = x[0], x1 = x[1], x2 = x[2];
         const int32_t s4 = 4 * newc[b];
-        uint32_t l[4];
+        uint32_t L[3];
         for (int m = 0; m < 3; m++) {
-            int k = FACE_EDGE[j][m][0];
-            int32_t x = w[k], cur = V[x].lid;
+            int32_t u = w[m == 0 ? x0 : m == 1 ? x1 : x2], cur = V[u].lid;
             int fresh = cur < 0;
             int32_t sel = -(int32_t)fresh; /* all ones for a fresh vertex (no branch) */
-            l[k] = (uint32_t)((nl & sel) | (cur & ~sel));
-            V[x].lid = (int32_t)l[k];
-            lv[nl] = x;
+            int32_t id = (nl & sel) | (cur & ~sel);
+            V[u].lid = id;
+            L[m] = (uint32_t)id;
+            lv[nl] = u;
             nl += fresh;
         }
         if (nl > LOC_MAX) { /* (not for a sphere: see above) */
             for (int q = 0; q < nl && q < LOC_MAX + 3; q++) V[lv[q]].lid = -1;
             return 0;
         }
-        for (int m = 0; m < 3; m++) {
-            const int8_t *fe = FACE_EDGE[j][m];
-            T[LOC_MAX * l[fe[1]] + l[fe[2]]] = s4 + fe[0];
-            rk[3 * b + m] = ((LOC_MAX * l[fe[2]] + l[fe[1]]) << 2) | (uint32_t)fe[0];
-        }
+        T[LOC_MAX * L[1] + L[2]] = s4 + x0;
+        T[LOC_MAX * L[2] + L[0]] = s4 + x1;
+        T[LOC_MAX * L[0] + L[1]] = s4 + x2;
+        uint32_t *r = rk + 3 * b;
+        r[0] = ((LOC_MAX * L[2] + L[1]) << 2) | (uint32_t)x0;
+        r[1] = ((LOC_MAX * L[0] + L[2]) << 2) | (uint32_t)x1;
+        r[2] = ((LOC_MAX * L[1] + L[0]) << 2) | (uint32_t)x2;
     }
     h->nloc = nl;
     return 1;
@@ -741,9 +746,10 @@ static int insert_one3(fm_del3 *h, int32_t v) {
         int32_t t = cav[q];
         const int32_t *ct = C + 8 * (int64_t)t;
         /* the faces of t but the one it was reached through (its neighbour there is in
-         * the cavity: no need to look) */
+         * the cavity: no need to look); all four for the first cell */
         const int8_t *fo = FACE_ORDER[cavf[q]];
-        for (int m = 0, nm = cavf[q] == 4 ? 4 : 3; m < nm; m++) {
+        const int nm = q == 0 ? 4 : 3;
+        for (int m = 0; m < nm; m++) {
             const int j = fo[m];
             int32_t e = ct[4 + j] & REF_BITS, n = e >> 2;
             const int32_t *cn = C + 8 * (int64_t)n;

@@ -742,9 +742,19 @@ static int insert_one3(fm_del3 *h, int32_t v) {
     cav[ncav] = t0;
     cavf[ncav++] = 4;
     MARK_IN(C, t0) |= INT32_MIN;
+    /* Which neighbour joins the cavity is a coin toss for the branch predictor, so the
+     * search decides without branches: the in-sphere determinant is evaluated for each
+     * neighbour looked at, even one already in the cavity or rejected (whose answer is then
+     * unused), and the cavity, rejected and boundary lists are written at their ends and
+     * advanced by 0 or 1.  Only the rare inconclusive filter and the infinite cells take
+     * a branch. */
     for (int64_t q = 0; q < ncav; q++) {
         int32_t t = cav[q];
         const int32_t *ct = C + 8 * (int64_t)t;
+        ROOM(cav, cavcap, ncav + 4, cav);
+        ROOM(cavf, cavfcap, ncav + 4, cavf);
+        ROOM(rej, rejcap, nrej + 4, rej);
+        ROOM(nv4, nv4cap, 6 * (nbnd + 4), nw);
         /* the faces of t but the one it was reached through (its neighbour there is in
          * the cavity: no need to look); all four for the first cell */
         const int8_t *fo = FACE_ORDER[cavf[q]];
@@ -752,39 +762,36 @@ static int insert_one3(fm_del3 *h, int32_t v) {
         for (int m = 0; m < nm; m++) {
             const int j = fo[m];
             int32_t e = ct[4 + j] & REF_BITS, n = e >> 2;
-            const int32_t *cn = C + 8 * (int64_t)n;
-            if (cn[4] < 0) continue;   /* in the cavity */
-            if (cn[5] >= 0) {          /* not tested yet */
-                int in;
-                if (cn[3] >= 0) {
-                    const double *q0 = X[cn[0]].x, *q1 = X[cn[1]].x;
-                    const double *q2 = X[cn[2]].x, *q3 = X[cn[3]].x;
-                    double det = fm_insphere_fast(q0, q1, q2, q3, p);
-                    in = det > isb ? 1 : -det > isb ? 0 : fm_insphere_sb(q0, q1, q2, q3, p, INFINITY, h->ws) > 0;
-                } else
-                    in = conflict3(h, n, p);
-                if (in) {
-                    ROOM(cav, cavcap, ncav + 1, cav);
-                    ROOM(cavf, cavfcap, ncav + 1, cavf);
-                    cav[ncav] = n;
-                    cavf[ncav++] = (int8_t)(e & 3);
-                    /* its neighbours are tested soon: start loading them */
-                    for (int k = 0; k < 4; k++) FM_PREFETCH(C + 8 * (int64_t)(cn[4 + k] >> 2));
-                    MARK_IN(C, n) |= INT32_MIN;
-                    continue;
-                }
-                ROOM(rej, rejcap, nrej + 1, rej);
-                rej[nrej++] = n;
-                MARK_OUT(C, n) |= INT32_MIN;
+            int32_t *cn = C + 8 * (int64_t)n;
+            const int incav = cn[4] < 0, seen = incav | (cn[5] < 0);
+            const double *q0 = X[cn[0]].x, *q1 = X[cn[1]].x;
+            const double *q2 = X[cn[2]].x, *q3 = X[cn[3]].x;
+            double det = fm_insphere_fast(q0, q1, q2, q3, p);
+            int in = det > isb;
+            if (!(in | (-det > isb)) | (cn[3] < 0)) { /* rare: exact, or an infinite cell */
+                if (seen) in = 0;
+                else if (cn[3] >= 0) in = fm_insphere_sb(q0, q1, q2, q3, p, INFINITY, h->ws) > 0;
+                else in = conflict3(h, n, p);
             }
-            /* boundary face j of t: its new cell is t with vertex j replaced by v; record
-             * 6 ints: the 4 vertices, the outside neighbour, j */
-            ROOM(nv4, nv4cap, 6 * (nbnd + 1), nw);
-            int32_t *w = nw + 6 * nbnd++;
+            const int add = in & !seen, out = !in & !seen;
+            /* joins the cavity */
+            cav[ncav] = n;
+            cavf[ncav] = (int8_t)(e & 3);
+            ncav += add;
+            cn[4] |= (int32_t)((uint32_t)add << 31);
+            for (int k = 0; k < 4; k++) FM_PREFETCH(C + 8 * (int64_t)((cn[4 + k] & REF_BITS) >> 2));
+            /* rejected now */
+            rej[nrej] = n;
+            nrej += out;
+            cn[5] |= (int32_t)((uint32_t)out << 31);
+            /* boundary face j of t (the neighbour is not in the cavity): its new cell is t
+             * with vertex j replaced by v; 6 ints: the 4 vertices, the outside neighbour, j */
+            int32_t *w = nw + 6 * nbnd;
             w[0] = ct[0]; w[1] = ct[1]; w[2] = ct[2]; w[3] = ct[3];
             w[j] = v;
             w[4] = e;
             w[5] = j;
+            nbnd += !incav & !add;
         }
     }
     for (int64_t q = 0; q < nrej; q++) MARK_OUT(C, rej[q]) &= REF_BITS;
@@ -910,7 +917,13 @@ int fm_del3_insert(void *hp, const double *pts, int64_t n) {
         void *base = h->vx ? (void *)(h->vx - 1) : NULL;
         int st = bud_resize(&h->bud, &base, (size_t)(h->vx ? h->vcap + 1 : 0), (size_t)(ncap + 1), sizeof(fm_vert3), 0);
         if (st) return st;
-        if (!h->vx) ((fm_vert3 *)base)[0].lid = -1;
+        if (!h->vx) { /* the infinite vertex: a local number, and coordinates the branch-free
+                       * cavity search may read (and then ignores) */
+            fm_vert3 *inf = (fm_vert3 *)base;
+            inf->x[0] = inf->x[1] = inf->x[2] = 0.0;
+            inf->lid = -1;
+            inf->pad_ = 0;
+        }
         h->vx = (fm_vert3 *)base + 1;
         st = bud_resize(&h->bud, (void **)&h->orig, (size_t)h->vcap, (size_t)ncap, sizeof(int32_t), 0);
         if (!st) st = bud_resize(&h->bud, (void **)&h->dup, (size_t)h->vcap, (size_t)ncap, sizeof(int32_t), 0);

@@ -215,23 +215,26 @@ static int brio_order(fm_budget *bud, const double *pts, int nd, int64_t n, uint
         key[i] = hilbert_key(X, nd, bits);
         order[i] = (int32_t)i;
     }
-    /* LSD radix sort, 8-bit digits, constant digits skipped */
+    /* LSD radix sort of the nd * bits key bits, 11-bit digits (3 passes for 1e6 points
+     * in 3-D), constant digits skipped */
+    enum { RD = 11, RB = 1 << RD };
+    const int ndig = (nd * bits + RD - 1) / RD;
     int64_t *cnt = NULL;
-    st = bud_resize(bud, (void **)&cnt, 0, 8 * 256, sizeof(int64_t), 1);
+    st = bud_resize(bud, (void **)&cnt, 0, (size_t)ndig * RB, sizeof(int64_t), 1);
     if (!st) {
         for (int64_t i = 0; i < n; i++)
-            for (int d = 0; d < 8; d++) cnt[d * 256 + ((key[i] >> (8 * d)) & 255)]++;
+            for (int d = 0; d < ndig; d++) cnt[d * RB + ((key[i] >> (RD * d)) & (RB - 1))]++;
         uint64_t *ka = key, *kb = key2;
         int32_t *ia = order, *ib = idx2;
-        for (int d = 0; d < 8; d++) {
-            int64_t *c = cnt + d * 256, sum = 0;
+        for (int d = 0; d < ndig; d++) {
+            int64_t *c = cnt + d * RB, sum = 0;
             int trivial = 0;
-            for (int v = 0; v < 256; v++)
+            for (int v = 0; v < RB; v++)
                 if (c[v] == n) trivial = 1;
             if (trivial) continue;
-            for (int v = 0; v < 256; v++) { int64_t t = c[v]; c[v] = sum; sum += t; }
+            for (int v = 0; v < RB; v++) { int64_t t = c[v]; c[v] = sum; sum += t; }
             for (int64_t i = 0; i < n; i++) {
-                int64_t pos = c[(ka[i] >> (8 * d)) & 255]++;
+                int64_t pos = c[(ka[i] >> (RD * d)) & (RB - 1)]++;
                 kb[pos] = ka[i];
                 ib[pos] = ia[i];
             }
@@ -239,23 +242,31 @@ static int brio_order(fm_budget *bud, const double *pts, int nd, int64_t n, uint
             int32_t *ti = ia; ia = ib; ib = ti;
         }
         if (ia != order) memcpy(order, ia, (size_t)n * sizeof(int32_t));
-        bud_free(bud, (void **)&cnt, 8 * 256, sizeof(int64_t));
+        bud_free(bud, (void **)&cnt, (size_t)ndig * RB, sizeof(int64_t));
         /* rounds: a point joins round rounds-1-t with probability 2^-(t+1) */
         int64_t rc[16] = { 0 }, rs[16];
         uint8_t *rd = (uint8_t *)key2; /* key2 is free again: one byte a point */
         for (int64_t k = 0; k < n; k++) {
-            uint64_t r = mix64(seed ^ (uint64_t)order[k]);
+            /* trailing zeros of a random word, at most rounds - 1 */
+            uint64_t r = mix64(seed ^ (uint64_t)order[k]) | ((uint64_t)1 << (rounds - 1));
+#if defined(__GNUC__) || defined(__clang__)
+            int tz = __builtin_ctzll(r);
+#else
             int tz = 0;
-            while (tz < rounds - 1 && !(r & 1)) { r >>= 1; tz++; }
+            while (!(r & 1)) { r >>= 1; tz++; }
+#endif
             rd[k] = (uint8_t)(rounds - 1 - tz);
             rc[rd[k]]++;
         }
-        int64_t sum = 0;
-        for (int r = 0; r < rounds; r++) { rs[r] = sum; sum += rc[r]; }
+        int64_t sum = 0, re[16];
+        for (int r = 0; r < rounds; r++) { rs[r] = sum; sum += rc[r]; re[r] = sum; }
         for (int64_t k = 0; k < n; k++) {
-            int r = rd[k];
-            if (r & 1) seq[rs[r] + rc[r] - 1] = (int32_t)k, rc[r]--; /* reversed */
-            else seq[rs[r]++] = (int32_t)k;
+            /* odd rounds run backwards along the curve (no branch: the rounds are random) */
+            int r = rd[k], odd = r & 1;
+            int64_t pos = odd ? re[r] - 1 : rs[r];
+            re[r] -= odd;
+            rs[r] += !odd;
+            seq[pos] = (int32_t)k;
         }
     }
     bud_free(bud, (void **)&key, (size_t)n, sizeof(uint64_t));
@@ -946,6 +957,7 @@ int fm_del3_insert(void *hp, const double *pts, int64_t n) {
     if (st) return st;
     for (int64_t k = 0; k < n; k++) {
         int64_t i = h->orig[nv0 + k];
+        if (k + 16 < n) FM_PREFETCH(pts + 3 * (int64_t)h->orig[nv0 + k + 16]);
         memcpy(h->vx[nv0 + k].x, pts + 3 * i, 3 * sizeof(double));
         h->vx[nv0 + k].lid = -1;
         h->orig[nv0 + k] = (int32_t)(h->norig + i);

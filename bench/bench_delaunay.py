@@ -4,8 +4,8 @@
                                                         # Qhull needs about a minute at 1e6 3-D)
     /usr/bin/python3 bench/bench_delaunay.py --quick    # 1e4 and 1e5
 
-Prints, for uniform random points in the unit cube / square, our wall time (best of a few
-runs) and scipy's (one run at 1e6), the speed-up, time(1e6)/time(1e5), and our peak memory
+Prints, for uniform random points in the unit cube / square, our wall time (best of 5 runs at
+the smaller size, of 3 at the larger) and scipy's (one run), the speed-up, time(1e6)/time(1e5), and our peak memory
 in bytes per point.  Peak memory is measured in a fresh subprocess per size: the resident-set
 high-water mark (VmHWM) after the run minus the same mark after importing numpy,
 building/loading the kernel and creating the input points, with the returned array alive -- so it counts everything the
@@ -101,7 +101,7 @@ def main():
         times = {}
         for n in sizes:
             pts = np.random.default_rng(0).random((n, dim))
-            t_ours, c_ours, out = timed(ours, pts, 3 if n <= 10 ** 5 else 2)
+            t_ours, c_ours, out = timed(ours, pts, 5 if n <= 10 ** 5 else 3)
             times[n] = (t_ours, c_ours)
             line = "%d-D n=%-8d ours %7.3f s wall %7.3f s cpu (%d %s)" % (
                 dim, n, t_ours, c_ours, len(out), "tets" if dim == 3 else "triangles")

@@ -323,3 +323,14 @@ def test_returned_array_owns_kernel_buffer():
     gc.collect()
     assert view.shape == (10, 4) and (view >= 0).all() and (view < 2000).all()
     view[0, 0] = view[0, 0]
+
+
+def test_hilbert_table_keys_equal_skillings():
+    """The BRIO order's one-look-up-a-level Hilbert keys equal Skilling's transpose
+    algorithm, evaluated word by word, on random 2-D and 3-D points of 1 to 20 bits."""
+    import ctypes
+    lib = delaunay._lib()
+    f = lib.fm_hilbert_selftest
+    f.restype, f.argtypes = ctypes.c_int64, [ctypes.c_int64, ctypes.c_uint64]
+    assert f(400_000, 12345) == 0
+    assert f(400_000, 987654321) == 0

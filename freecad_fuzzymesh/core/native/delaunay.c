@@ -144,18 +144,80 @@ static inline uint64_t mix64(uint64_t z) {
 /* BRIO rounds over a Hilbert order                                                       */
 /* ====================================================================================== */
 
-/* Hilbert index of a point with nd coordinates of `bits` bits (Skilling's transpose) */
-static uint64_t hilbert_key(uint32_t *X, int nd, int bits) {
+/* Hilbert index of a point with nd coordinates of `bits` bits: J. Skilling's transpose
+ * algorithm, run one bit level at a time as a finite-state machine.  At each level,
+ * from the top, Skilling's steps read bit Q of every coordinate and then transform the
+ * bits below Q -- invert those of X[0], or exchange them with those of X[i] -- so what
+ * reaches the lower levels is the input under a signed permutation of the axes (at most
+ * 2^nd nd! of them: 48 in 3-D, 8 in 2-D).  His closing Gray code is a prefix XOR over
+ * the axes within a level, then an inversion by the parity of the last axis' bits of the
+ * levels above.  hil_build runs his steps once for every (transform, octant) pair and
+ * tabulates the level's digit, that last bit and the next transform; a key is then one
+ * table look-up a level, and equals his (fm_hilbert_selftest compares them).  The table lives on the
+ * caller's stack: no global state. */
+#define HS_MAX 48
+typedef struct { uint16_t e[HS_MAX][8]; } fm_hil; /* next state << 4 | last bit << 3 | digit */
+
+static void hil_build(fm_hil *T, int nd) {
+    int8_t pi[HS_MAX][3];
+    uint8_t mk[HS_MAX];
+    int ns = 1;
+    for (int i = 0; i < 3; i++) pi[0][i] = (int8_t)i;
+    mk[0] = 0;
+    for (int s = 0; s < ns; s++)
+        for (int oct = 0; oct < (1 << nd); oct++) {
+            /* transform s: coordinate i reads input axis p[i], inverted where bit i of m */
+            int r[3], x[3], p[3], m = mk[s];
+            for (int j = 0; j < nd; j++) r[j] = (oct >> (nd - 1 - j)) & 1;
+            for (int i = 0; i < nd; i++) { p[i] = pi[s][i]; x[i] = r[p[i]] ^ ((m >> i) & 1); }
+            for (int i = 0; i < nd; i++) {
+                if (x[i]) m ^= 1;            /* invert the lower bits of X[0] */
+                else if (i) {                /* exchange them with those of X[i] */
+                    int tp = p[0], b0 = m & 1, bi = (m >> i) & 1;
+                    p[0] = p[i];
+                    p[i] = tp;
+                    m = (m & ~(1 | (1 << i))) | bi | (b0 << i);
+                }
+            }
+            int g = 0, dig = 0;
+            for (int i = 0; i < nd; i++) { g ^= x[i]; dig = (dig << 1) | g; }
+            int nx = -1;
+            for (int q = 0; q < ns && nx < 0; q++) {
+                int same = mk[q] == m;
+                for (int i = 0; i < nd && same; i++) same = pi[q][i] == p[i];
+                if (same) nx = q;
+            }
+            if (nx < 0) { /* (ns < HS_MAX: there are no more signed permutations) */
+                nx = ns++;
+                for (int i = 0; i < 3; i++) pi[nx][i] = (int8_t)(i < nd ? p[i] : i);
+                mk[nx] = (uint8_t)m;
+            }
+            T->e[s][oct] = (uint16_t)((nx << 4) | (g << 3) | dig);
+        }
+}
+
+static inline uint64_t hilbert_key(const fm_hil *T, const uint32_t *X, int nd, int bits) {
+    uint64_t key = 0;
+    uint32_t s = 0, par = 0, full = (1u << nd) - 1;
+    for (int b = bits - 1; b >= 0; b--) {
+        uint32_t oct = 0;
+        for (int i = 0; i < nd; i++) oct = (oct << 1) | ((X[i] >> b) & 1u);
+        uint32_t e = T->e[s][oct];
+        key = (key << nd) | ((e & 7u) ^ (full & (0u - par)));
+        par ^= (e >> 3) & 1u;
+        s = e >> 4;
+    }
+    return key;
+}
+
+/* Skilling's algorithm word by word, as he wrote it: the reference for the self-test */
+static uint64_t hilbert_key_ref(uint32_t *X, int nd, int bits) {
     uint32_t M = 1u << (bits - 1), P, Q, t;
     for (Q = M; Q > 1; Q >>= 1) {
         P = Q - 1;
         for (int i = 0; i < nd; i++) {
-            /* if bit Q of X[i] is set, invert the low bits of X[0]; else exchange them
-             * with those of X[i] (without a branch: the bits are random) */
-            uint32_t set = 0u - ((X[i] & Q) != 0);
-            t = (X[0] ^ X[i]) & P & ~set;
-            X[0] ^= (P & set) | t;
-            X[i] ^= t;
+            if (X[i] & Q) X[0] ^= P;
+            else { t = (X[0] ^ X[i]) & P; X[0] ^= t; X[i] ^= t; }
         }
     }
     for (int i = 1; i < nd; i++) X[i] ^= X[i - 1];
@@ -167,6 +229,26 @@ static uint64_t hilbert_key(uint32_t *X, int nd, int bits) {
     for (int b = bits - 1; b >= 0; b--)
         for (int i = 0; i < nd; i++) key = (key << 1) | ((X[i] >> b) & 1u);
     return key;
+}
+
+/* number of random points (2-D and 3-D, 1 to 20 bits per axis) whose table-driven key
+ * differs from the reference one */
+int64_t fm_hilbert_selftest(int64_t trials, uint64_t seed) {
+    fm_hil T[2];
+    hil_build(&T[0], 2);
+    hil_build(&T[1], 3);
+    uint64_t s = seed | 1;
+    int64_t bad = 0;
+    for (int64_t k = 0; k < trials; k++) {
+        int nd = 2 + (int)(k & 1), bits = 1 + (int)((k >> 1) % 20);
+        uint32_t X[3], Y[3];
+        for (int i = 0; i < nd; i++) {
+            s ^= s << 13; s ^= s >> 7; s ^= s << 17;
+            X[i] = Y[i] = (uint32_t)(s & ((1u << bits) - 1));
+        }
+        if (hilbert_key(&T[nd - 2], X, nd, bits) != hilbert_key_ref(Y, nd, bits)) bad++;
+    }
+    return bad;
 }
 
 /* order[k] = index of the point stored at position k: a Hilbert order, so that points close
@@ -204,6 +286,8 @@ static int brio_order(fm_budget *bud, const double *pts, int nd, int64_t n, uint
         if (key2) bud_free(bud, (void **)&key2, (size_t)n, sizeof(uint64_t));
         return st;
     }
+    fm_hil hil;
+    hil_build(&hil, nd);
     for (int64_t i = 0; i < n; i++) {
         uint32_t X[3];
         for (int k = 0; k < nd; k++) {
@@ -212,7 +296,7 @@ static int brio_order(fm_budget *bud, const double *pts, int nd, int64_t n, uint
             if (q > (double)((1u << bits) - 1)) q = (double)((1u << bits) - 1);
             X[k] = (uint32_t)q;
         }
-        key[i] = hilbert_key(X, nd, bits);
+        key[i] = hilbert_key(&hil, X, nd, bits);
         order[i] = (int32_t)i;
     }
     /* LSD radix sort of the nd * bits key bits, 11-bit digits (3 passes for 1e6 points

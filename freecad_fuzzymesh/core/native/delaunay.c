@@ -265,9 +265,13 @@ static int brio_order(fm_budget *bud, const double *pts, int nd, int64_t n, uint
             if (v < lo[k]) lo[k] = v;
             if (v > hi[k]) hi[k] = v;
         }
-    /* a few bits per axis finer than the mean spacing are enough for locality */
+    /* a few bits per axis finer than the mean spacing are enough for locality; the key
+     * and the point's index (ib bits) are sorted together in one 64-bit word */
+    int ib = 1;
+    while (ib < 40 && ((int64_t)1 << ib) < n) ib++;
     int bits = 3;
     while (bits < (nd == 3 ? 20 : 30) && ((int64_t)1 << (nd * (bits - 3))) < n) bits++;
+    while (nd * bits + ib > 64) bits--;
     double scale[3];
     for (int k = 0; k < nd; k++) {
         double ext = hi[k] - lo[k];
@@ -277,10 +281,8 @@ static int brio_order(fm_budget *bud, const double *pts, int nd, int64_t n, uint
     int rounds = 1;
     while (rounds < 15 && ((int64_t)512 << rounds) <= n) rounds++;
     uint64_t *key = NULL, *key2 = NULL;
-    int32_t *idx2 = NULL;
     int st = bud_resize(bud, (void **)&key, 0, (size_t)n, sizeof(uint64_t), 0);
     if (!st) st = bud_resize(bud, (void **)&key2, 0, (size_t)n, sizeof(uint64_t), 0);
-    if (!st) st = bud_resize(bud, (void **)&idx2, 0, (size_t)n, sizeof(int32_t), 0);
     if (st) {
         if (key) bud_free(bud, (void **)&key, (size_t)n, sizeof(uint64_t));
         if (key2) bud_free(bud, (void **)&key2, (size_t)n, sizeof(uint64_t));
@@ -296,20 +298,18 @@ static int brio_order(fm_budget *bud, const double *pts, int nd, int64_t n, uint
             if (q > (double)((1u << bits) - 1)) q = (double)((1u << bits) - 1);
             X[k] = (uint32_t)q;
         }
-        key[i] = hilbert_key(&hil, X, nd, bits);
-        order[i] = (int32_t)i;
+        key[i] = (hilbert_key(&hil, X, nd, bits) << ib) | (uint64_t)i;
     }
-    /* LSD radix sort of the nd * bits key bits, 11-bit digits (3 passes for 1e6 points
-     * in 3-D), constant digits skipped */
+    /* LSD radix sort of the nd * bits key bits above the index, 11-bit digits (3 passes
+     * for 1e6 points in 3-D), constant digits skipped; ties keep the input order */
     enum { RD = 11, RB = 1 << RD };
     const int ndig = (nd * bits + RD - 1) / RD;
     int64_t *cnt = NULL;
     st = bud_resize(bud, (void **)&cnt, 0, (size_t)ndig * RB, sizeof(int64_t), 1);
     if (!st) {
         for (int64_t i = 0; i < n; i++)
-            for (int d = 0; d < ndig; d++) cnt[d * RB + ((key[i] >> (RD * d)) & (RB - 1))]++;
+            for (int d = 0; d < ndig; d++) cnt[d * RB + ((key[i] >> (ib + RD * d)) & (RB - 1))]++;
         uint64_t *ka = key, *kb = key2;
-        int32_t *ia = order, *ib = idx2;
         for (int d = 0; d < ndig; d++) {
             int64_t *c = cnt + d * RB, sum = 0;
             int trivial = 0;
@@ -317,19 +317,16 @@ static int brio_order(fm_budget *bud, const double *pts, int nd, int64_t n, uint
                 if (c[v] == n) trivial = 1;
             if (trivial) continue;
             for (int v = 0; v < RB; v++) { int64_t t = c[v]; c[v] = sum; sum += t; }
-            for (int64_t i = 0; i < n; i++) {
-                int64_t pos = c[(ka[i] >> (RD * d)) & (RB - 1)]++;
-                kb[pos] = ka[i];
-                ib[pos] = ia[i];
-            }
+            const int sh = ib + RD * d;
+            for (int64_t i = 0; i < n; i++) kb[c[(ka[i] >> sh) & (RB - 1)]++] = ka[i];
             uint64_t *tk = ka; ka = kb; kb = tk;
-            int32_t *ti = ia; ia = ib; ib = ti;
         }
-        if (ia != order) memcpy(order, ia, (size_t)n * sizeof(int32_t));
+        const uint64_t imask = ((uint64_t)1 << ib) - 1;
+        for (int64_t i = 0; i < n; i++) order[i] = (int32_t)(ka[i] & imask);
         bud_free(bud, (void **)&cnt, (size_t)ndig * RB, sizeof(int64_t));
         /* rounds: a point joins round rounds-1-t with probability 2^-(t+1) */
         int64_t rc[16] = { 0 }, rs[16];
-        uint8_t *rd = (uint8_t *)key2; /* key2 is free again: one byte a point */
+        uint8_t *rd = (uint8_t *)(ka == key ? key2 : key); /* free again: a byte a point */
         for (int64_t k = 0; k < n; k++) {
             /* trailing zeros of a random word, at most rounds - 1 */
             uint64_t r = mix64(seed ^ (uint64_t)order[k]) | ((uint64_t)1 << (rounds - 1));
@@ -355,7 +352,6 @@ static int brio_order(fm_budget *bud, const double *pts, int nd, int64_t n, uint
     }
     bud_free(bud, (void **)&key, (size_t)n, sizeof(uint64_t));
     bud_free(bud, (void **)&key2, (size_t)n, sizeof(uint64_t));
-    bud_free(bud, (void **)&idx2, (size_t)n, sizeof(int32_t));
     return st;
 }
 

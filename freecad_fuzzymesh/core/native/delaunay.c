@@ -362,7 +362,6 @@ static int brio_order(fm_budget *bud, const double *pts, int nd, int64_t n, uint
 /* entry of the small per-insertion hash table that pairs the new faces around an edge;
  * gen stamps mark live entries, so the table is never cleared */
 typedef struct { uint64_t key; int32_t val; uint32_t gen; } fm_hent3;
-typedef struct { uint32_t key; int32_t val; uint32_t gen; } fm_hent2;
 
 #define LOC_MAX 64
 
@@ -643,6 +642,7 @@ static int locate3(fm_del3 *h, const double *p, int32_t *out) {
      * farthest beyond (in a Delaunay triangulation every such walk ends) */
     for (int step = 0; step < WALK_FAST_STEPS; step++) {
         const int32_t *cv = h->c + 8 * (int64_t)t;
+        for (int k = 0; k < 4; k++) FM_PREFETCH(h->c + 8 * (int64_t)(cv[4 + k] >> 2));
         int i = walk_face3(X[cv[0]].x, X[cv[1]].x, X[cv[2]].x, X[cv[3]].x, p);
         if (i < 0) break;
         int32_t nt = cv[4 + i] >> 2;
@@ -706,14 +706,6 @@ static int hash_prepare3(fm_del3 *h, int64_t entries) {
     }
     return FM_OK;
 }
-
-/* EDGE_DIR[i][j]: for a cell whose vertex j is the new point, the boundary edge of its
- * face i (i != j) as the ordered pair (k, l) with (j, k, l, i) an even permutation.  The
- * cell on the other side of that face holds the same edge the other way round, so a face
- * is paired by looking up the reversed edge. */
-static const int8_t EDGE_DIR[4][4][2] = {
-    { { 0, 0 }, { 3, 2 }, { 1, 3 }, { 2, 1 } }, { { 2, 3 }, { 0, 0 }, { 3, 0 }, { 0, 2 } },
-    { { 3, 1 }, { 0, 3 }, { 0, 0 }, { 1, 0 } }, { { 1, 2 }, { 2, 0 }, { 0, 1 }, { 0, 0 } } };
 
 /* FACE_EDGE[j][m] = { i, k, l }: the m-th face i != j of a new cell whose vertex j is the
  * new point, and the directed boundary edge (k, l) = EDGE_DIR[i][j] of that face */
@@ -892,6 +884,10 @@ static int insert_one3(fm_del3 *h, int32_t v) {
     /* reserve the extra cells before touching the structure, so that a failure leaves it
      * unchanged (the cavity cells themselves are recycled) */
     int64_t extra = nbnd - ncav;
+    if (extra > 0 && h->nc + extra > ((int64_t)1 << 29)) { /* references 4 cell + face < 2^31 */
+        st = FM_ERR_LIMIT;
+        goto fail;
+    }
     if (extra > 0 && h->nc + extra > h->ccap) {
         int64_t ncap = h->ccap + h->ccap / 4;
         if (ncap < h->nc + extra + 64) ncap = h->nc + extra + 64;
@@ -1221,8 +1217,9 @@ int64_t fm_del3_bytes(void *hp, int which) {
 /* ====================================================================================== */
 
 /* A triangle is 6 int32 -- 3 vertices (counter-clockwise), 3 neighbour references
- * 4*triangle+edge (edge i opposite vertex i) -- plus a mark byte; the infinite vertex is
- * always stored last. */
+ * 4*triangle+edge (edge i opposite vertex i), whose free sign bits hold the marks of the
+ * cavity search; the infinite vertex is always stored last, and has a coordinate slot
+ * (xy[-2], xy[-1], zeros) that the branch-free cavity search may read. */
 typedef struct {
     fm_budget bud;
     double *xy;
@@ -1232,16 +1229,13 @@ typedef struct {
     int64_t npend, pendcap;
     int started;
     int32_t *c;
-    uint8_t *mark;
     int64_t nc, ccap, nfinite, nlive;
     int32_t freelist, last;
     uint64_t rng;
-    int32_t *cav, *rej, *bnd, *newc, *nv3, *nout, *nface;
-    int64_t cavcap, rejcap, bndcap, newcap, nv3cap, noutcap, nfacecap;
-    fm_hent2 *ht;
-    uint32_t gen;
-    int hbits;
-    int64_t hcap;
+    int32_t *cav, *rej, *nw3, *newc, *ends;
+    int32_t *vs;        /* per vertex (vs[-1]: the infinite one), scratch of the linking */
+    int8_t *cavf;
+    int64_t cavcap, rejcap, nw3cap, newcap, endscap, cavfcap;
     double lo[2], hi[2], icb; /* bounding box of the points, static in-circle bound */
     int consumed;
 } fm_del2;
@@ -1259,8 +1253,6 @@ static inline int cell_alloc2(fm_del2 *h, int32_t *out) {
     if (h->nc >= h->ccap) {
         int64_t ncap = h->ccap < 64 ? 64 : h->ccap + h->ccap / 4;
         int st = bud_resize(&h->bud, (void **)&h->c, (size_t)(6 * h->ccap), (size_t)(6 * ncap), sizeof(int32_t), 0);
-        if (st) return st;
-        st = bud_resize(&h->bud, (void **)&h->mark, (size_t)h->ccap, (size_t)ncap, 1, 1);
         if (st) return st;
         h->ccap = ncap;
     }
@@ -1287,9 +1279,10 @@ int fm_del2_new(int64_t cap_bytes, void **out) {
 void fm_del2_free(void *hp) {
     fm_del2 *h = hp;
     if (!h) return;
-    free(h->xy); free(h->orig); free(h->dup); free(h->c); free(h->mark); free(h->pend);
-    free(h->cav); free(h->rej); free(h->bnd); free(h->newc); free(h->nv3); free(h->nout);
-    free(h->nface); free(h->ht);
+    if (h->xy) free(h->xy - 2);
+    free(h->orig); free(h->dup); free(h->c); free(h->pend);
+    free(h->cav); free(h->rej); free(h->nw3); free(h->newc); free(h->ends); free(h->cavf);
+    if (h->vs) free(h->vs - 1);
     free(h);
 }
 
@@ -1363,26 +1356,31 @@ static inline const double *vptr2(const fm_del2 *h, const int32_t *cv, int k, in
     return k == i ? p : P2(h, cv[k]);
 }
 
+/* the edge of the finite triangle (a, b, c) across which p lies farthest beyond, in
+ * floating point (most negative orientation with that vertex replaced by p); -1 if none */
+static inline int walk_edge2(const double *a, const double *b, const double *c, const double *p) {
+    double ax = a[0] - p[0], ay = a[1] - p[1], bx = b[0] - p[0], by = b[1] - p[1];
+    double cx = c[0] - p[0], cy = c[1] - p[1];
+    double o0 = bx * cy - by * cx, o1 = cx * ay - cy * ax, o2 = ax * by - ay * bx;
+    int i = o1 < o0;
+    double m = i ? o1 : o0;
+    i = o2 < m ? 2 : i;
+    m = o2 < m ? o2 : m;
+    return m < 0 ? i : -1;
+}
+
 static int locate2(fm_del2 *h, const double *p, int32_t *out) {
     int32_t t = h->last;
     int from = -1;
+    const int32_t *C = h->c;
     for (int step = 0; step < WALK_FAST_STEPS; step++) {
-        const int32_t *cv = h->c + 6 * (int64_t)t;
-        int r = (int)(rng_next(&h->rng) % 3), moved = 0;
-        for (int k = 0; k < 3; k++) {
-            int i = r + k >= 3 ? r + k - 3 : r + k;
-            if (i == from) continue;
-            double o = fm_orient2d_fast(vptr2(h, cv, 0, i, p), vptr2(h, cv, 1, i, p), vptr2(h, cv, 2, i, p));
-            if (o < 0) {
-                int32_t e = cv[3 + i], nt = e >> 2;
-                if (h->c[6 * (int64_t)nt + 2] < 0) break;
-                t = nt;
-                from = e & 3;
-                moved = 1;
-                break;
-            }
-        }
-        if (!moved) break;
+        const int32_t *cv = C + 6 * (int64_t)t;
+        for (int k = 0; k < 3; k++) FM_PREFETCH(C + 6 * (int64_t)(cv[3 + k] >> 2));
+        int i = walk_edge2(P2(h, cv[0]), P2(h, cv[1]), P2(h, cv[2]), p);
+        if (i < 0) break;
+        int32_t nt = cv[3 + i] >> 2;
+        if (C[6 * (int64_t)nt + 2] < 0) break;
+        t = nt;
     }
     from = -1;
     int64_t limit = 4 * h->nlive + 1000;
@@ -1407,143 +1405,147 @@ static int locate2(fm_del2 *h, const double *p, int32_t *out) {
     return FM_ERR_INTERNAL;
 }
 
-static int hash_prepare2(fm_del2 *h, int64_t entries) {
-    int64_t need = 64;
-    int bits = 6;
-    while (need < 4 * entries) { need <<= 1; bits++; }
-    if (need > h->hcap) {
-        int st = bud_resize(&h->bud, (void **)&h->ht, (size_t)h->hcap, (size_t)need, sizeof(fm_hent2), 0);
-        if (st) return st;
-        memset(h->ht, 0, (size_t)need * sizeof(fm_hent2));
-        h->hcap = need;
-        h->gen = 0;
-    }
-    h->hbits = bits;
-    if (++h->gen == 0) {
-        memset(h->ht, 0, (size_t)h->hcap * sizeof(fm_hent2));
-        h->gen = 1;
-    }
-    return FM_OK;
-}
+/* FACE_ORDER2[f]: the edges of a triangle but f (all three for f = 3) */
+static const int8_t FACE_ORDER2[4][3] = { { 1, 2, 0 }, { 0, 2, 1 }, { 0, 1, 2 }, { 0, 1, 2 } };
 
+/* insert vertex v; 1 = inserted, 0 = duplicate; negative = -status.  As in 3-D: the
+ * cavity search decides without data-dependent branches, marks live in the sign bits of
+ * the neighbour references, and a failure changes nothing but the marks (undone). */
 static int insert_one2(fm_del2 *h, int32_t v) {
-    const double *p = P2(h, v);
+    const double *X = h->xy, *p = X + 2 * (int64_t)v;
     int32_t t0;
     int st = locate2(h, p, &t0);
     if (st) return -st;
-    const int32_t *cv = h->c + 6 * (int64_t)t0;
+    int32_t *C = h->c;
+    const int32_t *cv = C + 6 * (int64_t)t0;
     if (cv[2] >= 0)
         for (int k = 0; k < 3; k++) {
-            const double *q = P2(h, cv[k]);
+            const double *q = X + 2 * (int64_t)cv[k];
             if (q[0] == p[0] && q[1] == p[1]) { h->dup[v] = cv[k]; return 0; }
         }
+    int32_t *cav = h->cav, *rej = h->rej, *nw = h->nw3;
+    int8_t *cavf = h->cavf;
     int64_t ncav = 0, nrej = 0, nbnd = 0;
-    GROW_OR_FAIL(&h->bud, h->cav, h->cavcap, 1, sizeof(int32_t));
-    h->cav[ncav++] = t0;
-    h->mark[t0] = 1;
+    const double icb = h->icb;
+    ROOM(cav, cavcap, 1, cav);
+    ROOM(cavf, cavfcap, 1, cavf);
+    cav[ncav] = t0;
+    cavf[ncav++] = 3;
+    C[6 * (int64_t)t0 + 3] |= INT32_MIN;
     for (int64_t q = 0; q < ncav; q++) {
-        int32_t t = h->cav[q];
-        for (int j = 0; j < 3; j++) {
-            int32_t e = h->c[6 * (int64_t)t + 3 + j], n = e >> 2;
-            uint8_t m = h->mark[n];
-            if (m == 1) continue;
-            if (m == 0) {
-                if (conflict2(h, n, p)) {
-                    GROW_OR_FAIL(&h->bud, h->cav, h->cavcap, ncav + 1, sizeof(int32_t));
-                    h->cav[ncav++] = n;
-                    h->mark[n] = 1;
-                    continue;
-                }
-                GROW_OR_FAIL(&h->bud, h->rej, h->rejcap, nrej + 1, sizeof(int32_t));
-                h->rej[nrej++] = n;
-                h->mark[n] = 2;
+        int32_t t = cav[q];
+        const int32_t *ct = C + 6 * (int64_t)t;
+        ROOM(cav, cavcap, ncav + 3, cav);
+        ROOM(cavf, cavfcap, ncav + 3, cavf);
+        ROOM(rej, rejcap, nrej + 3, rej);
+        ROOM(nw3, nw3cap, 5 * (nbnd + 3), nw);
+        const int8_t *fo = FACE_ORDER2[cavf[q]];
+        const int nm = q == 0 ? 3 : 2;
+        for (int m = 0; m < nm; m++) {
+            const int j = fo[m];
+            int32_t e = ct[3 + j] & REF_BITS, n = e >> 2;
+            int32_t *cn = C + 6 * (int64_t)n;
+            const int incav = cn[3] < 0, seen = incav | (cn[4] < 0);
+            const double *q0 = X + 2 * (int64_t)cn[0], *q1 = X + 2 * (int64_t)cn[1];
+            const double *q2 = X + 2 * (int64_t)cn[2];
+            double det = fm_incircle_fast(q0, q1, q2, p);
+            int in = det > icb;
+            if (!(in | (-det > icb)) | (cn[2] < 0)) { /* rare: exact, or an infinite cell */
+                if (seen) in = 0;
+                else if (cn[2] >= 0) in = fm_incircle_sb(q0, q1, q2, p, INFINITY) > 0;
+                else in = conflict2(h, n, p);
             }
-            GROW_OR_FAIL(&h->bud, h->bnd, h->bndcap, nbnd + 1, sizeof(int32_t));
-            h->bnd[nbnd++] = 4 * t + j;
+            const int add = in & !seen, out = !in & !seen;
+            cav[ncav] = n;
+            cavf[ncav] = (int8_t)(e & 3);
+            ncav += add;
+            cn[3] |= (int32_t)((uint32_t)add << 31);
+            for (int k = 0; k < 3; k++) FM_PREFETCH(C + 6 * (int64_t)((cn[3 + k] & REF_BITS) >> 2));
+            rej[nrej] = n;
+            nrej += out;
+            cn[4] |= (int32_t)((uint32_t)out << 31);
+            /* boundary edge j of t: its new triangle is t with vertex j replaced by v;
+             * 5 ints: the 3 vertices, the outside neighbour, j */
+            int32_t *w = nw + 5 * nbnd;
+            w[0] = ct[0]; w[1] = ct[1]; w[2] = ct[2];
+            w[j] = v;
+            w[3] = e;
+            w[4] = j;
+            nbnd += !incav & !add;
         }
     }
-    for (int64_t q = 0; q < nrej; q++) h->mark[h->rej[q]] = 0;
+    for (int64_t q = 0; q < nrej; q++) C[6 * (int64_t)rej[q] + 4] &= REF_BITS;
     nrej = 0;
-    GROW_OR_FAIL(&h->bud, h->nv3, h->nv3cap, 3 * nbnd, sizeof(int32_t));
-    GROW_OR_FAIL(&h->bud, h->nout, h->noutcap, nbnd, sizeof(int32_t));
-    GROW_OR_FAIL(&h->bud, h->nface, h->nfacecap, nbnd, sizeof(int32_t));
-    GROW_OR_FAIL(&h->bud, h->newc, h->newcap, nbnd, sizeof(int32_t));
-    for (int64_t b = 0; b < nbnd; b++) {
-        int32_t t = h->bnd[b] >> 2, j = h->bnd[b] & 3;
-        const int32_t *ct = h->c + 6 * (int64_t)t;
-        for (int k = 0; k < 3; k++) h->nv3[3 * b + k] = ct[k];
-        h->nv3[3 * b + j] = v;
-        h->nout[b] = ct[3 + j];
-        h->nface[b] = j;
-    }
+    int32_t *newc = h->newc, *ends = h->ends;
+    ROOM(newc, newcap, nbnd, newc);
+    ROOM(ends, endscap, 2 * nbnd, ends);
     int64_t extra = nbnd - ncav;
+    if (extra > 0 && h->nc + extra > ((int64_t)1 << 29)) { /* references 4 cell + face < 2^31 */
+        st = FM_ERR_LIMIT;
+        goto fail;
+    }
     if (extra > 0 && h->nc + extra > h->ccap) {
         int64_t ncap = h->ccap + h->ccap / 4;
         if (ncap < h->nc + extra + 64) ncap = h->nc + extra + 64;
         st = bud_resize(&h->bud, (void **)&h->c, (size_t)(6 * h->ccap), (size_t)(6 * ncap), sizeof(int32_t), 0);
-        if (!st) st = bud_resize(&h->bud, (void **)&h->mark, (size_t)h->ccap, (size_t)ncap, 1, 1);
+        C = h->c;
         if (st) goto fail;
         h->ccap = ncap;
     }
-    st = hash_prepare2(h, 2 * nbnd);
-    if (st) goto fail;
-    for (int64_t q = 0; q < ncav; q++) {
-        int32_t t = h->cav[q];
-        h->mark[t] = 0;
-        if (h->c[6 * (int64_t)t + 2] >= 0) h->nfinite--;
-        h->c[6 * (int64_t)t] = FM_FREE;
-        h->c[6 * (int64_t)t + 3] = h->freelist;
-        h->freelist = t;
-    }
-    h->nlive -= ncav;
+    /* from here on nothing can fail: slots (cavity cells first, then the free list, then
+     * new ones), the new triangles, their outside neighbours */
+    int64_t nfin = h->nfinite, nc = h->nc;
+    int32_t fl = h->freelist, last = h->last;
+    for (int64_t q = 0; q < ncav; q++)
+        if (C[6 * (int64_t)cav[q] + 2] >= 0) nfin--;
     for (int64_t b = 0; b < nbnd; b++) {
         int32_t s;
-        st = cell_alloc2(h, &s);
-        if (st) return -FM_ERR_INTERNAL;
-        h->newc[b] = s;
-        int32_t *cs = h->c + 6 * (int64_t)s;
-        memcpy(cs, h->nv3 + 3 * b, 3 * sizeof(int32_t));
-        if (cs[2] >= 0) { h->nfinite++; h->last = s; }
+        if (b < ncav) s = cav[b];
+        else if (fl >= 0) { s = fl; fl = C[6 * (int64_t)s + 3]; }
+        else s = (int32_t)nc++;
+        newc[b] = s;
+        int32_t *cs = C + 6 * (int64_t)s;
+        const int32_t *w = nw + 5 * b;
+        const int j = w[4];
+        cs[0] = w[0]; cs[1] = w[1]; cs[2] = w[2];
+        cs[3 + j] = w[3];
+        C[6 * (int64_t)(w[3] >> 2) + 3 + (w[3] & 3)] = 4 * s + j;
+        if (w[2] >= 0) { nfin++; last = s; }
+        /* the boundary edge runs (counter-clockwise) from w[j+1] to w[j+2] */
+        ends[2 * b] = w[j == 2 ? 0 : j + 1];
+        ends[2 * b + 1] = w[j == 0 ? 2 : j - 1];
     }
-    h->nlive += nbnd;
-    uint64_t mask = ((uint64_t)1 << h->hbits) - 1;
-    int shift = 64 - h->hbits;
-    fm_hent2 *ht = h->ht;
-    uint32_t gen = h->gen;
+    for (int64_t q = nbnd; q < ncav; q++) { /* (never: a cavity has more edges than cells) */
+        int32_t t = cav[q];
+        C[6 * (int64_t)t] = FM_FREE;
+        C[6 * (int64_t)t + 3] = fl;
+        fl = t;
+    }
+    h->nfinite = nfin;
+    h->nc = nc;
+    h->freelist = fl;
+    h->last = last;
+    h->nlive += nbnd - ncav;
+    /* the boundary is one cycle: the new triangle of edge a -> b meets, across (v, b),
+     * the one whose edge starts at b (vs[b] names it: every vertex read there was
+     * written just before, so vs is never cleared) */
+    int32_t *vs = h->vs;
+    for (int64_t b = 0; b < nbnd; b++) vs[ends[2 * b]] = (int32_t)b;
     for (int64_t b = 0; b < nbnd; b++) {
-        int32_t s = h->newc[b], j = h->nface[b], e = h->nout[b];
-        int32_t *cs = h->c + 6 * (int64_t)s;
-        cs[3 + j] = e;
-        h->c[6 * (int64_t)(e >> 2) + 3 + (e & 3)] = 4 * s + j;
-        for (int i = 0; i < 3; i++) {
-            if (i == j) continue;
-            /* edge i joins v to the vertex other than i and j */
-            uint32_t key = (uint32_t)cs[3 - i - j];
-            uint64_t slot = ((uint64_t)key * 0x9E3779B97F4A7C15ull) >> shift;
-            for (;;) {
-                fm_hent2 *en = ht + slot;
-                if (en->gen != gen) {
-                    en->gen = gen;
-                    en->key = key;
-                    en->val = 4 * s + i;
-                    break;
-                }
-                if (en->key == key && en->val >= 0) {
-                    int32_t o = en->val;
-                    cs[3 + i] = o;
-                    h->c[6 * (int64_t)(o >> 2) + 3 + (o & 3)] = 4 * s + i;
-                    en->val = -1;
-                    break;
-                }
-                slot = (slot + 1) & mask;
-            }
-        }
+        const int j = nw[5 * b + 4];
+        const int32_t nx = vs[ends[2 * b + 1]];
+        const int jn = nw[5 * nx + 4];
+        /* (v, b) is the edge opposite a (index j+1) here, and opposite the end vertex
+         * (index jn+2) in the next triangle */
+        const int e1 = j == 2 ? 0 : j + 1, e2 = jn == 0 ? 2 : jn - 1;
+        C[6 * (int64_t)newc[b] + 3 + e1] = 4 * newc[nx] + e2;
+        C[6 * (int64_t)newc[nx] + 3 + e2] = 4 * newc[b] + e1;
     }
     return 1;
 fail:
     /* nothing was changed yet but the marks */
-    for (int64_t q = 0; q < ncav; q++) h->mark[h->cav[q]] = 0;
-    for (int64_t q = 0; q < nrej; q++) h->mark[h->rej[q]] = 0;
+    for (int64_t q = 0; q < ncav; q++) h->c[6 * (int64_t)h->cav[q] + 3] &= REF_BITS;
+    for (int64_t q = 0; q < nrej; q++) h->c[6 * (int64_t)h->rej[q] + 4] &= REF_BITS;
     return -st;
 }
 
@@ -1558,8 +1560,16 @@ int fm_del2_insert(void *hp, const double *pts, int64_t n) {
     if (h->nv + n > h->vcap) {
         int64_t ncap = h->nv + n;
         if (h->vcap && ncap < h->vcap + h->vcap / 2) ncap = h->vcap + h->vcap / 2;
-        int st = bud_resize(&h->bud, (void **)&h->xy, (size_t)(2 * h->vcap), (size_t)(2 * ncap), sizeof(double), 0);
-        if (!st) st = bud_resize(&h->bud, (void **)&h->orig, (size_t)h->vcap, (size_t)ncap, sizeof(int32_t), 0);
+        void *base = h->xy ? (void *)(h->xy - 2) : NULL;
+        int st = bud_resize(&h->bud, &base, (size_t)(h->xy ? 2 * h->vcap + 2 : 0), (size_t)(2 * ncap + 2), sizeof(double), 0);
+        if (st) return st;
+        if (!h->xy) ((double *)base)[0] = ((double *)base)[1] = 0.0; /* the infinite vertex */
+        h->xy = (double *)base + 2;
+        void *vb = h->vs ? (void *)(h->vs - 1) : NULL;
+        st = bud_resize(&h->bud, &vb, (size_t)(h->vs ? h->vcap + 1 : 0), (size_t)(ncap + 1), sizeof(int32_t), 0);
+        if (st) return st;
+        h->vs = (int32_t *)vb + 1;
+        st = bud_resize(&h->bud, (void **)&h->orig, (size_t)h->vcap, (size_t)ncap, sizeof(int32_t), 0);
         if (!st) st = bud_resize(&h->bud, (void **)&h->dup, (size_t)h->vcap, (size_t)ncap, sizeof(int32_t), 0);
         if (st) return st;
         h->vcap = ncap;
@@ -1600,7 +1610,6 @@ int fm_del2_insert(void *hp, const double *pts, int64_t n) {
     if (h->ccap < 2 * h->nv + 64) {
         int64_t ncap = 2 * h->nv + 64;
         st = bud_resize(&h->bud, (void **)&h->c, (size_t)(6 * h->ccap), (size_t)(6 * ncap), sizeof(int32_t), 0);
-        if (!st) st = bud_resize(&h->bud, (void **)&h->mark, (size_t)h->ccap, (size_t)ncap, 1, 1);
         if (st) goto keep_pending;
         h->ccap = ncap;
     }
@@ -1672,8 +1681,6 @@ int fm_del2_take(void *hp, int32_t **out, int64_t *m) {
         k++;
     }
     h->consumed = 1;
-    free(h->mark);
-    h->mark = NULL;
     if (k == 0) { free(h->c); h->c = NULL; *out = NULL; *m = 0; return FM_OK; }
     int32_t *q = realloc(h->c, (size_t)(3 * k) * sizeof(int32_t));
     *out = q ? q : h->c;

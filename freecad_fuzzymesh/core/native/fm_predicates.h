@@ -267,6 +267,16 @@ static int fm_incircle_exact(const double *a, const double *b, const double *c, 
     return fm_ex_sign(n, acc);
 }
 
+/* the double-precision in-circle determinant alone, with the expression tree of
+ * fm_incircle_sb (so its static bound holds), for callers that apply that bound themselves */
+static inline double fm_incircle_fast(const double *a, const double *b, const double *c, const double *d) {
+    double ax = a[0] - d[0], ay = a[1] - d[1], bx = b[0] - d[0], by = b[1] - d[1];
+    double cx = c[0] - d[0], cy = c[1] - d[1];
+    double aw = ax * ax + ay * ay, bw = bx * bx + by * by, cw = cx * cx + cy * cy;
+    double p1 = bx * cy, p2 = by * cx, p3 = ax * cy, p4 = ay * cx, p5 = ax * by, p6 = ay * bx;
+    return aw * (p1 - p2) - bw * (p3 - p4) + cw * (p5 - p6);
+}
+
 static inline int fm_incircle_sb(const double *a, const double *b, const double *c, const double *d,
                                  double sb) {
     double ax = a[0] - d[0], ay = a[1] - d[1], bx = b[0] - d[0], by = b[1] - d[1];

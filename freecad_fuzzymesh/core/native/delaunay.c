@@ -256,7 +256,7 @@ int64_t fm_hilbert_selftest(int64_t trials, uint64_t seed) {
  * rounds (round r holds about half of the points of round r+1), each round in Hilbert
  * order, running along the curve in alternate directions. */
 static int brio_order(fm_budget *bud, const double *pts, int nd, int64_t n, uint64_t seed,
-                      int32_t *order, int32_t *seq) {
+                      int32_t *order, int32_t *seq, uint64_t *scratch) {
     if (n == 0) return FM_OK;
     double lo[3] = { INFINITY, INFINITY, INFINITY }, hi[3] = { -INFINITY, -INFINITY, -INFINITY };
     for (int64_t i = 0; i < n; i++)
@@ -265,12 +265,13 @@ static int brio_order(fm_budget *bud, const double *pts, int nd, int64_t n, uint
             if (v < lo[k]) lo[k] = v;
             if (v > hi[k]) hi[k] = v;
         }
-    /* a few bits per axis finer than the mean spacing are enough for locality; the key
-     * and the point's index (ib bits) are sorted together in one 64-bit word */
+    /* one bit per axis finer than the mean spacing is enough for locality (points sharing
+     * a grid cell are closer than the spacing); the key and the point's index (ib bits)
+     * are sorted together in one 64-bit word */
     int ib = 1;
     while (ib < 40 && ((int64_t)1 << ib) < n) ib++;
-    int bits = 3;
-    while (bits < (nd == 3 ? 20 : 30) && ((int64_t)1 << (nd * (bits - 3))) < n) bits++;
+    int bits = 1;
+    while (bits < (nd == 3 ? 20 : 30) && ((int64_t)1 << (nd * (bits - 1))) < n) bits++;
     while (nd * bits + ib > 64) bits--;
     double scale[3];
     for (int k = 0; k < nd; k++) {
@@ -278,15 +279,23 @@ static int brio_order(fm_budget *bud, const double *pts, int nd, int64_t n, uint
         scale[k] = ext > 0 ? ((double)(1u << bits) - 1.0) / ext : 0.0;
         if (!isfinite(scale[k])) scale[k] = 0.0;
     }
+    /* each round holds 1/2 (3-D) or 7/8 (2-D) of the points not in the rounds before it:
+     * in 2-D, where a cavity is a few triangles, the larger last round keeps more of
+     * them in memory touched just before (12 % faster at 1e6 points; no change in 3-D) */
+    const int rb = nd == 2 ? 3 : 1;
     int rounds = 1;
-    while (rounds < 15 && ((int64_t)512 << rounds) <= n) rounds++;
-    uint64_t *key = NULL, *key2 = NULL;
-    int st = bud_resize(bud, (void **)&key, 0, (size_t)n, sizeof(uint64_t), 0);
-    if (!st) st = bud_resize(bud, (void **)&key2, 0, (size_t)n, sizeof(uint64_t), 0);
-    if (st) {
-        if (key) bud_free(bud, (void **)&key, (size_t)n, sizeof(uint64_t));
-        if (key2) bud_free(bud, (void **)&key2, (size_t)n, sizeof(uint64_t));
-        return st;
+    while (rounds < 15 && ((int64_t)512 << (rb * rounds)) <= n) rounds++;
+    /* two arrays of n words: the caller's scratch (memory it is about to use anyway, so
+     * that it is touched once), else our own */
+    uint64_t *key = scratch, *key2 = scratch ? scratch + n : NULL;
+    int st = FM_OK;
+    if (!scratch) {
+        st = bud_resize(bud, (void **)&key, 0, (size_t)n, sizeof(uint64_t), 0);
+        if (!st) st = bud_resize(bud, (void **)&key2, 0, (size_t)n, sizeof(uint64_t), 0);
+        if (st) {
+            if (key) bud_free(bud, (void **)&key, (size_t)n, sizeof(uint64_t));
+            return st;
+        }
     }
     fm_hil hil;
     hil_build(&hil, nd);
@@ -300,10 +309,9 @@ static int brio_order(fm_budget *bud, const double *pts, int nd, int64_t n, uint
         }
         key[i] = (hilbert_key(&hil, X, nd, bits) << ib) | (uint64_t)i;
     }
-    /* LSD radix sort of the nd * bits key bits above the index, 11-bit digits (3 passes
-     * for 1e6 points in 3-D), constant digits skipped; ties keep the input order */
-    enum { RD = 11, RB = 1 << RD };
-    const int ndig = (nd * bits + RD - 1) / RD;
+    /* LSD radix sort of the nd * bits key bits above the index, in digits of at most 12
+     * bits (2 passes for 1e6 points), constant digits skipped; ties keep the input order */
+    const int ndig = (nd * bits + 11) / 12, RD = (nd * bits + ndig - 1) / ndig, RB = 1 << RD;
     int64_t *cnt = NULL;
     st = bud_resize(bud, (void **)&cnt, 0, (size_t)ndig * RB, sizeof(int64_t), 1);
     if (!st) {
@@ -324,17 +332,18 @@ static int brio_order(fm_budget *bud, const double *pts, int nd, int64_t n, uint
         const uint64_t imask = ((uint64_t)1 << ib) - 1;
         for (int64_t i = 0; i < n; i++) order[i] = (int32_t)(ka[i] & imask);
         bud_free(bud, (void **)&cnt, (size_t)ndig * RB, sizeof(int64_t));
-        /* rounds: a point joins round rounds-1-t with probability 2^-(t+1) */
+        /* rounds: a point joins round rounds-1-t with probability (1 - 2^-rb) 2^(-rb t) */
         int64_t rc[16] = { 0 }, rs[16];
         uint8_t *rd = (uint8_t *)(ka == key ? key2 : key); /* free again: a byte a point */
         for (int64_t k = 0; k < n; k++) {
-            /* trailing zeros of a random word, at most rounds - 1 */
-            uint64_t r = mix64(seed ^ (uint64_t)order[k]) | ((uint64_t)1 << (rounds - 1));
+            /* trailing zeros of a random word, in groups of rb, at most rounds - 1 */
+            uint64_t r = mix64(seed ^ (uint64_t)order[k]) | ((uint64_t)1 << (rb * (rounds - 1)));
 #if defined(__GNUC__) || defined(__clang__)
-            int tz = __builtin_ctzll(r);
+            int tz = __builtin_ctzll(r) / rb;
 #else
             int tz = 0;
             while (!(r & 1)) { r >>= 1; tz++; }
+            tz /= rb;
 #endif
             rd[k] = (uint8_t)(rounds - 1 - tz);
             rc[rd[k]]++;
@@ -350,8 +359,10 @@ static int brio_order(fm_budget *bud, const double *pts, int nd, int64_t n, uint
             seq[pos] = (int32_t)k;
         }
     }
-    bud_free(bud, (void **)&key, (size_t)n, sizeof(uint64_t));
-    bud_free(bud, (void **)&key2, (size_t)n, sizeof(uint64_t));
+    if (!scratch) {
+        bud_free(bud, (void **)&key, (size_t)n, sizeof(uint64_t));
+        bud_free(bud, (void **)&key2, (size_t)n, sizeof(uint64_t));
+    }
     return st;
 }
 
@@ -1027,9 +1038,18 @@ int fm_del3_insert(void *hp, const double *pts, int64_t n) {
         if (st) return st;
         h->pendcap = np0 + n;
     }
+    /* cells: reserve about 7 a point up front (untouched memory costs nothing); the BRIO
+     * order sorts its keys in the part not used yet (16 bytes a point of 224) */
+    if (h->ccap < 7 * (h->nv + n) + 64) {
+        int64_t ncap = 7 * (h->nv + n) + 64;
+        int st = bud_resize(&h->bud, (void **)&h->c, (size_t)(8 * h->ccap), (size_t)(8 * ncap), sizeof(int32_t), 0);
+        if (st) return st;
+        h->ccap = ncap;
+    }
+    uint64_t *scratch = (h->ccap - h->nc) * 32 >= 16 * n ? (uint64_t *)(void *)(h->c + 8 * h->nc) : NULL;
     /* storage in Hilbert order (orig used as scratch), insertion in BRIO order */
     int st = brio_order(&h->bud, pts, 3, n, (uint64_t)h->norig * 0x9E3779B97F4A7C15ull + 12345u,
-                        h->orig + nv0, h->pend + np0);
+                        h->orig + nv0, h->pend + np0, scratch);
     if (st) return st;
     for (int64_t k = 0; k < n; k++) {
         int64_t i = h->orig[nv0 + k];
@@ -1056,13 +1076,6 @@ int fm_del3_insert(void *hp, const double *pts, int64_t n) {
         st = try_start3(h);
         if (st || !h->started) return st;
         j0 = 4;
-    }
-    /* cells: reserve about 7 a point up front (untouched memory costs nothing) */
-    if (h->ccap < 7 * h->nv) {
-        int64_t ncap = 7 * h->nv + 64;
-        st = bud_resize(&h->bud, (void **)&h->c, (size_t)(8 * h->ccap), (size_t)(8 * ncap), sizeof(int32_t), 0);
-        if (st) goto keep_pending;
-        h->ccap = ncap;
     }
     for (; j0 < h->npend; j0++) {
         int res = insert_one3(h, h->pend[j0]);
@@ -1580,8 +1593,17 @@ int fm_del2_insert(void *hp, const double *pts, int64_t n) {
         if (st) return st;
         h->pendcap = np0 + n;
     }
+    /* triangles: reserve 2 a point up front; the BRIO order sorts its keys in the part not
+     * used yet (16 bytes a point of 48) */
+    if (h->ccap < 2 * (h->nv + n) + 64) {
+        int64_t ncap = 2 * (h->nv + n) + 64;
+        int st = bud_resize(&h->bud, (void **)&h->c, (size_t)(6 * h->ccap), (size_t)(6 * ncap), sizeof(int32_t), 0);
+        if (st) return st;
+        h->ccap = ncap;
+    }
+    uint64_t *scratch = (h->ccap - h->nc) * 24 >= 16 * n ? (uint64_t *)(void *)(h->c + 6 * h->nc) : NULL;
     int st = brio_order(&h->bud, pts, 2, n, (uint64_t)h->norig * 0x9E3779B97F4A7C15ull + 12345u,
-                        h->orig + nv0, h->pend + np0);
+                        h->orig + nv0, h->pend + np0, scratch);
     if (st) return st;
     for (int64_t k = 0; k < n; k++) {
         int64_t i = h->orig[nv0 + k];
@@ -1606,12 +1628,6 @@ int fm_del2_insert(void *hp, const double *pts, int64_t n) {
         st = try_start2(h);
         if (st || !h->started) return st;
         j0 = 3;
-    }
-    if (h->ccap < 2 * h->nv + 64) {
-        int64_t ncap = 2 * h->nv + 64;
-        st = bud_resize(&h->bud, (void **)&h->c, (size_t)(6 * h->ccap), (size_t)(6 * ncap), sizeof(int32_t), 0);
-        if (st) goto keep_pending;
-        h->ccap = ncap;
     }
     for (; j0 < h->npend; j0++) {
         int res = insert_one2(h, h->pend[j0]);

@@ -217,6 +217,12 @@ def _triangulate(xy):
                            "face's nodes are closer than its tolerance; use a larger spacing"
                            % int(np.sum(dup >= 0)))
     tris = np.asarray(tris, dtype=np.int64)
+    # a canonical order -- each triangle from its smallest vertex, triangles sorted -- so
+    # that the greedy steps after this one do not depend on the kernel's cell storage
+    if len(tris):
+        k = np.argmin(tris, axis=1)
+        tris = tris[np.arange(len(tris))[:, None], (k[:, None] + np.arange(3)) % 3]
+        tris = tris[np.lexsort((tris[:, 2], tris[:, 1], tris[:, 0]))]
     return tris, _neighbours(tris, len(xy))
 
 
@@ -497,8 +503,9 @@ class FaceMesher:
         far off: a triangle there may join the pole to two nodes of one meridian (a needle
         in 3-D) or fold over its neighbour, which step 6 cannot see.  Each pole's triangles
         are replaced, when one of them is folded or flat, by a triangulation of their cavity
-        made in the pole's tangent plane (:meth:`_refan`); then the spokes are flipped where
-        the smallest 3-D angle grows and both new triangles face the way the old pair did.
+        made in the pole's tangent plane (:meth:`_refan`); then the edges with an end on the
+        pole or its first ring are flipped where the smallest 3-D angle grows and both new
+        triangles face the way the old pair did.
         A pole whose cavity cannot be redone that way keeps its triangles.
         """
         P = self.points
@@ -542,17 +549,20 @@ class FaceMesher:
                 if new is not None:
                     fan_set = set(fan)
                     G = [t for i, t in enumerate(G) if i not in fan_set] + new
-            # flips of the spokes where the 3-D angle criterion asks for them
+            # flips near the pole -- edges with an end on the pole's first ring, the spokes
+            # included -- where the 3-D angle criterion asks for them: the (u, v) flips of
+            # step 6 cannot make them where the parameter space is most distorted
             for _ in range(passes):
                 edges = {}
                 for i, t in enumerate(G):
                     for k in range(3):
                         a, b = t[k], t[(k + 1) % 3]
                         edges.setdefault((min(a, b), max(a, b)), []).append(i)
+                ring = {v for t in G if pole in t for v in t}
                 flipped = False
                 done = set()
                 for (a, b), ts in list(edges.items()):
-                    if len(ts) != 2 or pole not in (a, b) or (a, b) in fixed_edges:
+                    if len(ts) != 2 or (a not in ring and b not in ring) or (a, b) in fixed_edges:
                         continue
                     i, j = ts
                     if i in done or j in done:

@@ -21,13 +21,19 @@
  *   G. Rote, "Incremental constructions con BRIO", SoCG 2003: rounds of geometrically
  *   growing size, the points of each round sorted along a Hilbert curve (key computed with
  *   J. Skilling's transpose algorithm, "Programming the Hilbert curve", AIP Conf. Proc. 707,
- *   2004).  Consecutive points are then close, and each is located by a walk from the
- *   element created for the previous one.
+ *   2004, tabulated level by level: see hil_build).  Consecutive points are then close,
+ *   and each is located by a walk from the element created for the previous one.
  * Point location: the visibility walk (O. Devillers, S. Pion, M. Teillaud, "Walking in a
  *   triangulation", IJFCS 13, 2002), entering a neighbour across a face the point is
- *   strictly beyond, faces tried in a random rotation and never back through the face just
- *   crossed.  A first phase uses plain floating-point orientations and is cut off after a
- *   bounded number of steps; a second phase, with exact orientations, finishes from there.
+ *   strictly beyond.  A first phase uses plain floating-point orientations, crosses the
+ *   face the point is farthest beyond (in a Delaunay triangulation every visibility walk
+ *   ends, H. Edelsbrunner, "An acyclicity theorem for cell complexes in d dimensions",
+ *   Combinatorica 10, 1990) and is cut off after a bounded number of steps; a second
+ *   phase, with exact orientations and faces tried in a random rotation, finishes.
+ * Cavity search and re-starring: breadth-first from the located element, without
+ *   data-dependent branches (whether a neighbour is in conflict is a coin toss for the
+ *   branch predictor); the new faces through the point are paired by local numbers of the
+ *   cavity boundary's vertices (3-D) or around the boundary cycle (2-D).
  * Convex hull: an infinite vertex (index -1, always stored last in its element) closes the
  *   triangulation of the whole space, as in CGAL and geogram; the hull is then exact, and
  *   no bounding super-simplex is needed.
@@ -46,9 +52,10 @@
  *
  * Storage (3-D): a cell is 8 int32 -- 4 vertices, then 4 neighbour references 4*cell+face
  *   (face i is opposite vertex i), whose free sign bits hold the marks of the cavity
- *   search: 32 bytes a cell, ~6.7 cells a point.  Freed cells go on a free list threaded through their neighbour slot; a new cell
- *   takes a cavity cell's slot first.  The coordinates of each batch of points are copied
- *   in Hilbert order (so that points close in space are close in memory), orig[] maps a
+ *   search: 32 bytes a cell, ~6.7 cells a point.  Freed cells go on a free list threaded
+ *   through their neighbour slot; a new cell takes a cavity cell's slot first.  The
+ *   coordinates of each batch of points are copied in Hilbert order (so that points close
+ *   in space are close in memory; 32 bytes a vertex, with a scratch word), orig[] maps a
  *   vertex back to the caller's index, and the points waiting for insertion are kept in
  *   BRIO order in pend[].
  * Duplicates (exactly equal coordinates) are detected at location and recorded in dup[]

@@ -227,18 +227,35 @@ def tet_adjacency(tets, keys=None, n_points=None):
     return nb.reshape(-1, 4), key.reshape(-1, 4), m
 
 
+def flood_components(nb, blocked):
+    """Components of elements joined across faces that are not *blocked* ((M, k) arrays:
+    neighbour across each face, -1 on the boundary): (count, label per element), labels
+    numbered in the order of each component's smallest element (C kernel ``graph.c``)."""
+    import ctypes
+    from . import native
+    lib = native.load("graph")
+    f = lib.fm_components
+    f.restype = ctypes.c_int
+    f.argtypes = [ctypes.POINTER(ctypes.c_int64), ctypes.POINTER(ctypes.c_uint8), ctypes.c_int64,
+                  ctypes.c_int, ctypes.c_int64, ctypes.POINTER(ctypes.c_int32),
+                  ctypes.POINTER(ctypes.c_int64)]
+    nb = np.ascontiguousarray(nb, dtype=np.int64)
+    m, k = nb.shape if nb.ndim == 2 else (0, 1)
+    bl = np.ascontiguousarray(blocked, dtype=np.uint8).reshape(m, k)
+    label = np.empty(m, np.int32)
+    count = ctypes.c_int64()
+    native.check(f(native.ptr(nb, ctypes.c_int64), native.ptr(bl, ctypes.c_uint8), m, k,
+                   native.memory_cap_bytes(), native.ptr(label, ctypes.c_int32),
+                   ctypes.byref(count)), "connected components of %d elements" % m)
+    return int(count.value), label
+
+
 def components(tets, tris, keys=None, n_points=None):
     """Connected components of tetrahedra joined across faces that are not in *tris*:
     (count, label per tetrahedron, neighbours (M, 4), blocked (M, 4))."""
-    from scipy.sparse import coo_matrix
-    from scipy.sparse.csgraph import connected_components
     nb, key, m = tet_adjacency(tets, keys, n_points)
     blocked = _in_table(key.ravel(), _face_keys(tris, m)).reshape(key.shape)
-    rows = np.repeat(np.arange(len(tets)), 4)
-    cols = nb.ravel()
-    ok = (cols >= 0) & ~blocked.ravel()
-    g = coo_matrix((np.ones(ok.sum()), (rows[ok], cols[ok])), shape=(len(tets), len(tets)))
-    ncomp, label = connected_components(g, directed=False)
+    ncomp, label = flood_components(nb, blocked)
     return ncomp, label, nb, blocked
 
 

@@ -1,5 +1,6 @@
 """Boundary conformity helpers on hand-made meshes."""
 import numpy as np
+import pytest
 
 from freecad_fuzzymesh.core import conform
 from freecad_fuzzymesh.core.delaunay import delaunay_3d
@@ -60,3 +61,42 @@ def test_classify_recovers_the_region_a_surface_encloses():
     assert not conform.missing_triangles(tets, S, len(P)).any()
     keep = conform.classify(P, tets, S, lambda X: inout.inside(P, S, X, votes=3))
     assert np.array_equal(keep, region)
+
+
+def test_flood_components_match_scipy():
+    """The C flood fill finds the components scipy's graph search finds, on random
+    symmetric face graphs with blocked faces, and names them by their smallest element."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+    from freecad_fuzzymesh.core.conform import flood_components
+    rng = np.random.default_rng(5)
+    for m in (1, 7, 300, 5000):
+        nb = np.full((m, 4), -1, np.int64)
+        blocked = np.zeros((m, 4), bool)
+        # random pairs of free faces joined both ways; a quarter of the joins blocked
+        free = [(e, f) for e in range(m) for f in range(4)]
+        rng.shuffle(free)
+        for (a, fa), (b, fb) in zip(free[0::2][: m], free[1::2][: m]):
+            if a == b:
+                continue
+            nb[a, fa], nb[b, fb] = b, a
+            blocked[a, fa] = blocked[b, fb] = rng.random() < 0.25
+        n, label = flood_components(nb, blocked)
+        ok = (nb >= 0) & ~blocked
+        rows = np.repeat(np.arange(m), 4)[ok.ravel()]
+        g = coo_matrix((np.ones(len(rows)), (rows, nb.ravel()[ok.ravel()])), shape=(m, m))
+        n_ref, ref = connected_components(g, directed=False)
+        assert n == n_ref
+        # the same partition, and labels in the order of each component's smallest element
+        pairs = set(zip(label.tolist(), ref.tolist()))
+        assert len(pairs) == n
+        first = np.array([np.flatnonzero(label == c).min() for c in range(n)])
+        assert (np.diff(first) > 0).all()
+
+
+def test_flood_components_rejects_bad_neighbour():
+    from freecad_fuzzymesh.core.conform import flood_components
+    from freecad_fuzzymesh.errors import NativeError
+    nb = np.array([[1, -1, -1, -1], [7, -1, -1, -1]], np.int64)   # 7: no such element
+    with pytest.raises(NativeError, match="invalid arguments"):
+        flood_components(nb, np.zeros((2, 4), bool))

@@ -212,19 +212,31 @@ def _in_table(keys, table):
 def tet_adjacency(tets, keys=None, n_points=None):
     """(M, 4) neighbour across each face of TET_FACES (-1 on the hull), the face keys and
     their base m (keys from ``tet_face_keys(tets, n_points)`` may be passed in)."""
-    if keys is None:
+    if n_points is None:
         n_points = int(tets.max()) + 1 if len(tets) else 0
+    if keys is None:
         keys = tet_face_keys(tets, n_points)
     m = int(n_points) + 1
-    key = keys.ravel()
-    order = np.argsort(key, kind="stable")
-    ks = key[order]
-    nb = np.full(len(key), -1, np.int64)
-    same = np.flatnonzero(ks[1:] == ks[:-1])
-    i, j = order[same], order[same + 1]
-    nb[i] = j // 4
-    nb[j] = i // 4
-    return nb.reshape(-1, 4), key.reshape(-1, 4), m
+    return tet_neighbours(tets, n_points), keys.reshape(-1, 4), m
+
+
+def tet_neighbours(tets, n_points):
+    """(M, 4) int64: the tetrahedron across each face of TET_FACES, -1 on the boundary
+    (C kernel ``graph.c``: faces bucketed by their smallest node, linear in M)."""
+    import ctypes
+    from . import native
+    lib = native.load("graph")
+    f = lib.fm_tet_adjacency
+    f.restype = ctypes.c_int
+    f.argtypes = [ctypes.POINTER(ctypes.c_int32), ctypes.c_int64, ctypes.c_int64,
+                  ctypes.POINTER(ctypes.c_int32), ctypes.c_int64, ctypes.POINTER(ctypes.c_int64)]
+    t = np.ascontiguousarray(tets, dtype=np.int32).reshape(-1, 4)
+    faces = np.ascontiguousarray(TET_FACES, dtype=np.int32)
+    nb = np.empty((len(t), 4), np.int64)
+    native.check(f(native.ptr(t, ctypes.c_int32), len(t), int(n_points),
+                   native.ptr(faces, ctypes.c_int32), native.memory_cap_bytes(),
+                   native.ptr(nb, ctypes.c_int64)), "neighbours of %d tetrahedra" % len(t))
+    return nb
 
 
 def flood_components(nb, blocked):

@@ -100,3 +100,37 @@ def test_flood_components_rejects_bad_neighbour():
     nb = np.array([[1, -1, -1, -1], [7, -1, -1, -1]], np.int64)   # 7: no such element
     with pytest.raises(NativeError, match="invalid arguments"):
         flood_components(nb, np.zeros((2, 4), bool))
+
+
+def _neighbours_by_sort(tets, n_points):
+    """The reference: a stable sort of all face keys, equal neighbours joined."""
+    from freecad_fuzzymesh.core.mesh import TET_FACES
+    m = n_points + 1
+    f = np.sort(tets[:, TET_FACES].reshape(-1, 3), axis=1).astype(np.int64)
+    key = (f[:, 0] * m + f[:, 1]) * m + f[:, 2]
+    order = np.argsort(key, kind="stable")
+    ks = key[order]
+    nb = np.full(len(key), -1, np.int64)
+    same = np.flatnonzero(ks[1:] == ks[:-1])
+    i, j = order[same], order[same + 1]
+    nb[i], nb[j] = j // 4, i // 4
+    return nb.reshape(-1, 4)
+
+
+def test_tet_neighbours_match_sorted_face_keys():
+    rng = np.random.default_rng(11)
+    pts = rng.random((3000, 3))
+    tets = delaunay_3d(pts)
+    nb = conform.tet_neighbours(tets, len(pts))
+    assert np.array_equal(nb, _neighbours_by_sort(tets, len(pts)))
+    assert (nb >= 0).sum() % 2 == 0 and ((nb < 0).sum(axis=1) <= 3).all()
+    # shuffled rows and a face met three times (an invalid mesh) as well
+    odd = np.vstack([tets[rng.permutation(len(tets))][:500], [[0, 1, 2, 5], [0, 1, 2, 6], [0, 1, 2, 7]]])
+    assert np.array_equal(conform.tet_neighbours(odd, len(pts)), _neighbours_by_sort(odd, len(pts)))
+    assert conform.tet_neighbours(np.zeros((0, 4), np.int32), 0).shape == (0, 4)
+
+
+def test_tet_neighbours_rejects_bad_node():
+    from freecad_fuzzymesh.errors import NativeError
+    with pytest.raises(NativeError, match="invalid arguments"):
+        conform.tet_neighbours(np.array([[0, 1, 2, 9]]), 4)

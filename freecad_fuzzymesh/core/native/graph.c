@@ -43,3 +43,80 @@ int fm_components(const int64_t *nb, const uint8_t *blocked, int64_t m, int k, i
     if (st == FM_OK) *ncomp = comp;
     return st;
 }
+
+/* fm_tet_adjacency(tets, m, npts, faces, cap, nb): for tetrahedra 0..m-1 (4 node indices
+ * each, in 0..npts-1), nb[4*t + f] = the tetrahedron sharing face f of t, whose nodes are
+ * tets[4*t + faces[3*f + 0..2]] (-1 when none).  The faces are bucketed by their smallest
+ * node (a counting sort, linear in m), and each bucket -- some 27 faces -- is sorted by its
+ * two other nodes; equal neighbours in that order are joined, as a stable sort of all the
+ * face keys would join them (of three equal faces, in an invalid mesh, the middle one is
+ * joined to the one before it).  Memory: 16 bytes a face and 8 a node, counted against cap
+ * bytes. */
+int fm_tet_adjacency(const int32_t *tets, int64_t m, int64_t npts, const int32_t *faces,
+                     int64_t cap, int64_t *nb) {
+    if (!tets || !faces || !nb || m < 0 || npts < 0 || m > (INT64_MAX / 8)) return FM_ERR_ARG;
+    for (int f = 0; f < 12; f++)
+        if (faces[f] < 0 || faces[f] > 3) return FM_ERR_ARG;
+    const int64_t nf = 4 * m;
+    for (int64_t i = 0; i < nf; i++) nb[i] = -1;
+    if (m == 0) return FM_OK;
+    for (int64_t i = 0; i < nf; i++)
+        if (tets[i] < 0 || tets[i] >= npts) return FM_ERR_ARG;
+    size_t ucap = cap > 0 ? (size_t)cap : 0;
+    int64_t *start = fm_alloc((size_t)npts + 1, sizeof(int64_t), ucap);
+    int64_t *byv = start ? fm_alloc((size_t)nf, sizeof(int64_t), ucap) : NULL;
+    int64_t *kv = byv ? fm_alloc((size_t)nf, sizeof(int64_t), ucap) : NULL;
+    if (!kv) { free(start); free(byv); return FM_ERR_LIMIT; }
+    /* nodes of face i = 4 t + f, sorted: a < b < c */
+#define FACE_NODES(i, a, b, c)                                                             \
+    do {                                                                                   \
+        const int32_t *t_ = tets + 4 * ((i) >> 2);                                         \
+        const int32_t *f_ = faces + 3 * ((i) & 3);                                         \
+        int32_t x_ = t_[f_[0]], y_ = t_[f_[1]], z_ = t_[f_[2]], s_;                        \
+        if (x_ > y_) { s_ = x_; x_ = y_; y_ = s_; }                                        \
+        if (y_ > z_) { s_ = y_; y_ = z_; z_ = s_; }                                        \
+        if (x_ > y_) { s_ = x_; x_ = y_; y_ = s_; }                                        \
+        (a) = x_; (b) = y_; (c) = z_;                                                      \
+    } while (0)
+    for (int64_t i = 0; i < nf; i++) {
+        int32_t a, b, c;
+        FACE_NODES(i, a, b, c);
+        (void)b; (void)c;
+        start[a + 1]++;
+    }
+    for (int64_t v = 0; v < npts; v++) start[v + 1] += start[v];
+    for (int64_t i = 0; i < nf; i++) {          /* stable: faces in index order per bucket */
+        int32_t a, b, c;
+        FACE_NODES(i, a, b, c);
+        int64_t pos = start[a]++;
+        byv[pos] = i;
+        kv[pos] = (int64_t)b * npts + c;        /* the face's two other nodes */
+    }
+    /* start[v] is now the end of bucket v, the start of bucket v + 1 */
+    int64_t lo = 0;
+    for (int64_t v = 0; v < npts; v++) {
+        int64_t hi = start[v];
+        /* insertion sort of the bucket by its keys, stable */
+        for (int64_t p = lo + 1; p < hi; p++) {
+            int64_t fi = byv[p], key = kv[p], q = p - 1;
+            while (q >= lo && kv[q] > key) {
+                byv[q + 1] = byv[q];
+                kv[q + 1] = kv[q];
+                q--;
+            }
+            byv[q + 1] = fi;
+            kv[q + 1] = key;
+        }
+        /* each face to the next equal one, then each to the one before it (which wins) */
+        for (int64_t p = lo + 1; p < hi; p++)
+            if (kv[p] == kv[p - 1]) nb[byv[p - 1]] = byv[p] >> 2;
+        for (int64_t p = lo + 1; p < hi; p++)
+            if (kv[p] == kv[p - 1]) nb[byv[p]] = byv[p - 1] >> 2;
+        lo = hi;
+    }
+#undef FACE_NODES
+    free(start);
+    free(byv);
+    free(kv);
+    return FM_OK;
+}

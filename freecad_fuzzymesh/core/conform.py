@@ -49,7 +49,20 @@ def _member(keys, table_keys):
 def tet_face_keys(tets, n_points):
     """(M, 4) integer keys of the faces of TET_FACES, for a mesh of *n_points* nodes; build
     them once per triangulation and pass them as ``keys`` to the functions below."""
-    return _face_keys(tets[:, TET_FACES].reshape(-1, 3), int(n_points) + 1).reshape(-1, 4)
+    import ctypes
+    from . import native
+    lib = native.load("graph")
+    f = lib.fm_tet_face_keys
+    f.restype = ctypes.c_int
+    f.argtypes = [ctypes.POINTER(ctypes.c_int32), ctypes.c_int64, ctypes.c_int64,
+                  ctypes.POINTER(ctypes.c_int32), ctypes.POINTER(ctypes.c_int64)]
+    t = np.ascontiguousarray(tets, dtype=np.int32).reshape(-1, 4)
+    faces = np.ascontiguousarray(TET_FACES, dtype=np.int32)
+    keys = np.empty((len(t), 4), np.int64)
+    native.check(f(native.ptr(t, ctypes.c_int32), len(t), int(n_points) + 1,
+                   native.ptr(faces, ctypes.c_int32), native.ptr(keys, ctypes.c_int64)),
+                 "face keys of %d tetrahedra" % len(t))
+    return keys
 
 
 def faces_present(tets, tris, n_points, keys=None):

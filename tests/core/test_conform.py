@@ -134,3 +134,17 @@ def test_tet_neighbours_rejects_bad_node():
     from freecad_fuzzymesh.errors import NativeError
     with pytest.raises(NativeError, match="invalid arguments"):
         conform.tet_neighbours(np.array([[0, 1, 2, 9]]), 4)
+
+
+def test_tet_face_keys_equal_numpy_keys():
+    """The C face keys equal the ones numpy builds for triangles (they are compared with
+    each other), for a mesh and for node numbers large enough to wrap 64 bits."""
+    from freecad_fuzzymesh.core.mesh import TET_FACES
+    rng = np.random.default_rng(2)
+    tets = delaunay_3d(rng.random((2000, 3)))
+    ref = conform._face_keys(tets[:, TET_FACES].reshape(-1, 3), 2001).reshape(-1, 4)
+    assert np.array_equal(conform.tet_face_keys(tets, 2000), ref)
+    big = rng.integers(0, 2 ** 31 - 1, size=(50, 4)).astype(np.int32)
+    with np.errstate(over="ignore"):
+        ref = conform._face_keys(big[:, TET_FACES].reshape(-1, 3), 2 ** 31).reshape(-1, 4)
+    assert np.array_equal(conform.tet_face_keys(big, 2 ** 31 - 1), ref)

@@ -120,3 +120,27 @@ int fm_tet_adjacency(const int32_t *tets, int64_t m, int64_t npts, const int32_t
     free(kv);
     return FM_OK;
 }
+
+/* fm_tet_face_keys(tets, m, base, faces, keys): keys[4*t + f] = (a * base + b) * base + c
+ * for the nodes a <= b <= c of face f of tetrahedron t (nodes tets[4*t + faces[3*f + i]]),
+ * in 64-bit arithmetic that wraps as numpy's does, so that the keys equal the ones numpy
+ * builds for the surface triangles. */
+int fm_tet_face_keys(const int32_t *tets, int64_t m, int64_t base, const int32_t *faces,
+                     int64_t *keys) {
+    if (!tets || !faces || !keys || m < 0 || base < 1) return FM_ERR_ARG;
+    for (int f = 0; f < 12; f++)
+        if (faces[f] < 0 || faces[f] > 3) return FM_ERR_ARG;
+    const uint64_t B = (uint64_t)base;
+    for (int64_t t = 0; t < m; t++) {
+        const int32_t *c = tets + 4 * t;
+        for (int f = 0; f < 4; f++) {
+            int32_t x = c[faces[3 * f]], y = c[faces[3 * f + 1]], z = c[faces[3 * f + 2]], s;
+            if (x > y) { s = x; x = y; y = s; }
+            if (y > z) { s = y; y = z; z = s; }
+            if (x > y) { s = x; x = y; y = s; }
+            uint64_t k = ((uint64_t)(int64_t)x * B + (uint64_t)(int64_t)y) * B + (uint64_t)(int64_t)z;
+            keys[4 * t + f] = (int64_t)k;
+        }
+    }
+    return FM_OK;
+}

@@ -21,8 +21,11 @@ by a flood fill that never crosses S:
    component touching the convex hull through a face not in S is outside, the others are
    decided by the IN/OUT test of their centroids, weighted by volume.
 """
+import ctypes
+
 import numpy as np
 
+from . import native
 from .mesh import TET_FACES
 
 
@@ -46,22 +49,39 @@ def _member(keys, table_keys):
     return found
 
 
+_FACES_I32 = np.ascontiguousarray(TET_FACES, dtype=np.int32)
+
+
+def _graph():
+    """The ``graph.c`` kernel, its functions bound once."""
+    lib = native.load("graph")
+    if not getattr(lib, "_fm_bound", False):
+        i32p, i64p = ctypes.POINTER(ctypes.c_int32), ctypes.POINTER(ctypes.c_int64)
+        lib.fm_tet_face_keys.restype = ctypes.c_int
+        lib.fm_tet_face_keys.argtypes = [i32p, ctypes.c_int64, ctypes.c_int64, i32p, i64p]
+        lib.fm_tet_adjacency.restype = ctypes.c_int
+        lib.fm_tet_adjacency.argtypes = [i32p, ctypes.c_int64, ctypes.c_int64, i32p,
+                                         ctypes.c_int64, i64p]
+        lib.fm_components.restype = ctypes.c_int
+        lib.fm_components.argtypes = [i64p, ctypes.POINTER(ctypes.c_uint8), ctypes.c_int64,
+                                      ctypes.c_int, ctypes.c_int64, i32p, i64p]
+        lib._fm_bound = True
+    return lib
+
+
+def _tets_i32(tets):
+    return np.ascontiguousarray(tets, dtype=np.int32).reshape(-1, 4)
+
+
 def tet_face_keys(tets, n_points):
     """(M, 4) integer keys of the faces of TET_FACES, for a mesh of *n_points* nodes; build
     them once per triangulation and pass them as ``keys`` to the functions below."""
-    import ctypes
-    from . import native
-    lib = native.load("graph")
-    f = lib.fm_tet_face_keys
-    f.restype = ctypes.c_int
-    f.argtypes = [ctypes.POINTER(ctypes.c_int32), ctypes.c_int64, ctypes.c_int64,
-                  ctypes.POINTER(ctypes.c_int32), ctypes.POINTER(ctypes.c_int64)]
-    t = np.ascontiguousarray(tets, dtype=np.int32).reshape(-1, 4)
-    faces = np.ascontiguousarray(TET_FACES, dtype=np.int32)
+    t = _tets_i32(tets)
     keys = np.empty((len(t), 4), np.int64)
-    native.check(f(native.ptr(t, ctypes.c_int32), len(t), int(n_points) + 1,
-                   native.ptr(faces, ctypes.c_int32), native.ptr(keys, ctypes.c_int64)),
-                 "face keys of %d tetrahedra" % len(t))
+    native.check(_graph().fm_tet_face_keys(
+        native.ptr(t, ctypes.c_int32), len(t), int(n_points) + 1,
+        native.ptr(_FACES_I32, ctypes.c_int32), native.ptr(keys, ctypes.c_int64)),
+        "face keys of %d tetrahedra" % len(t))
     return keys
 
 
@@ -236,19 +256,13 @@ def tet_adjacency(tets, keys=None, n_points=None):
 def tet_neighbours(tets, n_points):
     """(M, 4) int64: the tetrahedron across each face of TET_FACES, -1 on the boundary
     (C kernel ``graph.c``: faces bucketed by their smallest node, linear in M)."""
-    import ctypes
-    from . import native
-    lib = native.load("graph")
-    f = lib.fm_tet_adjacency
-    f.restype = ctypes.c_int
-    f.argtypes = [ctypes.POINTER(ctypes.c_int32), ctypes.c_int64, ctypes.c_int64,
-                  ctypes.POINTER(ctypes.c_int32), ctypes.c_int64, ctypes.POINTER(ctypes.c_int64)]
-    t = np.ascontiguousarray(tets, dtype=np.int32).reshape(-1, 4)
-    faces = np.ascontiguousarray(TET_FACES, dtype=np.int32)
+    t = _tets_i32(tets)
     nb = np.empty((len(t), 4), np.int64)
-    native.check(f(native.ptr(t, ctypes.c_int32), len(t), int(n_points),
-                   native.ptr(faces, ctypes.c_int32), native.memory_cap_bytes(),
-                   native.ptr(nb, ctypes.c_int64)), "neighbours of %d tetrahedra" % len(t))
+    native.check(_graph().fm_tet_adjacency(
+        native.ptr(t, ctypes.c_int32), len(t), int(n_points),
+        native.ptr(_FACES_I32, ctypes.c_int32), native.memory_cap_bytes(),
+        native.ptr(nb, ctypes.c_int64)),
+        "neighbours of %d tetrahedra" % len(t))
     return nb
 
 
@@ -256,22 +270,15 @@ def flood_components(nb, blocked):
     """Components of elements joined across faces that are not *blocked* ((M, k) arrays:
     neighbour across each face, -1 on the boundary): (count, label per element), labels
     numbered in the order of each component's smallest element (C kernel ``graph.c``)."""
-    import ctypes
-    from . import native
-    lib = native.load("graph")
-    f = lib.fm_components
-    f.restype = ctypes.c_int
-    f.argtypes = [ctypes.POINTER(ctypes.c_int64), ctypes.POINTER(ctypes.c_uint8), ctypes.c_int64,
-                  ctypes.c_int, ctypes.c_int64, ctypes.POINTER(ctypes.c_int32),
-                  ctypes.POINTER(ctypes.c_int64)]
     nb = np.ascontiguousarray(nb, dtype=np.int64)
     m, k = nb.shape if nb.ndim == 2 else (0, 1)
     bl = np.ascontiguousarray(blocked, dtype=np.uint8).reshape(m, k)
     label = np.empty(m, np.int32)
     count = ctypes.c_int64()
-    native.check(f(native.ptr(nb, ctypes.c_int64), native.ptr(bl, ctypes.c_uint8), m, k,
-                   native.memory_cap_bytes(), native.ptr(label, ctypes.c_int32),
-                   ctypes.byref(count)), "connected components of %d elements" % m)
+    native.check(_graph().fm_components(
+        native.ptr(nb, ctypes.c_int64), native.ptr(bl, ctypes.c_uint8), m, k,
+        native.memory_cap_bytes(), native.ptr(label, ctypes.c_int32), ctypes.byref(count)),
+        "connected components of %d elements" % m)
     return int(count.value), label
 
 

@@ -107,30 +107,6 @@ static void bud_free(fm_budget *b, void **p, size_t n, size_t sz) {
     b->used -= n * sz;
 }
 
-/* grow an array to hold at least need elements (capacity doubles) */
-#define GROW(bud, arr, capv, need, sz, zero)                                               \
-    do {                                                                                   \
-        if ((int64_t)(need) > (capv)) {                                                    \
-            int64_t nc_ = (capv) < 16 ? 16 : (capv);                                       \
-            while (nc_ < (int64_t)(need)) nc_ += nc_ / 2 + 1;                              \
-            int st_ = bud_resize((bud), (void **)&(arr), (size_t)(capv), (size_t)nc_, (sz), (zero)); \
-            if (st_) return st_;                                                           \
-            (capv) = nc_;                                                                  \
-        }                                                                                  \
-    } while (0)
-
-/* the same, inside an insertion: on failure jump to `fail` (which undoes the marks) */
-#define GROW_OR_FAIL(bud, arr, capv, need, sz)                                             \
-    do {                                                                                   \
-        if ((int64_t)(need) > (capv)) {                                                    \
-            int64_t nc_ = (capv) < 16 ? 16 : (capv);                                       \
-            while (nc_ < (int64_t)(need)) nc_ += nc_ / 2 + 1;                              \
-            st = bud_resize((bud), (void **)&(arr), (size_t)(capv), (size_t)nc_, (sz), 0); \
-            if (st) goto fail;                                                             \
-            (capv) = nc_;                                                                  \
-        }                                                                                  \
-    } while (0)
-
 static inline uint64_t rng_next(uint64_t *s) {
     uint64_t x = *s;
     x ^= x << 13;
@@ -407,12 +383,11 @@ typedef struct {
     int32_t freelist, last;
     uint64_t rng;
     /* per-insertion buffers */
-    int32_t *cav, *rej, *bnd, *newc;
-    int64_t cavcap, rejcap, bndcap, newcap;
-    int32_t *nv4;       /* 4 vertices of each new cell, 4 per boundary face */
-    int32_t *nout;      /* outside neighbour reference of each boundary face */
-    int32_t *nface;     /* face of the new cell opposite the new point */
-    int64_t nv4cap, noutcap, nfacecap;
+    int32_t *cav, *rej, *newc;
+    int64_t cavcap, rejcap, newcap;
+    int32_t *nv4;       /* 6 ints a boundary face: the 4 vertices of its new cell, the
+                         * outside neighbour, the index of the new point */
+    int64_t nv4cap;
     fm_hent3 *ht;
     uint32_t gen;
     int hbits;
@@ -453,12 +428,6 @@ static inline int cell_alloc3(fm_del3 *h, int32_t *out) {
     return FM_OK;
 }
 
-static inline void cell_release3(fm_del3 *h, int32_t t) {
-    h->c[8 * (int64_t)t] = FM_FREE;
-    h->c[8 * (int64_t)t + 4] = h->freelist;
-    h->freelist = t;
-}
-
 int fm_del3_new(int64_t cap_bytes, void **out) {
     if (!out) return FM_ERR_ARG;
     *out = NULL;
@@ -486,8 +455,8 @@ void fm_del3_free(void *hp) {
     if (!h) return;
     if (h->vx) free(h->vx - 1);
     free(h->orig); free(h->dup); free(h->c); free(h->pend);
-    free(h->cav); free(h->rej); free(h->bnd); free(h->newc); free(h->nv4); free(h->nout);
-    free(h->nface); free(h->ht); free(h->ws); free(h->etab); free(h->rk); free(h->cavf);
+    free(h->cav); free(h->rej); free(h->newc); free(h->nv4); free(h->ht); free(h->ws);
+    free(h->etab); free(h->rk); free(h->cavf);
     free(h);
 }
 

@@ -195,10 +195,6 @@ static int fm_orient2d_exact(const double *a, const double *b, const double *c) 
     return fm_ex_sign(n, h);
 }
 
-static inline double fm_orient2d_fast(const double *a, const double *b, const double *c) {
-    return (b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0]);
-}
-
 static inline int fm_orient2d(const double *a, const double *b, const double *c) {
     double l = (b[0] - a[0]) * (c[1] - a[1]), r = (b[1] - a[1]) * (c[0] - a[0]);
     double det = l - r, bound = FM_K_O2D * (fabs(l) + fabs(r));
@@ -218,14 +214,6 @@ static int fm_orient3d_exact(const double *a, const double *b, const double *c, 
         n[2][k] = fm_ex_diff(d[k], a[k], r[2][k]);
     }
     return fm_ex_sign(fm_ex_det3(r, n, h), h);
-}
-
-static inline double fm_orient3d_fast(const double *a, const double *b, const double *c,
-                                      const double *d) {
-    double ux = b[0] - a[0], uy = b[1] - a[1], uz = b[2] - a[2];
-    double vx = c[0] - a[0], vy = c[1] - a[1], vz = c[2] - a[2];
-    double wx = d[0] - a[0], wy = d[1] - a[1], wz = d[2] - a[2];
-    return ux * (vy * wz - vz * wy) - uy * (vx * wz - vz * wx) + uz * (vx * wy - vy * wx);
 }
 
 static inline int fm_orient3d(const double *a, const double *b, const double *c, const double *d) {

@@ -1221,10 +1221,10 @@ typedef struct {
     int64_t nc, ccap, nfinite, nlive;
     int32_t freelist, last;
     uint64_t rng;
-    int32_t *cav, *rej, *nw3, *newc, *ends;
+    int32_t *cav, *rej, *nw3, *newc;
     int32_t *vs;        /* per vertex (vs[-1]: the infinite one), scratch of the linking */
     int8_t *cavf;
-    int64_t cavcap, rejcap, nw3cap, newcap, endscap, cavfcap;
+    int64_t cavcap, rejcap, nw3cap, newcap, cavfcap;
     double lo[2], hi[2], icb; /* bounding box of the points, static in-circle bound */
     int consumed;
 } fm_del2;
@@ -1270,7 +1270,7 @@ void fm_del2_free(void *hp) {
     if (!h) return;
     if (h->xy) free(h->xy - 2);
     free(h->orig); free(h->dup); free(h->c); free(h->pend);
-    free(h->cav); free(h->rej); free(h->nw3); free(h->newc); free(h->ends); free(h->cavf);
+    free(h->cav); free(h->rej); free(h->nw3); free(h->newc); free(h->cavf);
     if (h->vs) free(h->vs - 1);
     free(h);
 }
@@ -1465,9 +1465,8 @@ static int insert_one2(fm_del2 *h, int32_t v) {
     }
     for (int64_t q = 0; q < nrej; q++) C[6 * (int64_t)rej[q] + 4] &= REF_BITS;
     nrej = 0;
-    int32_t *newc = h->newc, *ends = h->ends;
+    int32_t *newc = h->newc;
     ROOM(newc, newcap, nbnd, newc);
-    ROOM(ends, endscap, 2 * nbnd, ends);
     int64_t extra = nbnd - ncav;
     if (extra > 0 && h->nc + extra > ((int64_t)1 << 29)) { /* references 4 cell + face < 2^31 */
         st = FM_ERR_LIMIT;
@@ -1500,9 +1499,6 @@ static int insert_one2(fm_del2 *h, int32_t v) {
         cs[3 + j] = w[3];
         C[6 * (int64_t)(w[3] >> 2) + 3 + (w[3] & 3)] = 4 * s + j;
         if (w[2] >= 0) { nfin++; last = s; }
-        /* the boundary edge runs (counter-clockwise) from w[j+1] to w[j+2] */
-        ends[2 * b] = w[j == 2 ? 0 : j + 1];
-        ends[2 * b + 1] = w[j == 0 ? 2 : j - 1];
     }
     for (int64_t q = nbnd; q < ncav; q++) { /* (never: a cavity has more edges than cells) */
         int32_t t = cav[q];
@@ -1515,14 +1511,18 @@ static int insert_one2(fm_del2 *h, int32_t v) {
     h->freelist = fl;
     h->last = last;
     h->nlive += nbnd - ncav;
-    /* the boundary is one cycle: the new triangle of edge a -> b meets, across (v, b),
-     * the one whose edge starts at b (vs[b] names it: every vertex read there was
-     * written just before, so vs is never cleared) */
+    /* the boundary is one cycle: the new triangle (v, a, b) of the counter-clockwise edge
+     * a -> b (a = w[j+1], b = w[j+2]) meets, across (v, b), the one whose edge starts at b
+     * (vs[b] names it: every vertex read there was written just before, so vs is never
+     * cleared) */
     int32_t *vs = h->vs;
-    for (int64_t b = 0; b < nbnd; b++) vs[ends[2 * b]] = (int32_t)b;
     for (int64_t b = 0; b < nbnd; b++) {
         const int j = nw[5 * b + 4];
-        const int32_t nx = vs[ends[2 * b + 1]];
+        vs[nw[5 * b + (j == 2 ? 0 : j + 1)]] = (int32_t)b;
+    }
+    for (int64_t b = 0; b < nbnd; b++) {
+        const int j = nw[5 * b + 4];
+        const int32_t nx = vs[nw[5 * b + (j == 0 ? 2 : j - 1)]];
         const int jn = nw[5 * nx + 4];
         /* (v, b) is the edge opposite a (index j+1) here, and opposite the end vertex
          * (index jn+2) in the next triangle */

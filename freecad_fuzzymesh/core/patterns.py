@@ -102,6 +102,29 @@ def _norm_rows(V):
     return np.sqrt(np.einsum("ij,ij->i", V, V))
 
 
+def _axial_radial(P, c, n):
+    """Axial coordinate z and distance from the axis r of the points P, for the axis through
+    c along the unit vector n (two new arrays, computed in place)."""
+    x, y, w = _offsets(P, c)
+    z = x * n[0]
+    z += y * n[1]
+    z += w * n[2]
+    x *= x
+    y *= y
+    w *= w
+    x += y
+    x += w
+    x -= z * z                                         # squared distance from the axis
+    np.maximum(x, 0.0, out=x)
+    return z, np.sqrt(x, out=x)
+
+
+def _axis_bbox(c, n, R, hl):
+    """Box round a ring of radius R about axis n through c, swept +-hl along n."""
+    ext = R * np.sqrt(np.maximum(1.0 - n ** 2, 0.0)) + hl * np.abs(n)
+    return c - ext, c + ext
+
+
 def _offsets(P, c):
     """x, y, z of P - c as three contiguous arrays (column arithmetic is several times
     faster than row arithmetic on (N, 3) arrays)."""
@@ -310,36 +333,19 @@ class Circle(Anchor):
         self.e1, self.e2 = _basis(self.n)
 
     def distance(self, P):
-        x, y, w = _offsets(P, self.c)
-        n = self.n
-        z = x * n[0]
-        z += y * n[1]
-        z += w * n[2]
-        x *= x
-        y *= y
-        w *= w
-        x += y
-        x += w
-        z2 = z * z
-        x -= z2                                        # squared distance from the axis
-        np.maximum(x, 0.0, out=x)
-        dr = np.sqrt(x, out=x)
+        z, dr = _axial_radial(P, self.c, self.n)
         dr -= self.R
         dr *= dr
         if self.hl > 0:
             np.abs(z, out=z)
             z -= self.hl
             np.maximum(z, 0.0, out=z)
-            z *= z
-            dr += z
-        else:
-            dr += z2
+        z *= z
+        dr += z
         return np.sqrt(dr, out=dr)
 
     def bbox(self):
-        # extent of a circle of radius R about axis n along each coordinate axis
-        ext = self.R * np.sqrt(np.maximum(1.0 - self.n ** 2, 0.0)) + self.hl * np.abs(self.n)
-        return self.c - ext, self.c + ext
+        return _axis_bbox(self.c, self.n, self.R, self.hl)
 
     def to_dict(self):
         return {"kind": "circle", "centre": self.c.tolist(), "axis": self.n.tolist(),
@@ -421,19 +427,7 @@ class Cylinder(Anchor):
         self.hl = check_length(half_length, "cylinder half_length", allow_zero=False)
 
     def distance(self, P):
-        x, y, w = _offsets(P, self.c)
-        n = self.n
-        z = x * n[0]
-        z += y * n[1]
-        z += w * n[2]
-        x *= x
-        y *= y
-        w *= w
-        x += y
-        x += w
-        x -= z * z
-        np.maximum(x, 0.0, out=x)
-        dr = np.sqrt(x, out=x)
+        z, dr = _axial_radial(P, self.c, self.n)
         dr -= self.R
         np.maximum(dr, 0.0, out=dr)
         dr *= dr
@@ -445,8 +439,7 @@ class Cylinder(Anchor):
         return np.sqrt(dr, out=dr)
 
     def bbox(self):
-        ext = self.R * np.sqrt(np.maximum(1.0 - self.n ** 2, 0.0)) + self.hl * np.abs(self.n)
-        return self.c - ext, self.c + ext
+        return _axis_bbox(self.c, self.n, self.R, self.hl)
 
     def to_dict(self):
         return {"kind": "cylinder", "centre": self.c.tolist(), "axis": self.n.tolist(),

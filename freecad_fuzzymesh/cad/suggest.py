@@ -79,7 +79,9 @@ def _nice(x):
     return math.floor(x / 10 ** e) * 10 ** e
 
 
-def _is_concave_cylinder(face):
+def _mid_point_radial(face):
+    """At the middle of the face's parameter range: the point, the outward face normal, and
+    the point's offset from the surface's axis (perpendicular to it)."""
     s = face.Surface
     u0, u1, v0, v1 = face.ParameterRange
     u, v = 0.5 * (u0 + u1), 0.5 * (v0 + v1)
@@ -88,7 +90,11 @@ def _is_concave_cylinder(face):
     axis = _v(s.Axis)
     axis /= np.linalg.norm(axis)
     c = _v(s.Center)
-    radial = (p - c) - np.dot(p - c, axis) * axis
+    return p, n, c, (p - c) - np.dot(p - c, axis) * axis
+
+
+def _is_concave_cylinder(face):
+    p, n, c, radial = _mid_point_radial(face)
     return float(np.dot(n, radial)) < 0.0
 
 
@@ -237,16 +243,8 @@ def _tangent_to_neighbours(shape, face):
 
 
 def _is_concave_torus(face):
-    s = face.Surface
-    u0, u1, v0, v1 = face.ParameterRange
-    u, v = 0.5 * (u0 + u1), 0.5 * (v0 + v1)
-    p = _v(face.valueAt(u, v))
-    n = _v(face.normalAt(u, v))
-    axis = _v(s.Axis)
-    axis /= np.linalg.norm(axis)
-    c = _v(s.Center)
-    r = (p - c) - np.dot(p - c, axis) * axis
-    tube_centre = c + r / np.linalg.norm(r) * s.MajorRadius
+    p, n, c, r = _mid_point_radial(face)
+    tube_centre = c + r / np.linalg.norm(r) * face.Surface.MajorRadius
     return float(np.dot(n, p - tube_centre)) < 0.0
 
 

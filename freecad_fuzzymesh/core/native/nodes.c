@@ -274,6 +274,17 @@ static int64_t scan_leaf(const Ctx *c, int64_t leaf, const double *p, double h, 
     return -1;
 }
 
+/* the root cells i0[d] .. i1[d] (clamped to the grid) that the box lo .. hi, widened by R
+ * on every side, overlaps */
+static void root_range(const Ctx *c, const double *lo, const double *hi, double R,
+                       int64_t *i0, int64_t *i1) {
+    for (int d = 0; d < 3; d++) {
+        double a = floor((lo[d] - R - c->rlo[d]) / c->S0), b = floor((hi[d] + R - c->rlo[d]) / c->S0);
+        i0[d] = a < 0 ? 0 : a >= (double)c->rn[d] ? c->rn[d] - 1 : (int64_t)a;
+        i1[d] = b < 0 ? 0 : b >= (double)c->rn[d] ? c->rn[d] - 1 : (int64_t)b;
+    }
+}
+
 /* criterion (b): a node closer than ratio*(h + h_n)/2 to p, or -1.  own: p's bucket, searched
  * first.  stack: scratch of at least 8 * depth + 27 entries. */
 static int64_t conflict(const Ctx *c, int64_t own, const double *p, double h, double ratio,
@@ -282,11 +293,7 @@ static int64_t conflict(const Ctx *c, int64_t own, const double *p, double h, do
     if (k >= 0) return k;
     double R = ratio * 0.5 * (h + c->hroot);
     int64_t i0[3], i1[3];
-    for (int d = 0; d < 3; d++) {
-        double a = floor((p[d] - R - c->rlo[d]) / c->S0), b = floor((p[d] + R - c->rlo[d]) / c->S0);
-        i0[d] = a < 0 ? 0 : a >= (double)c->rn[d] ? c->rn[d] - 1 : (int64_t)a;
-        i1[d] = b < 0 ? 0 : b >= (double)c->rn[d] ? c->rn[d] - 1 : (int64_t)b;
-    }
+    root_range(c, p, p, R, i0, i1);
     for (int64_t a = i0[0]; a <= i1[0]; a++)
         for (int64_t b = i0[1]; b <= i1[1]; b++)
             for (int64_t e = i0[2]; e <= i1[2]; e++) {
@@ -344,11 +351,8 @@ static int64_t neighbour_list(Ctx *c, int64_t leaf, double ratio, int64_t **list
     }
     (*list)[n] = leaf;     /* the bucket itself first */
     (*dist)[n++] = -1.0;
-    for (int d = 0; d < 3; d++) {
-        double a = floor((llo[d] - R - c->rlo[d]) / c->S0), b = floor((llo[d] + ls + R - c->rlo[d]) / c->S0);
-        i0[d] = a < 0 ? 0 : a >= (double)c->rn[d] ? c->rn[d] - 1 : (int64_t)a;
-        i1[d] = b < 0 ? 0 : b >= (double)c->rn[d] ? c->rn[d] - 1 : (int64_t)b;
-    }
+    const double lhi[3] = { llo[0] + ls, llo[1] + ls, llo[2] + ls };
+    root_range(c, llo, lhi, R, i0, i1);
     for (int64_t a = i0[0]; a <= i1[0]; a++)
         for (int64_t b = i0[1]; b <= i1[1]; b++)
             for (int64_t e = i0[2]; e <= i1[2]; e++) {

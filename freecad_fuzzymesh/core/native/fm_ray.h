@@ -1,4 +1,5 @@
-/* The perturbed 2-D orientation behind the ray-parity IN/OUT tests (inout.c, nodes.c).
+/* The perturbed 2-D orientation and the ray-triangle crossing behind the ray-parity IN/OUT
+ * tests (inout.c, nodes.c).
  *
  * orient(a, b, p) with the query p symbolically perturbed by (eps, eps^2).  An edge is always
  * evaluated with its endpoints in lexicographic order, so the two triangles sharing it see
@@ -24,5 +25,21 @@ static inline int fm_orient_pert2(P2 a, P2 b, P2 p) {
         s = c1 > 0 ? 1 : c1 < 0 ? -1 : (c2 > 0 ? 1 : c2 < 0 ? -1 : 0);
     }
     return flip ? -s : s;
+}
+
+/* 1 when the ray from p (in the projection plane) along +axis crosses the triangle a, b, c
+ * (projected to a2, b2, c2; ha, hb, hc their heights along the axis) above height hp:
+ * inside by the perturbed orientations, the crossing height by barycentric weights (the
+ * sub-areas opposite each vertex) */
+static inline int fm_ray_crosses(P2 a2, P2 b2, P2 c2, P2 p, double ha, double hb, double hc,
+                                 double hp) {
+    int s0 = fm_orient_pert2(a2, b2, p), s1 = fm_orient_pert2(b2, c2, p), s2 = fm_orient_pert2(c2, a2, p);
+    if (s0 == 0 || s0 != s1 || s1 != s2) return 0;
+    double wa = (b2.u - p.u) * (c2.v - p.v) - (b2.v - p.v) * (c2.u - p.u);
+    double wb = (c2.u - p.u) * (a2.v - p.v) - (c2.v - p.v) * (a2.u - p.u);
+    double wc = (a2.u - p.u) * (b2.v - p.v) - (a2.v - p.v) * (b2.u - p.u);
+    double w = wa + wb + wc;
+    if (w == 0) return 0;
+    return (wa * ha + wb * hb + wc * hc) / w > hp;
 }
 #endif

@@ -92,16 +92,7 @@ int fm_inout(const double *verts, int64_t nv, const int32_t *tris, int64_t nt,
                     const double *A = verts + 3 * (int64_t)tr[0], *B = verts + 3 * (int64_t)tr[1],
                                  *C = verts + 3 * (int64_t)tr[2];
                     P2 a2 = { A[iu], A[iv] }, b2 = { B[iu], B[iv] }, c2 = { C[iu], C[iv] };
-                    int s0 = fm_orient_pert2(a2, b2, p), s1 = fm_orient_pert2(b2, c2, p), s2 = fm_orient_pert2(c2, a2, p);
-                    if (s0 == 0 || s0 != s1 || s1 != s2) continue;
-                    /* barycentric weights are the sub-areas opposite each vertex */
-                    double wa = (b2.u - p.u) * (c2.v - p.v) - (b2.v - p.v) * (c2.u - p.u);
-                    double wb = (c2.u - p.u) * (a2.v - p.v) - (c2.v - p.v) * (a2.u - p.u);
-                    double wc = (a2.u - p.u) * (b2.v - p.v) - (a2.v - p.v) * (b2.u - p.u);
-                    double w = wa + wb + wc;
-                    if (w == 0) continue;
-                    double xh = (wa * A[axis] + wb * B[axis] + wc * C[axis]) / w;
-                    if (xh > px) crossings++;
+                    crossings += fm_ray_crosses(a2, b2, c2, p, A[axis], B[axis], C[axis], px);
                 }
                 out[i] = (int8_t)(crossings & 1);
             }

@@ -559,15 +559,7 @@ static int ray_inside(const RayIndex *ri, const double *V, const int32_t *T, con
         const double *A, *B, *C;
         tri_pts(V, T, ri->items[j], &A, &B, &C);
         P2 a2 = { A[1], A[2] }, b2 = { B[1], B[2] }, c2 = { C[1], C[2] };
-        int s0 = fm_orient_pert2(a2, b2, p), s1 = fm_orient_pert2(b2, c2, p), s2 = fm_orient_pert2(c2, a2, p);
-        if (s0 == 0 || s0 != s1 || s1 != s2) continue;
-        double wa = (b2.u - p.u) * (c2.v - p.v) - (b2.v - p.v) * (c2.u - p.u);
-        double wb = (c2.u - p.u) * (a2.v - p.v) - (c2.v - p.v) * (a2.u - p.u);
-        double wc = (a2.u - p.u) * (b2.v - p.v) - (a2.v - p.v) * (b2.u - p.u);
-        double w = wa + wb + wc;
-        if (w == 0) continue;
-        double xh = (wa * A[0] + wb * B[0] + wc * C[0]) / w;
-        if (xh > q[0]) crossings++;
+        crossings += fm_ray_crosses(a2, b2, c2, p, A[0], B[0], C[0], q[0]);
     }
     return crossings & 1;
 }

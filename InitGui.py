@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: LGPL-2.1-or-later
 # FuzzyMesh: FreeCAD start-up (GUI side). Registers the workbench, nothing else.
 import FreeCADGui
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: LGPL-2.1-or-later
 # FuzzyMesh: the README's commands. Each target does its own set-up (idempotent).
 PY := /usr/bin/python3
 export QTWEBENGINE_DISABLE_SANDBOX := 1

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: LGPL-2.1-or-later
 """FreeCAD's Test workbench entry: a quick self-test that meshes a box (pure unittest)."""
 import unittest
 

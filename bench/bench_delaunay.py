@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: LGPL-2.1-or-later
 """Delaunay kernel against scipy.spatial.Delaunay (Qhull), 2-D and 3-D.
 
     /usr/bin/python3 bench/bench_delaunay.py            # 1e5 and 1e6 points (a few minutes:

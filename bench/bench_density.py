@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: LGPL-2.1-or-later
 """Spacing-field benchmarks and the node generator's packing constants.
 
     /usr/bin/python3 bench/bench_density.py              evaluation rate, 10 patterns

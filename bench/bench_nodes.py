@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: LGPL-2.1-or-later
 """Benchmark of the bucketing node generation (paper, section 3.3) and of the whole solid
 pipeline against the node count (the paper's Fig. 15).
 

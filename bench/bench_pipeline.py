@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: LGPL-2.1-or-later
 """Total solid meshing time against node count on the plate with a hole (conforming pipeline).
 
     /usr/bin/python3 bench/bench_pipeline.py [spacing ...]     (default: 1.6 0.75 0.35)

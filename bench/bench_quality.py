@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: LGPL-2.1-or-later
 """Mesh quality and time beside Gmsh (HXT, Delaunay) and Netgen, on the same parts.
 
     /usr/bin/python3 bench/bench_quality.py [--tets 400000] [--parts plate,bracket]

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: LGPL-2.1-or-later
 """Plate with a hole in tension: the stress concentration factor from CalculiX on FuzzyMesh
 meshes against Heywood's finite-width formula (docs/validation.md).
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: LGPL-2.1-or-later
 """Shared by the examples: FreeCAD set-up, the command line (--reduced) and the printed
 figures (nodes, elements, quality, times) that tests/e2e/test_examples.py reads."""
 import argparse

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: LGPL-2.1-or-later
 """The paper's Fig. 14: a symmetric bellows with two convolutions, meshed all-quad.
 
 The profile (radius against axial position) is a straight cuff, two smooth convolutions

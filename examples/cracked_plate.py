@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: LGPL-2.1-or-later
 """The paper's Fig. 13: a plate with two dissimilar surface cracks, meshed with tetrahedra.
 
 Two semi-elliptical surface cracks of different size and shape break the top face of a

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: LGPL-2.1-or-later
 """`make demo`: mesh the bundled plate with a hole, solve it with CalculiX, save the document.
 
 The plate (100 x 40 x 10 mm, hole 10 mm) is read from examples/data/plate_with_hole.step,

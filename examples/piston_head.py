@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: LGPL-2.1-or-later
 """The paper's Fig. 11: half of a piston head, a solid meshed with tetrahedra.
 
 A crown over a skirt, a ring groove, pin bosses with the pin bore,

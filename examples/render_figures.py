@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: LGPL-2.1-or-later
 """Render the paper's examples at full size into docs/img (the README's pictures).
 
     /usr/bin/python3 examples/render_figures.py             # docs/img, a few minutes

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: LGPL-2.1-or-later
 """The paper's Fig. 12: part of a turbine blade, a solid bounded by free-form faces.
 
 The airfoil is a smooth cambered teardrop section interpolated by a periodic B-spline; four

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: LGPL-2.1-or-later
 """FuzzyMesh: finite-element meshes from FreeCAD shapes by fuzzy node patterns.
 
 The scripting API.  Importing this package does not import FreeCAD; the functions that need

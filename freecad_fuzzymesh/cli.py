@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: LGPL-2.1-or-later
 """Headless batch meshing: ``fuzzymesh mesh part.step --spacing 4 --order 2 -o part.inp``.
 
 Run it with FreeCAD's Python (``python3 -m freecad_fuzzymesh ...`` on Debian's /usr/bin/python3,

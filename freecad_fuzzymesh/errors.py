@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: LGPL-2.1-or-later
 """One exception hierarchy for FuzzyMesh.
 
 Every error a user can meet derives from :class:`FuzzyMeshError`.  Its message says what is

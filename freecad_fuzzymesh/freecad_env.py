@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: LGPL-2.1-or-later
 """Make FreeCAD importable from a plain Python (FreeCAD's own: Debian's /usr/bin/python3).
 
 Inside FreeCAD (GUI, freecadcmd) this does nothing.  Outside, ``ensure()`` finds FreeCAD's

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: LGPL-2.1-or-later
 """The meshing pipeline: Part.Shape + node patterns -> Mesh.
 
     shape ──► cad.Domain ──► spacing field (fuzzy superposition of the patterns)

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: LGPL-2.1-or-later
 """Node patterns of the scripting API (paper, section 3.2).
 
 A pattern is anchored on geometry and carries a spacing at its core, an extent and a grading

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: LGPL-2.1-or-later
 """The shell pipeline (kind="shell"): triangles or quadrilaterals on the faces of a shape.
 
     faces ──► cad.Domain: nodes on vertices, edges, faces (shared edge nodes: conforming)

@@ -1,4 +1,5 @@
 #!/usr/bin/env bash
+# SPDX-License-Identifier: LGPL-2.1-or-later
 # Set-up for a fresh Debian 12 machine, idempotent and quick when all is there:
 # FreeCAD, CalculiX, the build tools and test tools from apt, OpenMesh for FreeCAD's Python,
 # the C kernels built, the workbench linked into FreeCAD's Mod folder, the CLI launcher.

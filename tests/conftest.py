@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: LGPL-2.1-or-later
 """Shared test set-up: the repository on sys.path, and FreeCAD importable when installed.
 
 Pure-core tests (tests/core) need numpy only; the others import FreeCAD, Part and Fem.

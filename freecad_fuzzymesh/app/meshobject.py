@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: LGPL-2.1-or-later
 """The FuzzyMesh mesh document object: a FEM mesh object that meshes its shape on recompute.
 
 On FreeCAD 0.20 it is a ``Fem::FemMeshObjectPython`` (on 1.x the same type, which FEM treats

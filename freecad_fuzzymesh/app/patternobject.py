@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: LGPL-2.1-or-later
 """The NodePattern document object: one local node pattern, a child of a FuzzyMesh mesh object.
 
 An ``App::FeaturePython`` whose properties describe a pattern of ``freecad_fuzzymesh.patterns``:

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: LGPL-2.1-or-later
 """What every FuzzyMesh document-object proxy shares: adding properties, pickling, restore."""
 import FreeCAD
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: LGPL-2.1-or-later
 """FreeCAD geometry -> the numeric anchors of node patterns (``core.patterns``).
 
     circular edge             -> Circle (centre, axis, radius)

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: LGPL-2.1-or-later
 """A FreeCAD shape seen by the mesher: vertices, edges, faces, a boundary triangulation.
 
 Node placement follows the paper's order (section 3.3): vertices, then edges, then faces;

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: LGPL-2.1-or-later
 r"""Conforming triangles on the faces of a shape, each face meshed in its (u, v) domain.
 
 For every face:

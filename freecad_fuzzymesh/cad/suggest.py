@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: LGPL-2.1-or-later
 """Feature detection for pattern suggestions: holes, re-entrant edges and corners, fillets.
 
 ``suggest(shape, base_spacing)`` looks at the BRep and proposes node patterns where stresses

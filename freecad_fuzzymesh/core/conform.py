@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: LGPL-2.1-or-later
 r"""Boundary conformity of a tetrahedral mesh (beyond the paper's section 3.4).
 
 The paper removes mis-match elements by the IN/OUT test of their centroids and avoids

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: LGPL-2.1-or-later
 """Delaunay triangulations in 2-D and 3-D (C kernel ``native/delaunay.c``).
 
 The paper builds its elements with Watson's incremental method (its ref. 3: D. F. Watson,

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: LGPL-2.1-or-later
 """Spacing field h(x) from node patterns by fuzzy superposition (paper, section 3.2).
 
 Each numeric pattern k (see :mod:`.patterns`) has a membership mu_k(x) in [0, 1] (1 on its

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: LGPL-2.1-or-later
 """Gradation limit of the spacing field: fine and coarse zones join smoothly (paper, Fig. 4(e)).
 
 A ratio ``q`` (for example 1.3) means a node's neighbour at distance h may have a spacing of at

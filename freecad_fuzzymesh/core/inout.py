@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: LGPL-2.1-or-later
 """Point-in-solid test against a closed boundary triangulation (C kernel ``inout.c``).
 
 The paper's criterion (a) of node generation and its mis-match element removal (sections

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: LGPL-2.1-or-later
 """The mesh a FuzzyMesh run returns: numpy arrays in FreeCAD's (SMESH) conventions.
 
 Element types and node order (0-based here; FemMesh ids are these + 1):

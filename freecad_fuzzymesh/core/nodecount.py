@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: LGPL-2.1-or-later
 """Node-count prediction and control (the paper's requirement (d): the user states how many
 nodes, the mesher scales the density to match).
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: LGPL-2.1-or-later
 """Bucketing node generation (paper, section 3.3).
 
 Two entry points, both behind the C kernel ``native/nodes.c``:

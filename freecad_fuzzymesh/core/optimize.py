@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: LGPL-2.1-or-later
 """Sliver removal: topological flips and quality-driven smoothing (C kernel ``optimize.c``).
 
 Delaunay meshes of well-spaced nodes hold slivers: four nearly co-circular nodes whose

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: LGPL-2.1-or-later
 """Numeric node patterns: what the core sees of a user's pattern (paper, section 3.2).
 
 A numeric pattern is an *anchor* (a point, segment, polyline, circle or tube, box, sphere,

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: LGPL-2.1-or-later
 """Plots of a spacing field: along a line and on a plane slice (matplotlib, imported lazily).
 
     plot_line(field, p0, p1)                 spacing (top) and each pattern's membership

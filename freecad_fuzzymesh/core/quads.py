@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: LGPL-2.1-or-later
 r"""Triangle -> quadrilateral conversion of surface meshes (paper, section 3.6 and Fig. 10).
 
 The paper meshes a shell with Delaunay triangles, joins two neighbouring triangles into one

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: LGPL-2.1-or-later
 """Element quality measures, defined the way Gmsh and Netgen users read them.
 
 Every function takes ``nodes`` (N, 3) and an element array in the SMESH node order of

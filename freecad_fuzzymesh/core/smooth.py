@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: LGPL-2.1-or-later
 """Laplacian smoothing with guarded moves (paper, section 3.5; C kernel ``smooth.c``).
 
 The paper replaces each node by the mean of its neighbours and repeats a few times.  We

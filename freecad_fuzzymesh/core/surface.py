@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: LGPL-2.1-or-later
 """Surface meshes (triangles, quads or both) as an OpenMesh PolyMesh, and their checks.
 
 ``SurfaceMesh(nodes, faces)`` holds a shell mesh; faces are an (F, 3) or (F, 4) array or a

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: LGPL-2.1-or-later
 """FEM workbench helpers: a static CalculiX analysis on a FuzzyMesh mesh object."""
 import os
 import tempfile

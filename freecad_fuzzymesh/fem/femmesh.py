@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: LGPL-2.1-or-later
 """Mesh -> Fem.FemMesh: the one place that builds FreeCAD FEM meshes.
 
 Node ids are 1-based (node i of the Mesh is id i + 1).  Solid meshes get their boundary

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: LGPL-2.1-or-later
 """Mesh groups for named faces: node and element-face groups in a Fem.FemMesh, and the same
 sets appended to a CalculiX / Abaqus input file.
 

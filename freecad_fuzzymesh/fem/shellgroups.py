@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: LGPL-2.1-or-later
 """Mesh groups for the analysis members' references, as FreeCAD's Gmsh mesh object makes them.
 
 FreeCAD 0.20's CalculiX writer finds the element faces of a pressure on a *shell* mesh only

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: LGPL-2.1-or-later
 """FuzzyMesh commands; each one that changes the document is one undo step."""
 import FreeCAD
 import FreeCADGui

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: LGPL-2.1-or-later
 """Coloured points in the 3-D view: a pattern's zone and the combined node density.
 
 Both views sample the part's surfaces (its triangulation refined to a sample size) and colour

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: LGPL-2.1-or-later
 """Quality view: the mesh coloured by element quality, and a histogram dialog.
 
 The measure is the smallest dihedral angle of each tetrahedron, or the smallest corner angle

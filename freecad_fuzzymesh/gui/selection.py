@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: LGPL-2.1-or-later
 """Picking pattern anchors in the 3-D view: a selection gate and a selection observer.
 
 The gate lets through only what fits the current pattern type (``patternobject.fits``): a

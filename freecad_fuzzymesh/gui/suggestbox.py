@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: LGPL-2.1-or-later
 """Suggested patterns in the mesh task panel: a checkable list the user accepts or drops.
 
 ``cad.suggest`` finds the features; this box lists one line per proposal (type, geometry,

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: LGPL-2.1-or-later
 """Task panel of the FuzzyMesh mesh object: settings, patterns, Mesh with progress and Cancel.
 
 Meshing runs in a worker thread (``MeshRun``): the GUI thread reads everything the run needs

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: LGPL-2.1-or-later
 """Task panel of a NodePattern: pick its anchor in the 3-D view, set its numbers, see its zone.
 
 ``PatternEditor`` is the form and its logic; the pattern task panel shows it alone, the mesh

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: LGPL-2.1-or-later
 """View providers of the FuzzyMesh document objects.
 
 The mesh object shows its NodePattern children in the tree and opens the mesh task panel on

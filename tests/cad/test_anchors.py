@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: LGPL-2.1-or-later
 """FreeCAD geometry -> numeric anchors of node patterns (real Part shapes)."""
 import json
 import sys

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: LGPL-2.1-or-later
 """Boundary-conforming solid meshes on the suite of issue 5.
 
 For each part: the boundary of the tetrahedra is exactly the surface mesh (closed, manifold,

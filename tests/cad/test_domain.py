@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: LGPL-2.1-or-later
 """Node sampling of faces: closed-form surface points, trimmed domains, spacing on faces."""
 import numpy as np
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: LGPL-2.1-or-later
 """Bad input gets a FuzzyMeshError that says what is wrong and what to do."""
 import pytest
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: LGPL-2.1-or-later
 """Per-face triangles in (u, v): watertight, outward, seams and poles, boundary recovery."""
 import numpy as np
 import pytest

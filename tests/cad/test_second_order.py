@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: LGPL-2.1-or-later
 """tetra10 on the geometry: boundary mid-side nodes on the CAD shape, no negative Jacobian."""
 import os
 import sys

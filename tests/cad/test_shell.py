@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: LGPL-2.1-or-later
 """Shell meshes (issue 7): all-quad meshes of curved faces, groups, order 2, picked faces."""
 import os
 import sys

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: LGPL-2.1-or-later
 """The solid pipeline on real Part shapes: validity, volume, nodes on the shape."""
 import numpy as np
 import pytest

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: LGPL-2.1-or-later
 """Feature detection for pattern suggestions (cad.suggest): holes, re-entrant edges and
 corners, fillets; and the accepted suggestions as NodePattern objects of a mesh."""
 import FreeCAD

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: LGPL-2.1-or-later
 """Test set-up of tests/core: the independent Delaunay validity oracle (fixture ``dl_oracle``).
 
 Nothing here calls the C kernel: orientations are certified with a float filter whose bound

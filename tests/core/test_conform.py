@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: LGPL-2.1-or-later
 """Boundary conformity helpers on hand-made meshes."""
 import numpy as np
 import pytest

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: LGPL-2.1-or-later
 """Delaunay kernels (core/delaunay + native/delaunay.c): validity on the point sets of
 issue 3, at scales 1, 1e9 and 1e-9, checked by the independent oracle of conftest.py
 (exact orientation, exact empty circumspheres on a sample, compensated volume equal to the

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: LGPL-2.1-or-later
 """Property-based tests of the Delaunay kernels (hypothesis): the invariants of
 test_delaunay.py on small random sets drawn from tiny integer grids -- so duplicates,
 co-planar, co-linear and co-spherical subsets are frequent -- scaled by 1, 1e9, 1e-9 or an

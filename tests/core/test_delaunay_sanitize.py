@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: LGPL-2.1-or-later
 """The Delaunay kernel built with AddressSanitizer and UndefinedBehaviorSanitizer and run on
 the degenerate inputs of issue 3 (and a few ordinary ones): any sanitizer report fails.
 

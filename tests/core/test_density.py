@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: LGPL-2.1-or-later
 """Fuzzy superposition, explicit layouts, gradation and node-count control (paper, 3.2)."""
 import numpy as np
 import pytest

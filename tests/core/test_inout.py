@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: LGPL-2.1-or-later
 """The IN/OUT kernel against exact answers on closed triangulations."""
 import numpy as np
 import pytest

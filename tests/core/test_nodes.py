@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: LGPL-2.1-or-later
 """Bucketing node generation (paper, section 3.3): core.nodes.accept and core.nodes.fill_volume.
 
 The closed surfaces are built here in numpy (no FreeCAD): a box with grid-triangulated faces,

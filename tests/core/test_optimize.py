@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: LGPL-2.1-or-later
 """Sliver removal: flips on hand-built configurations, invariants on jittered meshes."""
 import math
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: LGPL-2.1-or-later
 """Numeric node patterns and their anchors (paper, section 3.2)."""
 import json
 import math

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: LGPL-2.1-or-later
 """Triangle -> quad conversion (paper, section 3.6) and the surface mesh wrapper."""
 import numpy as np
 import pytest

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: LGPL-2.1-or-later
 """Quality measures on elements whose values are worked out by hand."""
 import math
 

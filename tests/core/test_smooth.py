@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: LGPL-2.1-or-later
 """Laplacian smoothing with guarded moves: never inverts, never lowers the worst element."""
 import math
 

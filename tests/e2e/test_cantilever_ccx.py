@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: LGPL-2.1-or-later
 """A cantilever solved by the real CalculiX through FreeCAD's ccxtools on a FuzzyMesh mesh.
 
 8000 x 1000 x 1000 mm, E = 210000 MPa, nu = 0.3, fixed at x = 0, 9 MN on the end face:

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: LGPL-2.1-or-later
 """The command line: STEP from FreeCAD -> fuzzymesh -> .inp -> the real CalculiX; exit codes
 and one-line reasons for bad input.
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: LGPL-2.1-or-later
 """The paper's examples (section 4, Figs. 11-14) run at reduced size as scripts.
 
 Each example builds its geometry in FreeCAD, meshes it and prints its figures; the test runs

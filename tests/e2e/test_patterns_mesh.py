@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: LGPL-2.1-or-later
 """Node patterns in real meshes (issue 4): spacing at a hole, node-count control, gradation.
 
 The 50 000-node cases run with FUZZYMESH_SLOW=1; the 500 000-node case is a benchmark

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: LGPL-2.1-or-later
 """One row of docs/validation.md as a test: the stress concentration factor of a plate with a
 hole from CalculiX on a FuzzyMesh mesh with a Hole pattern, within 2 % of Heywood's formula."""
 import os

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: LGPL-2.1-or-later
 """Issue 7, done-when 1: a simply supported square plate, all-quad quad8 shell mesh, CalculiX.
 
 Plate 1000 x 1000 x 10 mm, E = 210000 MPa, nu = 0.3, uniform pressure q = 0.01 MPa.

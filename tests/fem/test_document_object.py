@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: LGPL-2.1-or-later
 """The FuzzyMesh document object: recompute meshes, save/close/reopen keeps the mesh."""
 import os
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: LGPL-2.1-or-later
 """Named face groups: the right nodes and faces, FemMesh groups named for FreeCAD's CalculiX
 writer, and .inp sets and element-face surfaces that match the elements written."""
 import numpy as np

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: LGPL-2.1-or-later
 """Mesh groups for analysis references on shell meshes of faces picked from a solid."""
 import numpy as np
 import pytest

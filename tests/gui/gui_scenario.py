@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: LGPL-2.1-or-later
 """The workbench GUI scenario, run inside the real FreeCAD GUI (``freecad gui_scenario.py``).
 
 It does what a user does and writes one JSON result (FUZZYMESH_GUI_RESULT) with a record per

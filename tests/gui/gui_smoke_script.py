@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: LGPL-2.1-or-later
 """Run inside the real FreeCAD GUI: activate FuzzyMesh, mesh a selected box by its command."""
 import json
 import os

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: LGPL-2.1-or-later
 """The workbench loads in the real FreeCAD GUI (under Xvfb) and its command meshes a box."""
 import json
 import os

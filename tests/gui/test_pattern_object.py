@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: LGPL-2.1-or-later
 """The NodePattern document object, headless: types, anchors, the gate's fits(), the mesh
 object reading its children, save and reopen."""
 import FreeCAD

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: LGPL-2.1-or-later
 """The numbers behind the quality and density views, headless (no FreeCADGui)."""
 import os
 

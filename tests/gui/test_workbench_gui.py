@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: LGPL-2.1-or-later
 """The workbench GUI in the real FreeCAD under xvfb-run (issue 8, "done when").
 
 One FreeCAD GUI session runs ``gui_scenario.py``: activate the workbench, make a mesh object

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: LGPL-2.1-or-later
 """Build-on-demand loader of the C kernels.
 
 Each kernel is one C file ``<name>.c`` in this folder (it may ``#include`` local headers

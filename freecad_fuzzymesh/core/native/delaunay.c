@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: LGPL-2.1-or-later */
 /* Incremental Delaunay triangulation in 2-D and 3-D (Bowyer-Watson).
  *
  * Method

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: LGPL-2.1-or-later */
 /* Shared definitions of the FuzzyMesh C kernels: status codes, size checks.
  * Every entry point returns one of these codes; none calls exit() or abort(). */
 #ifndef FM_COMMON_H

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: LGPL-2.1-or-later */
 /* Exact geometric predicates: orientation and in-circle / in-sphere tests.
  *
  * Method: J. R. Shewchuk, "Adaptive Precision Floating-Point Arithmetic and Fast Robust

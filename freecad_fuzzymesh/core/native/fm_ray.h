@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: LGPL-2.1-or-later */
 /* The perturbed 2-D orientation and the ray-triangle crossing behind the ray-parity IN/OUT
  * tests (inout.c, nodes.c).
  *

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: LGPL-2.1-or-later */
 /* Tetrahedron geometry shared by the smoothing and optimisation kernels.
  *
  * Tetrahedra are in SMESH orientation: (p1-p0) x (p2-p0) . (p3-p0) < 0 for a valid one;

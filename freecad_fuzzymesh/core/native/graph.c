@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: LGPL-2.1-or-later */
 /* Connected components of a mesh's elements joined across their faces.
  *
  * fm_components(nb, blocked, m, k, cap, label, ncomp): elements 0..m-1 with k faces each;

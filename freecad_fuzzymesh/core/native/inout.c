@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: LGPL-2.1-or-later */
 /* IN/OUT classification of points against a closed triangulated surface.
  *
  * The paper (section 3.3, criterion (a); section 3.4, mis-match removal) needs a fast

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: LGPL-2.1-or-later */
 /* Sliver removal: topological flips and quality-driven vertex smoothing of a tet mesh.
  *
  * Quality q = scaled minimum dihedral sine (fm_tetgeom.h).  Each pass visits the

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: LGPL-2.1-or-later */
 /* Guarded node moves for Laplacian smoothing (paper, section 3.5).
  *
  * The caller proposes a target position for each of a list of nodes (the mean of its

@@ -28,7 +28,16 @@ class MemoryLimitError(NativeError, MemoryError):
 
 
 class MeshingError(FuzzyMeshError, RuntimeError):
-    """A meshing stage failed on valid input."""
+    """A meshing stage failed on valid input.
+
+    ``solid``, ``face`` and ``edge`` name where, as 1-based indices of the meshed shape's
+    ``Solids``, ``Faces`` and ``Edges`` (FreeCAD's ``Face3`` is face 3), or None; the GUI
+    uses them to show the place.
+    """
+
+    def __init__(self, message, solid=None, face=None, edge=None):
+        super().__init__(message)
+        self.solid, self.face, self.edge = solid, face, edge
 
 
 class CancelledError(FuzzyMeshError):

@@ -2,9 +2,18 @@
 """The meshing pipeline: Part.Shape + node patterns -> Mesh.
 
     shape ──► cad.Domain ──► spacing field (fuzzy superposition of the patterns)
-          ──► nodes on vertices, edges, faces (cad.domain) and in the volume (core.nodes)
-          ──► Delaunay ──► mis-match removal (IN/OUT of element centroids, paper 3.4)
-          ──► Laplacian smoothing (paper 3.5) ──► second order on the geometry ──► Mesh
+          ──► nodes on vertices, edges, faces (cad.domain, paper 3.3)
+          ──► surface mesh: every face in its (u, v) domain from the shared edge nodes
+              (cad.facemesh), closed and manifold per solid
+          ──► volume nodes by bucketing inside that surface (core.nodes)
+          ──► Delaunay, boundary recovery, classification by a flood fill that does not
+              cross the surface (the paper's mis-match removal, 3.4, made exact: core.conform)
+          ──► Laplacian smoothing (paper 3.5) and sliver removal (core.smooth, core.optimize)
+          ──► second order on the geometry ──► Mesh
+
+The boundary of the result is exactly the surface mesh.  A stage that cannot do its job
+raises MeshingError naming the solid and the face or edge; no stage hands its work to
+another method behind the caller's back.
 """
 import math
 import time
@@ -18,7 +27,6 @@ from .core import inout, nodes as core_nodes
 from .core import native
 
 MAX_NODES_DEFAULT = 20_000_000
-VOLUME_LATTICE = 0.5      # volume candidate lattice step, as a fraction of the smallest spacing
 
 
 def _progress(cb, fraction, text):
@@ -116,7 +124,9 @@ def estimate_nodes(volume, area, field):
     return 1.45 * volume / h ** 3 + 2.0 * area / h ** 2
 
 
-def _mesh_solid(shape, field, order, smoothing, target_nodes, progress, max_nodes, optimise=True):
+def _mesh_solid(shape, field, order, smoothing, target_nodes, progress, max_nodes):
+    """Tetrahedra whose boundary is exactly the surface mesh of the shape's faces, or a
+    MeshingError that names the solid and the face or edge where a stage failed."""
     from .cad.domain import Domain, VOLUME
     t0 = time.perf_counter()
     stats = {}
@@ -131,7 +141,6 @@ def _mesh_solid(shape, field, order, smoothing, target_nodes, progress, max_node
             "spacing %g would need about %.3g nodes (limit %d), more than memory allows: use a "
             "larger spacing, local patterns for the fine zones, or target_nodes"
             % (field.min_spacing(), est, max_nodes))
-    bverts = btris = None   # FreeCAD's tessellation: only for the centroid fallback
 
     attempt = 0
     while True:
@@ -143,21 +152,10 @@ def _mesh_solid(shape, field, order, smoothing, target_nodes, progress, max_node
         _progress(progress, 0.15, "surface mesh")
         S, S_face = surface_mesh(dom, ns, solid_faces)
         stats["t_surface_mesh"] = time.perf_counter() - t1
-        if S is None and len(solids) > 1:
-            raise MeshingError("the surface mesh of the %d solids is not closed, so the solids "
-                               "cannot be meshed together: mesh each solid on its own, or use "
-                               "a finer spacing" % len(solids))
-        # the volume is filled and tested against our own surface mesh when it is closed
-        # (its outer part: faces of one solid only)
-        if S is not None:
-            outer = _outer_faces(solid_faces, len(dom.faces))
-            fv, ft = ns.points, S[outer[S_face]]
-        else:
-            if bverts is None:
-                t1 = time.perf_counter()
-                bverts, btris = dom.boundary_triangulation()
-                stats["t_boundary"] = time.perf_counter() - t1
-            fv, ft = bverts, btris
+        # the volume is filled and tested against our own (closed) surface mesh: its outer
+        # part, the faces of one solid only
+        outer = _outer_faces(solid_faces, len(dom.faces))
+        fv, ft = ns.points, S[outer[S_face]]
         t1 = time.perf_counter()
         _progress(progress, 0.25, "volume nodes")
         lay = explicit_layout_nodes(field, ns.points, ns.h, fv, ft)
@@ -177,61 +175,12 @@ def _mesh_solid(shape, field, order, smoothing, target_nodes, progress, max_node
     stats.update(nodes_vertex=int((ns.kind == 0).sum()), nodes_edge=int((ns.kind == 1).sum()),
                  nodes_face=int((ns.kind == 2).sum()), nodes_volume=len(vol))
 
-    stats["t_delaunay"] = stats["t_mismatch"] = 0.0
-    conformed = None
-    if S is not None:
-        t1 = time.perf_counter()
-        _progress(progress, 0.45, "Delaunay and boundary recovery")
-        conformed = conform_solid(dom, field, points, kind, entity, S, S_face, stats,
-                                  solid_faces)
-        if conformed is None and len(solids) > 1:
-            raise MeshingError("the boundary of the %d solids could not be recovered in the "
-                               "tetrahedra: mesh each solid on its own, or use a finer spacing"
-                               % len(solids))
-        stats["t_delaunay"] = time.perf_counter() - t1
-    stats["conforming"] = conformed is not None
-    if conformed is None and bverts is None:
-        bverts, btris = dom.boundary_triangulation()
-    for attempt in range(0 if conformed is not None else 4):
-        t1 = time.perf_counter()
-        _progress(progress, 0.45, "Delaunay tetrahedralisation")
-        tets = tetrahedralise(points)
-        stats["t_delaunay"] += time.perf_counter() - t1
-
-        t1 = time.perf_counter()
-        _progress(progress, 0.65, "mis-match element removal")
-        keep = remove_mismatch(points, tets, bverts, btris, field)
-        keep = peel_boundary_slivers(points, tets, keep, kind != VOLUME)
-        keep = repair_nonmanifold_edges(points, tets, keep, kind != VOLUME)
-        tets = tets[keep]
-        stats["t_mismatch"] += time.perf_counter() - t1
-        if not len(tets):
-            raise MeshingError("no tetrahedron is inside the shape: the spacing %g is probably too "
-                               "coarse for its thinnest part; use a smaller spacing"
-                               % field.min_spacing())
-        # drop nodes no element uses
-        used = np.zeros(len(points), bool)
-        used[tets.ravel()] = True
-        remap = np.cumsum(used) - 1
-        points, kind, entity = points[used], kind[used], entity[used]
-        tets = remap[tets].astype(np.int32)
-
-        bfaces = boundary_faces(tets)
-        node_faces = _node_face_sets(dom, kind, entity)
-        bface_ids = _classify_boundary_faces(bfaces, node_faces)
-        points, kind, entity = snap_exposed_nodes(dom, points, tets, bfaces, bface_ids, kind, entity)
-        exposed = np.unique(bfaces[kind[bfaces] == VOLUME])
-        if not len(exposed) or attempt == 3:
-            break
-        # volume nodes too close to the boundary: drop them and triangulate again
-        drop = np.zeros(len(points), bool)
-        drop[exposed] = True
-        points, kind, entity = points[~drop], kind[~drop], entity[~drop]
-    if conformed is not None:
-        points, kind, entity, tets, bfaces, bface_ids, region, S, S_face = conformed
-    else:
-        region = np.zeros(len(tets), np.int32)
-        stats["exposed_volume_nodes"] = int(len(exposed))
+    t1 = time.perf_counter()
+    _progress(progress, 0.45, "Delaunay and boundary recovery")
+    points, kind, entity, tets, bfaces, bface_ids, region, S, S_face = conform_solid(
+        dom, field, points, kind, entity, S, S_face, stats, solid_faces)
+    stats["t_delaunay"] = time.perf_counter() - t1
+    stats["conforming"] = True
 
     t1 = time.perf_counter()
     _progress(progress, 0.75, "smoothing and sliver removal")
@@ -240,17 +189,13 @@ def _mesh_solid(shape, field, order, smoothing, target_nodes, progress, max_node
     if smoothing:
         points = smooth.smooth_tets(points, tets, fixed_mask=fixed_mask, iterations=smoothing,
                                     boundary_faces=bfaces)
-    if optimise:
-        opt = {}
-        keep_faces = S if conformed is not None else bfaces
-        points, tets, region = optimize.improve(points, tets, boundary_faces=keep_faces,
-                                                fixed_mask=fixed_mask, labels=region, stats=opt)
-        region = np.asarray(region, np.int32)
-        stats["optimize"] = {k: v for k, v in opt.items() if np.isscalar(v)}
-        if conformed is None:   # (improve keeps the surface triangles of a conforming mesh)
-            bfaces = boundary_faces(tets)
-            bface_ids = _classify_boundary_faces(bfaces, node_faces)
+    opt = {}
+    points, tets, region = optimize.improve(points, tets, boundary_faces=S,
+                                            fixed_mask=fixed_mask, labels=region, stats=opt)
+    region = np.asarray(region, np.int32)
+    stats["optimize"] = {k: v for k, v in opt.items() if np.isscalar(v)}
     stats["t_smooth"] = time.perf_counter() - t1
+    check_solid_mesh(dom, points, tets, bfaces, region, solids, solid_faces, S, S_face)
     node_groups = {}
     for fi in range(len(dom.faces)):
         ids = np.unique(bfaces[bface_ids == fi])
@@ -285,6 +230,14 @@ def _outer_faces(solid_faces, n_faces):
     return count == 1
 
 
+def _solid_of_face(solid_faces, fi):
+    """1-based index of the (first) solid that face *fi* (0-based) bounds, or None."""
+    for k, fs in enumerate(solid_faces):
+        if fi in fs:
+            return k + 1
+    return None
+
+
 def _match_faces(bf, S, S_face):
     """CAD face ids of the triangles *bf*, looked up among the surface triangles S."""
     from .core import conform
@@ -301,28 +254,96 @@ def _match_faces(bf, S, S_face):
 
 def surface_mesh(dom, ns, solid_faces=None):
     """The surface mesh of the shape's faces (cad.facemesh) as (T, 3) triangles with their
-    CAD face ids, or (None, None) when the surface of some solid is not closed and manifold."""
-    from .cad.facemesh import mesh_faces
-    try:
-        per_face = mesh_faces(dom, ns)
-    except Exception as exc:  # a face the parameter-space mesher cannot take: fall back
-        import FreeCAD
-        FreeCAD.Console.PrintWarning("FuzzyMesh: surface mesh failed (%s); using the "
-                                     "centroid classification\n" % exc)
-        return None, None
-    tris = [np.asarray(t, np.int32).reshape(-1, 3) for _, t in sorted(per_face.items())]
-    fids = [np.full(len(t), fi, np.int32) for fi, t in sorted(per_face.items())]
-    if not tris:
-        return None, None
-    S = np.vstack(tris)
-    S_face = np.concatenate(fids)
-    for fs in (solid_faces or [list(range(len(dom.faces)))]):
-        T = S[np.isin(S_face, fs)]
-        e = np.sort(np.concatenate([T[:, [0, 1]], T[:, [1, 2]], T[:, [2, 0]]]), axis=1)
-        _, cnt = np.unique(e, axis=0, return_counts=True)
-        if not len(T) or (cnt != 2).any():
-            return None, None
+    CAD face ids.  Raises MeshingError naming the solid and the face (or the CAD edge) when a
+    face cannot be meshed or the surface of a solid is not closed and manifold."""
+    from .cad.facemesh import FaceMesher
+    solid_faces = solid_faces or [list(range(len(dom.faces)))]
+    fm = FaceMesher(dom, ns)
+    tris, fids = [], []
+    for fi in range(len(dom.faces)):
+        try:
+            t = fm.mesh_face(fi)
+        except MeshingError as exc:
+            raise MeshingError("solid %s, %s: %s" % (_solid_of_face(solid_faces, fi),
+                                                    dom.describe_face(fi), exc),
+                               solid=_solid_of_face(solid_faces, fi), face=fi + 1) from None
+        tris.append(np.asarray(t, np.int32).reshape(-1, 3))
+        fids.append(np.full(len(tris[-1]), fi, np.int32))
+    S = np.vstack(tris) if tris else np.zeros((0, 3), np.int32)
+    S_face = np.concatenate(fids) if fids else np.zeros(0, np.int32)
+    for k, fs in enumerate(solid_faces):
+        sel = np.isin(S_face, fs)
+        check_closed_surface(dom, ns, S[sel], S_face[sel], k + 1)
     return S, S_face
+
+
+def check_closed_surface(dom, ns, T, T_face, solid):
+    """Raise MeshingError unless the triangles T of one solid form a closed, manifold
+    surface: every edge in exactly two triangles."""
+    from .cad.domain import EDGE, VERTEX
+    if not len(T):
+        raise MeshingError("solid %d: its faces have no triangles: use a smaller spacing"
+                           % solid, solid=solid)
+    e = np.sort(np.concatenate([T[:, [0, 1]], T[:, [1, 2]], T[:, [2, 0]]]), axis=1)
+    ef = np.concatenate([T_face, T_face, T_face])
+    uniq, inv, cnt = np.unique(e, axis=0, return_inverse=True, return_counts=True)
+    bad = np.flatnonzero(cnt != 2)
+    if not len(bad):
+        return
+    inv = inv.ravel()
+    k = bad[0]
+    a, b = (int(x) for x in uniq[k])
+    faces = sorted({int(f) for f in ef[inv == k]})
+    where = ", ".join(dom.describe_face(f) for f in faces)
+    on_edge = None
+    for n in (a, b):
+        if ns.kind[n] == EDGE:
+            on_edge = int(ns.entity[n])
+    if ns.kind[a] == VERTEX and ns.kind[b] == VERTEX:
+        on_edge = dom.edge_between(int(ns.entity[a]), int(ns.entity[b]))
+    edge_txt = (" along %s" % dom.describe_edge(on_edge)) if on_edge is not None else ""
+    if cnt[k] > 2:
+        what = ("%d triangles of %s share one mesh edge%s: the faces meet through the "
+                "solid at this spacing (a curved or thin part meshed with too few nodes)"
+                % (cnt[k], where, edge_txt))
+    else:
+        what = ("the mesh of %s has a free edge%s: a CAD edge of this face is not shared "
+                "with its neighbour" % (where, edge_txt))
+    raise MeshingError("solid %d: the surface mesh is not closed at %d edge(s); first: %s. "
+                       "Use a smaller spacing near these faces (a local pattern), or keep the "
+                       "feature-size pattern on" % (solid, len(bad), what),
+                       solid=solid, face=faces[0] + 1 if faces else None,
+                       edge=None if on_edge is None else on_edge + 1)
+
+
+def check_solid_mesh(dom, points, tets, bfaces, region, solids, solid_faces, S, S_face,
+                     rel_tol=1e-6):
+    """The final check of a conforming solid mesh: no inverted element; the boundary of
+    every solid's tetrahedra is exactly that solid's surface triangles; and the tetrahedra
+    fill the volume the outer surface mesh encloses (the outer boundary already equals the
+    surface mesh, checked in conform_solid)."""
+    from .core import conform
+    from .core.quality import tet_volumes
+    vol = tet_volumes(points, tets)
+    if (vol <= 0).any():
+        raise MeshingError("%d tetrahedra are inverted or flat after optimisation (a bug): "
+                           "please report it with the shape" % int((vol <= 0).sum()))
+    m = len(points) + 1
+    if len(solid_faces) > 1:
+        for k, fs in enumerate(solid_faces):
+            own = boundary_faces(tets[region == k])
+            want = S[np.isin(S_face, fs)]
+            if not np.array_equal(np.sort(conform._face_keys(own, m)),
+                                  np.sort(conform._face_keys(want, m))):
+                raise MeshingError("solid %d: the boundary of its tetrahedra is not its surface "
+                                   "mesh (%d faces for %d triangles; a bug): please report it "
+                                   "with the shape" % (k + 1, len(own), len(want)), solid=k + 1)
+    a, b, c = points[bfaces[:, 0]], points[bfaces[:, 1]], points[bfaces[:, 2]]
+    enclosed = float(np.einsum("ij,ij->i", a, np.cross(b, c)).sum()) / 6.0
+    filled = float(vol.sum())
+    if abs(filled - enclosed) > rel_tol * max(abs(enclosed), 1e-300) + 1e-12:
+        raise MeshingError("the tetrahedra fill %.6g of the %.6g their surface mesh encloses "
+                           "(a bug): please report it with the shape" % (filled, enclosed))
 
 
 def conform_solid(dom, field, points, kind, entity, S, S_face, stats, solid_faces, rounds=16):
@@ -331,16 +352,29 @@ def conform_solid(dom, field, points, kind, entity, S, S_face, stats, solid_face
     Delaunay of all nodes; while surface triangles are missing, volume nodes that encroach
     on them are removed, or else the longest edge of each missing triangle is split by a node
     on the CAD face (or edge); then the tetrahedra are classified by a flood fill that does
-    not cross S.  Returns (points, kind, entity, tets, boundary, boundary_face_ids), or None
-    when the surface could not be recovered.
+    not cross S.  Returns (points, kind, entity, tets, boundary, boundary_face_ids, region,
+    S, S_face); raises MeshingError, naming the solid and face, when the surface cannot be
+    recovered.
     """
-    from .cad.domain import EDGE, FACE, VOLUME
+    from .cad.domain import VOLUME
     from .core import conform
     ns_surf = int((kind != VOLUME).sum())
     surf_P, surf_k, surf_e = points[:ns_surf], kind[:ns_surf], entity[:ns_surf]
     vol_P = points[ns_surf:]
     splits = removed = flips = 0
     history = []
+
+    def failure(why, miss):
+        fcount = np.bincount(S_face[miss], minlength=len(dom.faces))
+        worst = [int(f) for f in np.argsort(-fcount)[:3] if fcount[f]]
+        solid = _solid_of_face(solid_faces, worst[0]) if worst else None
+        return MeshingError(
+            "solid %s: %s; the missing triangles lie on %s. The surface mesh there is too "
+            "coarse or too distorted for the volume: use a smaller spacing near these faces "
+            "(a local pattern), or keep the feature-size pattern on"
+            % (solid, why, ", ".join(dom.describe_face(f) for f in worst) or "no face"),
+            solid=solid, face=worst[0] + 1 if worst else None)
+
     for _ in range(rounds):
         P = np.vstack([surf_P, vol_P])
         tets = tetrahedralise(P)
@@ -351,9 +385,8 @@ def conform_solid(dom, field, points, kind, entity, S, S_face, stats, solid_face
         history.append(int(miss.sum()))
         if len(history) >= 4 and history[-1] > max(history[-4:-1]):
             # refinement that makes more triangles go missing than it recovers diverges
-            stats["conform_failure"] = "surface recovery diverged (%s triangles missing)" % \
-                ", ".join(map(str, history))
-            return None
+            raise failure("the boundary recovery diverged (%s surface triangles missing in "
+                          "the last rounds)" % ", ".join(map(str, history[-4:])), miss)
         S, nflip = conform.flip_to_match(P, tets, S, S_face, miss, tkeys)
         flips += nflip
         if nflip:
@@ -375,10 +408,11 @@ def conform_solid(dom, field, points, kind, entity, S, S_face, stats, solid_face
         L = np.stack([np.linalg.norm(P[T[:, (k + 1) % 3]] - P[T[:, k]], axis=1) for k in range(3)], 1)
         k = L.argmax(axis=1)
         edges = np.stack([T[np.arange(len(T)), k], T[np.arange(len(T)), (k + 1) % 3]], axis=1)
-        S, S_face, done = conform.split_edges(S, S_face, edges, n0=len(surf_P))
+        S_new, S_face_new, done = conform.split_edges(S, S_face, edges, n0=len(surf_P))
         if not len(done):
-            stats["conform_failure"] = "%d surface triangles missing, no edge to split" % miss.sum()
-            return None
+            raise failure("%d surface triangles are missing from the tetrahedra and none of "
+                          "their edges can be split" % miss.sum(), miss)
+        S, S_face = S_new, S_face_new
         new_P, new_k, new_e = _split_nodes(dom, surf_P, surf_k, surf_e, S, S_face, done)
         surf_P = np.vstack([surf_P, new_P])
         surf_k = np.concatenate([surf_k, new_k])
@@ -386,9 +420,8 @@ def conform_solid(dom, field, points, kind, entity, S, S_face, stats, solid_face
         ns_surf = len(surf_P)
         splits += len(done)
     else:
-        stats["conform_failure"] = "%d surface triangles still missing after %d rounds" % (
-            miss.sum(), rounds)
-        return None
+        raise failure("%d surface triangles are still missing from the tetrahedra after %d "
+                      "rounds of boundary recovery" % (miss.sum(), rounds), miss)
     stats["recovery_splits"] = splits
     stats["recovery_flips"] = flips
     stats["recovery_removed_volume_nodes"] = removed
@@ -398,6 +431,9 @@ def conform_solid(dom, field, points, kind, entity, S, S_face, stats, solid_face
     keep = conform.classify(P, tets, S, inside, tkeys)
     tets = tets[keep]
     tkeys = tkeys[keep]
+    if not len(tets):
+        raise MeshingError("no tetrahedron is inside the surface mesh (a bug): please report "
+                           "it with the shape")
     region = np.zeros(len(tets), np.int32)
     if len(solid_faces) > 1:
         region = conform.regions(P, tets, S, [S[np.isin(S_face, fs)] for fs in solid_faces],
@@ -415,10 +451,13 @@ def conform_solid(dom, field, points, kind, entity, S, S_face, stats, solid_face
     # (face keys stay valid: the renumbering keeps the order of the nodes)
     bf = boundary_faces(tets, tkeys, len(used))
     ids = _match_faces(bf, S, S_face)
-    if len(bf) != int(outer[S_face].sum()) or (ids < 0).any():
-        stats["conform_failure"] = "%d boundary faces of the tetrahedra for %d surface " \
-            "triangles (%d not on the surface)" % (len(bf), int(outer[S_face].sum()), (ids < 0).sum())
-        return None
+    n_outer = int(outer[S_face].sum())
+    if len(bf) != n_outer or (ids < 0).any():
+        stray = ids < 0
+        raise MeshingError(
+            "the boundary of the tetrahedra is not the surface mesh: %d boundary faces for %d "
+            "surface triangles, %d not on the surface (the classification left a pocket; a "
+            "bug): please report it with the shape" % (len(bf), n_outer, int(stray.sum())))
     return P, kind, entity, tets, bf, ids, region, S, S_face
 
 
@@ -490,209 +529,11 @@ def tetrahedralise(points):
     return np.ascontiguousarray(tets[:, [0, 2, 1, 3]], dtype=np.int32)
 
 
-def orient_smesh(points, tets):
-    p = points[tets]
-    det = np.einsum("ij,ij->i", np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]), p[:, 3] - p[:, 0])
-    flip = det > 0
-    tets = tets.copy()
-    tets[flip, 1], tets[flip, 2] = tets[flip, 2].copy(), tets[flip, 1].copy()
-    return tets
-
-
-def remove_mismatch(points, tets, bverts, btris, field):
-    """Mask of the tetrahedra to keep: those whose centroid is inside the domain and whose
-    volume is not zero.
-
-    The paper's mis-match removal (section 3.4): Delaunay fills the convex hull, so elements
-    in indentations and holes are removed by an IN/OUT test of their centroids.
-    """
-    p = points[tets]
-    vol = -np.einsum("ij,ij->i", np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]), p[:, 3] - p[:, 0]) / 6
-    h = field.spacing(p.mean(axis=1))
-    flat = vol <= 1e-12 * h ** 3   # degenerate (coplanar hull nodes); slivers go to optimize
-    inside = inout.inside(bverts, btris, p.mean(axis=1), votes=3)
-    return inside & ~flat
-
-
 def boundary_faces(tets, keys=None, n_points=None):
     """Faces used by exactly one tetrahedron, oriented outward (counter-clockwise)."""
     from .core.conform import tet_adjacency
     nb, _, _ = tet_adjacency(tets, keys, n_points)
     return tets[:, TET_FACES][nb < 0].astype(np.int32)
-
-
-def peel_boundary_slivers(points, all_tets, keep, on_boundary, min_dihedral=12.0, passes=4):
-    """Remove flat tetrahedra that lie against the boundary with all four nodes on it.
-
-    Delaunay tetrahedra of surface nodes only are thin wedges between the chordal surface
-    and the nodes beneath; removing them keeps every boundary node on the shape and loses
-    only the wedge's volume.
-    """
-    from .core.quality import tet_dihedral_angles
-    keep = keep.copy()
-    for _ in range(passes):
-        idx = np.where(keep)[0]
-        tets = all_tets[idx]
-        f = tets[:, TET_FACES].reshape(-1, 3)
-        key = np.sort(f, axis=1)
-        _, inv, cnt = np.unique(key, axis=0, return_inverse=True, return_counts=True)
-        exposed = (cnt[inv] == 1).reshape(-1, 4).any(axis=1)
-        allb = on_boundary[tets].all(axis=1)
-        cand = np.where(exposed & allb)[0]
-        if not len(cand):
-            break
-        dmin = tet_dihedral_angles(points, tets[cand]).min(axis=1)
-        drop = cand[dmin < min_dihedral]
-        if not len(drop):
-            break
-        keep[idx[drop]] = False
-    return keep
-
-
-def _edge_key(a, b, m):
-    return np.minimum(a, b).astype(np.int64) * m + np.maximum(a, b)
-
-
-def repair_nonmanifold_edges(points, tets, keep, on_boundary, rounds=8):
-    """Make every boundary edge manifold after the centroid test.
-
-    Around an edge where the kept tetrahedra form two separate fans, four boundary faces meet.
-    Of the fans of kept and of removed tetrahedra around the edge, the one of least volume
-    is flipped (a removed fan put back, or a kept fan removed), preferring fans whose nodes
-    all lie on the boundary so no interior node becomes a boundary node.
-    """
-    from .core.quality import tet_volumes
-    keep = keep.copy()
-    m = len(points) + 1
-    vol = tet_volumes(points, tets)
-    flat = 1e-6 * np.median(np.abs(vol)) if len(vol) else 0.0
-    te = tets[:, TET_EDGES]                              # (M, 6, 2)
-    all_keys = _edge_key(te[..., 0], te[..., 1], m)      # (M, 6)
-    for _ in range(rounds):
-        kt = tets[keep]
-        f = kt[:, TET_FACES].reshape(-1, 3)
-        key = np.sort(f, axis=1)
-        _, inv, cnt = np.unique(key, axis=0, return_inverse=True, return_counts=True)
-        bf = f[cnt[inv] == 1]
-        e = np.sort(bf[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2), axis=1)
-        ek, ecnt = np.unique(e[:, 0].astype(np.int64) * m + e[:, 1], return_counts=True)
-        bad = ek[ecnt > 2]
-        if not len(bad):
-            break
-        hit = np.isin(all_keys, bad)
-        rows, cols = np.nonzero(hit)
-        order = np.argsort(all_keys[rows, cols], kind="stable")
-        rows = rows[order]
-        keys = all_keys[hit][order] if False else all_keys[rows, cols[order]]
-        starts = np.flatnonzero(np.r_[True, keys[1:] != keys[:-1]])
-        ends = np.r_[starts[1:], len(keys)]
-        for s0, s1 in zip(starts, ends):
-            ring = rows[s0:s1]
-            a, b = divmod(int(keys[s0]), m)
-            groups = _fans(tets[ring], a, b, keep[ring])
-            best = None
-            for members, kept in groups:
-                t_ids = ring[members]
-                if not kept and (vol[t_ids] <= flat).any():
-                    continue
-                cost = np.abs(vol[t_ids]).sum()
-                safe = on_boundary[tets[t_ids]].all()
-                score = (0 if safe else 1, cost)
-                if best is None or score < best[0]:
-                    best = (score, t_ids, kept)
-            if best is not None and len(groups) > 2:
-                keep[best[1]] = not best[2]
-    return keep
-
-
-def _fans(ring_tets, a, b, kept):
-    """Split the tetrahedra around edge (a, b) into fans: maximal runs of equal keep-state
-    joined through their faces that contain the edge."""
-    n = len(ring_tets)
-    others = [tuple(int(v) for v in t if v != a and v != b) for t in ring_tets]
-    parent = list(range(n))
-
-    def find(i):
-        while parent[i] != i:
-            parent[i] = parent[parent[i]]
-            i = parent[i]
-        return i
-    by_vertex = {}
-    for i, (c, d) in enumerate(others):
-        for v in (c, d):
-            by_vertex.setdefault(v, []).append(i)
-    for v, lst in by_vertex.items():
-        for i, j in zip(lst, lst[1:]):
-            if kept[i] == kept[j]:
-                parent[find(i)] = find(j)
-    out = {}
-    for i in range(n):
-        out.setdefault(find(i), []).append(i)
-    return [(np.array(v), bool(kept[v[0]])) for v in out.values()]
-
-
-def snap_exposed_nodes(dom, points, tets, bfaces, bface_ids, kind, entity):
-    """Volume nodes that ended on the boundary (where no fan could be flipped safely) are
-    moved onto the CAD face of their boundary triangles, unless that inverts an element."""
-    from .cad.domain import FACE, VOLUME
-    from .core.quality import tet_volumes
-    exposed = np.unique(bfaces[kind[bfaces].max(axis=1) == VOLUME])
-    exposed = exposed[kind[exposed] == VOLUME]
-    if not len(exposed):
-        return points, kind, entity
-    points, kind, entity = points.copy(), kind.copy(), entity.copy()
-    for n in exposed:
-        faces = bface_ids[(bfaces == n).any(axis=1)]
-        faces = faces[faces >= 0]
-        if not len(faces):
-            continue
-        fi = int(np.bincount(faces).argmax())
-        old = points[n].copy()
-        points[n] = dom.project_to_face(fi, points[n:n + 1])[0]
-        around = tets[(tets == n).any(axis=1)]
-        if (tet_volumes(points, around) <= 0).any():
-            points[n] = old
-        else:
-            kind[n], entity[n] = FACE, fi
-    return points, kind, entity
-
-
-def _node_face_sets(dom, kind, entity):
-    """For each node, the set of CAD faces it lies on (frozenset), empty for volume nodes."""
-    from .cad.domain import VERTEX, EDGE, FACE
-    vfaces = [set() for _ in dom.vertices]
-    for ei, fs in enumerate(dom.edge_faces):
-        for vi in dom.edge_vertices[ei]:
-            if vi >= 0:
-                vfaces[vi].update(fs)
-    out = []
-    for k, e in zip(kind, entity):
-        if k == FACE:
-            out.append(frozenset((int(e),)))
-        elif k == EDGE:
-            out.append(frozenset(dom.edge_faces[e]))
-        elif k == VERTEX:
-            out.append(frozenset(vfaces[e]))
-        else:
-            out.append(frozenset())
-    return out
-
-
-def _classify_boundary_faces(bfaces, node_faces):
-    ids = np.full(len(bfaces), -1, np.int32)
-    for i, (a, b, c) in enumerate(bfaces):
-        common = node_faces[a] & node_faces[b] & node_faces[c]
-        if common:
-            ids[i] = min(common)
-        else:
-            # a triangle across a CAD edge (tangent faces): the face most of its nodes are on
-            votes = {}
-            for n in (a, b, c):
-                for f in node_faces[n]:
-                    votes[f] = votes.get(f, 0) + 1
-            if votes:
-                ids[i] = max(sorted(votes), key=votes.get)
-    return ids
 
 
 def make_second_order(dom, points, tets, bfaces, bface_ids, kind, entity):

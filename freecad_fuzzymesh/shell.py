@@ -486,8 +486,8 @@ def _check_topology(elements, left_tris, shape, fm, segs, stats):
     edges, inv, cnt = np.unique(key, axis=0, return_inverse=True, return_counts=True)
     sides = {}
     for fi in range(len(fm.dom.faces)):
-        for ei, _, seam in fm.face_edge_occurrences(fi):
-            sides[ei] = sides.get(ei, 0) + (2 if seam else 1)
+        for ei, n in fm.boundary(fi).sides.items():
+            sides[ei] = sides.get(ei, 0) + n
     want = np.full(len(edges), 2)
     on_cad = np.zeros(len(edges), bool)
     for i, (x, y) in enumerate(edges.tolist()):

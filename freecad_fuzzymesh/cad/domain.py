@@ -20,6 +20,7 @@ from ..core import nodes as core_nodes
 VERTEX, EDGE, FACE, VOLUME = 0, 1, 2, 3
 ACCEPT_RATIO = 0.85   # a candidate is kept when no node is closer than ACCEPT_RATIO * h
 LATTICE = 0.35        # face lattice step as a fraction of the local spacing
+TURN_PER_SEGMENT = 2.0 * math.pi / 7.0   # largest turn of an edge's tangent along one segment
 
 
 def _vec_array(vectors):
@@ -49,54 +50,6 @@ def surface_points(face, UV):
     return _vec_array([face.valueAt(float(a), float(b)) for a, b in UV])
 
 
-def _in_face_domain(face, UV, P, shape, bound, bound_h):
-    """Which lattice parameters lie in the trimmed face.
-
-    Planar faces: even-odd point-in-polygon of the boundary wires mapped to (u, v).
-    Other faces: FreeCAD's exact test (``isPartOfDomain``, 10-30 us a call and more) runs only
-    for lattice points within 0.8 h (3-D) of the face's boundary nodes, which are about h
-    apart; the other points form connected regions of the lattice that the boundary does not
-    cross, and one exact test decides each region.
-    """
-    from scipy import ndimage
-    from scipy.spatial import cKDTree
-    if isinstance(face.Surface, Part.Plane):
-        return _in_plane_domain(face, UV)
-    n = len(UV)
-    if not len(bound):
-        near = np.zeros(n, bool)
-    else:
-        d, j = cKDTree(bound).query(P, k=1)
-        near = d <= 0.8 * bound_h[j]
-    out = np.zeros(n, bool)
-    idx = np.where(near)[0]
-    out[idx] = [face.isPartOfDomain(float(UV[i, 0]), float(UV[i, 1])) for i in idx]
-    labels, count = ndimage.label((~near).reshape(shape))
-    labels = labels.ravel()
-    if count:
-        first = np.full(count + 1, -1)
-        order = np.arange(n)[::-1]
-        first[labels[order]] = order
-        for lab in range(1, count + 1):
-            i = first[lab]
-            out[labels == lab] = face.isPartOfDomain(float(UV[i, 0]), float(UV[i, 1]))
-    return out
-
-
-def _in_plane_domain(face, UV):
-    from matplotlib.path import Path
-    surf = face.Surface
-    size = face.BoundBox.DiagonalLength
-    inside = np.zeros(len(UV), bool)
-    for wire in face.Wires:
-        if not wire.isClosed():   # an edge inside the face bounds no area (and OCC's
-            continue              # discretisation of such a wire can end the process)
-        pts = wire.discretize(Deflection=max(1e-5 * size, 1e-9))
-        poly = np.array([surf.parameter(p) for p in pts])
-        inside ^= Path(poly).contains_points(UV)
-    return inside
-
-
 class NodeSet:
     """Nodes placed on the boundary (and later the volume) of a domain.
 
@@ -110,41 +63,48 @@ class NodeSet:
         self._pts, self._kind, self._ent, self._uv, self._h = [], [], [], [], []
         self.edge_nodes = {}
         self.n = 0
+        self._cache = {}
 
     def add(self, pts, kind, entity, h, uv=None):
+        self._cache = {}
         pts = np.asarray(pts, dtype=np.float64).reshape(-1, 3)
         k = len(pts)
         ids = np.arange(self.n, self.n + k, dtype=np.int32)
         self._pts.append(pts)
         self._kind.append(np.full(k, kind, dtype=np.int8))
-        self._ent.append(np.full(k, entity, dtype=np.int32))
+        self._ent.append(np.broadcast_to(np.asarray(entity, dtype=np.int32), (k,)).copy())
         self._uv.append(np.full((k, 2), np.nan) if uv is None else np.asarray(uv, float).reshape(-1, 2))
         self._h.append(np.broadcast_to(np.asarray(h, dtype=np.float64), (k,)).copy())
         self.n += k
         return ids
 
-    def _cat(self, parts, empty):
-        return np.concatenate(parts) if parts else empty
+    def _cat(self, name, parts, empty):
+        """The concatenated parts (cached until the next ``add``; callers must not write
+        into the returned array)."""
+        out = self._cache.get(name)
+        if out is None:
+            out = self._cache[name] = np.concatenate(parts) if parts else empty
+        return out
 
     @property
     def points(self):
-        return self._cat(self._pts, np.zeros((0, 3)))
+        return self._cat("points", self._pts, np.zeros((0, 3)))
 
     @property
     def kind(self):
-        return self._cat(self._kind, np.zeros(0, np.int8))
+        return self._cat("kind", self._kind, np.zeros(0, np.int8))
 
     @property
     def entity(self):
-        return self._cat(self._ent, np.zeros(0, np.int32))
+        return self._cat("entity", self._ent, np.zeros(0, np.int32))
 
     @property
     def uv(self):
-        return self._cat(self._uv, np.zeros((0, 2)))
+        return self._cat("uv", self._uv, np.zeros((0, 2)))
 
     @property
     def h(self):
-        return self._cat(self._h, np.zeros(0))
+        return self._cat("h", self._h, np.zeros(0))
 
 
 class Domain:
@@ -170,6 +130,11 @@ class Domain:
         self.edge_vertices = [[self._vmap.get(v.hashCode(), -1) for v in e.Vertexes] for e in self.edges]
         self.face_edges = [[self._emap[e.hashCode()] for e in f.Edges if e.hashCode() in self._emap]
                            for f in self.faces]
+        # the wires of each face as lists of edge indices, an edge listed once per occurrence
+        # (a seam twice); OrderedEdges walks a wire's occurrences, Edges lists each edge once
+        self.face_wires = [[[self._emap[e.hashCode()] for e in w.OrderedEdges
+                             if e.hashCode() in self._emap] for w in f.Wires if w.isClosed()]
+                           for f in self.faces]
         self.edge_faces = [[] for _ in self.edges]
         for fi, eis in enumerate(self.face_edges):
             for ei in set(eis):
@@ -187,23 +152,24 @@ class Domain:
         """Nodes on vertices, edges and faces (all faces, or the given face indices)."""
         ns = NodeSet()
         vh = field.spacing(self.vertex_points) if len(self.vertices) else np.zeros(0)
-        vids = ns.add(self.vertex_points, VERTEX, 0, vh)
-        ns._ent[-1][:] = np.arange(len(self.vertices))
+        vids = ns.add(self.vertex_points, VERTEX, np.arange(len(self.vertices)), vh)
         face_set = range(len(self.faces)) if faces is None else faces
         used_edges = sorted({e for f in face_set for e in self.face_edges[f]}) if faces is not None \
             else range(len(self.edges))
+        plans = {ei: self._edge_plan(ei, field) for ei in used_edges}
+        self._wire_minimum(plans, face_set)
         for ei in used_edges:
-            self._sample_edge(ns, ei, field, vids)
+            self._place_edge_nodes(ns, ei, plans[ei], field, vids)
         for fi in face_set:
             self._sample_face(ns, fi, field)
         return ns
 
-    def _sample_edge(self, ns, ei, field, vids):
+    def _edge_plan(self, ei, field):
+        """How edge ei is divided: None for a degenerated (or null) edge, else a dict with its
+        arc-length polyline, the integral of ds/h along it, and the segment count."""
         edge = self.edges[ei]
         if edge.Degenerated or edge.Length < 1e-12 * max(self.size, 1.0):
-            ns.edge_nodes[ei] = (np.array([vids[i] for i in self.edge_vertices[ei][:1]], np.int32),
-                                 np.array([edge.FirstParameter]))
-            return
+            return None
         length = edge.Length
         hmin = field.min_spacing()
         n_poly = int(min(max(64, 8 * length / hmin), 200000))
@@ -214,7 +180,37 @@ class Domain:
         dens = 0.5 * (1.0 / hp[1:] + 1.0 / hp[:-1]) * seg
         w = np.concatenate([[0.0], np.cumsum(dens)])
         closed = edge.isClosed() if hasattr(edge, "isClosed") else edge.Closed
-        nseg = max(3 if closed else 1, int(round(w[-1])))
+        # a curve turns by at most TURN_PER_SEGMENT per segment (a full circle gets seven,
+        # a half circle four): chords of a coarser curve cross each other or their
+        # neighbour's in the faces the curve bounds
+        d = np.diff(poly, axis=0)
+        d = d[seg > 0] / seg[seg > 0, None]
+        turn = float(np.arccos(np.clip(np.einsum("ij,ij->i", d[1:], d[:-1]), -1.0, 1.0)).sum())
+        nseg = max(3 if closed else 1, int(round(w[-1])),
+                   int(math.ceil(turn / TURN_PER_SEGMENT - 1e-9)))
+        return {"s": s, "w": w, "length": length, "nseg": nseg}
+
+    def _wire_minimum(self, plans, face_set):
+        """Every closed wire of a face gets at least three segments, so that the face has
+        a triangle to make (two short edges, or one edge and a short one, would give a wire
+        of two nodes): the longest edges of such a wire get more."""
+        for fi in face_set:
+            for wire in self.face_wires[fi]:
+                live = [ei for ei in set(wire) if plans.get(ei) is not None]
+                if not live:
+                    continue
+                # a seam counts twice in its wire, once per side
+                while sum(plans[ei]["nseg"] * wire.count(ei) for ei in live) < 3:
+                    longest = max(live, key=lambda e: plans[e]["length"] / plans[e]["nseg"])
+                    plans[longest]["nseg"] += 1
+
+    def _place_edge_nodes(self, ns, ei, plan, field, vids):
+        edge = self.edges[ei]
+        if plan is None:
+            ns.edge_nodes[ei] = (np.array([vids[i] for i in self.edge_vertices[ei][:1]], np.int32),
+                                 np.array([edge.FirstParameter]))
+            return
+        s, w, length, nseg = plan["s"], plan["w"], plan["length"], plan["nseg"]
         targets = np.linspace(0.0, w[-1], nseg + 1)[1:-1]
         s_nodes = np.interp(targets, w, s) * (length / s[-1])
         params = np.array([edge.getParameterByLength(float(x)) for x in s_nodes])
@@ -232,51 +228,65 @@ class Domain:
         ns.edge_nodes[ei] = (order, pars)
 
     def _sample_face(self, ns, fi, field):
+        """Face nodes: candidates on a lattice of the face's (u, v) range, fine enough for
+        the surface metric, kept when they lie inside the face's boundary loops (scanlines
+        in (u, v), cad.faceboundary) and no node is closer than ACCEPT_RATIO * h in 3-D."""
+        from .faceboundary import boundaries
         face = self.faces[fi]
-        u0, u1, v0, v1 = face.ParameterRange
+        bnd = boundaries(self, ns, fi)
+        u0, u1, v0, v1 = bnd.range
         # surface metric on a coarse grid: largest |S_u|, |S_v| and the smallest spacing
         k = 9
-        us = np.linspace(u0, u1, k)
-        vs = np.linspace(v0, v1, k)
         su = sv = 0.0
         probe = []
-        for u in us:
-            for v in vs:
+        for u in np.linspace(u0, u1, k):
+            for v in np.linspace(v0, v1, k):
                 du, dv = face.derivative1At(float(u), float(v))
                 su = max(su, du.Length)
                 sv = max(sv, dv.Length)
                 probe.append(face.valueAt(float(u), float(v)))
         hprobe = field.spacing(_vec_array(probe))
-        fverts = sorted({v for e in self.face_edges[fi] for v in self.edge_vertices[e] if v >= 0})
-        bound = ns.points[(np.isin(ns.entity, self.face_edges[fi]) & (ns.kind == EDGE)) |
-                          (np.isin(ns.entity, fverts) & (ns.kind == VERTEX))]
+        gb = np.unique(bnd.gid)
         hmin = min(float(hprobe.min()), field.min_spacing() * 4.0)
-        if len(bound):
-            hmin = min(hmin, float(field.spacing(bound).min()))
+        if len(gb):
+            hmin = min(hmin, float(ns.h[gb].min()))
         hmin = max(hmin, field.min_spacing())
         step = LATTICE * hmin
         nu = max(2, int(math.ceil((u1 - u0) * su / step)))
         nv = max(2, int(math.ceil((v1 - v0) * sv / step)))
         if nu * nv > 4_000_000:
-            raise InputError("face %d would need %d surface candidates at spacing %g: use a coarser "
+            raise InputError("%s would need %d surface candidates at spacing %g: use a coarser "
                              "spacing or a local pattern instead of a fine base spacing"
-                             % (fi + 1, nu * nv, hmin))
+                             % (self.describe_face(fi), nu * nv, hmin))
         gu = u0 + (np.arange(nu) + 0.5) * (u1 - u0) / nu
         gv = v0 + (np.arange(nv) + 0.5) * (v1 - v0) / nv
-        UV = np.stack(np.meshgrid(gu, gv, indexing="ij"), axis=-1).reshape(-1, 2)
-        P = surface_points(face, UV)
-        bound_h = field.spacing(bound) if len(bound) else np.zeros(0)
-        keep = _in_face_domain(face, UV, P, (nu, nv), bound, bound_h)
-        UV, P = UV[keep], P[keep]
-        if not len(UV):
+        keep = bnd.inside(gu, gv)
+        if not keep.any():
             return
+        UV = np.stack(np.meshgrid(gu, gv, indexing="ij"), axis=-1).reshape(-1, 2)[keep]
+        P = surface_points(face, UV)
         H = field.spacing(P)
-        fixed_mask = np.isin(ns.kind, (VERTEX, EDGE))
-        near = self.face_edges[fi]
-        sel = fixed_mask & ((ns.kind == VERTEX) | np.isin(ns.entity, near))
-        fixed = ns.points[sel]
-        acc = core_nodes.accept(P, H, fixed, ns.h[sel], ratio=ACCEPT_RATIO)
+        acc = core_nodes.accept(P, H, ns.points[gb], ns.h[gb], ratio=ACCEPT_RATIO)
         ns.add(P[acc], FACE, fi, H[acc], uv=UV[acc])
+
+    # ---------------------------------------------------------------- names for messages
+    def describe_face(self, fi):
+        """'face 15 (Cylinder, 1631 mm^2)' for the 0-based face index *fi*."""
+        f = self.faces[fi]
+        return "face %d (%s, %.4g mm^2)" % (fi + 1, type(f.Surface).__name__, f.Area)
+
+    def describe_edge(self, ei):
+        """'edge 3 (Line, 0.25 mm)' for the 0-based edge index *ei*."""
+        e = self.edges[ei]
+        what = "degenerated" if e.Degenerated else type(e.Curve).__name__
+        return "edge %d (%s, %.4g mm)" % (ei + 1, what, e.Length)
+
+    def edge_between(self, va, vb):
+        """0-based index of an edge joining vertices va and vb (0-based), or None."""
+        for ei, vs in enumerate(self.edge_vertices):
+            if set(vs) == {va, vb}:
+                return ei
+        return None
 
     # ---------------------------------------------------------------- projection
     def project_to_face(self, fi, points):

@@ -47,25 +47,13 @@ import math
 import numpy as np
 
 from ..errors import MeshingError
+from .faceboundary import boundaries, ordered_edge_nodes
 
 FACE_KIND = 2
 
 
 def _orient(p, a, b, c):
     return (p[b][0] - p[a][0]) * (p[c][1] - p[a][1]) - (p[b][1] - p[a][1]) * (p[c][0] - p[a][0])
-
-
-def _snap_iso(uv, su, sv, span, rel=1e-9):
-    """Make an (almost) iso-parametric p-curve exactly so: a seam at u = 0 evaluated from a
-    B-spline p-curve wobbles by 1e-16, enough to leave slivers along it (see
-    FaceMesher._remove_boundary_slivers)."""
-    uv = np.array(uv, dtype=np.float64).reshape(-1, 2)
-    if len(uv) > 1:
-        for c, scale in ((0, su), (1, sv)):
-            col = uv[:, c]
-            if (col.max() - col.min()) * scale < rel * span:
-                uv[:, c] = col[0]
-    return uv
 
 
 class _Triangulation:
@@ -255,131 +243,37 @@ class FaceMesher:
         self._edge_cache = {}
 
     def edge_nodes(self, ei):
-        """Node ids and curve parameters along edge ei, ends matched to the parameters.
+        """Node ids and curve parameters along edge ei (cad.faceboundary.ordered_edge_nodes)."""
+        return ordered_edge_nodes(self.dom, self.ns, ei)
 
-        The end vertices are checked against the curve's end points, because a shape's
-        ``Edge.Vertexes`` are not always listed in parameter order.
-        """
-        if ei in self._edge_cache:
-            return self._edge_cache[ei]
-        ids, pars = self.ns.edge_nodes[ei]
-        ids = np.array(ids, dtype=np.int64)
-        if len(ids) >= 2 and ids[0] != ids[-1]:
-            e = self.dom.edges[ei]
-            p0 = e.valueAt(float(pars[0]))
-            p1 = e.valueAt(float(pars[-1]))
-            x0, x1 = self.points[ids[0]], self.points[ids[-1]]
-            q0, q1 = np.array([p0.x, p0.y, p0.z]), np.array([p1.x, p1.y, p1.z])
-            d_keep = np.linalg.norm(x0 - q0) + np.linalg.norm(x1 - q1)
-            d_swap = np.linalg.norm(x1 - q0) + np.linalg.norm(x0 - q1)
-            if d_swap < d_keep:
-                ids[0], ids[-1] = ids[-1], ids[0]
-        self._edge_cache[ei] = (ids, np.asarray(pars, dtype=np.float64))
-        return self._edge_cache[ei]
-
-    def face_edge_occurrences(self, fi):
-        """(edge index, edge as it appears in the face, is_seam) for each edge of face fi."""
-        face = self.dom.faces[fi]
-        out = []
-        for e in face.Edges:
-            ei = self.emap.get(e.hashCode())
-            if ei is None:
-                raise MeshingError("an edge of face %d is not an edge of the shape" % (fi + 1))
-            seam = (not e.Degenerated) and e.isSeam(face)
-            out.append((ei, e, seam))
-        return out
-
-    def _pcurve_uv(self, face, edge, params):
-        r = face.curveOnSurface(edge)
-        if r is None:
-            s = face.Surface
-            return np.array([s.parameter(edge.valueAt(float(t))) for t in params])
-        c2 = r[0]
-        return np.array([[c2.value(float(t)).x, c2.value(float(t)).y] for t in params])
-
-    def _metric(self, face):
-        u0, u1, v0, v1 = face.ParameterRange
-        e = g = 0.0
-        n = 0
-        for u in np.linspace(u0, u1, 7):
-            for v in np.linspace(v0, v1, 7):
-                du, dv = face.derivative1At(float(u), float(v))
-                e += du.Length ** 2
-                g += dv.Length ** 2
-                n += 1
-        su = math.sqrt(e / n) or 1.0
-        sv = math.sqrt(g / n) or 1.0
-        return su, sv
+    def boundary(self, fi):
+        """The FaceBoundary of face fi (local boundary points and segments in (u, v))."""
+        return boundaries(self.dom, self.ns, fi)
 
     def mesh_face(self, fi):
         """Triangles (T, 3) of node ids on face fi, oriented along its outward normal."""
         face = self.dom.faces[fi]
         ns = self.ns
-        su, sv = self._metric(face)
-        u0, u1, v0, v1 = face.ParameterRange
-        span = max((u1 - u0) * su, (v1 - v0) * sv, 1e-300)
-        tol = 1e-7 * span
-        loc_uv, loc_gid, segs = [], [], []
-        inner = set()
-        poles = set()
-        index = {}
-
-        def local(gid, uv):
-            key_pts = index.setdefault(gid, [])
-            x = (uv[0] * su, uv[1] * sv)
-            for (q, li) in key_pts:
-                if abs(q[0] - x[0]) <= tol and abs(q[1] - x[1]) <= tol:
-                    return li
-            li = len(loc_uv)
-            loc_uv.append(uv)
-            loc_gid.append(gid)
-            key_pts.append((x, li))
-            return li
-
+        bnd = self.boundary(fi)
+        segs = [tuple(x) for x in bnd.segments.tolist()]
+        inner = {(min(a, b), max(a, b)) for (a, b), w in zip(segs, bnd.walls) if not w}
+        poles = bnd.poles
         interior = np.nonzero((ns.kind == FACE_KIND) & (ns.entity == fi))[0]
-        h_face = float(np.median(ns.h[interior])) if len(interior) else None
-        for ei, e, seam in self.face_edge_occurrences(fi):
-            ids, pars = self.edge_nodes(ei)
-            versions = [e, e.reversed()] if seam else [e]
-            for ev in versions:
-                if e.Degenerated:
-                    # one vertex standing for a segment in (u, v): several local copies
-                    r = face.curveOnSurface(ev)
-                    t0, t1 = r[1], r[2]
-                    a = np.array([r[0].value(t0).x, r[0].value(t0).y])
-                    b = np.array([r[0].value(t1).x, r[0].value(t1).y])
-                    length = math.hypot((b[0] - a[0]) * su, (b[1] - a[1]) * sv)
-                    h = h_face if h_face else float(ns.h[ids[0]])
-                    k = max(3, int(round(length / h)))
-                    uvs = _snap_iso(np.array([a + (b - a) * s for s in np.linspace(0, 1, k + 1)]),
-                                    su, sv, span)
-                    li = [local(int(ids[0]), uv) for uv in uvs]
-                    poles.add(int(ids[0]))
-                else:
-                    uvs = _snap_iso(self._pcurve_uv(face, ev, pars), su, sv, span)
-                    li = [local(int(g), uv) for g, uv in zip(ids, uvs)]
-                new = [(li[m], li[m + 1]) for m in range(len(li) - 1) if li[m] != li[m + 1]]
-                segs.extend(new)
-                if e.Orientation in ("Internal", "External"):
-                    # an edge lying inside the face (a rib's foot): kept as mesh edges, but
-                    # crossing it does not leave the face
-                    inner.update((min(x, y), max(x, y)) for x, y in new)
-        nb = len(loc_uv)
-        uv = np.array(loc_uv, dtype=np.float64).reshape(-1, 2)
+        uv = bnd.uv
         if len(interior):
             uv = np.vstack([uv, ns.uv[interior]])
-        gid = np.concatenate([np.array(loc_gid, dtype=np.int64), interior.astype(np.int64)])
+        gid = np.concatenate([bnd.gid, interior.astype(np.int64)])
         if len(uv) < 3:
-            raise MeshingError("face %d has fewer than 3 nodes: use a smaller spacing" % (fi + 1))
-        xy = np.column_stack([(uv[:, 0] - u0) * su, (uv[:, 1] - v0) * sv])
+            raise MeshingError("the face has fewer than 3 nodes: use a smaller spacing")
+        xy = bnd.scaled(uv)
         tris, nbr = _triangulate(xy)
         tri = _Triangulation([tuple(p) for p in xy.tolist()], tris.tolist(), nbr.tolist())
         constrained = set()
         for a, b in segs:
             if not tri.recover(a, b):
-                raise MeshingError("boundary segment %d-%d of face %d could not be recovered: "
-                                   "the face's edge nodes cross in its parameter space; use a "
-                                   "smaller spacing near this face" % (gid[a], gid[b], fi + 1))
+                raise MeshingError("boundary segment %d-%d could not be recovered: the face's "
+                                   "edge nodes cross in its parameter space; use a smaller "
+                                   "spacing near this face" % (gid[a], gid[b]))
             constrained.add((min(a, b), max(a, b)))
         # all segments recovered, later recoveries may not have undone earlier ones
         lost = [s for s in constrained if not tri.has_edge(*s)]

@@ -6,7 +6,7 @@ import FreeCAD
 import Part
 
 import freecad_fuzzymesh as fm
-from freecad_fuzzymesh.cad.domain import Domain, FACE, surface_points, _in_face_domain
+from freecad_fuzzymesh.cad.domain import Domain, FACE, surface_points
 from freecad_fuzzymesh.core.density import SpacingField
 
 V = FreeCAD.Vector
@@ -24,20 +24,32 @@ def test_closed_form_points_match_freecad():
             assert np.abs(surface_points(face, UV) - ref).max() < 1e-9
 
 
-def test_trimmed_domain_matches_exact_test():
-    plate = Part.makeBox(100, 40, 10).cut(Part.makeCylinder(5, 10, V(50, 20, 0)))
-    top = [f for f in plate.Faces if abs(f.CenterOfMass.z - 10) < 1e-9][0]
-    u0, u1, v0, v1 = top.ParameterRange
-    nu, nv = 120, 50
+def _scanline_against_exact(shape, face_index, h, nu, nv):
+    """FaceBoundary.inside on a lattice of the face against FreeCAD's exact test, away from
+    the band that the chords of the boundary nodes cut off (the mesher's face nodes keep
+    0.85 h from the boundary nodes, so only points farther than h/2 matter)."""
+    from scipy.spatial import cKDTree
+    from freecad_fuzzymesh.cad.faceboundary import boundaries
+    dom = Domain(shape)
+    ns = dom.sample(SpacingField([fm.Uniform(h).to_core()]))
+    face = dom.faces[face_index]
+    bnd = boundaries(dom, ns, face_index)
+    u0, u1, v0, v1 = face.ParameterRange
     gu = u0 + (np.arange(nu) + 0.5) * (u1 - u0) / nu
     gv = v0 + (np.arange(nv) + 0.5) * (v1 - v0) / nv
     UV = np.stack(np.meshgrid(gu, gv, indexing="ij"), axis=-1).reshape(-1, 2)
-    P = surface_points(top, UV)
-    rim = np.array([tuple(p) for e in top.Edges for p in e.discretize(Distance=2.0)])
-    got = _in_face_domain(top, UV, P, (nu, nv), rim, np.full(len(rim), 2.0))
-    exact = np.array([top.isPartOfDomain(float(a), float(b)) for a, b in UV])
-    assert np.array_equal(got, exact)
-    assert (~exact).sum() > 0   # the hole is really there
+    got = bnd.inside(gu, gv)
+    exact = np.array([face.isPartOfDomain(float(a), float(b)) for a, b in UV])
+    far = cKDTree(ns.points[np.unique(bnd.gid)]).query(surface_points(face, UV))[0] > 0.5 * h
+    return got, exact, far
+
+
+def test_trimmed_domain_matches_exact_test():
+    plate = Part.makeBox(100, 40, 10).cut(Part.makeCylinder(5, 10, V(50, 20, 0)))
+    top = [i for i, f in enumerate(plate.Faces) if abs(f.CenterOfMass.z - 10) < 1e-9][0]
+    got, exact, far = _scanline_against_exact(plate, top, 2.0, 120, 50)
+    assert (~exact[far]).sum() > 0   # the hole is really there
+    assert np.array_equal(got[far], exact[far])
 
 
 def test_face_nodes_follow_the_spacing():
@@ -53,22 +65,14 @@ def test_face_nodes_follow_the_spacing():
 
 
 def test_trimmed_curved_face_matches_exact_test():
-    # a cylinder with a radial hole: its side face is trimmed by a closed curve
+    # a cylinder with a radial hole: its side face (a seam, a periodic u) is trimmed by a
+    # closed curve
     body = Part.makeCylinder(10, 40).cut(Part.makeCylinder(3, 30, V(-15, 0, 20), V(1, 0, 0)))
-    side = [f for f in body.Faces if isinstance(f.Surface, Part.Cylinder)
+    side = [i for i, f in enumerate(body.Faces) if isinstance(f.Surface, Part.Cylinder)
             and abs(f.Surface.Radius - 10) < 1e-9][0]
-    u0, u1, v0, v1 = side.ParameterRange
-    nu, nv = 180, 120
-    gu = u0 + (np.arange(nu) + 0.5) * (u1 - u0) / nu
-    gv = v0 + (np.arange(nv) + 0.5) * (v1 - v0) / nv
-    UV = np.stack(np.meshgrid(gu, gv, indexing="ij"), axis=-1).reshape(-1, 2)
-    P = surface_points(side, UV)
-    h = 1.0
-    rim = np.array([tuple(p) for e in side.Edges for p in e.discretize(Distance=h)])
-    got = _in_face_domain(side, UV, P, (nu, nv), rim, np.full(len(rim), h))
-    exact = np.array([side.isPartOfDomain(float(a), float(b)) for a, b in UV])
-    assert (~exact).sum() > 100
-    assert np.array_equal(got, exact)
+    got, exact, far = _scanline_against_exact(body, side, 1.0, 180, 120)
+    assert (~exact[far]).sum() > 100
+    assert np.array_equal(got[far], exact[far])
 
 
 def test_edge_nodes_run_along_the_curve_parameter():

@@ -1,0 +1,251 @@
+# SPDX-License-Identifier: LGPL-2.1-or-later
+"""The boundary of one CAD face in its (u, v) parameter plane, from the shared edge nodes.
+
+The nodes of the face's edges (``NodeSet.edge_nodes``, shared with the neighbouring faces)
+get (u, v) from each edge's curve on the face (its p-curve, at the edge nodes' curve
+parameters).  The result is a set of *local points* (u, v) with the node id each stands for,
+and *segments* joining consecutive local points along each edge:
+
+* a seam edge of a periodic face has two p-curves, a period apart: its nodes appear twice,
+  as two local points that stand for the same node;
+* a degenerated edge (a sphere's or cone's pole) is a segment in (u, v) that stands for one
+  vertex: it gets several local points, all that vertex;
+* an edge lying inside the face (oriented Internal or External) gives segments that are
+  kept as mesh edges but do not bound the face (``walls`` is False for them);
+* everything else appears once.  The p-curves of a STEP file's edges meet only within the
+  file's tolerance, so the ends of two edges at one vertex may map to (u, v) points a
+  little apart; they are merged within a fifth of the boundary spacing.  A p-curve stored a
+  period away from its face is shifted back into the face's parameter range; an edge that
+  OCC calls closed on a face that does not span the period (a periodic surface cut along
+  its seam line) bounds the face once, by the p-curve that lies in the face's range.
+
+The wall segments close loops in (u, v), so ``inside(gu, gv)`` can classify a whole lattice
+of parameters by scanlines (even-odd crossings per lattice row), with no call to FreeCAD
+per point.
+"""
+import math
+
+import numpy as np
+
+from ..errors import MeshingError
+
+
+def _snap_iso(uv, su, sv, span, rel=1e-9):
+    """Make an (almost) iso-parametric p-curve exactly so: a seam at u = 0 evaluated from a
+    B-spline p-curve wobbles by 1e-16, enough to leave slivers along it."""
+    uv = np.array(uv, dtype=np.float64).reshape(-1, 2)
+    if len(uv) > 1:
+        for c, scale in ((0, su), (1, sv)):
+            col = uv[:, c]
+            if (col.max() - col.min()) * scale < rel * span:
+                uv[:, c] = col[0]
+    return uv
+
+
+def face_metric(face, k=7):
+    """Root-mean-square |S_u| and |S_v| over a k x k grid of the face's parameter range:
+    the scales that make (u, v) roughly isometric to the surface."""
+    u0, u1, v0, v1 = face.ParameterRange
+    e = g = 0.0
+    n = 0
+    for u in np.linspace(u0, u1, k):
+        for v in np.linspace(v0, v1, k):
+            du, dv = face.derivative1At(float(u), float(v))
+            e += du.Length ** 2
+            g += dv.Length ** 2
+            n += 1
+    return (math.sqrt(e / n) or 1.0), (math.sqrt(g / n) or 1.0)
+
+
+def ordered_edge_nodes(dom, ns, ei):
+    """Node ids and curve parameters along edge ei, ends matched to the parameters.
+
+    The end vertices are checked against the curve's end points, because a shape's
+    ``Edge.Vertexes`` are not always listed in parameter order.  Cached on the NodeSet."""
+    cache = ns.__dict__.setdefault("_ordered_edges", {})
+    if ei in cache:
+        return cache[ei]
+    ids, pars = ns.edge_nodes[ei]
+    ids = np.array(ids, dtype=np.int64)
+    if len(ids) >= 2 and ids[0] != ids[-1]:
+        e = dom.edges[ei]
+        p0 = e.valueAt(float(pars[0]))
+        p1 = e.valueAt(float(pars[-1]))
+        x0, x1 = ns.points[ids[0]], ns.points[ids[-1]]
+        q0, q1 = np.array([p0.x, p0.y, p0.z]), np.array([p1.x, p1.y, p1.z])
+        d_keep = np.linalg.norm(x0 - q0) + np.linalg.norm(x1 - q1)
+        d_swap = np.linalg.norm(x1 - q0) + np.linalg.norm(x0 - q1)
+        if d_swap < d_keep:
+            ids[0], ids[-1] = ids[-1], ids[0]
+    cache[ei] = (ids, np.asarray(pars, dtype=np.float64))
+    return cache[ei]
+
+
+def pcurve_uv(face, edge, params):
+    """(u, v) of the edge's curve on the face at the curve parameters."""
+    r = face.curveOnSurface(edge)
+    if r is None:
+        s = face.Surface
+        return np.array([s.parameter(edge.valueAt(float(t))) for t in params])
+    c2 = r[0]
+    return np.array([[c2.value(float(t)).x, c2.value(float(t)).y] for t in params])
+
+
+def into_range(face, uv):
+    """A p-curve of a periodic surface shifted by whole periods to the face's range."""
+    surf = face.Surface
+    u0, u1, v0, v1 = face.ParameterRange
+    uv = np.array(uv, dtype=np.float64).reshape(-1, 2)
+    for c, lo, hi, periodic, period in (
+            (0, u0, u1, surf.isUPeriodic, getattr(surf, "UPeriod", None)),
+            (1, v0, v1, surf.isVPeriodic, getattr(surf, "VPeriod", None))):
+        try:
+            if not len(uv) or not periodic():
+                continue
+            T = float(period())
+        except Exception:      # a surface type without a period: nothing to shift
+            continue
+        mid = 0.5 * (uv[:, c].min() + uv[:, c].max())
+        k = math.floor((mid - lo) / T) if mid < lo or mid > hi else 0
+        if k and not (lo <= mid - k * T <= hi):
+            k = math.ceil((mid - hi) / T)
+        if k:
+            uv[:, c] -= k * T
+    return uv
+
+
+class FaceBoundary:
+    """Local boundary points and segments of face *fi* (see the module docstring).
+
+    uv (nb, 2) parameters; gid (nb,) node ids; segments (s, 2) local indices; walls (s,)
+    bool (False for edges inside the face); poles: node ids of degenerated edges; sides:
+    edge index -> the number of times the edge bounds the face (2 for a seam);
+    su, sv: the metric scales; range (u0, u1, v0, v1); span and tol (scaled units).
+    """
+
+    def __init__(self, dom, ns, fi):
+        self.fi = fi
+        face = dom.faces[fi]
+        self.su, self.sv = su, sv = face_metric(face)
+        u0, u1, v0, v1 = self.range = face.ParameterRange
+        self.span = span = max((u1 - u0) * su, (v1 - v0) * sv, 1e-300)
+        self.tol = tol = 1e-7 * span
+        loc_uv, loc_gid, segs, walls = [], [], [], []
+        self.poles = set()
+        self.sides = {}       # edge index -> how many times the edge bounds the face (1, 2)
+        index = {}
+        occ = []
+        emap = dom._emap
+        for e in face.Edges:
+            ei = emap.get(e.hashCode())
+            if ei is None:
+                raise MeshingError("an edge of face %d is not an edge of the shape" % (fi + 1))
+            occ.append((ei, e, (not e.Degenerated) and e.isSeam(face)))
+        bnodes = [ordered_edge_nodes(dom, ns, ei)[0] for ei, _, _ in occ]
+        bnodes = np.concatenate(bnodes) if bnodes else np.zeros(0, np.int64)
+        merge = max(tol, 0.2 * float(ns.h[bnodes].min())) if len(bnodes) else tol
+
+        def local(gid, uv, within):
+            key_pts = index.setdefault(gid, [])
+            x = (uv[0] * su, uv[1] * sv)
+            for (q, li) in key_pts:
+                if abs(q[0] - x[0]) <= within and abs(q[1] - x[1]) <= within:
+                    return li
+            li = len(loc_uv)
+            loc_uv.append(uv)
+            loc_gid.append(gid)
+            key_pts.append((x, li))
+            return li
+
+        for ei, e, seam in occ:
+            ids, pars = ordered_edge_nodes(dom, ns, ei)
+            versions = [e, e.reversed()] if seam else [e]
+            if seam:
+                probe = pars[[0, len(pars) // 2, -1]]
+                keep = []
+                for ev in versions:
+                    q = pcurve_uv(face, ev, probe)
+                    keep.append(bool(((q[:, 0] >= u0 - tol / su) & (q[:, 0] <= u1 + tol / su) &
+                                      (q[:, 1] >= v0 - tol / sv) & (q[:, 1] <= v1 + tol / sv)
+                                      ).all()))
+                if keep.count(True) == 1:
+                    versions = [versions[keep.index(True)]]
+            self.sides[ei] = len(versions)
+            wall = e.Orientation not in ("Internal", "External")
+            for ev in versions:
+                if e.Degenerated:
+                    # one vertex standing for a segment in (u, v): several local copies
+                    r = face.curveOnSurface(ev)
+                    t0, t1 = r[1], r[2]
+                    a = np.array([r[0].value(t0).x, r[0].value(t0).y])
+                    b = np.array([r[0].value(t1).x, r[0].value(t1).y])
+                    length = math.hypot((b[0] - a[0]) * su, (b[1] - a[1]) * sv)
+                    k = max(3, int(round(length / float(ns.h[ids[0]]))))
+                    uvs = _snap_iso(np.array([a + (b - a) * s for s in np.linspace(0, 1, k + 1)]),
+                                    su, sv, span)
+                    li = [local(int(ids[0]), uv, tol) for uv in uvs]
+                    self.poles.add(int(ids[0]))
+                else:
+                    uvs = _snap_iso(into_range(face, pcurve_uv(face, ev, pars)), su, sv, span)
+                    li = [local(int(g), uv, merge) for g, uv in zip(ids, uvs)]
+                new = [(li[m], li[m + 1]) for m in range(len(li) - 1) if li[m] != li[m + 1]]
+                segs.extend(new)
+                walls.extend([wall] * len(new))
+        self.uv = np.array(loc_uv, dtype=np.float64).reshape(-1, 2)
+        self.gid = np.array(loc_gid, dtype=np.int64)
+        self.segments = np.array(segs, dtype=np.int64).reshape(-1, 2)
+        self.walls = np.array(walls, dtype=bool)
+
+    def scaled(self, uv):
+        """(u, v) -> the scaled plane the face is triangulated in."""
+        u0, _, v0, _ = self.range
+        uv = np.asarray(uv, dtype=np.float64).reshape(-1, 2)
+        return np.column_stack([(uv[:, 0] - u0) * self.su, (uv[:, 1] - v0) * self.sv])
+
+    def inside(self, gu, gv):
+        """(len(gu) * len(gv),) bool, in ``meshgrid(gu, gv, indexing="ij")`` order: which
+        lattice parameters lie inside the wall loops (even-odd rule by scanlines on the
+        rows v = gv[j]; gu and gv increasing)."""
+        gu = np.asarray(gu, dtype=np.float64)
+        gv = np.asarray(gv, dtype=np.float64)
+        nu, nv = len(gu), len(gv)
+        S = self.segments[self.walls]
+        if not len(S) or not nu or not nv:
+            return np.zeros(nu * nv, bool)
+        a, b = self.uv[S[:, 0]], self.uv[S[:, 1]]
+        vlo = np.minimum(a[:, 1], b[:, 1])
+        vhi = np.maximum(a[:, 1], b[:, 1])
+        j0 = np.searchsorted(gv, vlo, side="left")
+        j1 = np.searchsorted(gv, vhi, side="left")      # rows with vlo <= gv < vhi
+        cnt = np.maximum(j1 - j0, 0)
+        total = int(cnt.sum())
+        mark = np.zeros((nv, nu + 1), np.int32)
+        if total:
+            seg = np.repeat(np.arange(len(S)), cnt)
+            start = np.repeat(np.cumsum(cnt) - cnt, cnt)
+            j = np.repeat(j0, cnt) + (np.arange(total) - start)
+            av, bv = a[seg], b[seg]
+            t = (gv[j] - av[:, 1]) / (bv[:, 1] - av[:, 1])
+            u = av[:, 0] + t * (bv[:, 0] - av[:, 0])
+            order = np.lexsort((u, j))
+            j, u = j[order], u[order]
+            # crossings per row come in pairs; the lattice columns between a pair are inside
+            first = np.r_[True, j[1:] != j[:-1]]
+            rank = np.arange(total) - np.maximum.accumulate(np.where(first, np.arange(total), 0))
+            opening = (rank % 2) == 0
+            nxt = np.r_[np.arange(1, total), total - 1]
+            pair = opening & (nxt < total) & (j[nxt] == j) & (np.arange(total) != nxt)
+            i0 = np.searchsorted(gu, u[pair], side="left")
+            i1 = np.searchsorted(gu, u[nxt[pair]], side="left")
+            np.add.at(mark, (j[pair], i0), 1)
+            np.add.at(mark, (j[pair], i1), -1)
+        inside = np.cumsum(mark[:, :nu], axis=1) > 0          # (nv, nu)
+        return inside.T.ravel()
+
+
+def boundaries(dom, ns, fi):
+    """The FaceBoundary of face fi, built once per NodeSet."""
+    cache = ns.__dict__.setdefault("_face_boundaries", {})
+    if fi not in cache:
+        cache[fi] = FaceBoundary(dom, ns, fi)
+    return cache[fi]

@@ -256,18 +256,18 @@ def surface_mesh(dom, ns, solid_faces=None):
     """The surface mesh of the shape's faces (cad.facemesh) as (T, 3) triangles with their
     CAD face ids.  Raises MeshingError naming the solid and the face (or the CAD edge) when a
     face cannot be meshed or the surface of a solid is not closed and manifold."""
-    from .cad.facemesh import FaceMesher
+    from .cad.facemesh import FaceMesher, FaceError
     solid_faces = solid_faces or [list(range(len(dom.faces)))]
-    fm = FaceMesher(dom, ns)
+    try:
+        per_face = FaceMesher(dom, ns).mesh()
+    except FaceError as exc:
+        fi = exc.face_index
+        raise MeshingError("solid %s, %s: %s" % (_solid_of_face(solid_faces, fi),
+                                                dom.describe_face(fi), exc),
+                           solid=_solid_of_face(solid_faces, fi), face=fi + 1) from None
     tris, fids = [], []
     for fi in range(len(dom.faces)):
-        try:
-            t = fm.mesh_face(fi)
-        except MeshingError as exc:
-            raise MeshingError("solid %s, %s: %s" % (_solid_of_face(solid_faces, fi),
-                                                    dom.describe_face(fi), exc),
-                               solid=_solid_of_face(solid_faces, fi), face=fi + 1) from None
-        tris.append(np.asarray(t, np.int32).reshape(-1, 3))
+        tris.append(np.asarray(per_face[fi], np.int32).reshape(-1, 3))
         fids.append(np.full(len(tris[-1]), fi, np.int32))
     S = np.vstack(tris) if tris else np.zeros((0, 3), np.int32)
     S_face = np.concatenate(fids) if fids else np.zeros(0, np.int32)

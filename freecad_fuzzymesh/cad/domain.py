@@ -269,6 +269,26 @@ class Domain:
         acc = core_nodes.accept(P, H, ns.points[gb], ns.h[gb], ratio=ACCEPT_RATIO)
         ns.add(P[acc], FACE, fi, H[acc], uv=UV[acc])
 
+    def refine_edges(self, ns, edges):
+        """Halve the segments of *edges*: a node at the parameter mid-point of every
+        segment (the faces that share an edge see the same new nodes)."""
+        from .faceboundary import forget_edges
+        for ei in edges:
+            ids, pars = ns.edge_nodes[ei]
+            if len(ids) < 2:
+                continue
+            edge = self.edges[ei]
+            mid = 0.5 * (np.asarray(pars[:-1]) + np.asarray(pars[1:]))
+            pts = _vec_array([edge.valueAt(float(t)) for t in mid])
+            h = 0.5 * np.linalg.norm(ns.points[ids[1:]] - ns.points[ids[:-1]], axis=1)
+            new = ns.add(pts, EDGE, ei, h)
+            order = np.empty(len(ids) + len(new), np.int32)
+            order[0::2], order[1::2] = ids, new
+            both = np.empty(len(order))
+            both[0::2], both[1::2] = pars, mid
+            ns.edge_nodes[ei] = (order, both)
+        forget_edges(self, ns, edges)
+
     # ---------------------------------------------------------------- names for messages
     def describe_face(self, fi):
         """'face 15 (Cylinder, 1631 mm^2)' for the 0-based face index *fi*."""

@@ -118,7 +118,8 @@ class FaceBoundary:
     """Local boundary points and segments of face *fi* (see the module docstring).
 
     uv (nb, 2) parameters; gid (nb,) node ids; segments (s, 2) local indices; walls (s,)
-    bool (False for edges inside the face); poles: node ids of degenerated edges; sides:
+    bool (False for edges inside the face); seg_edge (s,) the CAD edge of each segment;
+    poles: node ids of degenerated edges; sides:
     edge index -> the number of times the edge bounds the face (2 for a seam);
     su, sv: the metric scales; range (u0, u1, v0, v1); span and tol (scaled units).
     """
@@ -130,7 +131,7 @@ class FaceBoundary:
         u0, u1, v0, v1 = self.range = face.ParameterRange
         self.span = span = max((u1 - u0) * su, (v1 - v0) * sv, 1e-300)
         self.tol = tol = 1e-7 * span
-        loc_uv, loc_gid, segs, walls = [], [], [], []
+        loc_uv, loc_gid, segs, walls, seg_edge = [], [], [], [], []
         self.poles = set()
         self.sides = {}       # edge index -> how many times the edge bounds the face (1, 2)
         index = {}
@@ -191,10 +192,12 @@ class FaceBoundary:
                 new = [(li[m], li[m + 1]) for m in range(len(li) - 1) if li[m] != li[m + 1]]
                 segs.extend(new)
                 walls.extend([wall] * len(new))
+                seg_edge.extend([ei] * len(new))
         self.uv = np.array(loc_uv, dtype=np.float64).reshape(-1, 2)
         self.gid = np.array(loc_gid, dtype=np.int64)
         self.segments = np.array(segs, dtype=np.int64).reshape(-1, 2)
         self.walls = np.array(walls, dtype=bool)
+        self.seg_edge = np.array(seg_edge, dtype=np.int64)
 
     def scaled(self, uv):
         """(u, v) -> the scaled plane the face is triangulated in."""
@@ -244,8 +247,19 @@ class FaceBoundary:
 
 
 def boundaries(dom, ns, fi):
-    """The FaceBoundary of face fi, built once per NodeSet."""
+    """The FaceBoundary of face fi, built once per NodeSet (until its edges change)."""
     cache = ns.__dict__.setdefault("_face_boundaries", {})
     if fi not in cache:
         cache[fi] = FaceBoundary(dom, ns, fi)
     return cache[fi]
+
+
+def forget_edges(dom, ns, edges):
+    """Drop the cached node orders of *edges* and the boundaries of the faces they bound
+    (after nodes were added to those edges)."""
+    ordered = ns.__dict__.setdefault("_ordered_edges", {})
+    faces = ns.__dict__.setdefault("_face_boundaries", {})
+    for ei in edges:
+        ordered.pop(ei, None)
+        for fi in dom.edge_faces[ei]:
+            faces.pop(fi, None)

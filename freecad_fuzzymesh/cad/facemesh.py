@@ -50,6 +50,8 @@ from ..errors import MeshingError
 from .faceboundary import boundaries, ordered_edge_nodes
 
 FACE_KIND = 2
+CHORD_DEVIATION = 0.1   # a chord between boundary nodes farther than this x its length
+CHORD_ROUNDS = 8        # rounds of chord nodes per face
 
 
 def _orient(p, a, b, c):
@@ -196,6 +198,42 @@ def _neighbours(tris, n):
     return nb.reshape(-1, 3)
 
 
+class FaceError(MeshingError):
+    """A face that could not be meshed: ``face_index`` (0-based) and the reason."""
+
+    def __init__(self, fi, exc):
+        super().__init__(str(exc), face=fi + 1)
+        self.face_index = fi
+
+
+class SegmentCrossing(MeshingError):
+    """Boundary segments of a face that its triangulation cannot hold, because they cross
+    other segments in (u, v) or run through a boundary point: ``edges`` are the CAD edges
+    (0-based) whose segments should be split."""
+
+    def __init__(self, bnd, xy, lost, gid):
+        segs = bnd.segments
+        edges = set()
+        for k in lost:
+            edges.add(int(bnd.seg_edge[k]))
+            a, b = xy[segs[k, 0]], xy[segs[k, 1]]
+            c, d = xy[segs[:, 0]], xy[segs[:, 1]]
+
+            def orient(p, q, r):
+                return (q[..., 0] - p[..., 0]) * (r[..., 1] - p[..., 1]) - \
+                    (q[..., 1] - p[..., 1]) * (r[..., 0] - p[..., 0])
+            o1, o2 = orient(a, b, c), orient(a, b, d)
+            o3, o4 = orient(c, d, a), orient(c, d, b)
+            cross = (o1 * o2 <= 0) & (o3 * o4 <= 0)
+            shared = ((segs == segs[k, 0]) | (segs == segs[k, 1])).any(axis=1)
+            edges.update(int(e) for e in bnd.seg_edge[cross & ~shared])
+        k = lost[0]
+        super().__init__("%d boundary segment(s) of the face cross others in its parameter "
+                         "space (first: nodes %d-%d): use a smaller spacing near this face"
+                         % (len(lost), gid[segs[k, 0]], gid[segs[k, 1]]))
+        self.edges = edges
+
+
 def _triangulate(xy):
     """Delaunay triangles (counter-clockwise) of the scaled (u, v) points, and neighbours."""
     from ..core.delaunay import delaunay_2d
@@ -239,8 +277,12 @@ class FaceMesher:
         self.ns = ns
         self.improve = improve
         self.emap = {e.hashCode(): i for i, e in enumerate(dom.edges)}
-        self.points = ns.points
         self._edge_cache = {}
+
+    @property
+    def points(self):
+        """The node coordinates (face meshing may add chord nodes to the NodeSet)."""
+        return self.ns.points
 
     def edge_nodes(self, ei):
         """Node ids and curve parameters along edge ei (cad.faceboundary.ordered_edge_nodes)."""
@@ -256,9 +298,87 @@ class FaceMesher:
         ns = self.ns
         bnd = self.boundary(fi)
         segs = [tuple(x) for x in bnd.segments.tolist()]
-        inner = {(min(a, b), max(a, b)) for (a, b), w in zip(segs, bnd.walls) if not w}
-        poles = bnd.poles
-        interior = np.nonzero((ns.kind == FACE_KIND) & (ns.entity == fi))[0]
+        planar = type(face.Surface).__name__ == "Plane"
+        fixed = {(min(a, b), max(a, b)) for a, b in bnd.gid[bnd.segments].tolist()}
+        for _ in range(CHORD_ROUNDS):
+            interior = np.nonzero((ns.kind == FACE_KIND) & (ns.entity == fi))[0]
+            tri, inside, gid = self._triangulate_face(face, bnd, segs, interior)
+            T = np.array([tri.t[i] for i in range(len(tri.t)) if inside[i]],
+                         dtype=np.int64).reshape(-1, 3)
+            G = gid[T]
+            ok = (G[:, 0] != G[:, 1]) & (G[:, 1] != G[:, 2]) & (G[:, 2] != G[:, 0])
+            G = G[ok]
+            if bnd.poles and self.improve:
+                G = self._improve_poles(G, bnd.poles, fixed, set(bnd.gid.tolist()))
+            if planar:
+                break
+            new_uv, new_p, new_h = self._chord_nodes(face, bnd, G, fixed)
+            if not len(new_uv):
+                break
+            ns.add(new_p, FACE_KIND, fi, new_h, uv=new_uv)
+        if face.Orientation == "Reversed":
+            G = G[:, [0, 2, 1]]
+        return G.astype(np.int32)
+
+    def _chord_nodes(self, face, bnd, G, fixed):
+        """New face nodes where an edge between two boundary nodes cuts through the solid.
+
+        An edge of the face's triangles that joins two boundary nodes without being a
+        boundary segment spans the face from side to side; on a curved face (a half
+        cylinder whose width is under two spacings, a cone near its apex) such a chord runs
+        far inside the surface and can coincide with a chord of the neighbouring face.
+        Where the chord's mid-point lies more than CHORD_DEVIATION times its length from
+        the surface point of its (u, v) mid-point, that surface point becomes a node (the
+        geometry overrules the spacing there)."""
+        empty = np.zeros((0, 2)), np.zeros((0, 3)), np.zeros(0)
+        if not len(G):
+            return empty
+        on_bnd = np.zeros(len(self.ns.points), bool)
+        on_bnd[bnd.gid] = True
+        E = np.sort(np.concatenate([G[:, [0, 1]], G[:, [1, 2]], G[:, [2, 0]]]), axis=1)
+        E = np.unique(E[on_bnd[E].all(axis=1)], axis=0)
+        E = [e for e in E.tolist() if tuple(e) not in fixed]
+        if not E:
+            return empty
+        E = np.array(E, dtype=np.int64)
+        P = self.ns.points
+        mid = 0.5 * (P[E[:, 0]] + P[E[:, 1]])
+        L = np.linalg.norm(P[E[:, 0]] - P[E[:, 1]], axis=1)
+        # the chord's (u, v) mid-point, between the local copies of its ends (a seam or a
+        # pole node has several) that lie closest in the scaled plane; a projection of the
+        # 3-D mid-point would be ill-posed (near a cylinder's axis, say)
+        copies = {}
+        for li, g in enumerate(bnd.gid.tolist()):
+            copies.setdefault(g, []).append(li)
+        xy = bnd.scaled(bnd.uv)
+        uv = np.empty((len(E), 2))
+        for k, (a, b) in enumerate(E.tolist()):
+            ca, cb = copies[a], copies[b]
+            i, j = min(((i, j) for i in ca for j in cb),
+                       key=lambda ij: float(np.sum((xy[ij[0]] - xy[ij[1]]) ** 2)))
+            uv[k] = 0.5 * (bnd.uv[i] + bnd.uv[j])
+        from .domain import surface_points
+        S = surface_points(face, uv)
+        sel = np.flatnonzero(np.linalg.norm(S - mid, axis=1) > CHORD_DEVIATION * L)
+        if not len(sel):
+            return empty
+        # one new node per place: none within a twentieth of the chord of a node of the
+        # face or of another new node (a narrow strip needs nodes closer than its chords)
+        from scipy.spatial import cKDTree
+        near = np.unique(G)
+        d, _ = cKDTree(P[near]).query(S[sel])
+        sel = sel[d > 0.05 * L[sel]]
+        keep = []
+        for i in sel[np.argsort(-L[sel])]:
+            if all(np.linalg.norm(S[i] - S[j]) > 0.05 * max(L[i], L[j]) for j in keep):
+                keep.append(i)
+        keep = np.array(keep, dtype=np.int64)
+        return uv[keep].reshape(-1, 2), S[keep].reshape(-1, 3), L[keep]
+
+    def _triangulate_face(self, face, bnd, segs, interior):
+        """Steps 3-6 of the module docstring: (triangulation, inside flags, node id of each
+        local point)."""
+        ns = self.ns
         uv = bnd.uv
         if len(interior):
             uv = np.vstack([uv, ns.uv[interior]])
@@ -268,34 +388,23 @@ class FaceMesher:
         xy = bnd.scaled(uv)
         tris, nbr = _triangulate(xy)
         tri = _Triangulation([tuple(p) for p in xy.tolist()], tris.tolist(), nbr.tolist())
-        constrained = set()
+        constrained = {(min(a, b), max(a, b)) for a, b in segs}
         for a, b in segs:
-            if not tri.recover(a, b):
-                raise MeshingError("boundary segment %d-%d could not be recovered: the face's "
-                                   "edge nodes cross in its parameter space; use a smaller "
-                                   "spacing near this face" % (gid[a], gid[b]))
-            constrained.add((min(a, b), max(a, b)))
-        # all segments recovered, later recoveries may not have undone earlier ones
-        lost = [s for s in constrained if not tri.has_edge(*s)]
-        for a, b in lost:
             tri.recover(a, b)
+        # a later recovery may have undone an earlier one: once more for those
+        for a, b in [s for s in constrained if not tri.has_edge(*s)]:
+            tri.recover(a, b)
+        lost = [k for k, (a, b) in enumerate(segs) if not tri.has_edge(a, b)]
+        if lost:
+            raise SegmentCrossing(bnd, xy, lost, gid)
+        inner = {(min(a, b), max(a, b)) for (a, b), w in zip(segs, bnd.walls) if not w}
         inside = self._classify(tri, constrained - inner)
         self._remove_boundary_slivers(tri, constrained, inside)
         if self.improve and type(face.Surface).__name__ not in ("Plane", "Cylinder"):
             # on planes and cylinders the scaled (u, v) is an isometry: Delaunay there is
             # Delaunay on the surface already
-            self._improve(tri, constrained, inside, gid)
-        T = np.array([tri.t[i] for i in range(len(tri.t)) if inside[i]],
-                     dtype=np.int64).reshape(-1, 3)
-        G = gid[T]
-        ok = (G[:, 0] != G[:, 1]) & (G[:, 1] != G[:, 2]) & (G[:, 2] != G[:, 0])
-        G = G[ok]
-        if poles and self.improve:
-            G = self._improve_poles(G, poles, {(min(gid[a], gid[b]), max(gid[a], gid[b]))
-                                               for a, b in segs})
-        if face.Orientation == "Reversed":
-            G = G[:, [0, 2, 1]]
-        return G.astype(np.int32)
+            self._improve(tri, constrained, inside, gid, len(bnd.gid))
+        return tri, inside, gid
 
     @staticmethod
     def _remove_boundary_slivers(tri, constrained, inside, rel=1e-10):
@@ -329,12 +438,12 @@ class FaceMesher:
             if not changed:
                 break
 
-    def _refan(self, pole, ring, ref, fixed_edges, extra=()):
+    def _refan(self, pole, ring, ref, fixed_edges, boundary, extra=()):
         """Triangles of the cavity round *pole* bounded by *ring* (directed edges x -> y of
         the removed triangles (pole, x, y)), made in the pole's tangent plane: Delaunay of
         the projected ring and pole, ring edges recovered, outside removed.  None when the
         ring is not one simple chain or the projection folds."""
-        P = self.points
+        P = self.ns.points
         succ = {}
         for x, y in ring:
             if x in succ:
@@ -389,9 +498,13 @@ class FaceMesher:
             n = np.cross(P[t[1]] - P[t[0]], P[t[2]] - P[t[0]])
             if n @ ref <= 0:
                 return None
+            for k in range(3):
+                a, b = t[k], t[(k + 1) % 3]
+                if a in boundary and b in boundary and (min(a, b), max(a, b)) not in fixed_edges:
+                    return None                 # a chord across the face (see _chord_nodes)
         return out
 
-    def _improve_poles(self, G, poles, fixed_edges, passes=6):
+    def _improve_poles(self, G, poles, fixed_edges, boundary=frozenset(), passes=6):
         """Rebuild and improve the triangles round collapsed poles (step 7).
 
         In (u, v) a pole is a segment of distinct points, and near it the averaged metric is
@@ -403,7 +516,7 @@ class FaceMesher:
         triangles face the way the old pair did.
         A pole whose cavity cannot be redone that way keeps its triangles.
         """
-        P = self.points
+        P = self.ns.points
         G = [list(t) for t in G.tolist()]
 
         def normal(t):
@@ -439,7 +552,7 @@ class FaceMesher:
                 if normal(t) @ ref <= 1e-3 * e2:
                     folded = True            # a needle, or a triangle turned over
             if folded:
-                new = self._refan(pole, out, ref, fixed_edges,
+                new = self._refan(pole, out, ref, fixed_edges, boundary,
                                   extra=[v for i in fan for v in G[i] if v != pole])
                 if new is not None:
                     fan_set = set(fan)
@@ -465,6 +578,11 @@ class FaceMesher:
                     c = [v for v in G[i] if v != a and v != b][0]
                     d = [v for v in G[j] if v != a and v != b][0]
                     if c == d or (min(c, d), max(c, d)) in edges:
+                        continue
+                    if c in boundary and d in boundary:
+                        # a new edge between two boundary nodes would be a chord across
+                        # the face (see _chord_nodes): not made by a flip
+                        continue
                         continue
                     ti = G[i]
                     k = ti.index(a)
@@ -508,14 +626,14 @@ class FaceMesher:
                 queue.append(j)
         return [lab == 1 for lab in label]
 
-    def _improve(self, tri, constrained, inside, gid, passes=12):
+    def _improve(self, tri, constrained, inside, gid, nb, passes=12):
         """Flip edges where the smallest 3-D angle of their two triangles grows (step 6).
 
         Each pass scores every flippable edge at once (numpy), then flips the improving
         ones in order of gain, skipping an edge when one of its triangles has already been
         changed in this pass (the next pass looks at it again).
         """
-        P = self.points
+        P = self.ns.points
         for _ in range(passes):
             T = np.array(tri.t, dtype=np.int64)
             N = np.array(tri.n, dtype=np.int64)
@@ -536,7 +654,10 @@ class FaceMesher:
             now = np.minimum(_min_angles(P, ga, gb, gc), _min_angles(P, gd, gc, gb))
             new = np.minimum(_min_angles(P, ga, gb, gd), _min_angles(P, ga, gd, gc))
             gain = new - now
-            cand = np.nonzero((gain > 1e-9) & (ga != gd))[0]
+            # a flip never makes an edge between two boundary points that is not a boundary
+            # segment: such a chord spans the face and leaves its surface (see _chord_nodes)
+            chord = (a < nb) & (d < nb)
+            cand = np.nonzero((gain > 1e-9) & (ga != gd) & ~chord)[0]
             if not len(cand):
                 return
             cand = cand[np.argsort(-gain[cand])]
@@ -558,10 +679,32 @@ class FaceMesher:
             if not flips:
                 return
 
-    def mesh(self, faces=None):
-        """dict face index -> (T, 3) int32 node ids, for all faces or the given ones."""
-        fs = range(len(self.dom.faces)) if faces is None else faces
-        return {fi: self.mesh_face(fi) for fi in fs}
+    def mesh(self, faces=None, rounds=6):
+        """dict face index -> (T, 3) int32 node ids, for all faces or the given ones.
+
+        Where the chords of two edges of a face cross in its (u, v) plane (a small arc
+        close to a large one, a strip's sides), the segments of those edges are halved and
+        every face they bound is meshed again, up to *rounds* times."""
+        fs = list(range(len(self.dom.faces)) if faces is None else faces)
+        out = {}
+        todo = list(fs)
+        for r in range(rounds + 1):
+            redo = set()
+            for fi in todo:
+                try:
+                    out[fi] = self.mesh_face(fi)
+                except SegmentCrossing as exc:
+                    if r == rounds:
+                        raise FaceError(fi, exc) from None
+                    self.dom.refine_edges(self.ns, sorted(exc.edges))
+                    redo.update(f for ei in exc.edges for f in self.dom.edge_faces[ei])
+                    redo.add(fi)
+                except MeshingError as exc:
+                    raise FaceError(fi, exc) from None
+            todo = [f for f in fs if f in redo]
+            if not todo:
+                break
+        return out
 
 
 def mesh_faces(dom, ns, faces=None, improve=True):

@@ -10,7 +10,7 @@ it import it when called.
 from .errors import (FuzzyMeshError, InputError, GeometryError, NativeError,  # noqa: F401
                      MemoryLimitError, MeshingError, CancelledError)
 from .patterns import (Pattern, Uniform, Region, Hole, CrackTip, Corner,  # noqa: F401
-                       EdgeRefinement, FaceRefinement, pattern_from_dict,
+                       EdgeRefinement, FaceRefinement, FeatureSize, pattern_from_dict,
                        save_patterns, load_patterns)
 from .core.mesh import Mesh  # noqa: F401
 
@@ -18,12 +18,15 @@ __version__ = "0.1.0"
 
 
 def mesh_shape(shape, patterns, kind="solid", order=1, smoothing=5, target_nodes=None,
-               quads=False, gradation=None, progress=None):
-    """Mesh a FreeCAD ``Part.Shape``; return a :class:`Mesh` (see ``mesher.mesh_shape``)."""
+               quads=False, gradation=None, progress=None, feature_size=True):
+    """Mesh a FreeCAD ``Part.Shape``; return a :class:`Mesh` (see ``mesher.mesh_shape``).
+
+    ``feature_size``: True adds the geometry's pattern ``FeatureSize()`` unless *patterns*
+    holds one, a ``FeatureSize(...)`` is added with those settings, False adds none."""
     from .mesher import mesh_shape as _mesh_shape
     return _mesh_shape(shape, patterns, kind=kind, order=order, smoothing=smoothing,
                        target_nodes=target_nodes, quads=quads, gradation=gradation,
-                       progress=progress)
+                       progress=progress, feature_size=feature_size)
 
 
 def make_mesh(doc, part_obj, patterns=None, name="FuzzyMesh", **settings):

@@ -75,17 +75,45 @@ def _free_edge_count(shape):
     return sum(1 for c in counts.values() if c == 1)
 
 
-def build_field(patterns, gradation=None):
+def with_feature_size(patterns, shape, feature_size=True, kind="solid"):
+    """*patterns* with the geometry's pattern added and bound to *shape*.
+
+    ``feature_size``: True adds ``FeatureSize()`` unless the list holds a FeatureSize, a
+    ``FeatureSize(...)`` instance is added (in place of the list's own), False adds none.
+    Every FeatureSize of the list is bound to *shape* (shells: without wall thickness and
+    gaps)."""
+    from .patterns import FeatureSize
+    patterns = list(patterns)
+    have = [p for p in patterns if isinstance(p, FeatureSize)]
+    if isinstance(feature_size, FeatureSize):
+        patterns = [p for p in patterns if not isinstance(p, FeatureSize)] + [feature_size]
+    elif feature_size is True and not have:
+        patterns.append(FeatureSize())
+    elif feature_size not in (True, False, None):
+        raise InputError("feature_size must be True, False or a FeatureSize(...) pattern, "
+                         "got %r" % (feature_size,))
+    out = []
+    for p in patterns:
+        if isinstance(p, FeatureSize):
+            p = (p.for_surfaces() if kind == "shell" else p).bind(shape)
+        out.append(p)
+    return out
+
+
+def build_field(patterns, gradation=None, shape=None, feature_size=False, kind="solid"):
+    """The spacing field of *patterns*.  With *shape*, the geometry's pattern is added and
+    bound to it first (``with_feature_size``; ``feature_size`` True adds the default)."""
     if patterns is None or (hasattr(patterns, "__len__") and len(patterns) == 0):
         raise InputError("no node pattern given: pass at least [fm.Uniform(spacing=...)]")
     if not isinstance(patterns, (list, tuple)):
         patterns = [patterns]
-    cores = []
     for p in patterns:
         if not hasattr(p, "to_core"):
             raise InputError("%r is not a node pattern: use fm.Uniform(spacing=...) and the other "
                              "pattern classes" % (p,))
-        cores.append(p.to_core())
+    if shape is not None:
+        patterns = with_feature_size(patterns, shape, feature_size, kind)
+    cores = [p.to_core() for p in patterns]
     field = SpacingField(cores)
     if gradation is not None:
         from .core import gradation as grad
@@ -94,13 +122,16 @@ def build_field(patterns, gradation=None):
 
 
 def mesh_shape(shape, patterns, kind="solid", order=1, smoothing=5, target_nodes=None,
-               quads=False, gradation=None, progress=None, max_nodes=MAX_NODES_DEFAULT):
+               quads=False, gradation=None, progress=None, max_nodes=MAX_NODES_DEFAULT,
+               feature_size=True):
     """Mesh *shape* with the spacing field of *patterns*; return a :class:`Mesh`.
 
     kind      "solid" (tetrahedra) or "shell" (triangles, or quads with quads=True)
     order     1 or 2 (mid-side nodes placed on the CAD geometry)
     smoothing Laplacian iterations (paper, section 3.5)
     progress  callable(fraction, text); returning False cancels (CancelledError)
+    feature_size  the geometry's pattern (``patterns.FeatureSize``): True adds the default
+              one unless *patterns* holds one, a FeatureSize(...) adds that one, False none
     """
     if kind not in ("solid", "shell"):
         raise InputError("kind must be 'solid' or 'shell', got %r" % (kind,))
@@ -110,18 +141,31 @@ def mesh_shape(shape, patterns, kind="solid", order=1, smoothing=5, target_nodes
         raise InputError("smoothing must be a number of iterations >= 0, got %r" % (smoothing,))
     if target_nodes is not None and (int(target_nodes) < 4 or int(target_nodes) > max_nodes):
         raise InputError("target_nodes must be between 4 and %d, got %r" % (max_nodes, target_nodes))
-    field = build_field(patterns, gradation)
     if kind == "shell":
         from . import shell
-        return shell.mesh_shell(shape, field, order=order, quads=quads, smoothing=smoothing,
-                                progress=progress)
+        return shell.mesh_shell(shape, patterns, order=order, quads=quads, smoothing=smoothing,
+                                progress=progress, gradation=gradation,
+                                feature_size=feature_size)
+    if feature_size is not False and feature_size is not None:
+        check_solid_shape(shape)          # say what is wrong with the shape before measuring it
+    _progress(progress, 0.0, "feature sizes of the geometry")
+    field = build_field(patterns, gradation, shape=shape, feature_size=feature_size)
     return _mesh_solid(shape, field, order, int(smoothing), target_nodes, progress, max_nodes)
 
 
-def estimate_nodes(volume, area, field):
-    """Rough node count for a uniform field at its smallest spacing (an upper bound)."""
+def estimate_nodes(volume, area, field, bound_box=None):
+    """Rough node count: for a uniform field at its smallest spacing (an upper bound); for a
+    field with a bound (the geometry's pattern, whose smallest spacing is that of its
+    smallest feature alone) the mean of 1/h^3 and 1/h^2 over random points of the shape's
+    bounding box stands in."""
     h = field.min_spacing()
-    return 1.45 * volume / h ** 3 + 2.0 * area / h ** 2
+    if bound_box is None or not getattr(field, "bounds", None):
+        return 1.45 * volume / h ** 3 + 2.0 * area / h ** 2
+    lo = np.array([bound_box.XMin, bound_box.YMin, bound_box.ZMin])
+    hi = np.array([bound_box.XMax, bound_box.YMax, bound_box.ZMax])
+    X = lo + np.random.default_rng(1).random((20000, 3)) * (hi - lo)
+    hx = field.spacing(X)
+    return 1.45 * volume * float(np.mean(hx ** -3.0)) + 2.0 * area * float(np.mean(hx ** -2.0))
 
 
 def _mesh_solid(shape, field, order, smoothing, target_nodes, progress, max_nodes):
@@ -135,7 +179,7 @@ def _mesh_solid(shape, field, order, smoothing, target_nodes, progress, max_node
     fmap = {f.hashCode(): i for i, f in enumerate(dom.faces)}
     solid_faces = [sorted({fmap[f.hashCode()] for f in so.Faces if f.hashCode() in fmap})
                    for so in solids]
-    est = estimate_nodes(shape.Volume, shape.Area, field)
+    est = estimate_nodes(shape.Volume, shape.Area, field, shape.BoundBox)
     if est > max_nodes and target_nodes is None:
         raise MemoryLimitError(
             "spacing %g would need about %.3g nodes (limit %d), more than memory allows: use a "

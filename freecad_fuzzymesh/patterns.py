@@ -334,6 +334,112 @@ class FaceRefinement(_Local):
     core_kind = "face"
 
 
+class FeatureSize(Pattern):
+    """The geometry's own pattern: it bounds the local spacing by what the shape needs.
+
+    ``bind(shape)`` (called by the mesher) measures the shape (``cad.features``): the
+    curvature of faces and edges (``per_radian`` elements per radian of arc: h <= R /
+    per_radian), short edges (h <= the edge's length), narrow faces (h <= the face's width),
+    thin walls (``layers`` elements through the wall: h <= t / layers; solids only) and
+    narrow gaps (``gap_layers`` across: h <= gap / gap_layers; solids only).  The sources
+    make one field graded at ``ratio`` (default ``core.sizefield.DEFAULT_RATIO``, or the
+    mesh's gradation limit when steeper), floored at ``min_spacing`` (default diag / 1000).
+
+    In the superposition it is a bound (``core.density``, rule 4): h = min(h_user, h_geo),
+    so it never coarsens a user pattern's zone, and a user pattern finer than the geometry
+    keeps its spacing.  ``mesh_shape`` adds ``FeatureSize()`` to every pattern list that
+    holds none, unless ``feature_size=False``.  Shells: curvature, short edges and narrow
+    faces only."""
+
+    kind = "feature_size"
+    type_name = "FeatureSize"
+    SWITCHES = ("curvature", "thickness", "gaps", "short_edges", "small_faces")
+
+    def __init__(self, layers=None, per_radian=None, curvature=True, thickness=True,
+                 gaps=True, short_edges=True, small_faces=True, gap_layers=None,
+                 min_spacing=None, ratio=None):
+        from .cad import features as _f  # noqa: F401  (constants only: no FreeCAD import)
+        self.layers = _positive_number(_f.LAYERS if layers is None else layers, "layers")
+        self.per_radian = _positive_number(_f.PER_RADIAN if per_radian is None else per_radian,
+                                           "per_radian")
+        self.gap_layers = _positive_number(_f.GAP_LAYERS if gap_layers is None else gap_layers,
+                                           "gap_layers")
+        self.min_spacing = (None if min_spacing is None
+                            else _core.check_spacing(min_spacing, "min_spacing"))
+        if ratio is not None:
+            from .core.gradation import check_ratio
+            ratio = check_ratio(ratio)
+        self.ratio = ratio
+        self.curvature = bool(curvature)
+        self.thickness = bool(thickness)
+        self.gaps = bool(gaps)
+        self.short_edges = bool(short_edges)
+        self.small_faces = bool(small_faces)
+        self.sources = None          # set by bind()
+        self.stats = {}
+        self._bound_to = None
+
+    def settings(self):
+        return dict(layers=self.layers, per_radian=self.per_radian, gap_layers=self.gap_layers,
+                    min_spacing=self.min_spacing, ratio=self.ratio, curvature=self.curvature,
+                    thickness=self.thickness, gaps=self.gaps, short_edges=self.short_edges,
+                    small_faces=self.small_faces)
+
+    def for_surfaces(self):
+        """The same pattern for a shell mesh: no wall thickness, no gaps."""
+        d = self.settings()
+        d.update(thickness=False, gaps=False)
+        return FeatureSize(**d)
+
+    def bind(self, shape):
+        """This pattern measured on *shape* (a new pattern; binding the same shape again
+        returns it unchanged)."""
+        if self.sources is not None and self._bound_to is shape:
+            return self
+        from .cad import features
+        p = FeatureSize(**self.settings())
+        st = {}
+        p.sources = features.feature_sources(
+            shape, layers=self.layers, per_radian=self.per_radian, gap_layers=self.gap_layers,
+            min_spacing=self.min_spacing, curvature=self.curvature, thickness=self.thickness,
+            gaps=self.gaps, short_edges=self.short_edges, small_faces=self.small_faces,
+            stats=st)
+        p.stats = st
+        p._bound_to = shape
+        return p
+
+    @property
+    def bound(self):
+        return self.sources is not None
+
+    def to_core(self):
+        if self.sources is None:
+            raise InputError("FeatureSize measures the shape it meshes: mesh_shape binds it; "
+                             "to use it alone, call pattern.bind(shape) first")
+        from .core import sizefield
+        return sizefield.FeatureSizeCore(self.sources, self.ratio or sizefield.DEFAULT_RATIO)
+
+    def to_dict(self):
+        d = {"type": "FeatureSize"}
+        d.update(self.settings())
+        return d
+
+    def __repr__(self):
+        off = [k for k in self.SWITCHES if not getattr(self, k)]
+        return "FeatureSize(layers=%g, per_radian=%g%s)" % (
+            self.layers, self.per_radian, "".join(", %s=False" % k for k in off))
+
+
+def _positive_number(v, name):
+    try:
+        x = float(v)
+    except (TypeError, ValueError):
+        raise InputError("%s must be a positive number, got %r" % (name, v)) from None
+    if not np.isfinite(x) or x <= 0:
+        raise InputError("%s must be a positive number, got %r" % (name, v))
+    return x
+
+
 def _as_xyz(v):
     if hasattr(v, "x") and hasattr(v, "y") and hasattr(v, "z"):
         return (v.x, v.y, v.z)
@@ -341,7 +447,7 @@ def _as_xyz(v):
 
 
 PATTERN_TYPES = {c.__name__: c for c in (Uniform, Region, Hole, CrackTip, Corner,
-                                         EdgeRefinement, FaceRefinement)}
+                                         EdgeRefinement, FaceRefinement, FeatureSize)}
 
 
 def pattern_from_dict(d):
@@ -351,6 +457,14 @@ def pattern_from_dict(d):
                          % (d if not isinstance(d, dict) else d.get("type"),
                             ", ".join(PATTERN_TYPES)))
     t = d["type"]
+    if t == "FeatureSize":
+        allowed = ("layers", "per_radian", "gap_layers", "min_spacing", "ratio") + \
+            FeatureSize.SWITCHES
+        unknown = sorted(set(d) - set(allowed) - {"type"})
+        if unknown:
+            raise InputError("FeatureSize pattern description has unknown keys %s; it takes %s"
+                             % (", ".join(unknown), ", ".join(allowed)))
+        return FeatureSize(**{k: d[k] for k in allowed if k in d})
     try:
         if t == "Uniform":
             return Uniform(d["spacing"])

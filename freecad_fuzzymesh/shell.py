@@ -351,10 +351,13 @@ def _second_order(geo, elements, labels, segs):
 
 
 def mesh_shell(shape_or_faces, field, order=1, quads=False, quad_dominant=False, smoothing=5,
-               progress=None, min_quality=None):
+               progress=None, min_quality=None, gradation=None, feature_size=True):
     """Shell mesh of the faces of *shape_or_faces*; returns a :class:`Mesh`.
 
-    field          spacing field (``core.density.SpacingField``): node spacing h(x)
+    field          spacing field (``core.density.SpacingField``): node spacing h(x); or a
+                   list of node patterns, made into the field here with the geometry's
+                   pattern (``feature_size`` as in ``mesher.mesh_shape``: curvature, short
+                   edges and narrow faces; a shell has no wall thickness) and ``gradation``
     order          1 (tria3 / quad4) or 2 (tria6 / quad8, mid-side nodes on the geometry)
     quads          True: all-quad mesh by the paper's conversion (section 3.6);
                    "dominant": the same as quad_dominant=True
@@ -375,6 +378,11 @@ def mesh_shell(shape_or_faces, field, order=1, quads=False, quad_dominant=False,
     if order not in (1, 2):
         raise InputError("order must be 1 or 2, got %r" % (order,))
     shape = shell_shape(shape_or_faces)
+    if not hasattr(field, "spacing"):
+        from .mesher import build_field
+        _progress(progress, 0.0, "feature sizes of the geometry")
+        field = build_field(field, gradation, shape=shape, feature_size=feature_size,
+                            kind="shell")
     if isinstance(quads, str):
         if quads != "dominant":
             raise InputError("quads must be True, False or 'dominant', got %r" % (quads,))

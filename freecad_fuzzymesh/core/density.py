@@ -24,6 +24,18 @@ core, 0 from its extent on) and a spacing law h_k(x).  The patterns combine by t
    capped by a cone of slope ``ratio - 1`` grown out of every pattern's own law, so that it
    never grows by more than ``ratio`` from one node to the next.
 
+4. **Bounds** (the geometry's feature-size pattern, ``core.sizefield.FeatureSizeCore``):
+   a bound does not compete by membership; it caps the spacing that rules 1 and 3 give::
+
+       h(x) = min( h_user(x), h_geo(x) )
+
+   Its membership is 1 where h_geo(x) < h_user(x) (it wins there, and rule 2 then keeps
+   no other pattern's layout node) and 0 elsewhere, so it never coarsens a user pattern's
+   zone.  h_geo is graded on its own (slope ``ratio - 1`` of the bound, or of the field's
+   gradation limit when that is steeper); the scale factor ``s`` multiplies its spacings
+   too (node-count control scales the whole field; the gradation slopes, ball radii and the
+   explicit layouts' rule do not change).
+
 Spacing means node spacing, the distance between neighbouring nodes.
 """
 import numpy as np
@@ -106,6 +118,14 @@ class SpacingField:
                                  "the local patterns an outer_spacing")
         self.base = float(base)
         self.patterns = [p.resolved(self.base) for p in pats]
+        user = [p for p in self.patterns if not getattr(p, "is_bound", False)]
+        if not user:
+            raise InputError("the feature-size pattern only bounds the spacing: add a "
+                             "Uniform(spacing=...) pattern")
+        # a bound's sources that are coarser than every user spacing can never win
+        hmax_user = max(p.max_spacing() for p in user)
+        self.patterns = [p.pruned(hmax_user) if getattr(p, "is_bound", False) else p
+                         for p in self.patterns]
         self.scale = float(scale)
         if not np.isfinite(self.scale) or self.scale <= 0:
             raise InputError("the spacing scale factor must be positive, got %r" % (scale,))
@@ -114,7 +134,9 @@ class SpacingField:
             gradation = check_ratio(gradation)
         self.gradation = gradation
         self._local = [(k, p) for k, p in enumerate(self.patterns)
-                       if not getattr(p, "is_global", False)]
+                       if not getattr(p, "is_global", False) and not getattr(p, "is_bound", False)]
+        self._bounds = [(k, p) for k, p in enumerate(self.patterns)
+                        if getattr(p, "is_bound", False)]
         self._base_index = next((k for k, p in enumerate(self.patterns)
                                  if getattr(p, "is_global", False) and p.h == self.base), -1)
         self._tables = None
@@ -195,6 +217,14 @@ class SpacingField:
         best_h *= self.scale
         if graded:
             np.minimum(best_h, cone, out=best_h)
+        for k, bound in self._bounds:
+            hb = bound.spacing(P, self.scale, cap=best_h, gradation=self.gradation)
+            finer = hb < best_h
+            if finer.any():
+                best_h[finer] = hb[finer]
+                best_mu[finer] = 1.0
+                if owner:
+                    who[finer] = k
         return best_mu, best_h, who
 
     def spacing(self, points):
@@ -210,11 +240,38 @@ class SpacingField:
         """(membership, spacing, winner) in one pass."""
         return self._evaluate(_points(points), owner=True)
 
-    def min_spacing(self):
-        return min(p.min_spacing() for p in self.patterns) * self.scale
+    def min_spacing(self, lo=None, hi=None):
+        """A lower bound of the spacing: everywhere, or (with ``lo``, ``hi``) over that box."""
+        if lo is None:
+            return min(p.min_spacing() for p in self.patterns) * self.scale
+        lo = np.asarray(lo, dtype=np.float64).reshape(3)
+        hi = np.asarray(hi, dtype=np.float64).reshape(3)
+        out = self.base
+        graded = self.gradation is not None
+        tables = self._graded_tables() if graded else None
+        for j, (k, pat) in enumerate(self._local):
+            plo, phi = (tables[j][0], tables[j][1]) if graded else (pat.lo, pat.hi)
+            if np.any(plo > hi) or np.any(phi < lo):
+                continue
+            out = min(out, pat.min_spacing())
+        out *= self.scale
+        for k, bound in self._bounds:
+            out = min(out, float(bound.box_min(lo, hi, self.scale, self.gradation)[0]))
+        return out
 
     def max_spacing(self):
-        return max(p.max_spacing() for p in self.patterns) * self.scale
+        return max(p.max_spacing() for p in self.patterns
+                   if not getattr(p, "is_bound", False)) * self.scale
+
+    @property
+    def bounds(self):
+        """The bound patterns (the geometry's feature-size pattern), in pattern order."""
+        return [p for _, p in self._bounds]
+
+    def without_bounds(self):
+        """The same field without its bounds (the user's patterns alone)."""
+        return SpacingField([p for p in self.patterns if not getattr(p, "is_bound", False)],
+                            self.scale, self.gradation)
 
     def scaled(self, factor):
         return SpacingField(self.patterns, self.scale * float(factor), self.gradation)
@@ -246,6 +303,13 @@ class SpacingField:
                 if idx.size:
                     mu_o = other.law_of_distance(other.distance(X[idx]))[0]
                     keep[idx] &= mu_own[idx] >= mu_o
+            if self._bounds and keep.any():
+                # where the geometry's bound is finer than the user's patterns it wins
+                idx = np.flatnonzero(keep)
+                h_user = self.without_bounds().spacing(X[idx])
+                for _, bound in self._bounds:
+                    hb = bound.spacing(X[idx], self.scale, cap=h_user, gradation=self.gradation)
+                    keep[idx[hb < h_user]] = False
             X_all.append(X[keep])
             mu_all.append(mu_own[keep])
             own_all.append(np.full(int(keep.sum()), k, dtype=np.int64))

@@ -1,0 +1,268 @@
+/* SPDX-License-Identifier: LGPL-2.1-or-later */
+/* A graded spacing field of ball sources, evaluated through a bounding-volume tree.
+ *
+ *     h(x) = min_i  s * h_i + g * max(0, |x - c_i| - r_i)
+ *
+ * Source i is a ball (centre c_i, radius r_i) that wants the spacing h_i; s scales every
+ * h_i (node-count control) and g = ratio - 1 is the growth slope.  The function is
+ * g-Lipschitz, equals s * h_i on ball i and grows at slope g away from it: the lower
+ * envelope of cones, as a gradation limit would make it.
+ *
+ * The tree (fm_sf_build) is a balanced median split of the sources along the widest of
+ * four axes of each node, the centre's coordinates and the spacing over the slope h_i / g
+ * (so that a node's smallest h_i is close to all of its sources'), LEAF sources a leaf, kept in caller-owned arrays (node boxes bound the
+ * balls, each node knows its smallest h_i).  A query (fm_sf_eval) starts from the best
+ * value it already has (the caller's cap, and the source that won the previous query:
+ * neighbouring queries usually share their winner), then visits the nodes nearest first and
+ * skips every node whose lower bound  s * hmin + g * dist(x, box)  is not below the best.
+ * A ball lies in its node's box, so dist(x, box) <= max(0, |x - c| - r) and the bound
+ * holds: the answer is exact (as the brute-force minimum), in any query order.
+ *
+ * fm_sf_box_min gives the smallest value over an axis-aligned box of queries, the same
+ * way with box-to-box distances (a lower bound of the field in a region, exact up to the
+ * box geometry).
+ *
+ * Status codes of fm_common.h; no allocation but a fixed traversal stack.
+ */
+#include "fm_common.h"
+#include <math.h>
+
+#define LEAF 8
+#define STACK 192
+
+/* node layout: box[6*n] = lo xyz, hi xyz; hmin[n]; span[2*n] = first, end (into perm);
+ * kid[2*n] = children (-1 for a leaf) */
+
+/* the split key of source i: a coordinate, or (axis 3) its spacing in length units of the
+ * slope, h_i / g, so that a node holds sources alike in place and in spacing */
+static inline double key(const double *c, const double *h, double ig, int axis, int64_t i) {
+    return axis < 3 ? c[3 * i + axis] : h[i] * ig;
+}
+
+static void select_nth(int64_t *perm, const double *c, const double *h, double ig, int axis,
+                       int64_t lo, int64_t hi, int64_t nth) {
+    /* quickselect of perm[lo..hi) on the key, leaves perm[nth] in place */
+    while (hi - lo > 1) {
+        int64_t mid = lo + (hi - lo) / 2;
+        /* median of three as the pivot */
+        double a = key(c, h, ig, axis, perm[lo]), b = key(c, h, ig, axis, perm[mid]),
+               d = key(c, h, ig, axis, perm[hi - 1]);
+        double piv = (a < b) ? ((b < d) ? b : ((a < d) ? d : a))
+                             : ((a < d) ? a : ((b < d) ? d : b));
+        int64_t i = lo, j = hi - 1;
+        while (i <= j) {
+            while (key(c, h, ig, axis, perm[i]) < piv) i++;
+            while (key(c, h, ig, axis, perm[j]) > piv) j--;
+            if (i <= j) {
+                int64_t t = perm[i]; perm[i] = perm[j]; perm[j] = t;
+                i++; j--;
+            }
+        }
+        if (nth <= j) hi = j + 1;
+        else if (nth >= i) lo = i;
+        else return;
+    }
+}
+
+/* nodes needed for k sources: a bound the caller sizes its arrays with */
+int64_t fm_sf_node_capacity(int64_t k) {
+    if (k <= 0) return 1;
+    int64_t leaves = 1;
+    while (leaves * LEAF < k) leaves *= 2;
+    return 2 * leaves + 1;
+}
+
+int fm_sf_build(const double *c, const double *r, const double *h, int64_t k, double g,
+                int64_t *perm, double *box, double *hmin, int64_t *span, int64_t *kid,
+                int64_t cap_nodes, int64_t *n_nodes) {
+    if (!c || !r || !h || !perm || !box || !hmin || !span || !kid || !n_nodes || k < 0)
+        return FM_ERR_ARG;
+    if (cap_nodes < fm_sf_node_capacity(k) || !(g > 0) || !isfinite(g)) return FM_ERR_ARG;
+    double ig = 1.0 / g;
+    for (int64_t i = 0; i < k; i++) {
+        if (!isfinite(c[3 * i]) || !isfinite(c[3 * i + 1]) || !isfinite(c[3 * i + 2]) ||
+            !isfinite(r[i]) || r[i] < 0 || !(h[i] > 0) || !isfinite(h[i]))
+            return FM_ERR_ARG;
+        perm[i] = i;
+    }
+    *n_nodes = 0;
+    if (k == 0) return FM_OK;
+    int64_t n = 1;
+    span[0] = 0; span[1] = k;
+    /* nodes are processed in creation order: a parent always before its children */
+    for (int64_t node = 0; node < n; node++) {
+        int64_t lo = span[2 * node], hi = span[2 * node + 1];
+        double b[6] = { INFINITY, INFINITY, INFINITY, -INFINITY, -INFINITY, -INFINITY };
+        double cl[3] = { INFINITY, INFINITY, INFINITY }, ch[3] = { -INFINITY, -INFINITY, -INFINITY };
+        double hm = INFINITY, hx = -INFINITY;
+        for (int64_t q = lo; q < hi; q++) {
+            int64_t i = perm[q];
+            for (int a = 0; a < 3; a++) {
+                double x = c[3 * i + a];
+                if (x - r[i] < b[a]) b[a] = x - r[i];
+                if (x + r[i] > b[3 + a]) b[3 + a] = x + r[i];
+                if (x < cl[a]) cl[a] = x;
+                if (x > ch[a]) ch[a] = x;
+            }
+            if (h[i] < hm) hm = h[i];
+            if (h[i] > hx) hx = h[i];
+        }
+        for (int a = 0; a < 6; a++) box[6 * node + a] = b[a];
+        hmin[node] = hm;
+        kid[2 * node] = kid[2 * node + 1] = -1;
+        if (hi - lo <= LEAF) continue;
+        if (n + 2 > cap_nodes) return FM_ERR_INTERNAL;
+        int axis = 0;
+        double wide = ch[0] - cl[0];
+        for (int a = 1; a < 3; a++)
+            if (ch[a] - cl[a] > wide) { axis = a; wide = ch[a] - cl[a]; }
+        if ((hx - hm) * ig > wide) axis = 3;
+        int64_t mid = lo + (hi - lo) / 2;
+        select_nth(perm, c, h, ig, axis, lo, hi, mid);
+        kid[2 * node] = n;
+        kid[2 * node + 1] = n + 1;
+        span[2 * n] = lo; span[2 * n + 1] = mid;
+        span[2 * n + 2] = mid; span[2 * n + 3] = hi;
+        n += 2;
+    }
+    *n_nodes = n;
+    return FM_OK;
+}
+
+/* squared distance between the query box [ql, qh] and the box b (lo xyz, hi xyz) */
+static inline double box_dist2(const double *ql, const double *qh, const double *b) {
+    double s = 0.0;
+    for (int a = 0; a < 3; a++) {
+        double d = 0.0;
+        if (qh[a] < b[a]) d = b[a] - qh[a];
+        else if (ql[a] > b[3 + a]) d = ql[a] - b[3 + a];
+        s += d * d;
+    }
+    return s;
+}
+
+/* value of source i at the query box [ql, qh] (its smallest over the box) */
+static inline double source_value(const double *c, const double *r, const double *h,
+                                  int64_t i, const double *ql, const double *qh, double s,
+                                  double g) {
+    double d2 = 0.0;
+    for (int a = 0; a < 3; a++) {
+        double x = c[3 * i + a], d = 0.0;
+        if (x < ql[a]) d = ql[a] - x;
+        else if (x > qh[a]) d = x - qh[a];
+        d2 += d * d;
+    }
+    double d = sqrt(d2) - r[i];
+    return s * h[i] + (d > 0.0 ? g * d : 0.0);
+}
+
+/* best value at the query box, starting from *best (and index *who); 0 or FM_ERR_INTERNAL */
+static int query(const double *c, const double *r, const double *h, const int64_t *perm,
+                 const double *box, const double *hmin, const int64_t *span,
+                 const int64_t *kid, const double *ql, const double *qh, double s, double g,
+                 double *best, int64_t *who) {
+    int64_t stack[STACK];
+    double bound[STACK];
+    int top = 0;
+    stack[top] = 0;
+    bound[top] = s * hmin[0] + g * sqrt(box_dist2(ql, qh, box));
+    top++;
+    while (top > 0) {
+        top--;
+        int64_t node = stack[top];
+        if (bound[top] >= *best) continue;
+        int64_t k0 = kid[2 * node];
+        if (k0 < 0) {
+            for (int64_t q = span[2 * node]; q < span[2 * node + 1]; q++) {
+                int64_t i = perm[q];
+                double v = source_value(c, r, h, i, ql, qh, s, g);
+                if (v < *best) { *best = v; *who = i; }
+            }
+            continue;
+        }
+        int64_t k1 = kid[2 * node + 1];
+        double b0 = s * hmin[k0] + g * sqrt(box_dist2(ql, qh, box + 6 * k0));
+        double b1 = s * hmin[k1] + g * sqrt(box_dist2(ql, qh, box + 6 * k1));
+        if (top + 2 > STACK) return FM_ERR_INTERNAL;
+        /* the nearer child goes on top, so it is visited first */
+        if (b0 <= b1) {
+            if (b1 < *best) { stack[top] = k1; bound[top] = b1; top++; }
+            if (b0 < *best) { stack[top] = k0; bound[top] = b0; top++; }
+        } else {
+            if (b0 < *best) { stack[top] = k0; bound[top] = b0; top++; }
+            if (b1 < *best) { stack[top] = k1; bound[top] = b1; top++; }
+        }
+    }
+    return FM_OK;
+}
+
+static int check_tree(const double *c, const double *r, const double *h, const int64_t *perm,
+                      const double *box, const double *hmin, const int64_t *span,
+                      const int64_t *kid, int64_t k, int64_t n_nodes, double s, double g) {
+    if (!c || !r || !h || !perm || !box || !hmin || !span || !kid || k < 0 || n_nodes < 0)
+        return FM_ERR_ARG;
+    if ((k == 0) != (n_nodes == 0)) return FM_ERR_ARG;
+    if (!(s > 0) || !isfinite(s) || !(g >= 0) || !isfinite(g)) return FM_ERR_ARG;
+    for (int64_t n = 0; n < n_nodes; n++) {
+        if (span[2 * n] < 0 || span[2 * n + 1] > k || span[2 * n] > span[2 * n + 1])
+            return FM_ERR_ARG;
+        if (kid[2 * n] >= n_nodes || kid[2 * n + 1] >= n_nodes ||
+            (kid[2 * n] >= 0 && (kid[2 * n] <= n || kid[2 * n + 1] <= n)))
+            return FM_ERR_ARG;
+    }
+    for (int64_t q = 0; q < k; q++)
+        if (perm[q] < 0 || perm[q] >= k) return FM_ERR_ARG;
+    return FM_OK;
+}
+
+/* out[j] = min(cap[j], h(P_j)) for np points (cap may be NULL: +inf); who[j] (may be NULL)
+ * the winning source, -1 where the cap stayed */
+int fm_sf_eval(const double *c, const double *r, const double *h, const int64_t *perm,
+               const double *box, const double *hmin, const int64_t *span,
+               const int64_t *kid, int64_t k, int64_t n_nodes, double s, double g,
+               const double *P, int64_t np, const double *cap, double *out, int64_t *who) {
+    int st = check_tree(c, r, h, perm, box, hmin, span, kid, k, n_nodes, s, g);
+    if (st != FM_OK) return st;
+    if ((!P && np) || !out || np < 0) return FM_ERR_ARG;
+    int64_t last = -1;
+    for (int64_t j = 0; j < np; j++) {
+        const double *x = P + 3 * j;
+        double best = cap ? cap[j] : INFINITY;
+        if (isnan(best)) best = INFINITY;
+        int64_t w = -1;
+        if (k > 0 && isfinite(x[0]) && isfinite(x[1]) && isfinite(x[2])) {
+            if (last >= 0) {
+                double v = source_value(c, r, h, last, x, x, s, g);
+                if (v < best) { best = v; w = last; }
+            }
+            st = query(c, r, h, perm, box, hmin, span, kid, x, x, s, g, &best, &w);
+            if (st != FM_OK) return st;
+            if (w >= 0) last = w;
+        }
+        out[j] = best;
+        if (who) who[j] = w;
+    }
+    return FM_OK;
+}
+
+/* out[j] = the smallest value of h over the box [lo_j, hi_j] (boxes as (nb, 6) rows of
+ * lo xyz, hi xyz); +inf without sources */
+int fm_sf_box_min(const double *c, const double *r, const double *h, const int64_t *perm,
+                  const double *box, const double *hmin, const int64_t *span,
+                  const int64_t *kid, int64_t k, int64_t n_nodes, double s, double g,
+                  const double *boxes, int64_t nb, double *out) {
+    int st = check_tree(c, r, h, perm, box, hmin, span, kid, k, n_nodes, s, g);
+    if (st != FM_OK) return st;
+    if ((!boxes && nb) || !out || nb < 0) return FM_ERR_ARG;
+    for (int64_t j = 0; j < nb; j++) {
+        const double *q = boxes + 6 * j;
+        double best = INFINITY;
+        int64_t w = -1;
+        if (k > 0) {
+            st = query(c, r, h, perm, box, hmin, span, kid, q, q + 3, s, g, &best, &w);
+            if (st != FM_OK) return st;
+        }
+        out[j] = best;
+    }
+    return FM_OK;
+}

@@ -1,0 +1,182 @@
+# SPDX-License-Identifier: LGPL-2.1-or-later
+"""The geometry's graded size field (core.sizefield) and its place in the superposition:
+exact against brute force, Lipschitz at the ratio, a bound that never coarsens."""
+import numpy as np
+import pytest
+from hypothesis import given, settings, strategies as st
+
+from freecad_fuzzymesh.core import sizefield as sf
+from freecad_fuzzymesh.core import patterns as cp
+from freecad_fuzzymesh.core.density import SpacingField
+from freecad_fuzzymesh.core.rays import RayTarget
+from freecad_fuzzymesh.errors import InputError
+
+
+def random_sources(rng, k, spread=100.0):
+    return sf.Sources(rng.uniform(0, spread, (k, 3)), rng.uniform(0.1, 5.0, k),
+                      rng.uniform(0.0, 2.0, k), rng.integers(1, 7, k))
+
+
+@pytest.mark.parametrize("k", [1, 7, 8, 9, 100, 3000])
+def test_field_equals_the_brute_force_minimum_of_cones(k):
+    rng = np.random.default_rng(k)
+    src = random_sources(rng, k)
+    field = sf.SourceField(src, ratio=1.3)
+    P = rng.uniform(-20, 120, (4000, 3))
+    for scale in (1.0, 0.4, 3.0):
+        exact = sf.brute_force(P, src, 0.3, scale)
+        assert np.allclose(field.spacing(P, scale=scale), exact, rtol=0, atol=1e-12)
+    # in any order of the points (the query starts from the previous winner)
+    order = rng.permutation(len(P))
+    assert np.allclose(field.spacing(P[order]), sf.brute_force(P[order], src, 0.3))
+
+
+@settings(max_examples=30, deadline=None)
+@given(st.integers(1, 60), st.integers(0, 2 ** 31 - 1), st.floats(1.05, 3.0))
+def test_field_is_exact_for_any_sources_and_ratio(k, seed, ratio):
+    rng = np.random.default_rng(seed)
+    src = sf.Sources(rng.normal(0, 10, (k, 3)), rng.uniform(1e-3, 10, k),
+                     rng.uniform(0, 3, k) * (rng.random(k) < 0.5))
+    field = sf.SourceField(src, ratio=ratio)
+    P = rng.normal(0, 15, (300, 3))
+    assert np.allclose(field.spacing(P), sf.brute_force(P, src, ratio - 1.0), atol=1e-12)
+
+
+def test_winner_and_cap():
+    rng = np.random.default_rng(3)
+    src = random_sources(rng, 500)
+    field = sf.SourceField(src)
+    P = rng.uniform(0, 100, (2000, 3))
+    h, who = field.spacing(P, winner=True)
+    s = field.sources                       # the winner indexes the field's own order
+    d = np.linalg.norm(P - s.points[who], axis=1)
+    assert np.allclose(h, s.h[who] + 0.3 * np.maximum(d - s.radius[who], 0.0))
+    cap = rng.uniform(0, 3, len(P))
+    hc, wc = field.spacing(P, cap=cap, winner=True)
+    assert np.allclose(hc, np.minimum(cap, h))
+    assert np.all(wc[cap < h] == -1)
+
+
+def test_the_field_grows_at_most_at_the_ratio():
+    rng = np.random.default_rng(4)
+    src = random_sources(rng, 800)
+    for ratio in (1.2, 1.3, 1.6):
+        field = sf.SourceField(src, ratio=ratio)
+        P = rng.uniform(0, 100, (20000, 3))
+        Q = P + rng.normal(0, 1.0, P.shape)
+        slope = np.abs(field.spacing(P) - field.spacing(Q)) / np.linalg.norm(P - Q, axis=1)
+        assert slope.max() <= ratio - 1.0 + 1e-9
+        # and it is tight somewhere: the cones do grow at the full slope
+        assert slope.max() > 0.9 * (ratio - 1.0)
+
+
+def test_box_minimum_is_a_lower_bound_and_exact_on_points():
+    rng = np.random.default_rng(5)
+    src = random_sources(rng, 600)
+    field = sf.SourceField(src)
+    lo = rng.uniform(0, 100, (200, 3))
+    hi = lo + rng.uniform(0, 15, (200, 3))
+    m = field.box_min(lo, hi)
+    X = lo[:, None, :] + rng.random((200, 300, 3)) * (hi - lo)[:, None, :]
+    v = field.spacing(X.reshape(-1, 3)).reshape(200, 300).min(axis=1)
+    assert np.all(m <= v + 1e-12)
+    assert np.allclose(field.box_min(lo, lo), field.spacing(lo))
+
+
+def test_empty_and_bad_sources():
+    field = sf.SourceField(sf.Sources())
+    assert np.all(np.isinf(field.spacing(np.zeros((5, 3)))))
+    with pytest.raises(InputError):
+        sf.Sources([[0, 0, 0]], [0.0])
+    with pytest.raises(InputError):
+        sf.Sources([[0, 0, np.nan]], [1.0])
+    with pytest.raises(InputError):
+        sf.SourceField(sf.Sources([[0, 0, 0]], [1.0]), ratio=1.0)
+
+
+def bound(points, h, radius=0.0, ratio=1.3):
+    return sf.FeatureSizeCore(sf.Sources(points, h, radius, sf.THICKNESS), ratio)
+
+
+def test_bound_is_the_minimum_with_the_user_field_and_never_coarsens():
+    hole = cp.HoleCore(cp.Circle((0, 0, 0), (0, 0, 1), 5.0), spacing=0.5, extent=15.0)
+    user = SpacingField([cp.UniformCore(4.0), hole])
+    geo = bound([[30, 0, 0], [3, 0, 0]], [0.8, 2.0])
+    both = SpacingField([cp.UniformCore(4.0), hole, geo])
+    rng = np.random.default_rng(6)
+    P = rng.uniform(-40, 40, (20000, 3))
+    hu = user.spacing(P)
+    hg = geo.spacing(P)
+    assert np.allclose(both.spacing(P), np.minimum(hu, hg))
+    assert np.all(both.spacing(P) <= hu + 1e-12)           # never coarser than the user's
+    mu, h, who = both.evaluate(P)
+    finer = hg < hu
+    assert np.all(mu[finer] == 1.0) and np.all(who[finer] == 2)
+    assert np.all(who[~finer] != 2)
+    # node-count control scales the bound's spacings, not its slope
+    s2 = both.scaled(2.0)
+    assert np.allclose(s2.spacing(P), np.minimum(2.0 * hu, geo.spacing(P, scale=2.0)))
+
+
+def test_bound_follows_a_steeper_gradation_limit_of_the_field():
+    geo = bound([[0, 0, 0]], [0.5], ratio=1.5)
+    f = SpacingField([cp.UniformCore(10.0), geo], gradation=1.2)
+    x = np.array([[5.0, 0, 0]])
+    assert f.spacing(x)[0] == pytest.approx(0.5 + 0.2 * 5.0)
+    g = SpacingField([cp.UniformCore(10.0), geo], gradation=2.0)
+    assert g.spacing(x)[0] == pytest.approx(0.5 + 0.5 * 5.0)
+
+
+def test_bound_removes_layout_nodes_where_it_is_finer():
+    hole = cp.HoleCore(cp.Circle((0, 0, 0), (0, 0, 1), 5.0), spacing=1.0, extent=10.0)
+    alone = SpacingField([cp.UniformCore(4.0), hole]).explicit_nodes()
+    geo = bound([[8.0, 0, 0]], [0.2])
+    X = SpacingField([cp.UniformCore(4.0), hole, geo]).explicit_nodes()
+    assert 0 < len(X) < len(alone)
+    f = SpacingField([cp.UniformCore(4.0), hole])
+    assert np.all(geo.spacing(X) >= f.spacing(X) - 1e-12)
+
+
+def test_min_and_max_spacing_with_a_bound():
+    geo = bound([[0, 0, 0], [50, 0, 0]], [0.1, 1.0], radius=[0.0, 1.0])
+    f = SpacingField([cp.UniformCore(4.0), geo])
+    assert f.min_spacing() == pytest.approx(0.1)
+    assert f.max_spacing() == pytest.approx(4.0)
+    # over a box far from the finest source, the bound there
+    assert f.min_spacing((48, -1, -1), (52, 1, 1)) == pytest.approx(1.0)
+    assert f.min_spacing((20, 0, 0), (21, 0, 0)) == pytest.approx(
+        min(0.1 + 0.3 * 20, 1.0 + 0.3 * 28, 4.0))
+    with pytest.raises(InputError):
+        SpacingField([geo])
+
+
+def test_sources_coarser_than_every_user_spacing_are_dropped():
+    geo = bound([[0, 0, 0], [10, 0, 0]], [1.0, 9.0])
+    f = SpacingField([cp.UniformCore(4.0), geo])
+    assert len(f.bounds[0].sources) == 1
+
+
+def test_rays_first_hit_on_a_box_surface():
+    # the unit cube's 12 triangles, outward
+    V = np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0],
+                  [0, 0, 1], [1, 0, 1], [1, 1, 1], [0, 1, 1]], float)
+    T = np.array([[0, 2, 1], [0, 3, 2], [4, 5, 6], [4, 6, 7], [0, 1, 5], [0, 5, 4],
+                  [2, 3, 7], [2, 7, 6], [1, 2, 6], [1, 6, 5], [0, 4, 7], [0, 7, 3]])
+    tgt = RayTarget(V, T)
+    O = np.array([[0.5, 0.5, 0.0], [0.2, 0.3, 0.5], [0.5, 0.5, 2.0], [0.5, 0.5, 0.5]])
+    D = np.array([[0, 0, 1], [1, 0, 0], [0, 0, 1], [0, 0, -3.0]])
+    t, tri = tgt.first_hit(O, D, tmin=1e-9)
+    assert t[0] == pytest.approx(1.0) and tri[0] in (2, 3)
+    assert t[1] == pytest.approx(0.8) and tri[1] in (8, 9)
+    assert np.isinf(t[2]) and tri[2] == -1
+    assert t[3] == pytest.approx(0.5)
+    t, _ = tgt.first_hit(O, D, tmax=[0.5, 0.5, 9, 9], tmin=1e-9)
+    assert np.isinf(t[0]) and np.isinf(t[1])
+    rng = np.random.default_rng(1)
+    O = rng.uniform(0.01, 0.99, (500, 3))
+    D = rng.normal(size=(500, 3))
+    t, _ = tgt.first_hit(O, D)
+    D /= np.linalg.norm(D, axis=1)[:, None]
+    X = O + t[:, None] * D
+    assert np.isfinite(t).all()
+    assert (np.isclose(X, 0, atol=1e-9) | np.isclose(X, 1, atol=1e-9)).any(axis=1).all()

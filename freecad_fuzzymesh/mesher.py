@@ -149,8 +149,20 @@ def mesh_shape(shape, patterns, kind="solid", order=1, smoothing=5, target_nodes
     if feature_size is not False and feature_size is not None:
         check_solid_shape(shape)          # say what is wrong with the shape before measuring it
     _progress(progress, 0.0, "feature sizes of the geometry")
+    t0 = time.perf_counter()
     field = build_field(patterns, gradation, shape=shape, feature_size=feature_size)
-    return _mesh_solid(shape, field, order, int(smoothing), target_nodes, progress, max_nodes)
+    t_field = time.perf_counter() - t0
+    mesh = _mesh_solid(shape, field, order, int(smoothing), target_nodes, progress, max_nodes)
+    _feature_stats(mesh.stats, field, t_field)
+    return mesh
+
+
+def _feature_stats(stats, field, t_field):
+    """The geometry pattern's figures in a mesh's stats: its time, its sources by reason."""
+    stats["t_features"] = t_field
+    for b in getattr(field, "bounds", []):
+        stats["feature_sources"] = len(b.sources)
+        stats["feature_reasons"] = b.sources.summary()
 
 
 def estimate_nodes(volume, area, field, bound_box=None):

@@ -357,13 +357,17 @@ class FeatureSize(Pattern):
 
     def __init__(self, layers=None, per_radian=None, curvature=True, thickness=True,
                  gaps=True, short_edges=True, small_faces=True, gap_layers=None,
-                 min_spacing=None, ratio=None):
+                 min_spacing=None, ratio=None, deviation=None):
         from .cad import features as _f  # noqa: F401  (constants only: no FreeCAD import)
         self.layers = _positive_number(_f.LAYERS if layers is None else layers, "layers")
         self.per_radian = _positive_number(_f.PER_RADIAN if per_radian is None else per_radian,
                                            "per_radian")
         self.gap_layers = _positive_number(_f.GAP_LAYERS if gap_layers is None else gap_layers,
                                            "gap_layers")
+        self.deviation = float(_f.DEVIATION if deviation is None else deviation)
+        if not np.isfinite(self.deviation) or self.deviation < 0:
+            raise InputError("deviation must be a number >= 0 (0: no chordal bound), got %r"
+                             % (deviation,))
         self.min_spacing = (None if min_spacing is None
                             else _core.check_spacing(min_spacing, "min_spacing"))
         if ratio is not None:
@@ -381,7 +385,8 @@ class FeatureSize(Pattern):
 
     def settings(self):
         return dict(layers=self.layers, per_radian=self.per_radian, gap_layers=self.gap_layers,
-                    min_spacing=self.min_spacing, ratio=self.ratio, curvature=self.curvature,
+                    deviation=self.deviation, min_spacing=self.min_spacing, ratio=self.ratio,
+                    curvature=self.curvature,
                     thickness=self.thickness, gaps=self.gaps, short_edges=self.short_edges,
                     small_faces=self.small_faces)
 
@@ -401,7 +406,7 @@ class FeatureSize(Pattern):
         st = {}
         p.sources = features.feature_sources(
             shape, layers=self.layers, per_radian=self.per_radian, gap_layers=self.gap_layers,
-            min_spacing=self.min_spacing, curvature=self.curvature, thickness=self.thickness,
+            deviation=self.deviation, min_spacing=self.min_spacing, curvature=self.curvature, thickness=self.thickness,
             gaps=self.gaps, short_edges=self.short_edges, small_faces=self.small_faces,
             stats=st)
         p.stats = st
@@ -458,7 +463,7 @@ def pattern_from_dict(d):
                             ", ".join(PATTERN_TYPES)))
     t = d["type"]
     if t == "FeatureSize":
-        allowed = ("layers", "per_radian", "gap_layers", "min_spacing", "ratio") + \
+        allowed = ("layers", "per_radian", "gap_layers", "deviation", "min_spacing", "ratio") + \
             FeatureSize.SWITCHES
         unknown = sorted(set(d) - set(allowed) - {"type"})
         if unknown:

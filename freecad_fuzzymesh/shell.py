@@ -378,11 +378,13 @@ def mesh_shell(shape_or_faces, field, order=1, quads=False, quad_dominant=False,
     if order not in (1, 2):
         raise InputError("order must be 1 or 2, got %r" % (order,))
     shape = shell_shape(shape_or_faces)
+    t_field = None
     if not hasattr(field, "spacing"):
         from .mesher import build_field
         _progress(progress, 0.0, "feature sizes of the geometry")
         field = build_field(field, gradation, shape=shape, feature_size=feature_size,
                             kind="shell")
+        t_field = time.perf_counter() - t0
     if isinstance(quads, str):
         if quads != "dominant":
             raise InputError("quads must be True, False or 'dominant', got %r" % (quads,))
@@ -474,6 +476,9 @@ def mesh_shell(shape_or_faces, field, order=1, quads=False, quad_dominant=False,
         stats["triangles"] = left_tris.astype(np.int32)
         stats["triangle_faces"] = left_labels
     stats["element_faces"] = labels.astype(np.int32)
+    if t_field is not None:
+        from .mesher import _feature_stats
+        _feature_stats(stats, field, t_field)
     _progress(progress, 1.0, "done")
     return Mesh(points, elements, etype, element_groups=element_groups,
                 node_groups=node_groups, stats=stats)

@@ -50,6 +50,17 @@ def surface_points(face, UV):
     return _vec_array([face.valueAt(float(a), float(b)) for a, b in UV])
 
 
+def local_min_spacing(field, bound_box):
+    """A lower bound of the field's spacing over a FreeCAD BoundBox (the field's global
+    one for fields that cannot bound a region)."""
+    try:
+        lo = (bound_box.XMin, bound_box.YMin, bound_box.ZMin)
+        hi = (bound_box.XMax, bound_box.YMax, bound_box.ZMax)
+        return float(field.min_spacing(lo, hi))
+    except TypeError:
+        return float(field.min_spacing())
+
+
 class NodeSet:
     """Nodes placed on the boundary (and later the volume) of a domain.
 
@@ -171,7 +182,7 @@ class Domain:
         if edge.Degenerated or edge.Length < 1e-12 * max(self.size, 1.0):
             return None
         length = edge.Length
-        hmin = field.min_spacing()
+        hmin = local_min_spacing(field, edge.BoundBox)
         n_poly = int(min(max(64, 8 * length / hmin), 200000))
         poly = _vec_array(edge.discretize(Number=n_poly + 1))
         seg = np.linalg.norm(np.diff(poly, axis=0), axis=1)
@@ -247,10 +258,11 @@ class Domain:
                 probe.append(face.valueAt(float(u), float(v)))
         hprobe = field.spacing(_vec_array(probe))
         gb = np.unique(bnd.gid)
-        hmin = min(float(hprobe.min()), field.min_spacing() * 4.0)
+        fmin = local_min_spacing(field, face.BoundBox)
+        hmin = min(float(hprobe.min()), fmin * 4.0)
         if len(gb):
             hmin = min(hmin, float(ns.h[gb].min()))
-        hmin = max(hmin, field.min_spacing())
+        hmin = max(hmin, fmin)
         step = LATTICE * hmin
         nu = max(2, int(math.ceil((u1 - u0) * su / step)))
         nv = max(2, int(math.ceil((v1 - v0) * sv / step)))

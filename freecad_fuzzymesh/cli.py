@@ -46,6 +46,10 @@ exit codes:
 progress goes to stderr, one line per stage; a failure is the last line, and with -q the
 only one.
 
+geometry pattern: unless --no-feature-size, the spacing is bounded by what the shape needs
+  (curvature: --per-radian elements per radian; thin walls: --layers layers through them;
+  short edges, narrow faces, narrow gaps); a user's finer pattern keeps its spacing.
+
 patterns file (--patterns): a JSON list of pattern dicts, e.g.
   [{"type": "Uniform", "spacing": 4},
    {"type": "Hole", "anchor": "Edge3", "spacing": 0.5, "extent": 15, "depth": 10},
@@ -98,6 +102,24 @@ def _non_negative_int(text):
     return v
 
 
+def _default_per_radian():
+    from .cad import features
+    return features.PER_RADIAN
+
+
+def feature_size_of(args):
+    """mesh_shape's ``feature_size`` for the geometry-pattern options."""
+    from . import patterns as pat
+    if args.no_feature_size:
+        if args.layers is not None or args.per_radian is not None:
+            raise CliError(EXIT_USAGE, "fuzzymesh: --layers and --per-radian set the geometry "
+                           "pattern, which --no-feature-size leaves out: give one or the other")
+        return False
+    if args.layers is None and args.per_radian is None:
+        return True
+    return pat.FeatureSize(layers=args.layers, per_radian=args.per_radian)
+
+
 def build_parser():
     p = _Parser(prog="fuzzymesh", description="FuzzyMesh: finite-element meshes of CAD "
                 "shapes by fuzzy node patterns (solid tetrahedra, shell triangles or quads).",
@@ -129,6 +151,15 @@ def build_parser():
                    help="scale the spacing field to reach about this many nodes")
     m.add_argument("--gradation", type=_positive(float, "--gradation"),
                    help="largest spacing ratio between neighbouring elements")
+    m.add_argument("--no-feature-size", action="store_true",
+                   help="leave out the geometry's pattern (by default the spacing is bounded "
+                        "by curvature, short edges, narrow faces, thin walls and gaps)")
+    m.add_argument("--layers", type=_positive(int, "--layers"),
+                   help="geometry pattern: element layers at least through a thin wall "
+                        "(default 2)")
+    m.add_argument("--per-radian", type=_positive(float, "--per-radian"),
+                   help="geometry pattern: elements at least per radian of arc (default %g)"
+                        % _default_per_radian())
     m.add_argument("--patterns", metavar="FILE.json", help="node patterns (see below)")
     m.add_argument("--suggest", action="store_true",
                    help="add the automatic pattern suggestions (holes, re-entrant edges and "
@@ -494,7 +525,7 @@ def cmd_mesh(args):
         named.setdefault(name, subs)
     settings = dict(kind=args.kind, order=args.order, smoothing=args.smoothing,
                     target_nodes=args.target_nodes, quads=args.quads,
-                    gradation=args.gradation)
+                    gradation=args.gradation, feature_size=feature_size_of(args))
     prog.say("%s: %d solid(s), %d faces, %d edges; %s" % (
         source, len(shape.Solids), len(shape.Faces), len(shape.Edges),
         ", ".join(repr(p) for p in patterns)))

@@ -6,6 +6,12 @@ as a shape-based mesh) with a ``Shape`` link, which FreeCAD's CalculiX writer re
 the geometry of constraints.  Settings are properties with units; patterns are kept as plain
 dicts (JSON) beside the base spacing.  A failed or cancelled run keeps the last good mesh and
 reports the reason in ``Status``.
+
+The geometry's own pattern (``patterns.FeatureSize``) is three properties of group
+"Geometry": ``FeatureSize`` (on/off), ``FeatureLayers`` (element layers through a thin wall)
+and ``FeaturePerRadian`` (elements per radian of arc).  A document saved before they existed
+gets them with their defaults when it is opened (``onDocumentRestored`` adds missing
+properties), so it meshes as a new object would.
 """
 import json
 import time
@@ -50,6 +56,17 @@ class MeshObjectProxy(ProxyBase):
              "Local node patterns as JSON (managed by the pattern objects and the API)", "[]")
         _add(obj, "App::PropertyLinkList", "Group", "FuzzyMesh",
              "Local node patterns (NodePattern child objects)")
+        _add(obj, "App::PropertyBool", "FeatureSize", "Geometry",
+             "Bound the spacing by what the geometry needs: curvature, short edges, narrow "
+             "faces, thin walls, narrow gaps (the FeatureSize pattern)", True)
+        _add(obj, "App::PropertyInteger", "FeatureLayers", "Geometry",
+             "Element layers at least through a thin wall", int(_features().LAYERS))
+        _add(obj, "App::PropertyFloat", "FeaturePerRadian", "Geometry",
+             "Elements at least per radian of arc on curved faces and edges",
+             float(_features().PER_RADIAN))
+        _add(obj, "App::PropertyString", "FeatureOptions", "Geometry",
+             "The FeatureSize pattern's other settings as JSON (managed by the API)", "{}")
+        obj.setEditorMode("FeatureOptions", 2)
         _add(obj, "App::PropertyString", "Status", "FuzzyMesh", "Result of the last meshing run", "")
         _add(obj, "App::PropertyInteger", "NodeCount", "FuzzyMesh", "Nodes of the last good mesh", 0)
         _add(obj, "App::PropertyInteger", "ElementCount", "FuzzyMesh", "Elements of the last good mesh", 0)
@@ -71,11 +88,36 @@ class MeshObjectProxy(ProxyBase):
         apply_mesh(obj, mesh)
 
 
+def _features():
+    from ..cad import features
+    return features
+
+
+def feature_size_of(obj):
+    """The ``feature_size`` argument of mesh_shape that the object's properties say."""
+    from .. import patterns as pat
+    if not getattr(obj, "FeatureSize", True):
+        return False
+    f = _features()
+    layers = int(getattr(obj, "FeatureLayers", f.LAYERS))
+    per_radian = float(getattr(obj, "FeaturePerRadian", f.PER_RADIAN))
+    try:
+        options = json.loads(getattr(obj, "FeatureOptions", "") or "{}")
+        options = {k: v for k, v in options.items() if k not in ("layers", "per_radian")}
+        return pat.FeatureSize(layers=layers, per_radian=per_radian, **options)
+    except (ValueError, TypeError) as exc:
+        raise InputError("%s: FeatureOptions is not valid FeatureSize settings: %s"
+                         % (obj.Label, exc)) from None
+    except InputError as exc:
+        raise InputError("%s: the Geometry properties are wrong: %s" % (obj.Label, exc)) from None
+
+
 def settings_of(obj):
     return dict(kind=obj.MeshKind.lower(), order=2 if obj.ElementOrder == "2nd" else 1,
                 smoothing=int(obj.Smoothing), quads=bool(obj.Quads),
                 target_nodes=int(obj.TargetNodes) or None,
-                gradation=float(obj.Gradation) or None)
+                gradation=float(obj.Gradation) or None,
+                feature_size=feature_size_of(obj))
 
 
 def patterns_of(obj):
@@ -143,11 +185,14 @@ def apply_mesh(obj, mesh):
 
 
 def make_mesh(doc, part_obj, patterns=None, name="FuzzyMesh", spacing=None, kind="solid",
-              order=2, smoothing=5, quads=False, target_nodes=None, gradation=None):
+              order=2, smoothing=5, quads=False, target_nodes=None, gradation=None,
+              feature_size=True):
     """Make a FuzzyMesh mesh object for *part_obj* in *doc*.
 
     *patterns* is a list of patterns; a ``Uniform`` among them sets the base spacing (or give
-    ``spacing``), the others are kept as the object's local patterns.
+    ``spacing``), a ``FeatureSize`` the Geometry properties (as ``feature_size`` does: True
+    the defaults, False off, a ``FeatureSize(...)`` its layers and per radian), the others
+    are kept as the object's local patterns.
     """
     from .. import patterns as pat
     if part_obj is None or not hasattr(part_obj, "Shape"):
@@ -157,8 +202,14 @@ def make_mesh(doc, part_obj, patterns=None, name="FuzzyMesh", spacing=None, kind
     for p in patterns or []:
         if isinstance(p, pat.Uniform) and base is None:
             base = p.spacing
+        elif isinstance(p, pat.FeatureSize):
+            if feature_size is True:
+                feature_size = p
         else:
             local.append(p)
+    if feature_size not in (True, False, None) and not isinstance(feature_size, pat.FeatureSize):
+        raise InputError("feature_size must be True, False or a FeatureSize(...) pattern, got %r"
+                         % (feature_size,))
     if base is None:
         raise InputError("give a base spacing: spacing=... or a Uniform(spacing=...) pattern")
     pat.Uniform(base)  # validates
@@ -173,6 +224,14 @@ def make_mesh(doc, part_obj, patterns=None, name="FuzzyMesh", spacing=None, kind
     obj.TargetNodes = int(target_nodes or 0)
     obj.Gradation = float(gradation or 0.0)
     obj.PatternsData = json.dumps([p.to_dict() for p in local])
+    obj.FeatureSize = bool(feature_size)
+    if isinstance(feature_size, pat.FeatureSize):
+        obj.FeatureLayers = int(round(feature_size.layers))
+        obj.FeaturePerRadian = float(feature_size.per_radian)
+        default = pat.FeatureSize().settings()
+        obj.FeatureOptions = json.dumps({k: v for k, v in feature_size.settings().items()
+                                         if k not in ("layers", "per_radian")
+                                         and v != default[k]})
     if FreeCAD.GuiUp:
         from ..gui import viewproviders
         viewproviders.attach_mesh(obj.ViewObject)

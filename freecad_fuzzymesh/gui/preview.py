@@ -4,7 +4,8 @@
 Both views sample the part's surfaces (its triangulation refined to a sample size) and colour
 the samples: the zone view shows where one pattern reaches (its spacing there, with the anchor
 itself drawn bold), the density view colours every sample by the combined spacing h(x) of all
-patterns (fine red, coarse blue, on a log scale).  The nodes are plain coin nodes added to the
+patterns, the geometry's feature-size pattern included when it is on (fine red, coarse blue,
+on a log scale).  The nodes are plain coin nodes added to the
 view's scene graph; nothing is written to the document.
 """
 import numpy as np
@@ -192,16 +193,19 @@ class DensityPreview:
         self.cloud = PointCloud(view)
 
     def show(self, mesh_obj):
-        """Draw the density of *mesh_obj*; return (points drawn, min spacing, max spacing)."""
-        from ..app.meshobject import patterns_of
+        """Draw the density of *mesh_obj* (its patterns and the geometry's, as the mesher
+        combines them); return (points drawn, min spacing, max spacing)."""
+        from ..app.meshobject import patterns_of, feature_size_of
         from ..mesher import build_field
         self.cloud.clear()
         shape = mesh_obj.Shape.Shape
-        field = build_field(patterns_of(mesh_obj),
-                            float(mesh_obj.Gradation) or None)
+        field = build_field(patterns_of(mesh_obj), float(mesh_obj.Gradation) or None,
+                            shape=shape, feature_size=feature_size_of(mesh_obj),
+                            kind=mesh_obj.MeshKind.lower())
         P = surface_samples(shape)
         h, rgb = density_colours(field, P)
         self.cloud.add(P, rgb, 4.0)
+        self.spacing = h                  # the spacing at each drawn point
         return len(P), float(h.min()), float(h.max())
 
     def remove(self):

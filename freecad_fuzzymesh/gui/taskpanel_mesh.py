@@ -9,6 +9,11 @@ pipeline at its next stage with CancelledError.  Only a finished run is written 
 document (``meshobject.apply_mesh``, in the GUI thread); a cancelled or failed run leaves the
 last good FemMesh as it was and shows why.
 
+The pattern list starts with the geometry's own pattern (``patterns.FeatureSize``: the
+spacing bounded by curvature, short edges, narrow faces, thin walls and gaps), a row with
+a check box that switches it off and on (the mesh object's FeatureSize property); its
+layers and elements per radian are the two boxes under the list.
+
 The panel holds one transaction: OK commits every change made in it (settings, patterns,
 meshes) as one undo step, Cancel aborts it.
 """
@@ -29,6 +34,7 @@ from .icons import ROOT, icon
 translate = FreeCAD.Qt.translate
 
 UI = os.path.join(ROOT, "resources", "ui", "MeshPanel.ui")
+GEOMETRY_ROW = "FuzzyMesh:FeatureSize"     # the item data of the geometry pattern's row
 
 
 class MeshRun:
@@ -135,6 +141,7 @@ class MeshTaskPanel:
         f.pb_edit.clicked.connect(self.edit_selected)
         f.pb_remove.clicked.connect(self.remove_selected)
         f.lw_patterns.itemDoubleClicked.connect(lambda item: self.edit_selected())
+        f.lw_patterns.itemChanged.connect(self._item_changed)
         f.pb_mesh.clicked.connect(self.start_mesh)
         f.pb_cancel.clicked.connect(self.cancel_mesh)
         f.pb_quality.toggled.connect(self.toggle_quality)
@@ -146,6 +153,8 @@ class MeshTaskPanel:
         self.timer.timeout.connect(self.poll)
         self.load_settings()
         self.refresh_patterns()
+        f.sb_layers.valueChanged.connect(self._geometry_numbers_changed)
+        f.ds_per_radian.valueChanged.connect(self._geometry_numbers_changed)
         f.l_result.setText(obj.Status or translate("FuzzyMesh", "Not meshed yet."))
         self.update_buttons()
 
@@ -164,13 +173,17 @@ class MeshTaskPanel:
         f.sb_target.setValue(int(obj.TargetNodes))
         f.ds_gradation.setValue(float(obj.Gradation))
         f.ck_quads.setChecked(bool(obj.Quads))
+        f.sb_layers.setValue(int(obj.FeatureLayers))
+        f.ds_per_radian.setValue(float(obj.FeaturePerRadian))
 
     def store_settings(self):
         f, obj = self.form, self.obj
         values = dict(BaseSpacing=float(f.qs_base.property("rawValue")),
                       MeshKind=f.cb_kind.currentText(), ElementOrder=f.cb_order.currentText(),
                       Smoothing=int(f.sb_smoothing.value()), TargetNodes=int(f.sb_target.value()),
-                      Gradation=float(f.ds_gradation.value()), Quads=f.ck_quads.isChecked())
+                      Gradation=float(f.ds_gradation.value()), Quads=f.ck_quads.isChecked(),
+                      FeatureLayers=int(f.sb_layers.value()),
+                      FeaturePerRadian=float(f.ds_per_radian.value()))
         for name, value in values.items():
             old = getattr(obj, name)
             old = float(old.getValueAs("mm")) if hasattr(old, "getValueAs") else old
@@ -190,11 +203,50 @@ class MeshTaskPanel:
     def patterns(self):
         return [o for o in (getattr(self.obj, "Group", []) or []) if po.is_pattern(o)]
 
+    def geometry_row_text(self):
+        obj = self.obj
+        return translate("FuzzyMesh", "Geometry (feature size): {} layers through walls, {:g} "
+                         "per radian; short edges, narrow faces, gaps").format(
+            int(obj.FeatureLayers), float(obj.FeaturePerRadian))
+
+    def geometry_row(self):
+        lw = self.form.lw_patterns
+        for i in range(lw.count()):
+            if lw.item(i).data(QtCore.Qt.UserRole) == GEOMETRY_ROW:
+                return lw.item(i)
+        return None
+
+    def set_feature_size(self, on):
+        """Switch the geometry pattern on or off (as its row's check box does)."""
+        if bool(self.obj.FeatureSize) != bool(on):
+            self.obj.FeatureSize = bool(on)
+        self.refresh_patterns()
+
+    def _geometry_numbers_changed(self, _value=None):
+        self.store_settings()
+        self.refresh_patterns()
+
+    def _item_changed(self, item):
+        if item.data(QtCore.Qt.UserRole) == GEOMETRY_ROW:
+            self.set_feature_size(item.checkState() == QtCore.Qt.Checked)
+
     def refresh_patterns(self, keep=None):
         lw = self.form.lw_patterns
         current = keep or self.selected_pattern()
         lw.blockSignals(True)
         lw.clear()
+        geo = QtGui.QListWidgetItem(QtGui.QIcon(icon("FuzzyMesh_MeshObject")),
+                                    self.geometry_row_text())
+        geo.setData(QtCore.Qt.UserRole, GEOMETRY_ROW)
+        geo.setFlags(QtCore.Qt.ItemIsEnabled | QtCore.Qt.ItemIsSelectable
+                     | QtCore.Qt.ItemIsUserCheckable)
+        geo.setCheckState(QtCore.Qt.Checked if self.obj.FeatureSize else QtCore.Qt.Unchecked)
+        geo.setToolTip(translate("FuzzyMesh", "The geometry bounds the spacing where it needs "
+                                 "a finer one than the patterns give; clear the box to mesh "
+                                 "with the patterns alone"))
+        lw.addItem(geo)
+        self.form.sb_layers.setEnabled(bool(self.obj.FeatureSize))
+        self.form.ds_per_radian.setEnabled(bool(self.obj.FeatureSize))
         for o in self.patterns():
             ref = o.Reference
             where = "-"
@@ -215,7 +267,7 @@ class MeshTaskPanel:
 
     def selected_pattern(self):
         item = self.form.lw_patterns.currentItem()
-        if item is None:
+        if item is None or item.data(QtCore.Qt.UserRole) == GEOMETRY_ROW:
             return None
         return self.doc.getObject(item.data(QtCore.Qt.UserRole))
 
@@ -240,6 +292,10 @@ class MeshTaskPanel:
         self.editor.edit(p)
 
     def remove_selected(self):
+        item = self.form.lw_patterns.currentItem()
+        if item is not None and item.data(QtCore.Qt.UserRole) == GEOMETRY_ROW:
+            self.set_feature_size(False)        # the geometry's row is switched off, not removed
+            return
         p = self.selected_pattern()
         if p is None:
             return

@@ -286,3 +286,37 @@ def test_patterns_file_faults_exit_3(bar_step, tmp_path):
         assert r.returncode == 3, (name, r.stderr)
         line = one_line(r.stderr)
         assert name in line and want in line, line
+
+
+def test_geometry_pattern_options(tmp_path):
+    """--no-feature-size, --layers, --per-radian: a 1 mm plate meshed at 5 mm gets layers
+    through its thickness unless the geometry's pattern is left out; the .FCStd keeps the
+    settings as the mesh object's Geometry properties."""
+    import Fem
+    path = str(tmp_path / "plate.step")
+    Part.makeBox(40, 30, 1.0).exportStep(path)
+    counts = {}
+    for name, opts in (("on", []), ("off", ["--no-feature-size"]),
+                       ("three", ["--layers", "3", "--per-radian", "1.5"])):
+        out = str(tmp_path / ("plate_%s.unv" % name))
+        r = fuzzymesh("mesh", path, "--spacing", "5", "--order", "1", "-q", *opts, "-o", out)
+        assert r.returncode == 0, r.stderr
+        counts[name] = Fem.read(out).NodeCount
+    assert counts["off"] < counts["on"] < counts["three"]
+    out = str(tmp_path / "plate.FCStd")
+    r = fuzzymesh("mesh", path, "--spacing", "5", "--order", "1", "-q", "--layers", "3",
+                  "-o", out)
+    assert r.returncode == 0, r.stderr
+    doc = FreeCAD.openDocument(out)
+    try:
+        obj = doc.getObject("FuzzyMesh")
+        assert obj.FeatureSize and obj.FeatureLayers == 3
+    finally:
+        FreeCAD.closeDocument(doc.Name)
+    r = fuzzymesh("mesh", path, "--spacing", "5", "--no-feature-size", "--layers", "3",
+                  "-o", str(tmp_path / "x.inp"))
+    assert r.returncode == 2 and "--no-feature-size" in one_line(r.stderr)
+    r = fuzzymesh("mesh", path, "--spacing", "5", "--layers", "0", "-o", str(tmp_path / "x.inp"))
+    assert r.returncode == 2 and "--layers" in one_line(r.stderr)
+    r = fuzzymesh("mesh", "--help")
+    assert "--no-feature-size" in r.stdout and "--per-radian" in r.stdout

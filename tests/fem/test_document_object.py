@@ -80,3 +80,56 @@ def test_shell_mesh_object_in_an_analysis_gets_constraint_groups():
         assert obj.Proxy.mesh.element_type == "quad8"
     finally:
         FreeCAD.closeDocument(doc.Name)
+
+
+def test_geometry_properties_save_restore_and_migrate(tmp_path):
+    """The FeatureSize properties (group Geometry) are saved with the document, switch the
+    geometry's pattern, and a document saved without them gets the defaults on opening."""
+    from freecad_fuzzymesh.app.meshobject import feature_size_of
+    from freecad_fuzzymesh.cad import features
+    doc = FreeCAD.newDocument("fmgeo")
+    part = doc.addObject("Part::Feature", "Plate")
+    part.Shape = Part.makeBox(40, 30, 1.0)
+    doc.recompute()
+    obj = fm.make_mesh(doc, part, [fm.Uniform(spacing=5.0), fm.FeatureSize(layers=3,
+                                                                            per_radian=1.5,
+                                                                            gaps=False)],
+                       order=1)
+    assert obj.getGroupOfProperty("FeatureSize") == "Geometry"
+    assert obj.FeatureSize is True and obj.FeatureLayers == 3 and obj.FeaturePerRadian == 1.5
+    assert feature_size_of(obj).gaps is False
+    assert obj.PatternsData == "[]"             # not a local pattern: the properties hold it
+    doc.recompute()
+    n_on = obj.FemMesh.NodeCount
+    path = str(tmp_path / "geo.FCStd")
+    doc.saveAs(path)
+    FreeCAD.closeDocument(doc.Name)
+    doc = FreeCAD.openDocument(path)
+    try:
+        obj = doc.getObject("FuzzyMesh")
+        assert (obj.FeatureSize, obj.FeatureLayers, obj.FeaturePerRadian) == (True, 3, 1.5)
+        assert feature_size_of(obj).gaps is False
+        obj.FeatureSize = False
+        doc.recompute()
+        assert obj.Status.startswith("ok")
+        assert obj.FemMesh.NodeCount < n_on / 5    # one layer of slivers without it
+        # a document of an older version: no Geometry properties at all
+        for name in ("FeatureSize", "FeatureLayers", "FeaturePerRadian", "FeatureOptions"):
+            obj.removeProperty(name)
+        assert "FeatureSize" not in obj.PropertiesList
+        old = str(tmp_path / "old.FCStd")
+        doc.saveAs(old)
+    finally:
+        FreeCAD.closeDocument(doc.Name)
+    doc = FreeCAD.openDocument(old)
+    try:
+        obj = doc.getObject("FuzzyMesh")
+        assert obj.FeatureSize is True
+        assert obj.FeatureLayers == features.LAYERS
+        assert obj.FeaturePerRadian == features.PER_RADIAN
+        obj.BaseSpacing = 5.0
+        doc.recompute()
+        assert obj.Status.startswith("ok"), obj.Status
+        assert obj.FemMesh.NodeCount > 5 * 124
+    finally:
+        FreeCAD.closeDocument(doc.Name)

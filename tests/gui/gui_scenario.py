@@ -7,7 +7,8 @@ step, then ends FreeCAD with os._exit (exit code 0 when every step held):
   activate the workbench; make a mesh object from a Part; open its task panel; add a Hole
   pattern by selecting the hole's edge through Gui.Selection (a straight edge is refused by
   the gate); mesh; start a long mesh and cancel it half-way (the previous mesh stays);
-  colour by quality and open the histogram; density preview; save, close, reopen.
+  colour by quality and open the histogram; density preview; the geometry pattern's row
+  switched off and on; save, close, reopen.
 
 Screenshots go to FUZZYMESH_GUI_SHOTS when set.
 """
@@ -230,6 +231,26 @@ def main():
     part.ViewObject.Visibility = False
     part.ViewObject.Transparency = 0
     record("density preview", n_density > 500 and panel.density is None, points=n_density)
+
+    # the geometry's pattern: the first row of the list, switched off and on by its box
+    panel.set_base_spacing(12.0)        # coarser than the plate's walls and its hole want
+    on = panel.show_density()
+    mean_on = float(panel.density.spacing.mean())
+    row = panel.geometry_row()
+    first_row = panel.form.lw_patterns.item(0) is row
+    row.setCheckState(QtCore.Qt.Unchecked)
+    pump()
+    off = panel.show_density()
+    mean_off = float(panel.density.spacing.mean())
+    switched_off = obj.FeatureSize is False and not panel.form.sb_layers.isEnabled()
+    panel.geometry_row().setCheckState(QtCore.Qt.Checked)
+    pump()
+    panel.toggle_density(False)
+    panel.set_base_spacing(3.0)
+    record("geometry pattern row", first_row and switched_off and obj.FeatureSize is True
+           and "layers" in panel.geometry_row().text() and on[1] <= off[1]
+           and mean_on < mean_off, density_on=on, density_off=off,
+           mean_spacing_on=mean_on, mean_spacing_off=mean_off)
 
     panel.accept()
     pump()

@@ -224,7 +224,7 @@ def _face_curvature(face, cen, tri_local, V, normals):
             return abs(math.cos(float(surf.SemiAngle))) / rho
         R, r = float(surf.MajorRadius), float(surf.MinorRadius)
         return np.maximum(1.0 / r, np.abs(rho - R) / (r * rho))
-    return _discrete_curvature(tri_local, cen, normals)
+    return _discrete_curvature(tri_local, cen, normals, V)
 
 
 ANALYTIC = ("Plane", "Cylinder", "Sphere", "Cone", "Toroid")
@@ -314,9 +314,11 @@ def _freeform_samples(face):
     return X, np.asarray(kap), step
 
 
-def _discrete_curvature(tris, cen, normals):
+def _discrete_curvature(tris, cen, normals, V):
     """Per facet: the largest angle to a neighbouring facet over the distance between their
-    centroids (the facets of one face; a facet without neighbour gets 0)."""
+    centroids across the edge they share (its part perpendicular to that edge: the long
+    thin facets of a cylinder's strips are as far apart as the strips are wide), over the
+    facets of one face (a facet without a neighbour gets 0)."""
     m = len(tris)
     if m < 2:
         return np.zeros(m)
@@ -329,7 +331,11 @@ def _discrete_curvature(tris, cen, normals):
     same = np.flatnonzero(k[1:] == k[:-1])
     a, b = owner[order[same]], owner[order[same + 1]]
     cosang = np.clip(np.einsum("ij,ij->i", normals[a], normals[b]), -1.0, 1.0)
-    dist = np.linalg.norm(cen[a] - cen[b], axis=1)
+    ed = e[order[same]]
+    t = _unit_rows(V[ed[:, 1]] - V[ed[:, 0]])
+    dc = cen[a] - cen[b]
+    dc -= np.einsum("ij,ij->i", dc, t)[:, None] * t
+    dist = np.linalg.norm(dc, axis=1)
     kap = np.where(dist > 0, np.arccos(cosang) / np.maximum(dist, 1e-300), 0.0)
     out = np.zeros(m)
     np.maximum.at(out, a, kap)

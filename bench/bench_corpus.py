@@ -4,6 +4,7 @@
     /usr/bin/python3 bench/bench_corpus.py [DIR] [--files a.step,b.step] [--settings 12,25,50,25q]
                                            [--gmsh-factor F] [--benchpy /work/benchenv/bin/python]
                                            [--no-gmsh] [--json out.json] [--timeout 900]
+                                           [--feature-size on|off|key=value,...]
 
 DIR defaults to $FUZZYMESH_CORPUS, else ../shared/corpus/step beside the repository.  A
 setting "N" meshes each solid at spacing h = diag / N (diag: the solid's bounding-box
@@ -143,6 +144,19 @@ def boundary_of(tets):
     return f[cnt[inv.ravel()] == 1]
 
 
+def feature_size(fm, spec):
+    """The mesh_shape feature_size argument of --feature-size: on, off, or key=value,..."""
+    if spec in (None, "", "on"):
+        return True
+    if spec == "off":
+        return False
+    kw = {}
+    for item in spec.split(","):
+        k, v = item.split("=")
+        kw[k] = v.lower() == "true" if v.lower() in ("true", "false") else float(v)
+    return fm.FeatureSize(**kw)
+
+
 def ours_worker(args):
     sys.path.insert(0, ROOT)
     from freecad_fuzzymesh import freecad_env
@@ -172,7 +186,8 @@ def ours_worker(args):
                    "volume_ref": "T" if use_tess else "C", "wedge_deg": wedge}
             t0 = time.perf_counter()
             try:
-                m = fm.mesh_shape(solid, [fm.Uniform(spacing=h)], kind="solid", order=order)
+                m = fm.mesh_shape(solid, [fm.Uniform(spacing=h)], kind="solid", order=order,
+                                  feature_size=feature_size(fm, args.feature_size))
             except Exception as exc:   # every failure is a row of the benchmark
                 row.update(ok=False, error="%s: %s" % (type(exc).__name__, str(exc)[:300]),
                            time=time.perf_counter() - t0)
@@ -280,9 +295,9 @@ def gmsh_available(benchpy):
 
 # ------------------------------------------------------------------ driver
 
-def run_file(step, settings, timeout):
+def run_file(step, settings, timeout, feature=None):
     cmd = ["/usr/bin/python3", os.path.abspath(__file__), "--ours-worker", step,
-           "--settings", settings]
+           "--settings", settings] + (["--feature-size", feature] if feature else [])
     rows = []
     try:
         res = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout)
@@ -362,6 +377,8 @@ def main():
     ap.add_argument("--no-gmsh", action="store_true")
     ap.add_argument("--json")
     ap.add_argument("--timeout", type=int, default=1800)
+    ap.add_argument("--feature-size", help="the geometry's pattern: on (default), off, or "
+                    "FeatureSize arguments as key=value,... (e.g. per_radian=2,layers=3)")
     ap.add_argument("--ours-worker")
     ap.add_argument("--gmsh-worker")
     ap.add_argument("--size", type=float)
@@ -383,12 +400,14 @@ def main():
         want = set(args.files.split(","))
         files = [f for f in files if f in want]
     use_gmsh = not args.no_gmsh and gmsh_available(args.benchpy)
-    print("bench_corpus: %s, commit %s, %s, processor %s, gmsh %s (size factor %g)"
-          % (corpus, git_describe(), time.strftime("%Y-%m-%d %H:%M"), processor(),
-             "on" if use_gmsh else "off", args.gmsh_factor))
+    print("bench_corpus: %s, commit %s, %s, processor %s, gmsh %s (size factor %g), "
+          "feature size %s" % (corpus, git_describe(), time.strftime("%Y-%m-%d %H:%M"),
+                               processor(), "on" if use_gmsh else "off", args.gmsh_factor,
+                               args.feature_size or "on"))
     rows = []
     for f in files:
-        frows = run_file(os.path.join(corpus, f), args.settings, args.timeout)
+        frows = run_file(os.path.join(corpus, f), args.settings, args.timeout,
+                         args.feature_size)
         for r in frows:
             if use_gmsh and r.get("ok") is not None and "brep" in r and r.get("order") == 1:
                 r["gmsh"] = run_gmsh(args.benchpy, r["brep"], args.gmsh_factor * r["h"],

@@ -168,14 +168,15 @@ def _feature_stats(stats, field, t_field):
 def estimate_nodes(volume, area, field, bound_box=None):
     """Rough node count: for a uniform field at its smallest spacing (an upper bound); for a
     field with a bound (the geometry's pattern, whose smallest spacing is that of its
-    smallest feature alone) the mean of 1/h^3 and 1/h^2 over random points of the shape's
-    bounding box stands in."""
+    smallest feature alone) the mean of 1/h^3 and 1/h^2 over points of the shape's
+    bounding box (a 16^3 grid) stands in."""
     h = field.min_spacing()
     if bound_box is None or not getattr(field, "bounds", None):
         return 1.45 * volume / h ** 3 + 2.0 * area / h ** 2
     lo = np.array([bound_box.XMin, bound_box.YMin, bound_box.ZMin])
     hi = np.array([bound_box.XMax, bound_box.YMax, bound_box.ZMax])
-    X = lo + np.random.default_rng(1).random((20000, 3)) * (hi - lo)
+    t = (np.arange(16) + 0.5) / 16.0
+    X = lo + np.stack(np.meshgrid(t, t, t, indexing="ij"), axis=-1).reshape(-1, 3) * (hi - lo)
     hx = field.spacing(X)
     return 1.45 * volume * float(np.mean(hx ** -3.0)) + 2.0 * area * float(np.mean(hx ** -2.0))
 

@@ -61,6 +61,63 @@ def local_min_spacing(field, bound_box):
         return float(field.min_spacing())
 
 
+MAX_FACE_CANDIDATES = 4_000_000
+TILE_CANDIDATES = 40_000   # a face lattice larger than this is made of tiles, each with its step
+
+
+def _face_lattice(face, bnd, box, su, sv, hmin, field):
+    """(K, 2) face parameters inside the face, on a lattice of step LATTICE * h in the
+    surface metric, or None when that would be more than MAX_FACE_CANDIDATES.
+
+    A lattice at the face's smallest spacing everywhere costs area / h_min^2 candidates
+    (a big face with one fine spot, a small hole or a narrow strip next to it, would be
+    fine all over): past TILE_CANDIDATES the (u, v) range is cut into tiles, and each tile
+    takes the step of the field's smallest spacing over its region in space (a lower bound
+    from ``field.min_spacing(lo, hi)``), never finer than ``hmin``."""
+    u0, u1, v0, v1 = box
+    step = LATTICE * hmin
+    nu = max(2, int(math.ceil((u1 - u0) * su / step)))
+    nv = max(2, int(math.ceil((v1 - v0) * sv / step)))
+    if nu * nv <= TILE_CANDIDATES:
+        gu = u0 + (np.arange(nu) + 0.5) * (u1 - u0) / nu
+        gv = v0 + (np.arange(nv) + 0.5) * (v1 - v0) / nv
+        keep = bnd.inside(gu, gv)
+        return np.stack(np.meshgrid(gu, gv, indexing="ij"), axis=-1).reshape(-1, 2)[keep]
+    tiles = int(math.ceil(math.sqrt(nu * nv / float(TILE_CANDIDATES))))
+    tu = min(tiles, nu)
+    tv = min(tiles, nv)
+    eu = np.linspace(u0, u1, tu + 1)
+    ev = np.linspace(v0, v1, tv + 1)
+    # each tile's region in space: 3 x 3 surface points, grown by half its metric size
+    cu = np.array([np.linspace(eu[i], eu[i + 1], 3) for i in range(tu)])
+    cv = np.array([np.linspace(ev[j], ev[j + 1], 3) for j in range(tv)])
+    out = []
+    total = 0
+    for i in range(tu):
+        for j in range(tv):
+            uv = np.stack(np.meshgrid(cu[i], cv[j], indexing="ij"), axis=-1).reshape(-1, 2)
+            X = surface_points(face, uv)
+            pad = 0.5 * math.hypot((eu[i + 1] - eu[i]) * su, (ev[j + 1] - ev[j]) * sv)
+            lo, hi = X.min(axis=0) - pad, X.max(axis=0) + pad
+            try:
+                ht = float(field.min_spacing(lo, hi))
+            except TypeError:
+                ht = hmin
+            st = LATTICE * max(hmin, ht)
+            mu = max(1, int(math.ceil((eu[i + 1] - eu[i]) * su / st)))
+            mv = max(1, int(math.ceil((ev[j + 1] - ev[j]) * sv / st)))
+            total += mu * mv
+            if total > MAX_FACE_CANDIDATES:
+                return None
+            gu = eu[i] + (np.arange(mu) + 0.5) * (eu[i + 1] - eu[i]) / mu
+            gv = ev[j] + (np.arange(mv) + 0.5) * (ev[j + 1] - ev[j]) / mv
+            keep = bnd.inside(gu, gv)
+            if keep.any():
+                out.append(np.stack(np.meshgrid(gu, gv, indexing="ij"),
+                                    axis=-1).reshape(-1, 2)[keep])
+    return np.vstack(out) if out else np.zeros((0, 2))
+
+
 class NodeSet:
     """Nodes placed on the boundary (and later the volume) of a domain.
 
@@ -263,19 +320,13 @@ class Domain:
         if len(gb):
             hmin = min(hmin, float(ns.h[gb].min()))
         hmin = max(hmin, fmin)
-        step = LATTICE * hmin
-        nu = max(2, int(math.ceil((u1 - u0) * su / step)))
-        nv = max(2, int(math.ceil((v1 - v0) * sv / step)))
-        if nu * nv > 4_000_000:
-            raise InputError("%s would need %d surface candidates at spacing %g: use a coarser "
-                             "spacing or a local pattern instead of a fine base spacing"
-                             % (self.describe_face(fi), nu * nv, hmin))
-        gu = u0 + (np.arange(nu) + 0.5) * (u1 - u0) / nu
-        gv = v0 + (np.arange(nv) + 0.5) * (v1 - v0) / nv
-        keep = bnd.inside(gu, gv)
-        if not keep.any():
+        UV = _face_lattice(face, bnd, (u0, u1, v0, v1), su, sv, hmin, field)
+        if UV is None:
+            raise InputError("%s would need more than %d surface candidates at spacing %g: use "
+                             "a coarser spacing or a local pattern instead of a fine base spacing"
+                             % (self.describe_face(fi), MAX_FACE_CANDIDATES, hmin))
+        if not len(UV):
             return
-        UV = np.stack(np.meshgrid(gu, gv, indexing="ij"), axis=-1).reshape(-1, 2)[keep]
         P = surface_points(face, UV)
         H = field.spacing(P)
         acc = core_nodes.accept(P, H, ns.points[gb], ns.h[gb], ratio=ACCEPT_RATIO)

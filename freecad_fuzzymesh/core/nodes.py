@@ -80,6 +80,7 @@ _CHUNK = 8192             # cubes sampled at once (bounded temporaries)
 
 _OFF27 = np.array([(a, b, c) for a in range(3) for b in range(3) for c in range(3)],
                   dtype=np.float64) * 0.5
+_OFF27I = (2 * _OFF27).astype(np.int64)     # the same offsets in half-cell units
 _OFF8 = np.array([((j >> 2) & 1, (j >> 1) & 1, j & 1) for j in range(8)], dtype=np.int64)
 
 
@@ -250,8 +251,17 @@ def _buckets(field, lo_bb, hi_bb, vol, hmin, hmax, margin, lattice, cap):
         s = S0 / 2.0 ** level
         h = np.empty((len(cells), 27))
         for k in range(0, len(cells), _CHUNK):
-            P = lo + (cells[k:k + _CHUNK, None, :] + _OFF27[None, :, :]) * s
-            h[k:k + _CHUNK] = _spacing(field, P.reshape(-1, 3), hcap).reshape(-1, 27)
+            # neighbouring cubes share their face and edge samples: each distinct lattice
+            # point is evaluated once (about a third of the 27 per cube)
+            q = (2 * cells[k:k + _CHUNK, None, :] + _OFF27I[None, :, :]).reshape(-1, 3)
+            q0 = q - q.min(axis=0)
+            if q0.max() < (1 << 21):
+                key = (q0[:, 0] << 42) | (q0[:, 1] << 21) | q0[:, 2]
+                _, first, inv = np.unique(key, return_index=True, return_inverse=True)
+            else:
+                _, first, inv = np.unique(q0, axis=0, return_index=True, return_inverse=True)
+            P = lo + q[first] * (0.5 * s)
+            h[k:k + _CHUNK] = _spacing(field, P, hcap)[inv.ravel()].reshape(-1, 27)
         # split where the half-cell is larger than the spacing, but never a cube that lies
         # wholly outside the surface's bounding box (it holds no node)
         c_lo = lo + cells * s

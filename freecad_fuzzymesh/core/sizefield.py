@@ -47,7 +47,7 @@ def _lib():
             ctypes.c_double, ctypes.c_double]
     e = lib.fm_sf_eval
     e.restype = ctypes.c_int
-    e.argtypes = tree + [_D, ctypes.c_int64, _D, _D, _I64]
+    e.argtypes = tree + [_D, ctypes.c_int64, _D, ctypes.c_double, _D, _I64]
     m = lib.fm_sf_box_min
     m.restype = ctypes.c_int
     m.argtypes = tree + [_D, ctypes.c_int64, _D]
@@ -126,13 +126,22 @@ def brute_force(points, sources, slope, scale=1.0):
 
 
 class SourceField:
-    """The graded field of :class:`Sources` (module docstring), behind a C tree."""
+    """The graded field of :class:`Sources` (module docstring), behind a C tree.
 
-    def __init__(self, sources, ratio=DEFAULT_RATIO):
+    ``tolerance``: the relative error the search may leave (0: exact).  The tree search
+    then stops looking once no unvisited source can be more than that much finer, so a point
+    far from every feature is answered by its nearest ones instead of every source within
+    the cone's reach; the value is at most min / (1 - tolerance), never above a cap."""
+
+    def __init__(self, sources, ratio=DEFAULT_RATIO, tolerance=0.0):
         from .gradation import check_ratio
         self.sources = sources if isinstance(sources, Sources) else Sources(*sources)
         self.ratio = check_ratio(ratio)
         self.slope = self.ratio - 1.0
+        self.tolerance = float(tolerance)
+        if not 0.0 <= self.tolerance < 0.5:
+            raise InputError("the tolerance of the size field must be in [0, 0.5), got %r"
+                             % (tolerance,))
         self._tree = None
 
     def _build(self):
@@ -186,7 +195,7 @@ class SourceField:
         lib, args = self._args(scale, slope)
         st = lib.fm_sf_eval(*args, native.ptr(P, ctypes.c_double), n,
                             None if c is None else native.ptr(c, ctypes.c_double),
-                            native.ptr(out, ctypes.c_double),
+                            self.tolerance, native.ptr(out, ctypes.c_double),
                             None if who is None else native.ptr(who, ctypes.c_int64))
         native.check(st, "size-source field")
         return (out, who) if winner else out

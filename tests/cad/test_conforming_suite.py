@@ -169,7 +169,11 @@ def test_boundary_nodes_on_the_shape(case):
 
 
 def test_spacing_follows_the_field(case):
+    """Node spacing against the field the mesher used: the Uniform spacing, bounded by the
+    geometry's pattern (finer in the thin walls, at the small radii)."""
+    from freecad_fuzzymesh.mesher import build_field
     name, shape, h, radius, mesh = case
+    field = build_field([fm.Uniform(spacing=h)], shape=shape, feature_size=True)
     d, _ = cKDTree(mesh.nodes).query(mesh.nodes, k=2)
-    ratio = np.median(d[:, 1] / h)
+    ratio = np.median(d[:, 1] / field.spacing(mesh.nodes))
     assert 0.85 <= ratio <= 1.15, (name, ratio)

@@ -141,10 +141,9 @@ static inline double box_dist2(const double *ql, const double *qh, const double 
     return s;
 }
 
-/* value of source i at the query box [ql, qh] (its smallest over the box) */
-static inline double source_value(const double *c, const double *r, const double *h,
-                                  int64_t i, const double *ql, const double *qh, double s,
-                                  double g) {
+/* squared distance from the centre of source i to the query box [ql, qh] */
+static inline double source_dist2(const double *c, int64_t i, const double *ql,
+                                  const double *qh) {
     double d2 = 0.0;
     for (int a = 0; a < 3; a++) {
         double x = c[3 * i + a], d = 0.0;
@@ -152,45 +151,72 @@ static inline double source_value(const double *c, const double *r, const double
         else if (x > qh[a]) d = x - qh[a];
         d2 += d * d;
     }
-    double d = sqrt(d2) - r[i];
+    return d2;
+}
+
+/* value of source i at the query box [ql, qh] (its smallest over the box) */
+static inline double source_value(const double *c, const double *r, const double *h,
+                                  int64_t i, const double *ql, const double *qh, double s,
+                                  double g) {
+    double d = sqrt(source_dist2(c, i, ql, qh)) - r[i];
     return s * h[i] + (d > 0.0 ? g * d : 0.0);
 }
 
-/* best value at the query box, starting from *best (and index *who); 0 or FM_ERR_INTERNAL */
+/* best value at the query box, starting from *best (and index *who); 0 or FM_ERR_INTERNAL.
+ * A node is skipped once its lower bound reaches keep * best (keep = 1 - eps): the answer
+ * is then at most best / keep, i.e. within a relative eps / (1 - eps) of the minimum.
+ * Distances are compared squared against the reach a bound leaves, so a square root is
+ * taken only for what is kept. */
 static int query(const double *c, const double *r, const double *h, const int64_t *perm,
                  const double *box, const double *hmin, const int64_t *span,
                  const int64_t *kid, const double *ql, const double *qh, double s, double g,
-                 double *best, int64_t *who) {
+                 double keep, double *best, int64_t *who) {
     int64_t stack[STACK];
     double bound[STACK];
     int top = 0;
+    double ig = g > 0.0 ? 1.0 / g : INFINITY;
     stack[top] = 0;
     bound[top] = s * hmin[0] + g * sqrt(box_dist2(ql, qh, box));
     top++;
     while (top > 0) {
         top--;
         int64_t node = stack[top];
-        if (bound[top] >= *best) continue;
+        if (bound[top] >= keep * *best) continue;
         int64_t k0 = kid[2 * node];
         if (k0 < 0) {
             for (int64_t q = span[2 * node]; q < span[2 * node + 1]; q++) {
                 int64_t i = perm[q];
-                double v = source_value(c, r, h, i, ql, qh, s, g);
+                double sh = s * h[i];
+                if (sh >= *best) continue;
+                double reach = r[i] + (*best - sh) * ig;     /* beyond it, no better */
+                double d2 = source_dist2(c, i, ql, qh);
+                if (d2 >= reach * reach) continue;
+                double d = sqrt(d2) - r[i];
+                double v = sh + (d > 0.0 ? g * d : 0.0);
                 if (v < *best) { *best = v; *who = i; }
             }
             continue;
         }
         int64_t k1 = kid[2 * node + 1];
-        double b0 = s * hmin[k0] + g * sqrt(box_dist2(ql, qh, box + 6 * k0));
-        double b1 = s * hmin[k1] + g * sqrt(box_dist2(ql, qh, box + 6 * k1));
         if (top + 2 > STACK) return FM_ERR_INTERNAL;
+        double lim = keep * *best;
+        double b0 = INFINITY, b1 = INFINITY;
+        double t0 = (lim - s * hmin[k0]) * ig, t1 = (lim - s * hmin[k1]) * ig;
+        if (t0 > 0.0) {
+            double d2 = box_dist2(ql, qh, box + 6 * k0);
+            if (d2 < t0 * t0) b0 = s * hmin[k0] + g * sqrt(d2);
+        }
+        if (t1 > 0.0) {
+            double d2 = box_dist2(ql, qh, box + 6 * k1);
+            if (d2 < t1 * t1) b1 = s * hmin[k1] + g * sqrt(d2);
+        }
         /* the nearer child goes on top, so it is visited first */
         if (b0 <= b1) {
-            if (b1 < *best) { stack[top] = k1; bound[top] = b1; top++; }
-            if (b0 < *best) { stack[top] = k0; bound[top] = b0; top++; }
+            if (b1 < lim) { stack[top] = k1; bound[top] = b1; top++; }
+            if (b0 < lim) { stack[top] = k0; bound[top] = b0; top++; }
         } else {
-            if (b0 < *best) { stack[top] = k0; bound[top] = b0; top++; }
-            if (b1 < *best) { stack[top] = k1; bound[top] = b1; top++; }
+            if (b0 < lim) { stack[top] = k0; bound[top] = b0; top++; }
+            if (b1 < lim) { stack[top] = k1; bound[top] = b1; top++; }
         }
     }
     return FM_OK;
@@ -216,31 +242,68 @@ static int check_tree(const double *c, const double *r, const double *h, const i
 }
 
 /* out[j] = min(cap[j], h(P_j)) for np points (cap may be NULL: +inf); who[j] (may be NULL)
- * the winning source, -1 where the cap stayed */
+ * the winning source, -1 where the cap stayed.  eps in [0, 0.5): the relative tolerance of
+ * the search (0: exact; out[j] <= min / (1 - eps) otherwise, and never above cap[j]).
+ *
+ * Points go in blocks of BLOCK consecutive ones (the callers' points come in spatial
+ * order: lattices, bucket samples): one box query bounds the field from below over the
+ * block's bounding box, and every point whose cap is at most that bound is answered with
+ * its cap at once (far from the sources the field cannot go below the user's spacing, and
+ * proving that point by point is the expensive case).  The others are searched one by
+ * one, each starting from the previous point's winner. */
+#define BLOCK 32
 int fm_sf_eval(const double *c, const double *r, const double *h, const int64_t *perm,
                const double *box, const double *hmin, const int64_t *span,
                const int64_t *kid, int64_t k, int64_t n_nodes, double s, double g,
-               const double *P, int64_t np, const double *cap, double *out, int64_t *who) {
+               const double *P, int64_t np, const double *cap, double eps, double *out,
+               int64_t *who) {
     int st = check_tree(c, r, h, perm, box, hmin, span, kid, k, n_nodes, s, g);
     if (st != FM_OK) return st;
-    if ((!P && np) || !out || np < 0) return FM_ERR_ARG;
+    if ((!P && np) || !out || np < 0 || !(eps >= 0.0 && eps < 0.5)) return FM_ERR_ARG;
+    double keep = 1.0 - eps;
     int64_t last = -1;
-    for (int64_t j = 0; j < np; j++) {
-        const double *x = P + 3 * j;
-        double best = cap ? cap[j] : INFINITY;
-        if (isnan(best)) best = INFINITY;
-        int64_t w = -1;
-        if (k > 0 && isfinite(x[0]) && isfinite(x[1]) && isfinite(x[2])) {
+    for (int64_t b0 = 0; b0 < np; b0 += BLOCK) {
+        int64_t b1 = b0 + BLOCK < np ? b0 + BLOCK : np;
+        unsigned char done[BLOCK];
+        double lo[3] = { INFINITY, INFINITY, INFINITY }, hi[3] = { -INFINITY, -INFINITY, -INFINITY };
+        double capmax = -INFINITY;
+        for (int64_t j = b0; j < b1; j++) {
+            const double *x = P + 3 * j;
+            double cj = cap ? cap[j] : INFINITY;
+            if (isnan(cj)) cj = INFINITY;
+            out[j] = cj;
+            if (who) who[j] = -1;
+            done[j - b0] = !(k > 0 && isfinite(x[0]) && isfinite(x[1]) && isfinite(x[2]));
+            if (done[j - b0]) continue;
+            for (int a = 0; a < 3; a++) {
+                if (x[a] < lo[a]) lo[a] = x[a];
+                if (x[a] > hi[a]) hi[a] = x[a];
+            }
+            if (cj > capmax) capmax = cj;
+        }
+        if (cap && b1 - b0 > 1 && capmax > -INFINITY && isfinite(capmax)) {
+            double L = capmax;
+            int64_t w = -1;
+            st = query(c, r, h, perm, box, hmin, span, kid, lo, hi, s, g, 1.0, &L, &w);
+            if (st != FM_OK) return st;
+            for (int64_t j = b0; j < b1; j++)
+                if (!done[j - b0] && out[j] <= L) done[j - b0] = 1;
+        }
+        for (int64_t j = b0; j < b1; j++) {
+            if (done[j - b0]) continue;
+            const double *x = P + 3 * j;
+            double best = out[j];
+            int64_t w = -1;
             if (last >= 0) {
                 double v = source_value(c, r, h, last, x, x, s, g);
                 if (v < best) { best = v; w = last; }
             }
-            st = query(c, r, h, perm, box, hmin, span, kid, x, x, s, g, &best, &w);
+            st = query(c, r, h, perm, box, hmin, span, kid, x, x, s, g, keep, &best, &w);
             if (st != FM_OK) return st;
             if (w >= 0) last = w;
+            out[j] = best;
+            if (who) who[j] = w;
         }
-        out[j] = best;
-        if (who) who[j] = w;
     }
     return FM_OK;
 }
@@ -259,7 +322,7 @@ int fm_sf_box_min(const double *c, const double *r, const double *h, const int64
         double best = INFINITY;
         int64_t w = -1;
         if (k > 0) {
-            st = query(c, r, h, perm, box, hmin, span, kid, q, q + 3, s, g, &best, &w);
+            st = query(c, r, h, perm, box, hmin, span, kid, q, q + 3, s, g, 1.0, &best, &w);
             if (st != FM_OK) return st;
         }
         out[j] = best;

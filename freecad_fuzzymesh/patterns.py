@@ -334,6 +334,9 @@ class FaceRefinement(_Local):
     core_kind = "face"
 
 
+TOLERANCE = 0.02      # relative tolerance of the geometry field's search in the mesher
+
+
 class FeatureSize(Pattern):
     """The geometry's own pattern: it bounds the local spacing by what the shape needs.
 
@@ -342,8 +345,11 @@ class FeatureSize(Pattern):
     per_radian), short edges (h <= the edge's length), narrow faces (h <= the face's width),
     thin walls (``layers`` elements through the wall: h <= t / layers; solids only) and
     narrow gaps (``gap_layers`` across: h <= gap / gap_layers; solids only).  The sources
-    make one field graded at ``ratio`` (default ``core.sizefield.DEFAULT_RATIO``, or the
-    mesh's gradation limit when steeper), floored at ``min_spacing`` (default diag / 1000).
+    make one field graded at ``ratio`` (default ``cad.features.RATIO``, or the mesh's
+    gradation limit when steeper), floored at ``min_spacing`` (default diag / 1000); the
+    curvature bound also keeps the chordal deviation below ``deviation`` times the solid's
+    volume per boundary area (``cad.features``), so the chordal volume loss stays below
+    about 2/3 of ``deviation``.
 
     In the superposition it is a bound (``core.density``, rule 4): h = min(h_user, h_geo),
     so it never coarsens a user pattern's zone, and a user pattern finer than the geometry
@@ -422,7 +428,9 @@ class FeatureSize(Pattern):
             raise InputError("FeatureSize measures the shape it meshes: mesh_shape binds it; "
                              "to use it alone, call pattern.bind(shape) first")
         from .core import sizefield
-        return sizefield.FeatureSizeCore(self.sources, self.ratio or sizefield.DEFAULT_RATIO)
+        from .cad import features
+        return sizefield.FeatureSizeCore(self.sources, self.ratio or features.RATIO,
+                                         tolerance=TOLERANCE)
 
     def to_dict(self):
         d = {"type": "FeatureSize"}

@@ -61,8 +61,9 @@ import numpy as np
 from ..core import sizefield as sf
 from ..errors import GeometryError, InputError
 
-PER_RADIAN = 2.0           # elements per radian of arc at most (measured default, docs/patterns.md)
-DEVIATION = 0.01           # chordal deviation allowed on curved faces, times the solid's V / A
+PER_RADIAN = 1.0           # elements per radian of arc at least (measured default, docs/patterns.md)
+DEVIATION = 0.0125         # chordal deviation allowed on curved faces, times the solid's V / A
+RATIO = sf.DEFAULT_RATIO    # growth ratio of the geometry's field
 LAYERS = 2                 # element layers through a thin wall
 GAP_LAYERS = 1             # elements across a narrow gap
 MIN_RELATIVE = 1e-3        # default floor of the spacing, times the bounding-box diagonal

@@ -29,7 +29,7 @@ SHORT_EDGE, NARROW_FACE, THICKNESS, FACE_CURVATURE, EDGE_CURVATURE, GAP = 1, 2, 
 REASONS = {SHORT_EDGE: "short edge", NARROW_FACE: "narrow face", THICKNESS: "wall thickness",
            FACE_CURVATURE: "face curvature", EDGE_CURVATURE: "edge curvature",
            GAP: "narrow gap"}
-DEFAULT_RATIO = 1.3          # the growth ratio of the geometry's field (Netgen's grading 0.3)
+DEFAULT_RATIO = 1.5          # the growth ratio of the geometry's field (measured: docs/patterns.md)
 CHUNK = 65536
 
 _D = ctypes.POINTER(ctypes.c_double)
@@ -225,8 +225,9 @@ class FeatureSizeCore:
     is_bound = True
     has_layout = False
 
-    def __init__(self, sources, ratio=DEFAULT_RATIO):
-        self.field = sources if isinstance(sources, SourceField) else SourceField(sources, ratio)
+    def __init__(self, sources, ratio=DEFAULT_RATIO, tolerance=0.0):
+        self.field = (sources if isinstance(sources, SourceField)
+                      else SourceField(sources, ratio, tolerance))
         self.ratio = self.field.ratio
 
     @property
@@ -242,7 +243,7 @@ class FeatureSizeCore:
         keep = s.h < hmax
         if keep.all():
             return self
-        return FeatureSizeCore(SourceField(s.select(keep), self.ratio))
+        return FeatureSizeCore(SourceField(s.select(keep), self.ratio, self.field.tolerance))
 
     def slope(self, gradation=None):
         q = self.ratio if gradation is None else min(self.ratio, float(gradation))

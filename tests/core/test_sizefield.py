@@ -42,10 +42,25 @@ def test_field_is_exact_for_any_sources_and_ratio(k, seed, ratio):
     assert np.allclose(field.spacing(P), sf.brute_force(P, src, ratio - 1.0), atol=1e-12)
 
 
+def test_a_search_tolerance_stays_within_it_and_below_the_cap():
+    rng = np.random.default_rng(8)
+    src = random_sources(rng, 3000)
+    exact = sf.SourceField(src, ratio=1.5)
+    P = rng.uniform(0, 100, (20000, 3))
+    cap = rng.uniform(1, 20, len(P))
+    h0 = exact.spacing(P, cap=cap)
+    for tol in (0.02, 0.1):
+        h = sf.SourceField(src, ratio=1.5, tolerance=tol).spacing(P, cap=cap)
+        assert np.all(h >= h0 - 1e-12) and np.all(h <= cap)
+        assert np.all(h <= h0 / (1 - tol) + 1e-12)
+    with pytest.raises(InputError):
+        sf.SourceField(src, tolerance=0.5)
+
+
 def test_winner_and_cap():
     rng = np.random.default_rng(3)
     src = random_sources(rng, 500)
-    field = sf.SourceField(src)
+    field = sf.SourceField(src, ratio=1.3)
     P = rng.uniform(0, 100, (2000, 3))
     h, who = field.spacing(P, winner=True)
     s = field.sources                       # the winner indexes the field's own order

@@ -152,7 +152,10 @@ def run(family, settings):
             pats = [fm.Uniform(base), fm.Hole(rim, spacing=fine, extent=HOLE_EXTENT, depth=T)]
             label = "h = %g, rim %g" % (base, fine)
         t = time.perf_counter()
-        mesh = fm.mesh_shape(shape, pats, kind="solid", order=2, smoothing=5)
+        # the patterns alone: the study compares them (the geometry's pattern would give the
+        # 2 mm plate two element layers through its thickness at every spacing)
+        mesh = fm.mesh_shape(shape, pats, kind="solid", order=2, smoothing=5,
+                             feature_size=False)
         t_mesh = time.perf_counter() - t
         work = tempfile.mkdtemp(prefix="fuzzymesh_kt_")
         try:

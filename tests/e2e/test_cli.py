@@ -258,10 +258,13 @@ def test_iges_faces_make_a_solid_and_info_lists_them(tmp_path):
 
 def test_suggest_adds_a_hole_pattern(bar_step, tmp_path):
     out = str(tmp_path / "bar.inp")
-    r = fuzzymesh("mesh", bar_step, "--spacing", "6", "--order", "1", "-o", out)
+    # (without the geometry's pattern, which refines the hole on its own already)
+    r = fuzzymesh("mesh", bar_step, "--spacing", "6", "--order", "1", "--no-feature-size",
+                  "-o", out)
     assert r.returncode == 0, r.stderr
     plain = int(re.search(r"wrote .*?: (\d+) nodes", r.stderr).group(1))
-    r = fuzzymesh("mesh", bar_step, "--spacing", "6", "--order", "1", "--suggest", "-o", out)
+    r = fuzzymesh("mesh", bar_step, "--spacing", "6", "--order", "1", "--suggest",
+                  "--no-feature-size", "-o", out)
     assert r.returncode == 0, r.stderr
     assert re.search(r"suggested Hole on Face\d+", r.stderr), r.stderr
     assert int(re.search(r"wrote .*?: (\d+) nodes", r.stderr).group(1)) > 1.5 * plain

@@ -19,8 +19,11 @@ def test_hole_pattern_kt_within_two_percent():
     import freecad_fuzzymesh as fm
     shape = v.quarter_plate()
     rim = [e for e in shape.Edges if hasattr(e.Curve, "Radius")][0]
+    # the Hole pattern alone, as in docs/validation.md (the geometry's pattern would give
+    # the 2 mm plate two element layers through its thickness everywhere)
     mesh = fm.mesh_shape(shape, [fm.Uniform(3.0), fm.Hole(rim, spacing=0.8, extent=10.0,
-                                                          depth=v.T)], order=2)
+                                                          depth=v.T)], order=2,
+                         feature_size=False)
     work = tempfile.mkdtemp(prefix="fuzzymesh_kt_test_")
     try:
         kt, kt_mid, _ = v.solve(mesh, shape, work)

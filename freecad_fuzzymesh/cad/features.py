@@ -93,7 +93,7 @@ def _triangulate(shape, lin, ang):
         # (a copy: OCC stores the triangulation in the shape, which is the caller's)
         m = MeshPart.meshFromShape(Shape=shape.copy(), LinearDeflection=float(lin),
                                    AngularDeflection=float(ang), Relative=False, Segments=True)
-    except Exception as exc:   # OCC's mesher refuses a broken shape: say which
+    except RuntimeError as exc:   # OCC's mesher refuses a broken shape: say which
         raise GeometryError("the shape cannot be triangulated to measure its features (%s): "
                             "check it (Part > Check geometry), or mesh with feature_size=False"
                             % exc) from None
@@ -242,7 +242,7 @@ def _pcurve_segments(face, n=24):
         try:
             got = face.curveOnSurface(e)
             seam = e.isSeam(face)
-        except Exception:          # an edge without a p-curve: the face cannot be trimmed
+        except RuntimeError:       # an edge without a p-curve: the face cannot be trimmed
             return None, False
         if got is None:
             return None, False
@@ -300,7 +300,7 @@ def _freeform_samples(face):
         try:
             k = face.curvatureAt(float(u), float(v))
             p = face.valueAt(float(u), float(v))
-        except Exception:      # a singular point of the surface: skip it
+        except RuntimeError:   # a singular point of the surface (OCC's error): skip it
             continue
         kap.append(max(abs(k[0]), abs(k[1])))
         pts.append(p)
@@ -372,7 +372,7 @@ class _Polylines:
                 continue
             try:
                 X = _xyz(e.discretize(Deflection=deflection))
-            except Exception:          # an edge OCC cannot discretise: its two ends
+            except RuntimeError:       # an edge OCC cannot discretise: its two ends
                 X = _xyz([e.valueAt(e.FirstParameter), e.valueAt(e.LastParameter)])
             if len(X) < 2:
                 continue
@@ -438,7 +438,7 @@ def _edge_curvature(edge, samples):
         try:
             kap.append(abs(float(edge.curvatureAt(float(t)))))
             pts.append(edge.valueAt(float(t)))
-        except Exception:      # a parameter where the curvature is undefined: skip it
+        except RuntimeError:   # a parameter where the curvature is undefined: skip it
             continue
     if not pts:
         return None

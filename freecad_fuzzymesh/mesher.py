@@ -195,6 +195,15 @@ def _mesh_solid(shape, field, order, smoothing, target_nodes, progress, max_node
     region = np.asarray(region, np.int32)
     stats["optimize"] = {k: v for k, v in opt.items() if np.isscalar(v)}
     stats["t_smooth"] = time.perf_counter() - t1
+    if len(solid_faces) == 1:
+        # (several solids: a cap may touch an interface face, which the check below guards)
+        from .core import conform
+        tets, bfaces, bface_ids, ncap = conform.remove_boundary_caps(
+            points, tets, bfaces, bface_ids,
+            lambda a, b: _on_one_edge(dom, kind[a], entity[a], kind[b], entity[b]))
+        region = np.zeros(len(tets), np.int32)
+        S, S_face = bfaces, bface_ids
+        stats["boundary_caps_removed"] = ncap
     check_solid_mesh(dom, points, tets, bfaces, region, solids, solid_faces, S, S_face)
     node_groups = {}
     for fi in range(len(dom.faces)):
@@ -494,6 +503,20 @@ def _common_edge(dom, ka, ea, kb, eb):
             if set(vs) == {int(ea), int(eb)}:
                 return ei
     return -1
+
+
+def _on_one_edge(dom, ka, ea, kb, eb):
+    """Whether two nodes (kind, entity) lie on one CAD edge (its interior or its ends)."""
+    from .cad.domain import EDGE, VERTEX
+    if ka == EDGE and kb == EDGE:
+        return int(ea) == int(eb)
+    if ka == EDGE and kb == VERTEX:
+        return int(eb) in dom.edge_vertices[int(ea)]
+    if ka == VERTEX and kb == EDGE:
+        return int(ea) in dom.edge_vertices[int(eb)]
+    if ka == VERTEX and kb == VERTEX:
+        return dom.edge_between(int(ea), int(eb)) is not None
+    return False
 
 
 def volume_nodes(field, fixed, hfixed, bverts, btris, stats=None):

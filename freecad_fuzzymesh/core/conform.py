@@ -339,3 +339,67 @@ def regions(points, tets, tris, solid_tris, inside_fn):
     for k, T in enumerate(solid_tris):
         score[:, k] = np.bincount(label[todo], weights=vol * inside_fn(T, cent), minlength=ncomp)
     return score.argmax(axis=1)[label].astype(np.int32)
+
+
+def remove_boundary_caps(points, tets, bfaces, bface_ids, is_fixed=None,
+                         min_dihedral=10.0, rounds=4):
+    r"""Remove flat tetrahedra that sit on the boundary with two faces on one CAD face.
+
+    Such a "cap" joins the two triangles of a quadrilateral of the surface mesh and is flat
+    where the face is flat (four nodes of a planar strip, a co-circular quadrilateral): no
+    node of it may move and no flip inside the volume removes it.  Taking it out is the
+    boundary's 2-2 flip -- the quadrilateral takes its other diagonal, still on the same
+    CAD face -- and changes the volume by the cap's own (near zero) volume::
+
+        boundary abc + acd, cap abcd        ->      boundary abd + bcd (seen from outside)
+
+    Only caps with exactly two boundary faces, both of the same CAD face id, whose common
+    edge (a, b) is not fixed (``is_fixed(a, b)``: a segment of a CAD edge, such as a seam),
+    and whose smallest dihedral angle is under *min_dihedral* degrees are removed.
+    Returns (tets, bfaces, bface_ids, number removed); boundary faces stay outward.
+    """
+    from .quality import tet_dihedral_angles
+    tets = np.asarray(tets)
+    bfaces = np.asarray(bfaces)
+    bface_ids = np.asarray(bface_ids)
+    removed = 0
+    for _ in range(rounds):
+        m = len(points) + 1
+        bkey = _face_keys(bfaces, m)
+        order = np.argsort(bkey)
+        sk = bkey[order]
+        tf = tets[:, TET_FACES]                                   # (M, 4, 3)
+        tkey = _face_keys(tf.reshape(-1, 3), m).reshape(-1, 4)
+        pos = np.clip(np.searchsorted(sk, tkey), 0, max(len(sk) - 1, 0))
+        on_b = (sk[pos] == tkey) if len(sk) else np.zeros(tkey.shape, bool)
+        cand = np.flatnonzero(on_b.sum(axis=1) == 2)
+        if not len(cand):
+            break
+        dmin = tet_dihedral_angles(points, tets[cand]).min(axis=1)
+        cand = cand[dmin < min_dihedral]
+        drop, add_f, add_id, gone = [], [], [], set()
+        for t in cand.tolist():
+            faces = np.flatnonzero(on_b[t])
+            b = order[pos[t, faces]]                              # boundary face indices
+            if bface_ids[b[0]] != bface_ids[b[1]] or b[0] in gone or b[1] in gone:
+                continue
+            shared = set(bfaces[b[0]].tolist()) & set(bfaces[b[1]].tolist())
+            if len(shared) != 2 or (is_fixed is not None and is_fixed(*sorted(shared))):
+                continue
+            others = [k for k in range(4) if k not in faces]
+            drop.append(t)
+            gone.update(int(x) for x in b)
+            for k in others:                     # the remaining mesh lies beyond: reversed
+                add_f.append(tf[t, k][::-1])
+                add_id.append(bface_ids[b[0]])
+        if not drop:
+            break
+        keep_t = np.ones(len(tets), bool)
+        keep_t[drop] = False
+        keep_b = np.ones(len(bfaces), bool)
+        keep_b[list(gone)] = False
+        tets = tets[keep_t]
+        bfaces = np.vstack([bfaces[keep_b], np.array(add_f, dtype=bfaces.dtype)])
+        bface_ids = np.concatenate([bface_ids[keep_b], np.array(add_id, dtype=bface_ids.dtype)])
+        removed += len(drop)
+    return tets, bfaces, bface_ids, removed

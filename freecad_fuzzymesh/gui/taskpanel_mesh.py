@@ -306,11 +306,23 @@ class MeshTaskPanel:
             else:
                 why = translate("FuzzyMesh", "failed, last good mesh kept: {}").format(exc)
                 FreeCAD.Console.PrintError("FuzzyMesh %s: %s\n" % (self.obj.Label, exc))
+                self.show_failure_place(exc)
             self.obj.Status = why
             self.obj.purgeTouched()
             f.pr_progress.setValue(0)
             f.l_stage.setText('<span style="color:#b00">%s</span>' % why)
         self.update_buttons()
+
+    def show_failure_place(self, exc):
+        """Select the face or edge a MeshingError names, so that the 3-D view shows where."""
+        part = self.obj.Shape
+        subs = [name % n for name, n in (("Face%d", getattr(exc, "face", None)),
+                                         ("Edge%d", getattr(exc, "edge", None))) if n]
+        if part is None or not subs:
+            return
+        FreeCADGui.Selection.clearSelection()
+        for sub in subs:
+            FreeCADGui.Selection.addSelection(part, sub)
 
     def wait(self, timeout=120.0):
         """Process events until the current run has ended (for scripts and tests)."""

@@ -292,7 +292,7 @@ class _SurfaceInverse(gk.CurveKernel):
 
     def __init__(self, surf, curve):
         self.surf, self.curve = surf, curve
-        self.period = curve.period if curve.kernel.period else None
+        self.period = curve.kernel.period
         self.h = 1e-7
 
     def _d1(self, t):
@@ -336,7 +336,7 @@ class SurfaceEval:
     size      the diagonal of the face's bounding box (the scale of tolerances)
     """
 
-    def __init__(self, kernel, rng, reversed=False, size=1.0, kind=None, exact=True, face=None):
+    def __init__(self, kernel, rng, reversed=False, size=1.0, kind=None, exact=True):
         self.kernel = kernel
         self.range = tuple(float(x) for x in rng)
         self.reversed = bool(reversed)
@@ -347,13 +347,19 @@ class SurfaceEval:
         self.period_v = kernel.vperiod[1] if kernel.vperiod else None
         self.periodic_u = self.period_u is not None
         self.periodic_v = self.period_v is not None
-        self._face = face
         self._seeds = None
+        kb, (u0, u1, v0, v1) = kernel.bounds, self.range
+        # Newton may reach the face's range where it overhangs the surface's bounds by the
+        # tolerance of the boundary (the surface extends naturally there)
+        self._nbounds = (min(kb[0], u0), max(kb[1], u1), min(kb[2], v0), max(kb[3], v1))
 
     # ------------------------------------------------------------------ construction
     @classmethod
-    def of_face(cls, face, check=True):
-        """The evaluator of face.valueAt(u, v) (numpy where a kernel covers the type)."""
+    def of_face(cls, face, check=True, fallback=False):
+        """The evaluator of face.valueAt(u, v) (numpy where a kernel covers the type).
+
+        check: compare with FreeCAD at three parameters (falls back on disagreement);
+        fallback: call FreeCAD point by point whatever the type (a reference)."""
         rng = face.ParameterRange
         bb = face.BoundBox
         size = bb.DiagonalLength if bb.isValid() else 1.0
@@ -363,7 +369,7 @@ class SurfaceEval:
         except Exception:   # noqa: BLE001 - FreeCAD has no Python type for it: call the face
             surface = None
         kernel = None
-        if surface is not None:
+        if surface is not None and not fallback:
             try:
                 kernel = surface_kernel(surface)
             except Exception:   # noqa: BLE001 - an unreadable variant: fall back, stay correct
@@ -380,8 +386,8 @@ class SurfaceEval:
             except Exception:   # noqa: BLE001
                 kernel = None
         if kernel is None:
-            return cls(_FaceCalls(face, surface), rng, rev, size, kind=name, exact=False, face=face)
-        return cls(kernel, rng, rev, size, kind=name, face=face)
+            return cls(_FaceCalls(face, surface), rng, rev, size, kind=name, exact=False)
+        return cls(kernel, rng, rev, size, kind=name)
 
     @classmethod
     def of_surface(cls, surface, rng=None):
@@ -491,8 +497,9 @@ class SurfaceEval:
         UV[:, 1] = gk.unwrap(UV[:, 1], ref[:, 1], self.period_v)
         return UV
 
-    def _seed(self, P):
-        """(u, v) of the nearest point of a sample grid over the face's range."""
+    def _seed(self, P, count=1):
+        """(u, v) of the nearest point(s) of a sample grid over the face's range:
+        (n, 2), or (n, count, 2) for count > 1."""
         if self._seeds is None:
             u0, u1, v0, v1 = self.range
             k = self.kernel
@@ -510,7 +517,31 @@ class SurfaceEval:
             from scipy.spatial import cKDTree
             self._seeds = (G, cKDTree(self.points(G)))
         G, tree = self._seeds
-        return G[tree.query(P, k=1)[1]]
+        return G[tree.query(P, k=min(count, len(G)))[1]]
+
+    def _newton(self, P, start):
+        """Newton from start; points where it ends at no critical point of the distance
+        (stopped at the border of a closed but non-periodic surface whose grid seed lay on
+        the wrong side of its seam) are tried again from the next nearest grid points."""
+        k = self.kernel
+        tol = 1e-13 * self.size
+        UV = gk.newton_surface(k, P, start, tol, bounds=self._nbounds)
+        S, Su, Sv = k.d(UV[:, 0], UV[:, 1], 1)
+        r = S - P
+        lr = np.linalg.norm(r, axis=1)
+        bad = (lr > 1e3 * tol) & ((np.abs(gk._dot(r, Su)) > 1e-7 * lr * np.linalg.norm(Su, axis=1)) |
+                                  (np.abs(gk._dot(r, Sv)) > 1e-7 * lr * np.linalg.norm(Sv, axis=1)))
+        idx = np.nonzero(bad)[0]
+        if len(idx):
+            seeds = self._seed(P[idx], count=6)
+            best, dbest = UV[idx], lr[idx]
+            for j in range(1, seeds.shape[1]):
+                cand = gk.newton_surface(k, P[idx], seeds[:, j], tol, bounds=self._nbounds)
+                dc = np.linalg.norm(k.d(cand[:, 0], cand[:, 1], 0)[0] - P[idx], axis=1)
+                better = dc < dbest
+                best[better], dbest[better] = cand[better], dc[better]
+            UV[idx] = best
+        return UV
 
     def parameters(self, P, guess=None):
         """(u, v) (n, 2) of the orthogonal projections of points P (n, 3) on the surface.
@@ -525,14 +556,16 @@ class SurfaceEval:
             guess = _as_uv(guess)
         if k.invert is not None and self.exact:
             UV = k.invert(P, guess)
+            undefined = np.isnan(UV[:, 0])      # on the axis: any angle, take the range's middle
+            if undefined.any():
+                UV[undefined, 0] = 0.5 * (self.range[0] + self.range[1])
         elif not self.exact and k.surface is not None:
             s = k.surface
             import FreeCAD
             UV = np.array([s.parameter(FreeCAD.Vector(*p)) for p in P.tolist()],
                           dtype=np.float64).reshape(-1, 2)
         else:
-            start = guess if guess is not None else self._seed(P)
-            UV = gk.newton_surface(k, P, start, 1e-13 * self.size)
+            UV = self._newton(P, guess if guess is not None else self._seed(P))
         return self.wrap(UV)
 
     def project(self, P, guess=None):
@@ -564,8 +597,9 @@ class CurveEval:
 
     # ------------------------------------------------------------------ construction
     @classmethod
-    def of_edge(cls, edge, check=True):
-        """The evaluator of edge.valueAt(t) over [FirstParameter, LastParameter]."""
+    def of_edge(cls, edge, check=True, fallback=False):
+        """The evaluator of edge.valueAt(t) over [FirstParameter, LastParameter]
+        (check, fallback: as for SurfaceEval.of_face).  A degenerated edge is its vertex."""
         rng = (edge.FirstParameter, edge.LastParameter)
         bb = edge.BoundBox
         size = bb.DiagonalLength if bb.isValid() else 1.0
@@ -576,7 +610,7 @@ class CurveEval:
         except Exception:   # noqa: BLE001 - FreeCAD has no Python type for it
             curve = None
         kernel = None
-        if curve is not None:
+        if curve is not None and not fallback:
             try:
                 kernel = curve_kernel(curve)
             except Exception:   # noqa: BLE001 - an unreadable variant: fall back
@@ -613,17 +647,14 @@ class CurveEval:
         return cls(kernel, rng)
 
     @classmethod
-    def of_pcurve(cls, face, edge, check=True, surface=None):
+    def of_pcurve(cls, face, edge, check=True, surface=None, stored=True):
         """The evaluator of the edge's curve on the face, (u, v) against the edge's
         parameter, for the edge's orientation as given (a seam edge has a second p-curve:
-        pass edge.reversed(), or use of_pcurves).  When FreeCAD has none stored, the
-        surface parameters of the edge's points (surface: the face's SurfaceEval)."""
-        r = face.curveOnSurface(edge)
+        pass edge.reversed(), or use of_pcurves).  When FreeCAD has none (or stored is
+        False), the surface parameters of the edge's points: see of_inverse."""
+        r = face.curveOnSurface(edge) if stored else None
         if r is None:
-            surf = surface if surface is not None else SurfaceEval.of_face(face)
-            c3 = cls.of_edge(edge)
-            return cls(_SurfaceInverse(surf, c3), c3.range, kind="SurfaceInverse",
-                       exact=surf.exact and c3.exact, size=c3.size)
+            return cls.of_inverse(face, edge, surface)
         c2, t0, t1 = r
         name = type(c2).__name__
         try:
@@ -637,6 +668,16 @@ class CurveEval:
         if kernel is None:
             return cls(_CurveCalls(c2.value, 2), (t0, t1), kind=name, exact=False)
         return cls(kernel, (t0, t1), kind=name)
+
+    @classmethod
+    def of_inverse(cls, face, edge, surface=None):
+        """The p-curve as the surface parameters of the edge's 3-D points (periodic ones
+        in the face's range branch); derivatives by the chain rule.  surface: the face's
+        SurfaceEval when already built."""
+        surf = surface if surface is not None else SurfaceEval.of_face(face)
+        c3 = cls.of_edge(edge)
+        return cls(_SurfaceInverse(surf, c3), c3.range, kind="SurfaceInverse",
+                   exact=surf.exact and c3.exact, size=c3.size)
 
     @classmethod
     def of_pcurves(cls, face, edge, surface=None):
@@ -683,7 +724,7 @@ class CurveEval:
         """Periodic parameters shifted by whole periods into the range branch."""
         return gk.wrap(_as_t(t), self.range[0], self.range[1], self.period)
 
-    def _seed(self, P):
+    def _seed(self, P, count=1):
         if self._seeds is None:
             t0, t1 = self.range
             k = self.kernel
@@ -696,7 +737,7 @@ class CurveEval:
             from scipy.spatial import cKDTree
             self._seeds = (G, cKDTree(self.points(G)))
         G, tree = self._seeds
-        return G[tree.query(P, k=1)[1]]
+        return G[tree.query(P, k=min(count, len(G)))[1]]
 
     def parameters(self, P, guess=None):
         """Parameters (n,) of the orthogonal projections of points P (n, dim) on the curve:
@@ -712,8 +753,32 @@ class CurveEval:
         else:
             if g is None:
                 g = k.start(P) if hasattr(k, "start") else self._seed(P)
-            t = gk.newton_curve(k, P, g, 1e-13 * self.size)
+            t = self._newton(P, g)
         return self.wrap(t)
+
+    def _newton(self, P, start):
+        """Newton from start, and again from the next nearest samples where it ends at no
+        critical point of the distance (see SurfaceEval._newton)."""
+        k = self.kernel
+        tol = 1e-13 * self.size
+        lo, hi = k.bounds
+        bounds = (min(lo, min(self.range)), max(hi, max(self.range)))
+        t = gk.newton_curve(k, P, start, tol, bounds=bounds)
+        C, C1 = k.d(t, 1)
+        r = C - P
+        lr = np.linalg.norm(r, axis=1)
+        bad = (lr > 1e3 * tol) & (np.abs(gk._dot(r, C1)) > 1e-7 * lr * np.linalg.norm(C1, axis=1))
+        idx = np.nonzero(bad)[0]
+        if len(idx):
+            seeds = self._seed(P[idx], count=6)
+            best, dbest = t[idx], lr[idx]
+            for j in range(seeds.shape[1]):
+                cand = gk.newton_curve(k, P[idx], seeds[:, j], tol, bounds=bounds)
+                dc = np.linalg.norm(k.d(cand, 0)[0] - P[idx], axis=1)
+                better = dc < dbest
+                best[better], dbest[better] = cand[better], dc[better]
+            t[idx] = best
+        return t
 
     def project(self, P, guess=None):
         """(t, Q): parameters and points of the orthogonal projections of P."""

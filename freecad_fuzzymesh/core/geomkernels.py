@@ -468,10 +468,12 @@ class _Elementary(SurfaceKernel):
 
     @staticmethod
     def _angle(x, y, guess, col, scale):
+        """atan2(y, x); on the axis, where it is undefined, the guess's or NaN."""
         u = np.arctan2(y, x)
-        if guess is not None:
-            g = np.asarray(guess, dtype=np.float64)[:, col]
-            u = np.where(np.hypot(x, y) <= 1e-14 * scale, g, u)
+        axis = np.hypot(x, y) <= 1e-12 * scale
+        if axis.any():
+            g = np.nan if guess is None else np.asarray(guess, dtype=np.float64)[:, col]
+            u = np.where(axis, g, u)
         return u
 
 
@@ -803,6 +805,7 @@ def principal_curvatures(Su, Sv, Suu, Suv, Svv, N):
     E, F, G = _dot(Su, Su), _dot(Su, Sv), _dot(Sv, Sv)
     L, M, Nn = -_dot(Suu, N), -_dot(Suv, N), -_dot(Svv, N)
     det = E * G - F * F
+    det = np.where(det > 1e-20 * (E + G) ** 2, det, np.nan)    # NaN at a singular point
     with np.errstate(invalid="ignore", divide="ignore"):
         K = (L * Nn - M * M) / det
         H = 0.5 * (E * Nn - 2.0 * F * M + G * L) / det
@@ -811,16 +814,18 @@ def principal_curvatures(Su, Sv, Suu, Suv, Svv, N):
 
 
 # ------------------------------------------------------------------------ inversion
-def newton_surface(kernel, P, UV, tol, iters=40):
+def newton_surface(kernel, P, UV, tol, iters=40, bounds=None):
     """Orthogonal projection of points P (n, 3) on the kernel's surface by damped Newton
     steps on (u, v) from UV (n, 2): full Newton where the Hessian of the squared distance
     is positive definite, a Gauss-Newton step with a small damping term elsewhere, a step
     halved until the distance does not grow; non-periodic parameters kept within the
-    surface's bounds.  tol: convergence length in 3-D.  Returns the (u, v)."""
+    surface's bounds (or the given ones).  tol: convergence length in 3-D.  Returns the
+    (u, v)."""
     P = np.asarray(P, dtype=np.float64)
     UV = np.array(UV, dtype=np.float64, copy=True).reshape(-1, 2)
-    lo = np.array([kernel.bounds[0], kernel.bounds[2]])
-    hi = np.array([kernel.bounds[1], kernel.bounds[3]])
+    b = kernel.bounds if bounds is None else bounds
+    lo = np.array([b[0], b[2]])
+    hi = np.array([b[1], b[3]])
     np.clip(UV, lo, hi, out=UV)
     act = np.arange(len(P))
     order = min(2, kernel.max_order)
@@ -868,11 +873,12 @@ def newton_surface(kernel, P, UV, tol, iters=40):
     return UV
 
 
-def newton_curve(kernel, P, t, tol, iters=40):
-    """Orthogonal projection of points P (n, dim) on a curve by damped Newton steps on t."""
+def newton_curve(kernel, P, t, tol, iters=40, bounds=None):
+    """Orthogonal projection of points P (n, dim) on a curve by damped Newton steps on t,
+    kept within the curve's bounds (or the given ones)."""
     P = np.asarray(P, dtype=np.float64)
     t = np.array(t, dtype=np.float64, copy=True).reshape(-1)
-    lo, hi = kernel.bounds
+    lo, hi = kernel.bounds if bounds is None else bounds
     np.clip(t, lo, hi, out=t)
     act = np.arange(len(P))
     order = min(2, kernel.max_order)

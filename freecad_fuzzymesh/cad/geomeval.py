@@ -320,8 +320,13 @@ class _SurfaceInverse(gk.CurveKernel):
 
 
 def _check_points(ours, ref, size):
-    err = np.linalg.norm(ours - ref, axis=1)
-    return bool(np.all(err <= CHECK_TOL * (size + np.linalg.norm(ref, axis=1))))
+    """Every row of ours within CHECK_TOL * (size + |ref|) of ref (plain floats: three
+    points are quicker in Python than in numpy)."""
+    for a, b in zip(ours.tolist(), ref):
+        d = math.sqrt(sum((x - y) ** 2 for x, y in zip(a, b)))
+        if not d <= CHECK_TOL * (size + math.sqrt(sum(y * y for y in b))):
+            return False
+    return True
 
 
 # ====================================================================== surfaces
@@ -375,13 +380,13 @@ class SurfaceEval:
             except Exception:   # noqa: BLE001 - an unreadable variant: fall back, stay correct
                 kernel = None
         name = type(surface).__name__ if surface is not None else "unknown"
-        if kernel is not None and check and not cls._agrees(kernel, face, rng, size):
+        if kernel is not None and check and not cls._agrees(kernel, face, surface, rng, size):
             kernel = None
             try:                # a surface not yet carrying the face's location
                 moved = surface.copy()
                 moved.transform(face.Placement.toMatrix())
                 k2 = surface_kernel(moved)
-                if k2 is not None and cls._agrees(k2, face, rng, size):
+                if k2 is not None and cls._agrees(k2, face, moved, rng, size):
                     kernel = k2
             except Exception:   # noqa: BLE001
                 kernel = None
@@ -400,11 +405,15 @@ class SurfaceEval:
         return cls(kernel, rng)
 
     @staticmethod
-    def _agrees(kernel, face, rng, size):
+    def _agrees(kernel, face, surface, rng, size):
+        """The kernel's points against FreeCAD's at three parameters: the face's own
+        evaluation at one (the location: face.valueAt costs up to 0.1 ms on a face with
+        many edges), the surface's at the two others (its frame and parametrisation)."""
         u0, u1, v0, v1 = rng
         fr = np.array([[0.31, 0.57], [0.83, 0.12], [0.05, 0.93]])
         UV = np.column_stack([u0 + fr[:, 0] * (u1 - u0), v0 + fr[:, 1] * (v1 - v0)])
-        ref = _vlist([face.valueAt(float(a), float(b)) for a, b in UV])
+        pts = [face.valueAt(*UV[0].tolist())] + [surface.value(*x) for x in UV[1:].tolist()]
+        ref = [(p.x, p.y, p.z) for p in pts]
         try:
             ours = kernel.d(UV[:, 0], UV[:, 1], 0)[0]
         except (FloatingPointError, ValueError, IndexError):
@@ -695,8 +704,8 @@ class CurveEval:
         if not (math.isfinite(t0) and math.isfinite(t1)):
             t0, t1 = (t0 if math.isfinite(t0) else -1.0), (t1 if math.isfinite(t1) else 1.0)
         ts = t0 + np.array([0.13, 0.58, 0.91]) * (t1 - t0)
-        conv = _v if dim == 3 else _v2
-        ref = np.array([conv(value(float(t))) for t in ts])
+        pts = [value(float(t)) for t in ts]
+        ref = [(p.x, p.y, p.z) for p in pts] if dim == 3 else [(p.x, p.y) for p in pts]
         try:
             ours = kernel.d(ts, 0)[0]
         except (FloatingPointError, ValueError, IndexError):
@@ -790,11 +799,11 @@ class CurveEval:
         if self._table is None:
             t0, t1 = self.range
             k = self.kernel
-            if isinstance(k, gk.Line) or isinstance(k, gk.Point):
-                tb = np.array([t0, t1])
+            if isinstance(k, (gk.Line, gk.Point, gk.Circle)):
+                tb = np.array([t0, t1])          # constant speed
             else:
                 pieces = 16
-                if isinstance(k, (gk.Circle, gk.Ellipse)):
+                if isinstance(k, gk.Ellipse):
                     pieces = int(math.ceil(abs(t1 - t0) / (math.pi / 8))) or 1
                 tb = np.linspace(t0, t1, pieces + 1)
                 if isinstance(k, gk.BSplineCurve):

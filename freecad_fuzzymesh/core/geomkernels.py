@@ -106,7 +106,8 @@ def basis_ders(U, p, t, nder):
     """Non-zero B-spline basis functions of degree p at parameters t and their derivatives.
 
     U: flat knots (m,), t: (n,).  Returns (span, ders): span (n,) int64, the knot interval
-    [U[span], U[span + 1]) of each t (the first or last one for t outside the knots), and
+    [U[span], U[span + 1]) of each t (the first or last non-empty one of the valid range
+    [U[p], U[m - p - 1]] for t outside it), and
     ders[k] (n, p + 1), the k-th derivative of N_{span - p + r, p} at t in column r
     (k = 0 .. nder; derivatives above p are zero).
     """
@@ -114,7 +115,10 @@ def basis_ders(U, p, t, nder):
     n = len(t)
     npol = len(U) - p - 1
     span = np.searchsorted(U, t, side="right") - 1
-    np.clip(span, p, npol - 1, out=span)
+    # the first and last non-empty intervals of the valid range [U[p], U[npol]]
+    lo = min(int(np.searchsorted(U, U[p], side="right")) - 1, npol - 1)
+    hi = int(np.searchsorted(U, U[npol], side="left")) - 1
+    np.clip(span, lo, max(lo, hi), out=span)
     left = [None] + [t - U[span + 1 - j] for j in range(1, p + 1)]
     right = [None] + [U[span + j] - t for j in range(1, p + 1)]
     # levels[j][:, r] = N_{span - j + r, j}
@@ -124,7 +128,7 @@ def basis_ders(U, p, t, nder):
         cur = np.empty((n, j + 1))
         saved = np.zeros(n)
         for r in range(j):
-            temp = prev[:, r] / (right[r + 1] + left[j - r])
+            temp = _safe_div(prev[:, r], right[r + 1] + left[j - r])
             cur[:, r] = saved + right[r + 1] * temp
             saved = left[j - r] * temp
         cur[:, j] = saved
@@ -918,18 +922,48 @@ def newton_curve(kernel, P, t, tol, iters=40, bounds=None):
 _GL_X, _GL_W = np.polynomial.legendre.leggauss(10)
 
 
-def arc_length_table(kernel, tb):
-    """The arc length from tb[0] to each of the sorted breakpoints tb, by 10-point
-    Gauss-Legendre quadrature of |C'| between neighbours (put the knots of a B-spline
-    among the breakpoints: the rule is exact only for smooth integrands)."""
-    tb = np.asarray(tb, dtype=np.float64)
-    pieces = len(tb) - 1
-    half = 0.5 * np.diff(tb)
-    mid = 0.5 * (tb[1:] + tb[:-1])
+def _gl(kernel, a, b):
+    """10-point Gauss-Legendre integral of |C'| over each [a, b]."""
+    half = 0.5 * (b - a)
+    mid = 0.5 * (a + b)
     tq = (mid[:, None] + half[:, None] * _GL_X[None, :]).ravel()
-    speed = np.linalg.norm(kernel.d(tq, 1)[1], axis=1).reshape(pieces, -1)
-    seg = half * (speed @ _GL_W)
-    return tb, np.concatenate([[0.0], np.cumsum(seg)])
+    speed = np.linalg.norm(kernel.d(tq, 1)[1], axis=1).reshape(len(a), -1)
+    return half * (speed @ _GL_W)
+
+
+def arc_length_table(kernel, tb, rtol=1e-13, rounds=12):
+    """The arc length from tb[0] to each breakpoint of a refinement of the sorted
+    breakpoints tb: (breakpoints, cumulative lengths).  10-point Gauss-Legendre quadrature
+    of |C'| on each piece; a piece is halved until its halves agree with it to rtol of the
+    total (put a B-spline's knots among tb: the rule is exact only for smooth integrands).
+    Lines and circles have a constant speed: one evaluation does."""
+    tb = np.asarray(tb, dtype=np.float64)
+    if isinstance(kernel, (Line, Circle, Point)):
+        speed = float(np.linalg.norm(kernel.d(tb[:1], 1)[1][0]))
+        return tb, speed * (tb - tb[0])
+    a, b = tb[:-1], tb[1:]
+    whole = _gl(kernel, a, b)
+    total = max(float(np.sum(np.abs(whole))), 1e-300)
+    done_a, done_b, done_v = [], [], []
+    for r in range(rounds + 1):
+        m = 0.5 * (a + b)
+        left, right = _gl(kernel, a, m), _gl(kernel, m, b)
+        ok = np.abs(whole - (left + right)) <= rtol * total
+        if r == rounds:
+            ok[:] = True
+        done_a.append(a[ok])
+        done_b.append(b[ok])
+        done_v.append((left + right)[ok])
+        if ok.all():
+            break
+        bad = ~ok
+        a = np.concatenate([a[bad], m[bad]])
+        b = np.concatenate([m[bad], b[bad]])
+        whole = np.concatenate([left[bad], right[bad]])
+    a, b, val = np.concatenate(done_a), np.concatenate(done_b), np.concatenate(done_v)
+    order = np.argsort(a, kind="stable")
+    tb = np.concatenate([a[order], b[order][-1:]])
+    return tb, np.concatenate([[0.0], np.cumsum(val[order])])
 
 
 def arc_lengths(kernel, table, t):

@@ -11,8 +11,9 @@
  *   tensor product, poles H[nup][nvp][c]; out[i][k][d] with k over the derivative pairs
  *   (0,0) (1,0) (0,1) (2,0) (1,1) (0,2), the first 1, 3 or 6 of them for order 0, 1, 2.
  *
- * The knot interval of a parameter is the last [U[s], U[s+1]) with U[s] <= t, s kept in
- * p .. npol-1 (so a parameter outside the knots extrapolates the first or last piece).
+ * The knot interval of a parameter is the last [U[s], U[s+1]) with U[s] <= t, s kept between
+ * the first and the last non-empty interval of the valid range [U[p], U[npol]] (so a
+ * parameter outside it extrapolates the first or last piece).
  * Basis functions by the Cox-de Boor triangle, their derivatives by the difference formula
  * (Piegl and Tiller, The NURBS Book, eq. 2.10) with 0/0 taken as 0, rational derivatives
  * by the quotient rule.  Status codes of fm_common.h; nothing allocated, nothing global.
@@ -25,8 +26,8 @@
 
 static inline double sdiv(double a, double b) { return b != 0.0 ? a / b : 0.0; }
 
-static int64_t find_span(const double *U, int64_t npol, int p, double t) {
-    int64_t lo = p, hi = npol - 1;
+/* the last i in [lo, hi] with U[i] <= t (lo for t below U[lo] or NaN) */
+static int64_t find_span(const double *U, int64_t lo, int64_t hi, double t) {
     if (!(t >= U[lo])) return lo;          /* also NaN: any span, the result is NaN */
     if (t >= U[hi]) return hi;
     while (hi - lo > 1) {                  /* U[lo] <= t < U[hi] */
@@ -34,6 +35,16 @@ static int64_t find_span(const double *U, int64_t npol, int p, double t) {
         if (U[mid] <= t) lo = mid; else hi = mid;
     }
     return lo;
+}
+
+/* the first and last non-empty knot intervals of the valid range [U[p], U[npol]]: an
+ * unperiodised B-spline may repeat the knots at either end of it */
+static void span_limits(const double *U, int64_t npol, int p, int64_t *lo, int64_t *hi) {
+    int64_t a = p, b = npol - 1;
+    while (a < npol - 1 && U[a + 1] <= U[p]) a++;
+    while (b > a && U[b] >= U[npol]) b--;
+    *lo = a;
+    *hi = b;
 }
 
 /* ders[k][r]: k-th derivative of N_{s-p+r,p}(t), k = 0..order, r = 0..p */
@@ -124,9 +135,11 @@ int fm_bspline_curve(const double *U, int64_t nU, int p, const double *H, int64_
     const int dim = c - (rat ? 1 : 0);
     const int nk = order + 1;
     double ders[FM_BS_MAXORD + 1][FM_BS_MAXDEG + 1];
+    int64_t lo, hi;
+    span_limits(U, npol, p, &lo, &hi);
     for (int64_t i = 0; i < n; i++) {
         const double x = t[i];
-        const int64_t s = find_span(U, npol, p, x);
+        const int64_t s = find_span(U, lo, hi, x);
         basis_ders(U, s, p, x, order, ders);
         double A[6][4] = {{0}};
         for (int r = 0; r <= p; r++) {
@@ -160,9 +173,12 @@ int fm_bspline_surface(const double *U, int64_t nU, int p, const double *V, int6
     const int npairs = order == 0 ? 1 : (order == 1 ? 3 : 6);
     const int dim = c - (rat ? 1 : 0);
     double du[FM_BS_MAXORD + 1][FM_BS_MAXDEG + 1], dv[FM_BS_MAXORD + 1][FM_BS_MAXDEG + 1];
+    int64_t ulo, uhi, vlo, vhi;
+    span_limits(U, nup, p, &ulo, &uhi);
+    span_limits(V, nvp, q, &vlo, &vhi);
     for (int64_t i = 0; i < n; i++) {
-        const int64_t su = find_span(U, nup, p, u[i]);
-        const int64_t sv = find_span(V, nvp, q, v[i]);
+        const int64_t su = find_span(U, ulo, uhi, u[i]);
+        const int64_t sv = find_span(V, vlo, vhi, v[i]);
         basis_ders(U, su, p, u[i], order, du);
         basis_ders(V, sv, q, v[i], order, dv);
         double A[6][4] = {{0}};

@@ -818,62 +818,75 @@ def principal_curvatures(Su, Sv, Suu, Suv, Svv, N):
 
 
 # ------------------------------------------------------------------------ inversion
+def _line_search(evaluate, x, step, target, d0, tol, lo, hi):
+    """Trial points x + step (clipped to [lo, hi]); where the squared distance to target
+    grows past d0, the step is halved (up to 30 times).  evaluate(x) -> points.
+    Returns (trial, ok): the accepted points, and which were accepted."""
+    trial = np.clip(x + step, lo, hi)
+    q = evaluate(trial) - target
+    ok = _dot(q, q) <= d0 * (1.0 + 1e-12) + (tol * 1e-3) ** 2
+    todo = np.nonzero(~ok)[0]
+    step = step.copy()
+    for _h in range(30):
+        if not len(todo):
+            break
+        step[todo] *= 0.5
+        tr = np.clip(x[todo] + step[todo], lo, hi)
+        q = evaluate(tr) - target[todo]
+        good = _dot(q, q) <= d0[todo] * (1.0 + 1e-12) + (tol * 1e-3) ** 2
+        trial[todo[good]] = tr[good]
+        ok[todo[good]] = True
+        todo = todo[~good]
+    return trial, ok
+
+
 def newton_surface(kernel, P, UV, tol, iters=40, bounds=None):
     """Orthogonal projection of points P (n, 3) on the kernel's surface by damped Newton
     steps on (u, v) from UV (n, 2): full Newton where the Hessian of the squared distance
     is positive definite, a Gauss-Newton step with a small damping term elsewhere, a step
     halved until the distance does not grow; non-periodic parameters kept within the
     surface's bounds (or the given ones).  tol: convergence length in 3-D.  Returns the
-    (u, v)."""
-    P = np.asarray(P, dtype=np.float64)
+    (u, v).  One evaluation with derivatives per iteration: that of the accepted step."""
+    P = np.asarray(P, dtype=np.float64).reshape(-1, 3)
     UV = np.array(UV, dtype=np.float64, copy=True).reshape(-1, 2)
     b = kernel.bounds if bounds is None else bounds
     lo = np.array([b[0], b[2]])
     hi = np.array([b[1], b[3]])
     np.clip(UV, lo, hi, out=UV)
-    act = np.arange(len(P))
     order = min(2, kernel.max_order)
+    act = np.arange(len(P))
+    D = kernel.d(UV[:, 0], UV[:, 1], order)
+
+    def points(x):
+        return kernel.d(x[:, 0], x[:, 1], 0)[0]
+
     for _ in range(iters):
         if not len(act):
             break
-        uv = UV[act]
-        D = kernel.d(uv[:, 0], uv[:, 1], order)
+        uv, Pa = UV[act], P[act]
         S, Su, Sv = D[0], D[1], D[2]
-        r = S - P[act]
+        r = S - Pa
         fu, fv = _dot(Su, r), _dot(Sv, r)
         a0, b0, c0 = _dot(Su, Su), _dot(Su, Sv), _dot(Sv, Sv)
         if order >= 2:
-            a, b, c = a0 + _dot(D[3], r), b0 + _dot(D[4], r), c0 + _dot(D[5], r)
+            a, bb, c = a0 + _dot(D[3], r), b0 + _dot(D[4], r), c0 + _dot(D[5], r)
         else:
-            a, b, c = a0, b0, c0
-        det = a * c - b * b
+            a, bb, c = a0, b0, c0
+        det = a * c - bb * bb
         pd = (a > 0) & (det > 1e-14 * (a * c + 1e-300))
         lam = 1e-10 * (a0 + c0) + 1e-300
         ga, gc = np.where(pd, a, a0 + lam), np.where(pd, c, c0 + lam)
-        gb = np.where(pd, b, b0)
+        gb = np.where(pd, bb, b0)
         gdet = ga * gc - gb * gb
-        du = -(gc * fu - gb * fv) / gdet
-        dv = -(ga * fv - gb * fu) / gdet
-        d0 = _dot(r, r)
-        step = np.column_stack([du, dv])
-        acc = np.zeros(len(act), bool)
-        new = uv.copy()
-        todo = np.arange(len(act))
-        for _h in range(30):
-            trial = np.clip(uv[todo] + step[todo], lo, hi)
-            q = kernel.d(trial[:, 0], trial[:, 1], 0)[0] - P[act[todo]]
-            ok = _dot(q, q) <= d0[todo] * (1.0 + 1e-12) + (tol * 1e-3) ** 2
-            new[todo[ok]] = trial[ok]
-            acc[todo[ok]] = True
-            todo = todo[~ok]
-            if not len(todo):
-                break
-            step[todo] *= 0.5
+        step = np.column_stack([-(gc * fu - gb * fv) / gdet, -(ga * fv - gb * fu) / gdet])
+        new, ok = _line_search(points, uv, step, Pa, _dot(r, r), tol, lo, hi)
+        new = np.where(ok[:, None], new, uv)
         moved = np.abs(new - uv)
         UV[act] = new
         lstep = np.sqrt(moved[:, 0] ** 2 * a0 + moved[:, 1] ** 2 * c0)
-        done = (~acc) | (lstep <= tol)
-        act = act[~done]
+        keep = ok & (lstep > tol)
+        act = act[keep]
+        D = kernel.d(new[keep, 0], new[keep, 1], order) if len(act) else None
     return UV
 
 
@@ -881,40 +894,33 @@ def newton_curve(kernel, P, t, tol, iters=40, bounds=None):
     """Orthogonal projection of points P (n, dim) on a curve by damped Newton steps on t,
     kept within the curve's bounds (or the given ones)."""
     P = np.asarray(P, dtype=np.float64)
+    P = P.reshape(len(P), -1)
     t = np.array(t, dtype=np.float64, copy=True).reshape(-1)
     lo, hi = kernel.bounds if bounds is None else bounds
     np.clip(t, lo, hi, out=t)
     act = np.arange(len(P))
     order = min(2, kernel.max_order)
+    D = kernel.d(t, order)
+
+    def points(x):
+        return kernel.d(x, 0)[0]
+
     for _ in range(iters):
         if not len(act):
             break
-        ta = t[act]
-        D = kernel.d(ta, order)
-        r = D[0] - P[act]
+        ta, Pa = t[act], P[act]
+        r = D[0] - Pa
         f = _dot(D[1], r)
         g0 = _dot(D[1], D[1])
         g = g0 + _dot(D[2], r) if order >= 2 else g0
         g = np.where(g > 0, g, g0 + 1e-300)
-        step = -f / g
-        d0 = _dot(r, r)
-        new = ta.copy()
-        acc = np.zeros(len(act), bool)
-        todo = np.arange(len(act))
-        for _h in range(30):
-            trial = np.clip(ta[todo] + step[todo], lo, hi)
-            q = kernel.d(trial, 0)[0] - P[act[todo]]
-            ok = _dot(q, q) <= d0[todo] * (1.0 + 1e-12) + (tol * 1e-3) ** 2
-            new[todo[ok]] = trial[ok]
-            acc[todo[ok]] = True
-            todo = todo[~ok]
-            if not len(todo):
-                break
-            step[todo] *= 0.5
+        new, ok = _line_search(points, ta, -f / g, Pa, _dot(r, r), tol, lo, hi)
+        new = np.where(ok, new, ta)
         lstep = np.abs(new - ta) * np.sqrt(g0)
         t[act] = new
-        done = (~acc) | (lstep <= tol)
-        act = act[~done]
+        keep = ok & (lstep > tol)
+        act = act[keep]
+        D = kernel.d(new[keep], order) if len(act) else None
     return t
 
 

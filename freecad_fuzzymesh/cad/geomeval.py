@@ -454,9 +454,15 @@ class SurfaceEval:
         """Unit outward normals of the face (n, 3): Su x Sv, turned round on a reversed
         face; at a pole or an apex the limit from inside the face's parameter range."""
         UV = _as_uv(UV)
-        D = self.second_derivatives(UV)
-        N = gk.unit_normals(D[1], D[2], D[3], D[4], D[5], self._toward(UV))
+        _, Su, Sv = self.derivatives(UV)
+        N = gk.unit_normals(Su, Sv, self._limit(UV))
         return -N if self.reversed else N
+
+    def _limit(self, UV):
+        def second(idx):
+            D = self.second_derivatives(UV[idx])
+            return D[3], D[4], D[5], self._toward(UV[idx])
+        return second
 
     def curvatures(self, UV):
         """Principal curvatures (k1, k2), k1 >= k2, each (n,), signed against the outward
@@ -464,7 +470,8 @@ class SurfaceEval:
         it is concave (the inside of a hole).  At a pole, the limit from inside the face."""
         UV = _as_uv(UV)
         D = self.second_derivatives(UV)
-        N = gk.unit_normals(D[1], D[2], D[3], D[4], D[5], self._toward(UV))
+        N = gk.unit_normals(D[1], D[2], lambda i: (D[3][i], D[4][i], D[5][i],
+                                                  self._toward(UV[i])))
         N = -N if self.reversed else N
         k1, k2 = gk.principal_curvatures(D[1], D[2], D[3], D[4], D[5], N)
         bad = ~(np.isfinite(k1) & np.isfinite(k2))

@@ -784,19 +784,19 @@ class OffsetSurface(SurfaceKernel):
 
 
 # ------------------------------------------------------------------------ differential geometry
-def unit_normals(Su, Sv, Suu=None, Suv=None, Svv=None, toward=None):
-    """Unit Su x Sv; where it vanishes (a pole, an apex) its limit from the side of
-    `toward` (n, 2), the (du, dv) direction into the face, from second derivatives."""
+def unit_normals(Su, Sv, limit=None):
+    """Unit Su x Sv.  Where it vanishes (a pole, an apex) and limit is given: its limit
+    along the direction into the face, from second derivatives.  limit(idx) returns
+    (Suu, Suv, Svv, toward) for those rows, toward the (du, dv) direction into the face."""
     n = np.cross(Su, Sv)
     ln = np.linalg.norm(n, axis=1)
-    scale = np.linalg.norm(Su, axis=1) * np.linalg.norm(Sv, axis=1) + \
-        np.linalg.norm(Su, axis=1) ** 2 + np.linalg.norm(Sv, axis=1) ** 2
-    bad = ln <= 1e-12 * scale
-    if bad.any() and Suu is not None and toward is not None:
-        du, dv = toward[bad, 0][:, None], toward[bad, 1][:, None]
+    lu, lv = np.linalg.norm(Su, axis=1), np.linalg.norm(Sv, axis=1)
+    bad = np.nonzero(ln <= 1e-12 * (lu * lv + lu * lu + lv * lv))[0]
+    if len(bad) and limit is not None:
+        Suu, Suv, Svv, toward = limit(bad)
+        du, dv = toward[:, :1], toward[:, 1:]
         # d/ds (Su x Sv) along (du, dv)
-        dn = np.cross(Suu[bad] * du + Suv[bad] * dv, Sv[bad]) + \
-            np.cross(Su[bad], Suv[bad] * du + Svv[bad] * dv)
+        dn = np.cross(Suu * du + Suv * dv, Sv[bad]) + np.cross(Su[bad], Suv * du + Svv * dv)
         n[bad] = dn
         ln[bad] = np.linalg.norm(dn, axis=1)
     with np.errstate(invalid="ignore", divide="ignore"):

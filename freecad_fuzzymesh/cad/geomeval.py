@@ -654,7 +654,7 @@ class CurveEval:
     @classmethod
     def of_curve(cls, curve, rng=None):
         """The evaluator of a Part curve (3-D or Geom2d)."""
-        is2d = type(curve).__name__.endswith("2d")
+        is2d = "2d" in type(curve).__name__        # Circle2d, Line2dSegment, ...
         kernel = curve2d_kernel(curve) if is2d else curve_kernel(curve)
         if kernel is None:
             raise TypeError("no bulk evaluator for a %s" % type(curve).__name__)
@@ -766,6 +766,7 @@ class CurveEval:
             t = np.array([self._inverse(p) for p in P.tolist()], dtype=np.float64)
         elif k.invert is not None:
             t = k.invert(P, g)
+            t = np.where(np.isnan(t), self.range[0], t)      # a degenerated edge
         else:
             if g is None:
                 g = k.start(P) if hasattr(k, "start") else self._seed(P)

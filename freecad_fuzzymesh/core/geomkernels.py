@@ -172,7 +172,7 @@ def _reduce_periodic(t, period):
     return first + np.mod(t - first, length)
 
 
-def _rational(H, order_pairs, dim):
+def _rational(H, dim):
     """Derivatives of A / w from those of the homogeneous (A, w), surfaces and curves.
 
     H: dict (a, b) -> (n, dim + 1) homogeneous derivative; returns dict of (n, dim)."""
@@ -229,7 +229,8 @@ class Point(CurveKernel):
         return out
 
     def invert(self, P, guess=None):
-        return np.zeros(len(P)) if guess is None else np.asarray(guess, dtype=np.float64)
+        """Any parameter: the guess's, else NaN."""
+        return np.full(len(P), np.nan) if guess is None else np.asarray(guess, dtype=np.float64)
 
 
 class Line(CurveKernel):
@@ -397,7 +398,7 @@ class BSplineCurve(CurveKernel):
         if not self.rational:
             return D
         H = {(k, 0): D[k] for k in range(order + 1)}
-        S = _rational(H, None, self.dim)
+        S = _rational(H, self.dim)
         return [S[(k, 0)] for k in range(order + 1)]
 
 
@@ -681,7 +682,7 @@ class BSplineSurface(SurfaceKernel):
                 T[a] = np.einsum("na,nabc->nbc", Nu[a], G)
             D[(a, b)] = np.einsum("nb,nbc->nc", Nv[b], T[a])
         if self.rational:
-            D = _rational(D, None, 3)
+            D = _rational(D, 3)
         return [D[k] for k in _PAIRS[order]]
 
 

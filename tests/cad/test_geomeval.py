@@ -552,6 +552,48 @@ def test_exact_evaluators_pickle_and_hold_no_freecad_object():
         assert np.array_equal(pickle.loads(pickle.dumps(ce)).points(t), ce.points(t))
 
 
+def test_curve_objects_of_every_supported_type():
+    """Geom2d curves (p-curve types, trimmed ones, a clockwise circle) and trimmed 3-D
+    curves (the basis curves of extrusions and revolutions) against their own value()."""
+    V2, G = FreeCAD.Base.Vector2d, Part.Geom2d
+    spline2 = G.BSplineCurve2d()
+    spline2.interpolate([V2(0, 0), V2(1, 2), V2(3, 1), V2(4, 3)])
+    periodic2 = G.BSplineCurve2d()
+    periodic2.interpolate([V2(math.cos(a), 0.5 * math.sin(a)) for a in np.linspace(0, 6, 7)],
+                          PeriodicFlag=True)
+    clockwise = G.Circle2d(V2(1, 2), 2.5)
+    clockwise.reverse()
+    bezier2 = G.BezierCurve2d()
+    bezier2.setPoles([V2(0, 0), V2(1, 2), V2(3, 1)])
+    parabola2 = G.Parabola2d()
+    parabola2.Focal = 1.5
+    parabola = Part.Parabola()
+    parabola.Focal = 2.0
+    bezier = Part.BezierCurve()
+    bezier.setPoles([V(0, 0, 0), V(1, 2, 0), V(3, 1, 1)])
+    bezier.setWeight(2, 2.0)
+    curves = [G.Line2d(V2(1, 2), V2(3, -1)), G.Line2dSegment(V2(1, 2), V2(3, -1)),
+              G.Circle2d(V2(1, 2), 2.5), clockwise, G.ArcOfCircle2d(G.Circle2d(V2(1, 2), 2.5), 0.3, 2),
+              G.Ellipse2d(V2(0, 0), 3, 1), G.ArcOfEllipse2d(G.Ellipse2d(V2(0, 0), 3, 1), 0.5, 2.5),
+              G.Hyperbola2d(V2(0, 0), 3, 1), parabola2, spline2, periodic2, bezier2,
+              G.OffsetCurve2d(spline2, 0.3),
+              Part.LineSegment(V(1, 2, 3), V(2, 0, 1)),
+              Part.ArcOfCircle(Part.Circle(V(1, 1, 1), V(0, 1, 1), 2), 0.2, 2.0),
+              Part.ArcOfEllipse(Part.Ellipse(V(0, 0, 0), 3, 1), 0.2, 2.0),
+              Part.ArcOfHyperbola(Part.Hyperbola(V(0, 0, 0), 3, 1), -1, 1),
+              Part.ArcOfParabola(parabola, -1, 2), bezier]
+    for c in curves:
+        ce = CurveEval.of_curve(c, (max(c.FirstParameter, -2.0), min(c.LastParameter, 5.0)))
+        assert ce.exact
+        t = ce.range[0] + (ce.range[1] - ce.range[0]) * FRACTIONS
+        conv = _vl if ce.dim == 3 else _vl2
+        P = ce.points(t)
+        assert np.abs(P - conv([c.value(x) for x in t.tolist()])).max() < 1e-12, type(c).__name__
+        if periodic2 is c:
+            assert np.abs(ce.points(t + 3 * ce.period) - P).max() < 1e-12
+        assert np.abs(ce.points(ce.parameters(P)) - P).max() < 1e-12, type(c).__name__
+
+
 def test_empty_and_scalar_inputs():
     se = SurfaceEval.of_face(Part.makeBox(1, 1, 1).Faces[0])
     assert se.points(np.zeros((0, 2))).shape == (0, 3)

@@ -286,7 +286,12 @@ class _CurveCalls(gk.CurveKernel):
 
 
 class _SurfaceInverse(gk.CurveKernel):
-    """A p-curve that FreeCAD does not store: the surface parameters of the edge's points."""
+    """A p-curve that FreeCAD does not store: the surface parameters of the edge's points.
+
+    Periodic parameters follow the curve continuously (a circle on a whole cylinder runs
+    from u = 0 to u = 2 pi): a table of 65 samples, unwrapped one after the other and
+    shifted by whole periods to put its middle into the face's range, gives the branch
+    near each parameter."""
     kind = "SurfaceInverse"
     dim = 2
 
@@ -294,10 +299,31 @@ class _SurfaceInverse(gk.CurveKernel):
         self.surf, self.curve = surf, curve
         self.period = curve.kernel.period
         self.h = 1e-7
+        t0, t1 = curve.range
+        self.ts = np.linspace(t0, t1, 65)
+        uv = surf.parameters(curve.points(self.ts))
+        # at a pole or an apex one parameter is arbitrary: take it from the neighbours
+        _, Su, Sv = surf.derivatives(uv)
+        lu, lv = np.linalg.norm(Su, axis=1), np.linalg.norm(Sv, axis=1)
+        for col, length in ((0, lu), (1, lv)):
+            sing = length <= 1e-9 * max(float(length.max(initial=0)), 1e-300)
+            if sing.any() and not sing.all():
+                uv[sing, col] = np.interp(self.ts[sing], self.ts[~sing], uv[~sing, col])
+        for j in range(1, len(uv)):
+            uv[j] = surf.unwrap(uv[j:j + 1], uv[j - 1])[0]
+        # the branch: the one that puts the curve's middle into the face's range (a start
+        # on the seam itself could be taken at either end of the range)
+        mid = uv.mean(axis=0, keepdims=True)
+        self.table = uv + (surf.wrap(mid) - mid)
+
+    def _uv(self, C, t):
+        ref = np.column_stack([np.interp(t, self.ts, self.table[:, 0]),
+                               np.interp(t, self.ts, self.table[:, 1])])
+        return self.surf.unwrap(self.surf.parameters(C, guess=ref), ref)
 
     def _d1(self, t):
         C, C1 = self.curve.derivatives(t)
-        UV = self.surf.parameters(C)
+        UV = self._uv(C, t)
         _, Su, Sv = self.surf.derivatives(UV)
         a, b, c = gk._dot(Su, Su), gk._dot(Su, Sv), gk._dot(Sv, Sv)
         fu, fv = gk._dot(Su, C1), gk._dot(Sv, C1)
@@ -310,7 +336,7 @@ class _SurfaceInverse(gk.CurveKernel):
     def d(self, t, order):
         t = np.asarray(t, dtype=np.float64)
         if order == 0:
-            return [self.surf.parameters(self.curve.points(t))]
+            return [self._uv(self.curve.points(t), t)]
         UV, D1 = self._d1(t)
         out = [UV, D1]
         if order >= 2:
@@ -545,8 +571,10 @@ class SurfaceEval:
         S, Su, Sv = k.d(UV[:, 0], UV[:, 1], 1)
         r = S - P
         lr = np.linalg.norm(r, axis=1)
-        bad = (lr > 1e3 * tol) & ((np.abs(gk._dot(r, Su)) > 1e-7 * lr * np.linalg.norm(Su, axis=1)) |
-                                  (np.abs(gk._dot(r, Sv)) > 1e-7 * lr * np.linalg.norm(Sv, axis=1)))
+        # the residual's part along the surface, against what Newton's tolerance leaves
+        slack = 1e-6 * lr + 1e3 * tol
+        bad = (np.abs(gk._dot(r, Su)) > slack * np.linalg.norm(Su, axis=1)) | \
+            (np.abs(gk._dot(r, Sv)) > slack * np.linalg.norm(Sv, axis=1))
         idx = np.nonzero(bad)[0]
         if len(idx):
             seeds = self._seed(P[idx], count=6)
@@ -554,7 +582,7 @@ class SurfaceEval:
             for j in range(1, seeds.shape[1]):
                 cand = gk.newton_surface(k, P[idx], seeds[:, j], tol, bounds=self._nbounds)
                 dc = np.linalg.norm(k.d(cand[:, 0], cand[:, 1], 0)[0] - P[idx], axis=1)
-                better = dc < dbest
+                better = dc < dbest - tol            # not an equal point elsewhere (a pole)
                 best[better], dbest[better] = cand[better], dc[better]
             UV[idx] = best
         return UV
@@ -571,7 +599,8 @@ class SurfaceEval:
         if guess is not None:
             guess = _as_uv(guess)
         if k.invert is not None and self.exact:
-            UV = k.invert(P, guess)
+            # within 1e-9 of the face's size of an axis the angle is arbitrary: the guess's
+            UV = k.invert(P, guess, tol=1e-9 * self.size)
             undefined = np.isnan(UV[:, 0])      # on the axis: any angle, take the range's middle
             if undefined.any():
                 UV[undefined, 0] = 0.5 * (self.range[0] + self.range[1])
@@ -687,9 +716,10 @@ class CurveEval:
 
     @classmethod
     def of_inverse(cls, face, edge, surface=None):
-        """The p-curve as the surface parameters of the edge's 3-D points (periodic ones
-        in the face's range branch); derivatives by the chain rule.  surface: the face's
-        SurfaceEval when already built."""
+        """The p-curve as the surface parameters of the edge's 3-D points, continuous
+        along the edge, in the face's range branch; derivatives by the chain
+        rule.  surface: the face's SurfaceEval when already built.  A seam edge has two
+        p-curves with the same points: this gives one of them (FreeCAD stores both)."""
         surf = surface if surface is not None else SurfaceEval.of_face(face)
         c3 = cls.of_edge(edge)
         return cls(_SurfaceInverse(surf, c3), c3.range, kind="SurfaceInverse",
@@ -784,7 +814,7 @@ class CurveEval:
         C, C1 = k.d(t, 1)
         r = C - P
         lr = np.linalg.norm(r, axis=1)
-        bad = (lr > 1e3 * tol) & (np.abs(gk._dot(r, C1)) > 1e-7 * lr * np.linalg.norm(C1, axis=1))
+        bad = np.abs(gk._dot(r, C1)) > (1e-6 * lr + 1e3 * tol) * np.linalg.norm(C1, axis=1)
         idx = np.nonzero(bad)[0]
         if len(idx):
             seeds = self._seed(P[idx], count=6)
@@ -792,7 +822,7 @@ class CurveEval:
             for j in range(seeds.shape[1]):
                 cand = gk.newton_curve(k, P[idx], seeds[:, j], tol, bounds=bounds)
                 dc = np.linalg.norm(k.d(cand, 0)[0] - P[idx], axis=1)
-                better = dc < dbest
+                better = dc < dbest - tol
                 best[better], dbest[better] = cand[better], dc[better]
             t[idx] = best
         return t

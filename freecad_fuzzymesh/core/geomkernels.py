@@ -472,10 +472,11 @@ class _Elementary(SurfaceKernel):
         return e, de
 
     @staticmethod
-    def _angle(x, y, guess, col, scale):
-        """atan2(y, x); on the axis, where it is undefined, the guess's or NaN."""
+    def _angle(x, y, guess, col, scale, tol=0.0):
+        """atan2(y, x); on the axis (within tol, or 1e-12 of scale), where it is undefined
+        or arbitrary, the guess's or NaN."""
         u = np.arctan2(y, x)
-        axis = np.hypot(x, y) <= 1e-12 * scale
+        axis = np.hypot(x, y) <= np.maximum(1e-12 * scale, tol)
         if axis.any():
             g = np.nan if guess is None else np.asarray(guess, dtype=np.float64)[:, col]
             u = np.where(axis, g, u)
@@ -500,7 +501,7 @@ class Plane(_Elementary):
             out += [z, z, z]
         return out
 
-    def invert(self, P, guess=None):
+    def invert(self, P, guess=None, tol=0.0):
         x, y, _ = self.local(P)
         return np.column_stack([x, y])
 
@@ -525,9 +526,9 @@ class Cylinder(_Elementary):
             out += [-r * e, z, z]
         return out
 
-    def invert(self, P, guess=None):
+    def invert(self, P, guess=None, tol=0.0):
         x, y, z = self.local(P)
-        return np.column_stack([self._angle(x, y, guess, 0, self.r), z])
+        return np.column_stack([self._angle(x, y, guess, 0, self.r, tol), z])
 
 
 class Cone(_Elementary):
@@ -550,16 +551,17 @@ class Cone(_Elementary):
             out += [-rho * e, self.sa * de, np.zeros((len(v), 3))]
         return out
 
-    def invert(self, P, guess=None):
+    def invert(self, P, guess=None, tol=0.0):
         x, y, z = self.local(P)
         rho = np.hypot(x, y)
-        u = self._angle(x, y, guess, 0, abs(self.r) + np.abs(z) + 1e-300)
+        u = self._angle(x, y, guess, 0, abs(self.r) + np.abs(z) + 1e-300, tol)
         # the generatrix at u and the one at u + pi lie in the plane of P and the axis
         v1 = (rho - self.r) * self.sa + z * self.ca
         v2 = (-rho - self.r) * self.sa + z * self.ca
         d1 = (rho - self.r - v1 * self.sa) ** 2 + (z - v1 * self.ca) ** 2
         d2 = (-rho - self.r - v2 * self.sa) ** 2 + (z - v2 * self.ca) ** 2
-        far = d2 < d1
+        # on the axis both are as near: keep u (the guess's where it had to be guessed)
+        far = (d2 < d1) & (rho > np.maximum(1e-12 * (abs(self.r) + np.abs(z)), tol))
         return np.column_stack([np.where(far, u + math.pi, u), np.where(far, v2, v1)])
 
 
@@ -584,9 +586,10 @@ class Sphere(_Elementary):
             out += [-cv * e, -sv * de, -cv * e - sv * self.z]
         return out
 
-    def invert(self, P, guess=None):
+    def invert(self, P, guess=None, tol=0.0):
         x, y, z = self.local(P)
-        return np.column_stack([self._angle(x, y, guess, 0, self.r), np.arctan2(z, np.hypot(x, y))])
+        return np.column_stack([self._angle(x, y, guess, 0, self.r, tol),
+                                np.arctan2(z, np.hypot(x, y))])
 
 
 class Torus(_Elementary):
@@ -611,15 +614,16 @@ class Torus(_Elementary):
             out += [-rho * e, -r * sv * de, -r * cv * e - r * sv * self.z]
         return out
 
-    def invert(self, P, guess=None):
+    def invert(self, P, guess=None, tol=0.0):
         x, y, z = self.local(P)
-        u = self._angle(x, y, guess, 0, self.R + self.r)
+        u = self._angle(x, y, guess, 0, self.R + self.r, tol)
         rho = np.hypot(x, y)
         # the tube circles at u and at u + pi both lie in the plane of P and the axis; the
         # second is the nearer one for points of a spindle torus (r > R) past the axis
         d1 = np.abs(np.hypot(rho - self.R, z) - self.r)
         d2 = np.abs(np.hypot(rho + self.R, z) - self.r)
-        far = d2 < d1 - 1e-14 * (self.R + self.r)
+        far = (d2 < d1 - 1e-14 * (self.R + self.r)) & \
+            (rho > np.maximum(1e-12 * (self.R + self.r), tol))
         return np.column_stack([np.where(far, u + math.pi, u),
                                 np.where(far, np.arctan2(z, -rho - self.R),
                                          np.arctan2(z, rho - self.R))])

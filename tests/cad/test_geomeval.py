@@ -322,6 +322,11 @@ def check_pcurves(face, se, size, tag, problems, fallbacks, inverse=False):
                 if np.any(gap > gap_ref + POINT_TOL * size):
                     problems.append("%s inverse p-curve: %.2e from the edge, FreeCAD's %.2e"
                                     % (tag, gap.max() / size, gap_ref.max() / size))
+                # in the stored p-curve's branch of periodic parameters (not a seam's)
+                uv = inv.points(t)
+                for col, per in ((0, se.period_u), (1, se.period_v)):
+                    if per and len(pcs) == 1 and np.abs(uv[:, col] - ref[:, col]).max() > 0.25 * per:
+                        problems.append("%s inverse p-curve in another branch" % tag)
 
 
 def _report(problems, what):

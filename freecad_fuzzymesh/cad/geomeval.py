@@ -218,18 +218,13 @@ class _FaceCalls(gk.SurfaceKernel):
         if surface is not None:
             self.uperiod = (0.0, surface.UPeriod()) if surface.isUPeriodic() else None
             self.vperiod = (0.0, surface.VPeriod()) if surface.isVPeriodic() else None
-            try:
-                b = surface.bounds()
-                self.bounds = tuple(-np.inf if abs(x) >= 1e99 else x for x in b[:1]) + \
-                    tuple(np.inf if abs(x) >= 1e99 else x for x in b[1:2]) + \
-                    tuple(-np.inf if abs(x) >= 1e99 else x for x in b[2:3]) + \
-                    tuple(np.inf if abs(x) >= 1e99 else x for x in b[3:4])
-            except Exception:   # noqa: BLE001 - some surfaces have no bounds: leave them open
-                pass
+            b = [float(x) for x in surface.bounds()]      # +-2e100 where unbounded
+            lo_u, hi_u, lo_v, hi_v = [x if abs(x) < 1e99 else math.copysign(np.inf, x) for x in b]
             if self.uperiod:
-                self.bounds = (-np.inf, np.inf) + self.bounds[2:]
+                lo_u, hi_u = -np.inf, np.inf
             if self.vperiod:
-                self.bounds = self.bounds[:2] + (-np.inf, np.inf)
+                lo_v, hi_v = -np.inf, np.inf
+            self.bounds = (lo_u, hi_u, lo_v, hi_v)
 
     def d(self, u, v, order):
         f = self.face
@@ -345,6 +340,19 @@ class _SurfaceInverse(gk.CurveKernel):
         return out
 
 
+def _read(reader, geometry):
+    """(kernel, None) or (None, why not).  A reader meets only FreeCAD's own attributes:
+    an error here means an API that differs (another FreeCAD version), and the evaluator
+    falls back to FreeCAD's calls rather than fail; a wrong value is caught by _agrees."""
+    try:
+        kernel = reader(geometry)
+    except (AttributeError, TypeError, ValueError, RuntimeError) as exc:
+        return None, "%s reading a %s: %s" % (type(exc).__name__, type(geometry).__name__, exc)
+    if kernel is None:
+        return None, "no kernel for a %s" % type(geometry).__name__
+    return kernel, None
+
+
 def _check_points(ours, ref, size):
     """Every row of ours within CHECK_TOL * (size + |ref|) of ref (plain floats: three
     points are quicker in Python than in numpy)."""
@@ -379,6 +387,7 @@ class SurfaceEval:
         self.periodic_u = self.period_u is not None
         self.periodic_v = self.period_v is not None
         self._seeds = None
+        self.reason = None          # why an evaluator falls back (exact False)
         kb, (u0, u1, v0, v1) = kernel.bounds, self.range
         # Newton may reach the face's range where it overhangs the surface's bounds by the
         # tolerance of the boundary (the surface extends naturally there)
@@ -390,34 +399,34 @@ class SurfaceEval:
         """The evaluator of face.valueAt(u, v) (numpy where a kernel covers the type).
 
         check: compare with FreeCAD at three parameters (falls back on disagreement);
-        fallback: call FreeCAD point by point whatever the type (a reference)."""
+        fallback: call FreeCAD point by point whatever the type (a reference).  Why an
+        evaluator falls back is in its ``reason``."""
         rng = face.ParameterRange
         bb = face.BoundBox
         size = bb.DiagonalLength if bb.isValid() else 1.0
         rev = face.Orientation == "Reversed"
         try:
             surface = face.Surface
-        except Exception:   # noqa: BLE001 - FreeCAD has no Python type for it: call the face
+        except (TypeError, RuntimeError):   # FreeCAD has no Python type for this surface
             surface = None
-        kernel = None
-        if surface is not None and not fallback:
-            try:
-                kernel = surface_kernel(surface)
-            except Exception:   # noqa: BLE001 - an unreadable variant: fall back, stay correct
-                kernel = None
         name = type(surface).__name__ if surface is not None else "unknown"
-        if kernel is not None and check and not cls._agrees(kernel, face, surface, rng, size):
-            kernel = None
-            try:                # a surface not yet carrying the face's location
+        kernel, reason = None, "asked for" if fallback else None
+        if surface is None:
+            reason = "FreeCAD gives no Python object for the surface"
+        elif not fallback:
+            kernel, reason = _read(surface_kernel, surface)
+            if kernel is not None and check and not cls._agrees(kernel, face, surface, rng, size):
+                # a surface that does not carry the face's location yet (not so in FreeCAD
+                # 0.20): try it moved by the face's placement before giving up
                 moved = surface.copy()
                 moved.transform(face.Placement.toMatrix())
-                k2 = surface_kernel(moved)
-                if k2 is not None and cls._agrees(k2, face, moved, rng, size):
-                    kernel = k2
-            except Exception:   # noqa: BLE001
-                kernel = None
+                kernel, reason = _read(surface_kernel, moved)
+                if kernel is not None and not cls._agrees(kernel, face, moved, rng, size):
+                    kernel, reason = None, "differs from face.valueAt"
         if kernel is None:
-            return cls(_FaceCalls(face, surface), rng, rev, size, kind=name, exact=False)
+            out = cls(_FaceCalls(face, surface), rng, rev, size, kind=name, exact=False)
+            out.reason = reason
+            return out
         return cls(kernel, rng, rev, size, kind=name)
 
     @classmethod
@@ -639,12 +648,14 @@ class CurveEval:
         self._inverse = inverse
         self._seeds = None
         self._table = None
+        self.reason = None          # why an evaluator falls back (exact False)
 
     # ------------------------------------------------------------------ construction
     @classmethod
     def of_edge(cls, edge, check=True, fallback=False):
         """The evaluator of edge.valueAt(t) over [FirstParameter, LastParameter]
-        (check, fallback: as for SurfaceEval.of_face).  A degenerated edge is its vertex."""
+        (check, fallback, reason: as for SurfaceEval.of_face).  A degenerated edge is its
+        vertex."""
         rng = (edge.FirstParameter, edge.LastParameter)
         bb = edge.BoundBox
         size = bb.DiagonalLength if bb.isValid() else 1.0
@@ -652,32 +663,29 @@ class CurveEval:
             return cls(gk.Point(_v(edge.Vertexes[0].Point)), rng, kind="Degenerated", size=size)
         try:
             curve = edge.Curve
-        except Exception:   # noqa: BLE001 - FreeCAD has no Python type for it
+        except (TypeError, RuntimeError):   # FreeCAD has no Python type for this curve
             curve = None
-        kernel = None
-        if curve is not None and not fallback:
-            try:
-                kernel = curve_kernel(curve)
-            except Exception:   # noqa: BLE001 - an unreadable variant: fall back
-                kernel = None
         name = type(curve).__name__ if curve is not None else "unknown"
-        if kernel is not None and check and not cls._agrees(kernel, edge.valueAt, rng, size, 3):
-            kernel = None
-            try:
+        kernel, reason = None, "asked for" if fallback else None
+        if curve is None:
+            reason = "FreeCAD gives no Python object for the curve"
+        elif not fallback:
+            kernel, reason = _read(curve_kernel, curve)
+            if kernel is not None and check and not cls._agrees(kernel, edge.valueAt, rng, size, 3):
                 moved = curve.copy()
                 moved.transform(edge.Placement.toMatrix())
-                k2 = curve_kernel(moved)
-                if k2 is not None and cls._agrees(k2, edge.valueAt, rng, size, 3):
-                    kernel = k2
-            except Exception:   # noqa: BLE001
-                kernel = None
+                kernel, reason = _read(curve_kernel, moved)
+                if kernel is not None and not cls._agrees(kernel, edge.valueAt, rng, size, 3):
+                    kernel, reason = None, "differs from edge.valueAt"
         if kernel is None:
             inverse = None
             if curve is not None:
                 import FreeCAD
                 inverse = lambda p: curve.parameter(FreeCAD.Vector(*p))   # noqa: E731
-            return cls(_CurveCalls(edge.valueAt, 3, edge.derivative1At, edge.derivative2At),
-                       rng, kind=name, exact=False, size=size, inverse=inverse)
+            out = cls(_CurveCalls(edge.valueAt, 3, edge.derivative1At, edge.derivative2At),
+                      rng, kind=name, exact=False, size=size, inverse=inverse)
+            out.reason = reason
+            return out
         return cls(kernel, rng, kind=name, size=size)
 
     @classmethod
@@ -702,16 +710,13 @@ class CurveEval:
             return cls.of_inverse(face, edge, surface)
         c2, t0, t1 = r
         name = type(c2).__name__
-        try:
-            kernel = curve2d_kernel(c2)
-        except Exception:   # noqa: BLE001
-            kernel = None
-        if kernel is not None and check:
-            ref = lambda t: c2.value(t)   # noqa: E731
-            if not cls._agrees(kernel, ref, (t0, t1), 1.0, 2):
-                kernel = None
+        kernel, reason = _read(curve2d_kernel, c2)
+        if kernel is not None and check and not cls._agrees(kernel, c2.value, (t0, t1), 1.0, 2):
+            kernel, reason = None, "differs from the p-curve's value()"
         if kernel is None:
-            return cls(_CurveCalls(c2.value, 2), (t0, t1), kind=name, exact=False)
+            out = cls(_CurveCalls(c2.value, 2), (t0, t1), kind=name, exact=False)
+            out.reason = reason
+            return out
         return cls(kernel, (t0, t1), kind=name)
 
     @classmethod

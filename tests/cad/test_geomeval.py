@@ -527,7 +527,7 @@ def test_fallback_evaluators_agree_with_numpy():
     shape = generated_shapes()["loft"]
     for face in shape.Faces:
         ours, ref = SurfaceEval.of_face(face), SurfaceEval.of_face(face, fallback=True)
-        assert ours.exact and not ref.exact
+        assert ours.exact and not ref.exact and ours.reason is None and ref.reason == "asked for"
         UV = _grid(face.ParameterRange, FRACTIONS[1:-1:3])
         for a, b in zip(ours.derivatives(UV), ref.derivatives(UV)):
             assert np.allclose(a, b, rtol=1e-9, atol=1e-9)

@@ -28,26 +28,12 @@ def _vec_array(vectors):
 
 
 def surface_points(face, UV):
-    """3-D points of face parameters (K, 2): closed form for planes and cylinders, else
-    FreeCAD's evaluation point by point."""
-    surf = face.Surface
-    if isinstance(surf, (Part.Plane, Part.Cylinder)) and len(UV):
-        o = _vec_array([face.valueAt(0.0, 0.0)])[0]
-        if isinstance(surf, Part.Plane):
-            du = _vec_array([face.valueAt(1.0, 0.0)])[0] - o
-            dv = _vec_array([face.valueAt(0.0, 1.0)])[0] - o
-            return o + UV[:, :1] * du + UV[:, 1:] * dv
-        c = _vec_array([surf.Center])[0]
-        ax = _vec_array([surf.Axis])[0]
-        x0 = _vec_array([surf.value(0.0, 0.0)])[0]
-        xa = _vec_array([surf.value(0.5 * math.pi, 0.0)])[0]
-        vdir = _vec_array([surf.value(0.0, 1.0)])[0] - x0
-        e1 = x0 - c - np.dot(x0 - c, ax) * ax
-        e2 = xa - c - np.dot(xa - c, ax) * ax
-        base = c + np.dot(x0 - c, ax) * ax
-        u, v = UV[:, :1], UV[:, 1:]
-        return base + np.cos(u) * e1 + np.sin(u) * e2 + v * vdir
-    return _vec_array([face.valueAt(float(a), float(b)) for a, b in UV])
+    """3-D points of face parameters (K, 2), evaluated in bulk (cad.geomeval)."""
+    from .geomeval import SurfaceEval
+    UV = np.asarray(UV, dtype=np.float64).reshape(-1, 2)
+    if not len(UV):
+        return np.zeros((0, 3))
+    return SurfaceEval.of_face(face).points(UV)
 
 
 class NodeSet:
@@ -135,10 +121,28 @@ class Domain:
         self.face_wires = [[[self._emap[e.hashCode()] for e in w.OrderedEdges
                              if e.hashCode() in self._emap] for w in f.Wires if w.isClosed()]
                            for f in self.faces]
+        self._surfaces, self._curves = {}, {}
         self.edge_faces = [[] for _ in self.edges]
         for fi, eis in enumerate(self.face_edges):
             for ei in set(eis):
                 self.edge_faces[ei].append(fi)
+
+    # ---------------------------------------------------------------- bulk evaluators
+    def surface(self, fi):
+        """The bulk evaluator (cad.geomeval.SurfaceEval) of face fi, built once."""
+        ev = self._surfaces.get(fi)
+        if ev is None:
+            from .geomeval import SurfaceEval
+            ev = self._surfaces[fi] = SurfaceEval.of_face(self.faces[fi])
+        return ev
+
+    def curve(self, ei):
+        """The bulk evaluator (cad.geomeval.CurveEval) of edge ei, built once."""
+        ev = self._curves.get(ei)
+        if ev is None:
+            from .geomeval import CurveEval
+            ev = self._curves[ei] = CurveEval.of_edge(self.edges[ei])
+        return ev
 
     # ---------------------------------------------------------------- boundary triangulation
     def boundary_triangulation(self, tolerance=None):
@@ -170,12 +174,15 @@ class Domain:
         edge = self.edges[ei]
         if edge.Degenerated or edge.Length < 1e-12 * max(self.size, 1.0):
             return None
-        length = edge.Length
+        ce = self.curve(ei)
+        length = ce.length
         hmin = field.min_spacing()
         n_poly = int(min(max(64, 8 * length / hmin), 200000))
-        poly = _vec_array(edge.discretize(Number=n_poly + 1))
+        t0, t1 = ce.range
+        tp = np.linspace(t0, t1, n_poly + 1)
+        poly = ce.points(tp)
         seg = np.linalg.norm(np.diff(poly, axis=0), axis=1)
-        s = np.concatenate([[0.0], np.cumsum(seg)])
+        s = ce.arc_lengths(tp)
         hp = field.spacing(poly)
         dens = 0.5 * (1.0 / hp[1:] + 1.0 / hp[:-1]) * seg
         w = np.concatenate([[0.0], np.cumsum(dens)])
@@ -188,7 +195,7 @@ class Domain:
         turn = float(np.arccos(np.clip(np.einsum("ij,ij->i", d[1:], d[:-1]), -1.0, 1.0)).sum())
         nseg = max(3 if closed else 1, int(round(w[-1])),
                    int(math.ceil(turn / TURN_PER_SEGMENT - 1e-9)))
-        return {"s": s, "w": w, "length": length, "nseg": nseg}
+        return {"s": s, "w": w, "length": length, "nseg": nseg, "t": tp}
 
     def _wire_minimum(self, plans, face_set):
         """Every closed wire of a face gets at least three segments, so that the face has
@@ -210,16 +217,17 @@ class Domain:
             ns.edge_nodes[ei] = (np.array([vids[i] for i in self.edge_vertices[ei][:1]], np.int32),
                                  np.array([edge.FirstParameter]))
             return
-        s, w, length, nseg = plan["s"], plan["w"], plan["length"], plan["nseg"]
+        s, w, nseg = plan["s"], plan["w"], plan["nseg"]
+        ce = self.curve(ei)
         targets = np.linspace(0.0, w[-1], nseg + 1)[1:-1]
-        s_nodes = np.interp(targets, w, s) * (length / s[-1])
-        params = np.array([edge.getParameterByLength(float(x)) for x in s_nodes])
-        pts = _vec_array([edge.valueAt(float(t)) for t in params])
+        s_nodes = np.interp(targets, w, s)
+        params = ce.parameters_at_lengths(s_nodes) if len(s_nodes) else np.zeros(0)
+        pts = ce.points(params) if len(params) else np.zeros((0, 3))
         ids = ns.add(pts, EDGE, ei, field.spacing(pts) if len(pts) else np.zeros(0))
         # Edge.Vertexes are not always in parameter order: match the ends by position
         ends = self.edge_vertices[ei]
         first, last = vids[ends[0]], vids[ends[-1]]
-        p0 = np.array(tuple(edge.valueAt(edge.FirstParameter)))
+        p0 = ce.points([edge.FirstParameter])[0]
         if (np.linalg.norm(self.vertex_points[ends[-1]] - p0) <
                 np.linalg.norm(self.vertex_points[ends[0]] - p0)):
             first, last = last, first
@@ -236,16 +244,14 @@ class Domain:
         bnd = boundaries(self, ns, fi)
         u0, u1, v0, v1 = bnd.range
         # surface metric on a coarse grid: largest |S_u|, |S_v| and the smallest spacing
+        se = self.surface(fi)
         k = 9
-        su = sv = 0.0
-        probe = []
-        for u in np.linspace(u0, u1, k):
-            for v in np.linspace(v0, v1, k):
-                du, dv = face.derivative1At(float(u), float(v))
-                su = max(su, du.Length)
-                sv = max(sv, dv.Length)
-                probe.append(face.valueAt(float(u), float(v)))
-        hprobe = field.spacing(_vec_array(probe))
+        grid = np.stack(np.meshgrid(np.linspace(u0, u1, k), np.linspace(v0, v1, k),
+                                    indexing="ij"), axis=-1).reshape(-1, 2)
+        probe, du, dv = se.derivatives(grid)
+        su = float(np.linalg.norm(du, axis=1).max())
+        sv = float(np.linalg.norm(dv, axis=1).max())
+        hprobe = field.spacing(probe)
         gb = np.unique(bnd.gid)
         hmin = min(float(hprobe.min()), field.min_spacing() * 4.0)
         if len(gb):
@@ -264,7 +270,7 @@ class Domain:
         if not keep.any():
             return
         UV = np.stack(np.meshgrid(gu, gv, indexing="ij"), axis=-1).reshape(-1, 2)[keep]
-        P = surface_points(face, UV)
+        P = se.points(UV)
         H = field.spacing(P)
         acc = core_nodes.accept(P, H, ns.points[gb], ns.h[gb], ratio=ACCEPT_RATIO)
         ns.add(P[acc], FACE, fi, H[acc], uv=UV[acc])
@@ -277,9 +283,8 @@ class Domain:
             ids, pars = ns.edge_nodes[ei]
             if len(ids) < 2:
                 continue
-            edge = self.edges[ei]
             mid = 0.5 * (np.asarray(pars[:-1]) + np.asarray(pars[1:]))
-            pts = _vec_array([edge.valueAt(float(t)) for t in mid])
+            pts = self.curve(ei).points(mid)
             h = 0.5 * np.linalg.norm(ns.points[ids[1:]] - ns.points[ids[:-1]], axis=1)
             new = ns.add(pts, EDGE, ei, h)
             order = np.empty(len(ids) + len(new), np.int32)
@@ -309,23 +314,14 @@ class Domain:
         return None
 
     # ---------------------------------------------------------------- projection
-    def project_to_face(self, fi, points):
-        face = self.faces[fi]
-        surf = face.Surface
-        out = np.empty_like(points)
-        for i, p in enumerate(points):
-            u, v = surf.parameter(FreeCAD.Vector(*p))
-            q = surf.value(u, v)
-            out[i] = (q.x, q.y, q.z)
-        return out
+    def project_to_face(self, fi, points, guess=None):
+        """The points (n, 3) moved to their nearest points on face fi's surface."""
+        return self.surface(fi).project(np.asarray(points, dtype=np.float64).reshape(-1, 3),
+                                        guess)[1]
 
     def project_to_edge(self, ei, points):
-        curve = self.edges[ei].Curve
-        out = np.empty_like(points)
-        for i, p in enumerate(points):
-            q = curve.value(curve.parameter(FreeCAD.Vector(*p)))
-            out[i] = (q.x, q.y, q.z)
-        return out
+        """The points (n, 3) moved to their nearest points on edge ei's curve."""
+        return self.curve(ei).project(np.asarray(points, dtype=np.float64).reshape(-1, 3))[1]
 
     def distance_to_shape(self, points):
         """Distance of each point to the shape's boundary (slow: tests and checks only)."""

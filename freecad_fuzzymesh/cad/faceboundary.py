@@ -42,19 +42,17 @@ def _snap_iso(uv, su, sv, span, rel=1e-9):
     return uv
 
 
-def face_metric(face, k=7):
-    """Root-mean-square |S_u| and |S_v| over a k x k grid of the face's parameter range:
-    the scales that make (u, v) roughly isometric to the surface."""
-    u0, u1, v0, v1 = face.ParameterRange
-    e = g = 0.0
-    n = 0
-    for u in np.linspace(u0, u1, k):
-        for v in np.linspace(v0, v1, k):
-            du, dv = face.derivative1At(float(u), float(v))
-            e += du.Length ** 2
-            g += dv.Length ** 2
-            n += 1
-    return (math.sqrt(e / n) or 1.0), (math.sqrt(g / n) or 1.0)
+def face_metric(surface, k=7):
+    """Root-mean-square |S_u| and |S_v| over a k x k grid of the face's parameter range
+    (*surface*: its cad.geomeval.SurfaceEval): the scales that make (u, v) roughly
+    isometric to the surface."""
+    u0, u1, v0, v1 = surface.range
+    grid = np.stack(np.meshgrid(np.linspace(u0, u1, k), np.linspace(v0, v1, k),
+                                indexing="ij"), axis=-1).reshape(-1, 2)
+    _, du, dv = surface.derivatives(grid)
+    su = math.sqrt(float(np.mean(np.einsum("ij,ij->i", du, du))))
+    sv = math.sqrt(float(np.mean(np.einsum("ij,ij->i", dv, dv))))
+    return (su or 1.0), (sv or 1.0)
 
 
 def ordered_edge_nodes(dom, ns, ei):
@@ -68,11 +66,8 @@ def ordered_edge_nodes(dom, ns, ei):
     ids, pars = ns.edge_nodes[ei]
     ids = np.array(ids, dtype=np.int64)
     if len(ids) >= 2 and ids[0] != ids[-1]:
-        e = dom.edges[ei]
-        p0 = e.valueAt(float(pars[0]))
-        p1 = e.valueAt(float(pars[-1]))
+        q0, q1 = dom.curve(ei).points([pars[0], pars[-1]])
         x0, x1 = ns.points[ids[0]], ns.points[ids[-1]]
-        q0, q1 = np.array([p0.x, p0.y, p0.z]), np.array([p1.x, p1.y, p1.z])
         d_keep = np.linalg.norm(x0 - q0) + np.linalg.norm(x1 - q1)
         d_swap = np.linalg.norm(x1 - q0) + np.linalg.norm(x0 - q1)
         if d_swap < d_keep:
@@ -81,14 +76,11 @@ def ordered_edge_nodes(dom, ns, ei):
     return cache[ei]
 
 
-def pcurve_uv(face, edge, params):
-    """(u, v) of the edge's curve on the face at the curve parameters."""
-    r = face.curveOnSurface(edge)
-    if r is None:
-        s = face.Surface
-        return np.array([s.parameter(edge.valueAt(float(t))) for t in params])
-    c2 = r[0]
-    return np.array([[c2.value(float(t)).x, c2.value(float(t)).y] for t in params])
+def pcurve_uv(face, edge, params, surface=None):
+    """(u, v) of the edge's curve on the face at the curve parameters (the stored p-curve,
+    or the surface parameters of the edge's points where the face has none)."""
+    from .geomeval import CurveEval
+    return CurveEval.of_pcurve(face, edge, surface=surface).points(np.asarray(params, float))
 
 
 def into_range(face, uv):
@@ -127,7 +119,8 @@ class FaceBoundary:
     def __init__(self, dom, ns, fi):
         self.fi = fi
         face = dom.faces[fi]
-        self.su, self.sv = su, sv = face_metric(face)
+        surface = dom.surface(fi)
+        self.su, self.sv = su, sv = face_metric(surface)
         u0, u1, v0, v1 = self.range = face.ParameterRange
         self.span = span = max((u1 - u0) * su, (v1 - v0) * sv, 1e-300)
         self.tol = tol = 1e-7 * span
@@ -165,7 +158,7 @@ class FaceBoundary:
                 probe = pars[[0, len(pars) // 2, -1]]
                 keep = []
                 for ev in versions:
-                    q = pcurve_uv(face, ev, probe)
+                    q = pcurve_uv(face, ev, probe, surface)
                     keep.append(bool(((q[:, 0] >= u0 - tol / su) & (q[:, 0] <= u1 + tol / su) &
                                       (q[:, 1] >= v0 - tol / sv) & (q[:, 1] <= v1 + tol / sv)
                                       ).all()))
@@ -187,7 +180,7 @@ class FaceBoundary:
                     li = [local(int(ids[0]), uv, tol) for uv in uvs]
                     self.poles.add(int(ids[0]))
                 else:
-                    uvs = _snap_iso(into_range(face, pcurve_uv(face, ev, pars)), su, sv, span)
+                    uvs = _snap_iso(into_range(face, pcurve_uv(face, ev, pars, surface)), su, sv, span)
                     li = [local(int(g), uv, merge) for g, uv in zip(ids, uvs)]
                 new = [(li[m], li[m + 1]) for m in range(len(li) - 1) if li[m] != li[m + 1]]
                 segs.extend(new)

@@ -357,8 +357,7 @@ class FaceMesher:
             i, j = min(((i, j) for i in ca for j in cb),
                        key=lambda ij: float(np.sum((xy[ij[0]] - xy[ij[1]]) ** 2)))
             uv[k] = 0.5 * (bnd.uv[i] + bnd.uv[j])
-        from .domain import surface_points
-        S = surface_points(face, uv)
+        S = self.dom.surface(bnd.fi).points(uv)
         sel = np.flatnonzero(np.linalg.norm(S - mid, axis=1) > CHORD_DEVIATION * L)
         if not len(sel):
             return empty

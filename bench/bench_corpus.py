@@ -154,6 +154,9 @@ def ours_worker(args):
     shape = Part.Shape()
     shape.read(args.step)
     settings = [parse_setting(s) for s in args.settings.split(",")]
+    # one small mesh first: module imports and kernel loading are not the part's time (Gmsh's
+    # is measured without its start-up either)
+    fm.mesh_shape(Part.makeBox(1, 1, 1), [fm.Uniform(spacing=0.3)], kind="solid", order=2)
     base = os.path.splitext(os.path.basename(args.step))[0]
     for si, solid in enumerate(shape.Solids):
         diag = solid.BoundBox.DiagonalLength

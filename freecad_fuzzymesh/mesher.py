@@ -61,7 +61,7 @@ def check_solid_shape(shape):
             "the shape is a %s with no faces or solids (%d edges): a solid mesh needs a solid, "
             "e.g. extrude or revolve the wire first" % (kind.lower(), len(shape.Edges)))
     for i, solid in enumerate(solids):
-        if any(not sh.isClosed() for sh in solid.Shells) or solid.Volume <= 0:
+        if any(not sh.isClosed() for sh in solid.Shells):
             raise GeometryError("solid %d is not closed (it is built from an open shell): "
                                 "close its boundary, or mesh it with kind='shell'" % (i + 1))
     return solids
@@ -135,12 +135,17 @@ def _mesh_solid(shape, field, order, smoothing, target_nodes, progress, max_node
     fmap = {f.hashCode(): i for i, f in enumerate(dom.faces)}
     solid_faces = [sorted({fmap[f.hashCode()] for f in so.Faces if f.hashCode() in fmap})
                    for so in solids]
-    est = estimate_nodes(shape.Volume, shape.Area, field)
-    if est > max_nodes and target_nodes is None:
-        raise MemoryLimitError(
-            "spacing %g would need about %.3g nodes (limit %d), more than memory allows: use a "
-            "larger spacing, local patterns for the fine zones, or target_nodes"
-            % (field.min_spacing(), est, max_nodes))
+    if target_nodes is None:
+        # the bounding box bounds the volume; OCC's exact Volume and Area (tens of
+        # milliseconds a solid) only when that bound is over the limit
+        bb = shape.BoundBox
+        if estimate_nodes(bb.XLength * bb.YLength * bb.ZLength, 0.0, field) > max_nodes:
+            est = estimate_nodes(shape.Volume, shape.Area, field)
+            if est > max_nodes:
+                raise MemoryLimitError(
+                    "spacing %g would need about %.3g nodes (limit %d), more than memory "
+                    "allows: use a larger spacing, local patterns for the fine zones, or "
+                    "target_nodes" % (field.min_spacing(), est, max_nodes))
 
     attempt = 0
     while True:

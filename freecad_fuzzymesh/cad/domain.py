@@ -182,7 +182,9 @@ class Domain:
         tp = np.linspace(t0, t1, n_poly + 1)
         poly = ce.points(tp)
         seg = np.linalg.norm(np.diff(poly, axis=0), axis=1)
-        s = ce.arc_lengths(tp)
+        # the polyline's chord lengths, scaled to the exact length (the node parameters
+        # below come from exact arc lengths)
+        s = np.concatenate([[0.0], np.cumsum(seg)]) * (length / max(float(seg.sum()), 1e-300))
         hp = field.spacing(poly)
         dens = 0.5 * (1.0 / hp[1:] + 1.0 / hp[:-1]) * seg
         w = np.concatenate([[0.0], np.cumsum(dens)])

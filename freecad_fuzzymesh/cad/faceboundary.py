@@ -83,19 +83,13 @@ def pcurve_uv(face, edge, params, surface=None):
     return CurveEval.of_pcurve(face, edge, surface=surface).points(np.asarray(params, float))
 
 
-def into_range(face, uv):
-    """A p-curve of a periodic surface shifted by whole periods to the face's range."""
-    surf = face.Surface
-    u0, u1, v0, v1 = face.ParameterRange
+def into_range(surface, uv):
+    """A p-curve of a periodic surface (*surface*: the face's SurfaceEval) shifted by whole
+    periods to the face's parameter range."""
+    u0, u1, v0, v1 = surface.range
     uv = np.array(uv, dtype=np.float64).reshape(-1, 2)
-    for c, lo, hi, periodic, period in (
-            (0, u0, u1, surf.isUPeriodic, getattr(surf, "UPeriod", None)),
-            (1, v0, v1, surf.isVPeriodic, getattr(surf, "VPeriod", None))):
-        try:
-            if not len(uv) or not periodic():
-                continue
-            T = float(period())
-        except Exception:      # a surface type without a period: nothing to shift
+    for c, lo, hi, T in ((0, u0, u1, surface.period_u), (1, v0, v1, surface.period_v)):
+        if not len(uv) or not T:
             continue
         mid = 0.5 * (uv[:, c].min() + uv[:, c].max())
         k = math.floor((mid - lo) / T) if mid < lo or mid > hi else 0
@@ -180,7 +174,7 @@ class FaceBoundary:
                     li = [local(int(ids[0]), uv, tol) for uv in uvs]
                     self.poles.add(int(ids[0]))
                 else:
-                    uvs = _snap_iso(into_range(face, pcurve_uv(face, ev, pars, surface)), su, sv, span)
+                    uvs = _snap_iso(into_range(surface, pcurve_uv(face, ev, pars, surface)), su, sv, span)
                     li = [local(int(g), uv, merge) for g, uv in zip(ids, uvs)]
                 new = [(li[m], li[m + 1]) for m in range(len(li) - 1) if li[m] != li[m + 1]]
                 segs.extend(new)

@@ -1,0 +1,291 @@
+# SPDX-License-Identifier: LGPL-2.1-or-later
+r"""Constrained Delaunay triangulation of a plane domain (C kernel ``native/cdt2.c``).
+
+The triangles of one CAD face in its scaled (u, v) plane, steps 3-6 of
+``cad/facemesh.py``, in C after the 2-D Delaunay kernel::
+
+    >>> import numpy as np
+    >>> sq = np.array([[0, 0], [1, 0], [1, 1], [0, 1], [0.4, 0.5]], float)
+    >>> tris, info = triangulate(sq, [[0, 1], [1, 2], [2, 3], [3, 0]])
+    >>> len(tris), info["inside"]
+    (4, 4)
+
+:func:`triangulate` runs, on points ``xy`` with segments between them:
+
+1. Delaunay triangulation of the points (``core.delaunay``: exact predicates, symbolic
+   perturbation).  Points with equal coordinates are an error that names them.
+2. Segment recovery by flips (Sloan's method): the edges crossing a missing segment are
+   flipped until it is an edge, then the edges those flips changed are flipped back towards
+   the Delaunay property, so the result is the constrained Delaunay triangulation (CDT).
+   Orientation and in-circle tests are exact, and a flip is made only where the
+   quadrilateral is strictly convex.  If the flip queue exceeds its budget (it never did in
+   the tests), the triangles crossed by the segment are retriangulated directly; either way
+   every segment becomes an edge, no point is added, and constrained edges are never
+   flipped.  On co-circular points the CDT is not unique; the one returned is that of the
+   kernel's tie-breaking (deterministic for the same input).
+   A segment that passes exactly through another point (orientation exactly zero) raises
+   :class:`CDTInputError` (``kind="through"``) naming both, unless ``on_point="split"``:
+   then the segment is recovered as its pieces between the points on it, and
+   ``info["splits"]`` lists (segment, point) pairs.  Two segments that cross raise
+   ``kind="crossing"`` naming both by their point indices.
+3. Classification: a flood fill from the convex hull that changes side each time it crosses
+   a wall segment (``walls[i]`` True) and not when it crosses an internal segment (False:
+   it stays a mesh edge, e.g. an edge lying inside a face).  Triangles outside (holes, the
+   hull's extra triangles) are dropped.  The walls must close: every point must end an even
+   number of wall segments, or ``kind="open"`` names the points that do not.
+4. Slivers: an inside triangle of (nearly) zero area in xy (twice its area at most
+   ``sliver_rel`` times its longest edge squared) with two constrained sides -- three
+   nearly collinear boundary points -- has its third side flipped.
+5. Quality (``xyz`` given and ``improve``): an edge is flipped where that raises the
+   smallest 3-D angle of its two triangles by more than ``min_gain`` radians, keeping both
+   counter-clockwise in xy (exact test), never a constrained edge nor an edge between two
+   points of equal xyz (the copies of a pole); in rounds ordered by gain, at most
+   ``max_flip_passes`` of them, as ``FaceMesher._improve``.
+
+Segments given twice (either direction) count once; such an edge is a wall only if every
+copy is.  A segment from a point to itself is an error.
+"""
+import ctypes
+
+import numpy as np
+
+from . import native
+from .delaunay import Delaunay2D
+from ..errors import InputError, MeshingError, NativeError
+
+__all__ = ["triangulate", "CDTInputError"]
+
+# kernel status codes beyond native.FM_* (see cdt2.c)
+_GEOM = 16
+_MORE = 17
+_E_CROSS, _E_THROUGH, _E_SEGMENT, _E_TRIANGLE = 1, 2, 3, 4
+_INFO = ["segments_present", "segments_flipped", "recovery_flips", "delaunay_flips",
+         "cavity_retriangulations", "n_splits", "parity_conflicts", "sliver_flips",
+         "improve_flips", "improve_passes", "inside", "peak_bytes"]
+
+_f64p = ctypes.POINTER(ctypes.c_double)
+_i32p = ctypes.POINTER(ctypes.c_int32)
+_i64p = ctypes.POINTER(ctypes.c_int64)
+_u8p = ctypes.POINTER(ctypes.c_uint8)
+
+
+class CDTInputError(InputError):
+    """The points and segments have no constrained triangulation as given.
+
+    ``kind``: ``"duplicate"`` (points with equal coordinates), ``"crossing"`` (two segments
+    cross), ``"through"`` (a segment passes through a point), ``"open"`` (points that end
+    an odd number of wall segments).  ``points`` and ``segments`` hold the indices named.
+    """
+
+    def __init__(self, message, kind, points=(), segments=()):
+        super().__init__(message)
+        self.kind = kind
+        self.points = tuple(int(p) for p in points)
+        self.segments = tuple(int(s) for s in segments)
+
+
+def _lib():
+    lib = native.load("cdt2")
+    if not getattr(lib, "_fm_bound", False):
+        f = lib.fm_cdt2
+        f.restype = ctypes.c_int
+        f.argtypes = [_f64p, ctypes.c_int64, _f64p, _i32p, _i32p, ctypes.c_int64, _i32p, _u8p,
+                      ctypes.c_int64, _f64p, _i64p, ctypes.c_int64, _i32p, _i64p, _i32p,
+                      ctypes.c_int64, _i64p, _i64p]
+        lib._fm_bound = True
+    return lib
+
+
+def _coords(a, cols, what):
+    try:
+        p = np.ascontiguousarray(a, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise InputError("cdt: %s must be numbers (%s)" % (what, exc)) from exc
+    if p.size == 0:
+        p = p.reshape(0, cols)
+    if p.ndim != 2 or p.shape[1] != cols:
+        raise InputError("cdt: %s must be an (n, %d) array, got shape %s" % (what, cols, p.shape))
+    bad = np.flatnonzero(~np.isfinite(p).all(axis=1))
+    if len(bad):
+        raise InputError("cdt: %d of the %s are not finite (NaN or inf), the first at index "
+                         "%d: %s" % (len(bad), what, bad[0], p[bad[0]].tolist()))
+    return p
+
+
+def _segments(segments, walls, n):
+    s = np.asarray(segments)
+    if s.size == 0:
+        s = np.zeros((0, 2), dtype=np.int64)
+    if s.ndim != 2 or s.shape[1] != 2:
+        raise InputError("cdt: segments must be an (s, 2) array of point indices, got shape %s"
+                         % (s.shape,))
+    if not (np.issubdtype(s.dtype, np.integer) or
+            (np.issubdtype(s.dtype, np.floating) and np.all(s == np.round(s)))):
+        raise InputError("cdt: segments must be integer point indices")
+    s = s.astype(np.int64)
+    out = np.flatnonzero((s < 0).any(axis=1) | (s >= n).any(axis=1))
+    if len(out):
+        i = out[0]
+        raise InputError("cdt: segment %d (points %d-%d) names a point out of range 0..%d "
+                         "(%d segment(s) do)" % (i, s[i, 0], s[i, 1], n - 1, len(out)))
+    loops = np.flatnonzero(s[:, 0] == s[:, 1])
+    if len(loops):
+        raise InputError("cdt: segment %d joins point %d to itself" % (loops[0], s[loops[0], 0]))
+    if walls is None:
+        w = np.ones(len(s), dtype=bool)
+    else:
+        w = np.asarray(walls, dtype=bool).reshape(-1)
+        if len(w) != len(s):
+            raise InputError("cdt: walls must have one flag a segment (%d), got %d"
+                             % (len(s), len(w)))
+    return s, w
+
+
+def _dedupe(s, w, n):
+    """Unique segments in the order of their first occurrence: (segments, walls, index of
+    each in the caller's array)."""
+    if not len(s):
+        return s, w, np.zeros(0, dtype=np.int64)
+    key = np.minimum(s[:, 0], s[:, 1]) * n + np.maximum(s[:, 0], s[:, 1])
+    _, first, inv = np.unique(key, return_index=True, return_inverse=True)
+    inv = inv.reshape(-1)
+    internal = np.zeros(len(first), dtype=bool)
+    internal[inv[~w]] = True
+    order = np.argsort(first, kind="stable")
+    return s[first[order]], ~internal[order], first[order]
+
+
+def _check_closed(s, w, n):
+    ends = s[w].reshape(-1)
+    if not len(ends):
+        return
+    odd = np.flatnonzero(np.bincount(ends, minlength=n) % 2)
+    if len(odd):
+        show = ", ".join(str(int(p)) for p in odd[:8]) + (", ..." if len(odd) > 8 else "")
+        raise CDTInputError(
+            "cdt: the walls do not close: %d point(s) end an odd number of wall segments "
+            "(%s); each boundary loop must be closed, or the segments that do not bound the "
+            "domain marked walls=False" % (len(odd), show), "open", points=odd[:64])
+
+
+def _duplicates(dup, xy):
+    k = np.flatnonzero(dup >= 0)
+    pairs = [(int(dup[i]), int(i)) for i in k[:5]]
+    text = "; ".join("points %d and %d at %s" % (a, b, xy[b].tolist()) for a, b in pairs)
+    raise CDTInputError("cdt: %d point(s) have the same coordinates as an earlier one: %s%s"
+                        % (len(k), text, "; ..." if len(k) > 5 else ""), "duplicate",
+                        points=[p for ab in pairs for p in ab])
+
+
+def _seg_text(i, s):
+    return "segment %d (points %d-%d)" % (i, s[0], s[1])
+
+
+def triangulate(xy, segments, walls=None, xyz=None, improve=True, max_flip_passes=12,
+                on_point="raise", sliver_rel=1e-10, min_gain=1e-9, classify=True,
+                _flip_budget=-1):
+    """Triangles of the domain bounded by *segments* (see the module docstring).
+
+    xy : (n, 2) float -- the points (the scaled parameter plane of a face).
+    segments : (s, 2) int -- constrained edges between point indices.
+    walls : (s,) bool or None -- True (default for all) where a segment bounds the domain;
+        False for an internal edge, kept as a mesh edge without changing side.
+    xyz : (n, 3) float or None -- 3-D positions of the points, for the quality flips.
+    improve, max_flip_passes, min_gain : the quality flips (step 5).
+    on_point : "raise" or "split" -- a segment passing exactly through a point.
+    sliver_rel : the sliver threshold of step 4.
+    classify : False returns every triangle of the convex hull (steps 3 skipped; steps 4
+        and 5 then treat every triangle as inside).
+
+    Returns ``(tris, info)``: (t, 3) int32 counter-clockwise in xy, and a dict of counts
+    (``recovery_flips``, ``delaunay_flips``, ``improve_flips``, ``improve_passes``,
+    ``splits`` as (segment, point) pairs, ...).  Raises :class:`CDTInputError` (an
+    :class:`~freecad_fuzzymesh.errors.InputError`) on points and segments that have no
+    constrained triangulation, ``InputError`` on malformed arrays, ``MemoryLimitError`` past
+    the kernel's memory cap.
+    """
+    if on_point not in ("raise", "split"):
+        raise InputError("cdt: on_point must be 'raise' or 'split', got %r" % (on_point,))
+    p = _coords(xy, 2, "points xy")
+    n = len(p)
+    s, w = _segments(segments, walls, n)
+    P3 = None
+    if xyz is not None:
+        P3 = _coords(xyz, 3, "3-D positions xyz")
+        if len(P3) != n:
+            raise InputError("cdt: xyz has %d rows, xy %d" % (len(P3), n))
+    su, wu, orig = _dedupe(s, w, n)
+    _check_closed(su, wu, n)
+    info = {"points": n, "segments": len(su), "triangles": 0, "splits": []}
+    if n < 3:
+        tri = np.zeros((0, 3), dtype=np.int32)
+        nbr = tri
+    else:
+        d = Delaunay2D(p)
+        dup = d.duplicates()
+        if np.any(dup >= 0):
+            _duplicates(dup, p)
+        tri, nbr = d._cells(True)
+        del d
+    if len(tri) == 0:
+        if len(su):
+            raise CDTInputError("cdt: the %d points are collinear (or fewer than 3): they bound "
+                                "no area, so segments cannot be edges of triangles" % n,
+                                "collinear")
+        info.update({k: 0 for k in _INFO})
+        return np.zeros((0, 3), dtype=np.int32), info
+    nt = len(tri)
+    seg32 = np.ascontiguousarray(su, dtype=np.int32).reshape(-1, 2)
+    wall8 = np.ascontiguousarray(wu, dtype=np.uint8)
+    dpar = np.array([sliver_rel, min_gain], dtype=np.float64)
+    ipar = np.array([1 if improve else 0, int(max_flip_passes), 1 if on_point == "split" else 0,
+                     int(_flip_budget), 1 if classify else 0], dtype=np.int64)
+    out = np.empty((nt, 3), dtype=np.int32)
+    nout = ctypes.c_int64()
+    spcap = max(16, len(su)) if on_point == "split" else 0
+    lib = _lib()
+    while True:
+        split = np.empty((max(spcap, 1), 2), dtype=np.int32)
+        kinfo = np.zeros(16, dtype=np.int64)
+        err = np.zeros(8, dtype=np.int64)
+        st = lib.fm_cdt2(native.ptr(p, ctypes.c_double), n,
+                         native.ptr(P3, ctypes.c_double) if P3 is not None else None,
+                         native.ptr(tri, ctypes.c_int32), native.ptr(nbr, ctypes.c_int32), nt,
+                         native.ptr(seg32, ctypes.c_int32), native.ptr(wall8, ctypes.c_uint8),
+                         len(seg32), native.ptr(dpar, ctypes.c_double),
+                         native.ptr(ipar, ctypes.c_int64), native.memory_cap_bytes(),
+                         native.ptr(out, ctypes.c_int32), ctypes.byref(nout),
+                         native.ptr(split, ctypes.c_int32), spcap,
+                         native.ptr(kinfo, ctypes.c_int64), native.ptr(err, ctypes.c_int64))
+        if st != _MORE:
+            break
+        spcap = int(kinfo[5])
+    if st == _GEOM:
+        _raise_geom(err, su, orig, p)
+    native.check(st, "constrained Delaunay triangulation")
+    info.update({k: int(v) for k, v in zip(_INFO, kinfo)})
+    info["triangles"] = nt
+    if on_point == "split":
+        info["splits"] = [(int(orig[a]), int(b)) for a, b in split[:int(kinfo[5])].tolist()]
+    return out[:nout.value].copy(), info
+
+
+def _raise_geom(err, su, orig, p):
+    kind, i, j, pt = (int(x) for x in err[:4])
+    if kind == _E_CROSS:
+        raise CDTInputError(
+            "cdt: %s crosses %s: two segments that cross have no triangulation; split them at "
+            "their crossing or move one" % (_seg_text(orig[i], su[i]), _seg_text(orig[j], su[j])),
+            "crossing", points=list(su[i]) + list(su[j]), segments=[orig[i], orig[j]])
+    if kind == _E_THROUGH:
+        raise CDTInputError(
+            "cdt: %s passes through point %d at %s, which lies exactly on it; remove the point, "
+            "split the segment there, or pass on_point='split'"
+            % (_seg_text(orig[i], su[i]), pt, p[pt].tolist()),
+            "through", points=list(su[i]) + [pt], segments=[orig[i]])
+    if kind == _E_SEGMENT:
+        raise InputError("cdt: %s: point %d is in no triangle" % (_seg_text(orig[i], su[i]), pt))
+    if kind == _E_TRIANGLE:
+        raise MeshingError("cdt: the Delaunay triangulation handed to the kernel is invalid at "
+                           "triangle %d" % i)
+    raise NativeError("cdt: the kernel reported an input error of unknown kind %d" % kind)

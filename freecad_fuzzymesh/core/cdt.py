@@ -44,8 +44,15 @@ The triangles of one CAD face in its scaled (u, v) plane, steps 3-6 of
 
 Segments given twice (either direction) count once; such an edge is a wall only if every
 copy is.  A segment from a point to itself is an error.
+
+The exact predicates assume no overflow or underflow.  The points are therefore scaled by a
+power of two (exactly) so that the largest coordinate magnitude lies in [0.5, 1), and a
+coordinate below 2^-150 of it in magnitude is set to zero: a move below 1e-45 of the
+domain's size that keeps every product of the predicates in the normal range.  Points that
+become equal that way are duplicates.
 """
 import ctypes
+import math
 
 import numpy as np
 
@@ -105,6 +112,8 @@ def _coords(a, cols, what):
         p = p.reshape(0, cols)
     if p.ndim != 2 or p.shape[1] != cols:
         raise InputError("cdt: %s must be an (n, %d) array, got shape %s" % (what, cols, p.shape))
+    if np.isfinite(p).all():
+        return p
     bad = np.flatnonzero(~np.isfinite(p).all(axis=1))
     if len(bad):
         raise InputError("cdt: %d of the %s are not finite (NaN or inf), the first at index "
@@ -177,6 +186,17 @@ def _duplicates(dup, xy):
                         points=[p for ab in pairs for p in ab])
 
 
+def _normalised(p):
+    """*p* scaled by a power of two to a largest magnitude in [0.5, 1), components below
+    2^-150 set to zero (see the module docstring)."""
+    m = float(np.abs(p).max()) if p.size else 0.0
+    if m == 0.0:
+        return p
+    q = np.ldexp(p, -math.frexp(m)[1])
+    q[np.abs(q) < 2.0 ** -150] = 0.0
+    return q
+
+
 def _seg_text(i, s):
     return "segment %d (points %d-%d)" % (i, s[0], s[1])
 
@@ -216,6 +236,7 @@ def triangulate(xy, segments, walls=None, xyz=None, improve=True, max_flip_passe
             raise InputError("cdt: xyz has %d rows, xy %d" % (len(P3), n))
     su, wu, orig = _dedupe(s, w, n)
     _check_closed(su, wu, n)
+    p0, p = p, _normalised(p)
     info = {"points": n, "segments": len(su), "triangles": 0, "splits": []}
     if n < 3:
         tri = np.zeros((0, 3), dtype=np.int32)
@@ -224,7 +245,7 @@ def triangulate(xy, segments, walls=None, xyz=None, improve=True, max_flip_passe
         d = Delaunay2D(p)
         dup = d.duplicates()
         if np.any(dup >= 0):
-            _duplicates(dup, p)
+            _duplicates(dup, p0)
         tri, nbr = d._cells(True)
         del d
     if len(tri) == 0:
@@ -261,7 +282,7 @@ def triangulate(xy, segments, walls=None, xyz=None, improve=True, max_flip_passe
             break
         spcap = int(kinfo[5])
     if st == _GEOM:
-        _raise_geom(err, su, orig, p)
+        _raise_geom(err, su, orig, p0)
     native.check(st, "constrained Delaunay triangulation")
     info.update({k: int(v) for k, v in zip(_INFO, kinfo)})
     info["triangles"] = nt

@@ -691,8 +691,11 @@ static void slivers(cdt *c, double rel) {
     }
 }
 
-/* smallest angle (radians) of the 3-D triangle a, b, c; 0 when an edge has zero length */
-static double min_angle(const double *P, int32_t a, int32_t b, int32_t c) {
+/* tan^2 of the smallest angle of the 3-D triangle a, b, c (0 when an edge has zero
+ * length): the smallest angle is opposite the shortest side and at most 60 degrees, so its
+ * tangent |cross| / dot is finite, positive and increasing with it -- comparisons need
+ * neither atan nor sqrt */
+static double min_tan2(const double *P, int32_t a, int32_t b, int32_t c) {
     const double *A = P + 3 * (int64_t)a, *B = P + 3 * (int64_t)b, *C = P + 3 * (int64_t)c;
     double ab[3], bc[3], ca[3];
     for (int k = 0; k < 3; k++) { ab[k] = B[k] - A[k]; bc[k] = C[k] - B[k]; ca[k] = A[k] - C[k]; }
@@ -702,12 +705,12 @@ static double min_angle(const double *P, int32_t a, int32_t b, int32_t c) {
     if (lab == 0 || lbc == 0 || lca == 0) return 0.0;
     double x = ab[1] * ca[2] - ab[2] * ca[1], y = ab[2] * ca[0] - ab[0] * ca[2];
     double z = ab[0] * ca[1] - ab[1] * ca[0];
-    double s = sqrt(x * x + y * y + z * z), dp;
-    /* the smallest angle is opposite the shortest side */
+    double s2 = x * x + y * y + z * z, dp;
     if (lab <= lbc && lab <= lca) dp = -(ca[0] * bc[0] + ca[1] * bc[1] + ca[2] * bc[2]);      /* at c */
     else if (lbc <= lca) dp = -(ab[0] * ca[0] + ab[1] * ca[1] + ab[2] * ca[2]);               /* at a */
     else dp = -(ab[0] * bc[0] + ab[1] * bc[1] + ab[2] * bc[2]);                                /* at b */
-    return atan2(s, dp);
+    if (!(dp > 0)) return 0.0; /* (only by rounding, on a flat triangle) */
+    return s2 / (dp * dp);
 }
 
 typedef struct { double gain; int32_t t, e; } cand;
@@ -735,8 +738,9 @@ static inline int score(const cdt *c, const double *ang, int32_t t, int e, doubl
     int32_t a = tv(c, t, e), b = tv(c, t, NX(e)), cc = tv(c, t, PV(e)), d = tv(c, u, r & 3);
     if (same3(P, a, d)) return 0;
     double now = ang[t] < ang[u] ? ang[t] : ang[u];
-    double n1 = min_angle(P, a, b, d), n2 = min_angle(P, a, d, cc);
-    double gain = (n1 < n2 ? n1 : n2) - now;
+    double n1 = min_tan2(P, a, b, d), n2 = min_tan2(P, a, d, cc), nw = n1 < n2 ? n1 : n2;
+    if (!(nw > now)) return 0;
+    double gain = atan(sqrt(nw)) - atan(sqrt(now)); /* radians */
     if (!(gain > eps)) return 0;
     out->gain = gain;
     out->t = t;
@@ -746,7 +750,7 @@ static inline int score(const cdt *c, const double *ang, int32_t t, int e, doubl
 
 static int improve(cdt *c, int64_t passes, double eps) {
     int64_t nt = c->nt;
-    double *ang = NULL;
+    double *ang = NULL; /* tan^2 of each triangle's smallest 3-D angle */
     cand *cd = NULL;
     uint32_t *mark_ = NULL; /* round in which a triangle was last changed (+1) */
     int32_t *dirty = NULL, *next = NULL;
@@ -761,7 +765,7 @@ static int improve(cdt *c, int64_t passes, double eps) {
         mark_[t] = 0;
         if (c->in[t] == 1) {
             const int32_t *p = c->T + 3 * (int64_t)t;
-            ang[t] = min_angle(c->xyz, p[0], p[1], p[2]);
+            ang[t] = min_tan2(c->xyz, p[0], p[1], p[2]);
             dirty[ndirty++] = t;
         } else ang[t] = 0.0;
     }
@@ -792,8 +796,8 @@ static int improve(cdt *c, int64_t passes, double eps) {
             if (!flippable(c, t, e)) continue;
             flip(c, t, e);
             const int32_t *p = c->T + 3 * (int64_t)t, *w = c->T + 3 * (int64_t)u;
-            ang[t] = min_angle(c->xyz, p[0], p[1], p[2]);
-            ang[u] = min_angle(c->xyz, w[0], w[1], w[2]);
+            ang[t] = min_tan2(c->xyz, p[0], p[1], p[2]);
+            ang[u] = min_tan2(c->xyz, w[0], w[1], w[2]);
             mark_[t] = mark_[u] = round;
             next[nnext++] = t;
             next[nnext++] = u;

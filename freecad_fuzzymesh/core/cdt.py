@@ -65,15 +65,13 @@ __all__ = ["triangulate", "CDTInputError"]
 # kernel status codes beyond native.FM_* (see cdt2.c)
 _GEOM = 16
 _MORE = 17
-_E_CROSS, _E_THROUGH, _E_SEGMENT, _E_TRIANGLE = 1, 2, 3, 4
+_E_CROSS, _E_THROUGH, _E_SEGMENT, _E_TRIANGLE, _E_OPEN = 1, 2, 3, 4, 5
 _INFO = ["segments_present", "segments_flipped", "recovery_flips", "delaunay_flips",
          "cavity_retriangulations", "n_splits", "parity_conflicts", "sliver_flips",
          "improve_flips", "improve_passes", "inside", "peak_bytes"]
 
-_f64p = ctypes.POINTER(ctypes.c_double)
-_i32p = ctypes.POINTER(ctypes.c_int32)
-_i64p = ctypes.POINTER(ctypes.c_int64)
-_u8p = ctypes.POINTER(ctypes.c_uint8)
+_ptr, _i64 = ctypes.c_void_p, ctypes.c_int64   # arrays go as addresses: fm_cdt2 is called
+                                              # once a face, and data_as costs per call
 
 
 class CDTInputError(InputError):
@@ -96,9 +94,8 @@ def _lib():
     if not getattr(lib, "_fm_bound", False):
         f = lib.fm_cdt2
         f.restype = ctypes.c_int
-        f.argtypes = [_f64p, ctypes.c_int64, _f64p, _i32p, _i32p, ctypes.c_int64, _i32p, _u8p,
-                      ctypes.c_int64, _f64p, _i64p, ctypes.c_int64, _i32p, _i64p, _i32p,
-                      ctypes.c_int64, _i64p, _i64p]
+        f.argtypes = [_ptr, _i64, _ptr, _ptr, _ptr, _i64, _ptr, _ptr, _i64, _ptr, _ptr, _i64,
+                      _ptr, _ptr, _ptr, _i64, _ptr, _ptr]
         lib._fm_bound = True
     return lib
 
@@ -151,8 +148,8 @@ def _segments(segments, walls, n):
 
 
 def _dedupe(s, w, n):
-    """Unique segments in the order of their first occurrence: (segments, walls, index of
-    each in the caller's array)."""
+    """Unique segments in the order of their first occurrence: (segments, walls -- a wall
+    only if every copy is --, index of each in the caller's array)."""
     if not len(s):
         return s, w, np.zeros(0, dtype=np.int64)
     key = np.minimum(s[:, 0], s[:, 1]) * n + np.maximum(s[:, 0], s[:, 1])
@@ -234,10 +231,8 @@ def triangulate(xy, segments, walls=None, xyz=None, improve=True, max_flip_passe
         P3 = _coords(xyz, 3, "3-D positions xyz")
         if len(P3) != n:
             raise InputError("cdt: xyz has %d rows, xy %d" % (len(P3), n))
-    su, wu, orig = _dedupe(s, w, n)
-    _check_closed(su, wu, n)
     p0, p = p, _normalised(p)
-    info = {"points": n, "segments": len(su), "triangles": 0, "splits": []}
+    info = {"points": n, "segments": len(s), "triangles": 0, "splits": []}
     if n < 3:
         tri = np.zeros((0, 3), dtype=np.int32)
         nbr = tri
@@ -249,63 +244,63 @@ def triangulate(xy, segments, walls=None, xyz=None, improve=True, max_flip_passe
         tri, nbr = d._cells(True)
         del d
     if len(tri) == 0:
-        if len(su):
+        if len(s):
             raise CDTInputError("cdt: the %d points are collinear (or fewer than 3): they bound "
                                 "no area, so segments cannot be edges of triangles" % n,
                                 "collinear")
         info.update({k: 0 for k in _INFO})
         return np.zeros((0, 3), dtype=np.int32), info
     nt = len(tri)
-    seg32 = np.ascontiguousarray(su, dtype=np.int32).reshape(-1, 2)
-    wall8 = np.ascontiguousarray(wu, dtype=np.uint8)
+    seg32 = np.ascontiguousarray(s, dtype=np.int32).reshape(-1, 2)
+    wall8 = np.ascontiguousarray(w, dtype=np.uint8)
     dpar = np.array([sliver_rel, min_gain], dtype=np.float64)
     ipar = np.array([1 if improve else 0, int(max_flip_passes), 1 if on_point == "split" else 0,
                      int(_flip_budget), 1 if classify else 0], dtype=np.int64)
     out = np.empty((nt, 3), dtype=np.int32)
-    nout = ctypes.c_int64()
-    spcap = max(16, len(su)) if on_point == "split" else 0
+    nout = np.zeros(1, dtype=np.int64)
+    spcap = max(16, len(s)) if on_point == "split" else 0
     lib = _lib()
     while True:
         split = np.empty((max(spcap, 1), 2), dtype=np.int32)
         kinfo = np.zeros(16, dtype=np.int64)
         err = np.zeros(8, dtype=np.int64)
-        st = lib.fm_cdt2(native.ptr(p, ctypes.c_double), n,
-                         native.ptr(P3, ctypes.c_double) if P3 is not None else None,
-                         native.ptr(tri, ctypes.c_int32), native.ptr(nbr, ctypes.c_int32), nt,
-                         native.ptr(seg32, ctypes.c_int32), native.ptr(wall8, ctypes.c_uint8),
-                         len(seg32), native.ptr(dpar, ctypes.c_double),
-                         native.ptr(ipar, ctypes.c_int64), native.memory_cap_bytes(),
-                         native.ptr(out, ctypes.c_int32), ctypes.byref(nout),
-                         native.ptr(split, ctypes.c_int32), spcap,
-                         native.ptr(kinfo, ctypes.c_int64), native.ptr(err, ctypes.c_int64))
+        st = lib.fm_cdt2(p.ctypes.data, n, P3.ctypes.data if P3 is not None else None,
+                         tri.ctypes.data, nbr.ctypes.data, nt, seg32.ctypes.data,
+                         wall8.ctypes.data, len(seg32), dpar.ctypes.data, ipar.ctypes.data,
+                         native.memory_cap_bytes(), out.ctypes.data, nout.ctypes.data,
+                         split.ctypes.data, spcap, kinfo.ctypes.data, err.ctypes.data)
         if st != _MORE:
             break
         spcap = int(kinfo[5])
     if st == _GEOM:
-        _raise_geom(err, su, orig, p0)
+        _raise_geom(err, s, w, p0)
     native.check(st, "constrained Delaunay triangulation")
     info.update({k: int(v) for k, v in zip(_INFO, kinfo)})
     info["triangles"] = nt
     if on_point == "split":
-        info["splits"] = [(int(orig[a]), int(b)) for a, b in split[:int(kinfo[5])].tolist()]
-    return out[:nout.value].copy(), info
+        info["splits"] = [(int(a), int(b)) for a, b in split[:int(kinfo[5])].tolist()]
+    return out[:int(nout[0])].copy(), info
 
 
-def _raise_geom(err, su, orig, p):
+def _raise_geom(err, su, walls, p):
     kind, i, j, pt = (int(x) for x in err[:4])
+    if kind == _E_OPEN:
+        # the kernel names the first point; the message names them all
+        _check_closed(*_dedupe(su, walls, len(p))[:2], len(p))
+        raise MeshingError("cdt: the walls do not close at point %d (%d points)" % (pt, err[4]))
     if kind == _E_CROSS:
         raise CDTInputError(
             "cdt: %s crosses %s: two segments that cross have no triangulation; split them at "
-            "their crossing or move one" % (_seg_text(orig[i], su[i]), _seg_text(orig[j], su[j])),
-            "crossing", points=list(su[i]) + list(su[j]), segments=[orig[i], orig[j]])
+            "their crossing or move one" % (_seg_text(i, su[i]), _seg_text(j, su[j])),
+            "crossing", points=list(su[i]) + list(su[j]), segments=[i, j])
     if kind == _E_THROUGH:
         raise CDTInputError(
             "cdt: %s passes through point %d at %s, which lies exactly on it; remove the point, "
             "split the segment there, or pass on_point='split'"
-            % (_seg_text(orig[i], su[i]), pt, p[pt].tolist()),
-            "through", points=list(su[i]) + [pt], segments=[orig[i]])
+            % (_seg_text(i, su[i]), pt, p[pt].tolist()),
+            "through", points=list(su[i]) + [pt], segments=[i])
     if kind == _E_SEGMENT:
-        raise InputError("cdt: %s: point %d is in no triangle" % (_seg_text(orig[i], su[i]), pt))
+        raise InputError("cdt: %s: point %d is in no triangle" % (_seg_text(i, su[i]), pt))
     if kind == _E_TRIANGLE:
         raise MeshingError("cdt: the Delaunay triangulation handed to the kernel is invalid at "
                            "triangle %d" % i)

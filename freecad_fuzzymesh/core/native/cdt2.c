@@ -39,7 +39,10 @@
  *     in split mode, recovered as the two pieces a-p and p-b (the split is reported).  A
  *     walk that meets an edge that is already constrained reports the two segments (kind
  *     CROSS): two segments that cross have no triangulation.
- *  2. Classification: a flood fill from the hull, outside the hull counting as outside,
+ *     A segment given twice is recovered once and marked again: the edge is a wall only if
+ *     every segment on it is one.
+ *  2. Classification: every point must end an even number of wall edges (the walls close;
+ *     else an OPEN error).  A flood fill from the hull, outside the hull counting as outside,
  *     that changes side each time it crosses a wall edge and not when it crosses an
  *     internal (non-wall) segment.  A neighbour reached with the other label than its own
  *     is counted in info[CONFLICTS] (never, when every point has an even number of walls).
@@ -79,6 +82,7 @@
 #define CDT_E_SEGMENT 3  /* segment err[1] is invalid: index out of range, a == b, or its
                           * end err[3] in no triangle */
 #define CDT_E_TRIANGLE 4 /* the input triangulation is invalid at triangle err[1] */
+#define CDT_E_OPEN 5     /* err[4] points end an odd number of wall edges, err[3] the first */
 
 /* info[] */
 enum {
@@ -625,6 +629,30 @@ static int recover(cdt *c, int64_t s, int32_t a, int32_t b, int wall, int split,
 
 /* ---- classification, slivers, quality ---------------------------------------------- */
 
+/* every point ends an even number of wall edges (the walls close), else an OPEN error */
+static int walls_closed(cdt *c) {
+    uint8_t *odd = NULL;
+    int st = mem_get(&c->mem, (void **)&odd, (size_t)(c->n ? c->n : 1), 1);
+    if (st) return st;
+    memset(odd, 0, (size_t)(c->n ? c->n : 1));
+    for (int64_t t = 0; t < c->nt; t++)
+        for (int e = 0; e < 3; e++) {
+            int64_t k = 3 * t + e;
+            int32_t r = c->N[k];
+            if (c->S[k] < 0 || !(c->S[k] & 1) || (r >= 0 && (r >> 2) < t)) continue;
+            odd[c->T[3 * t + NX(e)]] ^= 1;
+            odd[c->T[3 * t + PV(e)]] ^= 1;
+        }
+    int64_t count = 0;
+    for (int64_t v = c->n - 1; v >= 0; v--)
+        if (odd[v]) { count++; c->err[3] = v; }
+    mem_put(&c->mem, odd);
+    if (!count) return FM_OK;
+    c->err[0] = CDT_E_OPEN;
+    c->err[4] = count;
+    return FM_CDT_GEOM;
+}
+
 static int classify(cdt *c) {
     int32_t *stack = NULL;
     int st = mem_get(&c->mem, (void **)&stack, (size_t)(c->nt ? c->nt : 1), sizeof(int32_t));
@@ -931,6 +959,7 @@ int fm_cdt2(const double *xy, int64_t n, const double *xyz, const int32_t *tri,
         if (st) goto done;
     }
     if (c->info[CDT_SPLITS] > spcap) { st = FM_CDT_MORE; goto done; }
+    if ((st = walls_closed(c))) goto done;
     if (ipar[4]) {
         if ((st = classify(c))) goto done;
     } else

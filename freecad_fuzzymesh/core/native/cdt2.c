@@ -719,26 +719,24 @@ static void slivers(cdt *c, double rel) {
     }
 }
 
-/* tan^2 of the smallest angle of the 3-D triangle a, b, c (0 when an edge has zero
- * length): the smallest angle is opposite the shortest side and at most 60 degrees, so its
- * tangent |cross| / dot is finite, positive and increasing with it -- comparisons need
- * neither atan nor sqrt */
-static double min_tan2(const double *P, int32_t a, int32_t b, int32_t c) {
+/* tan^2 of the smallest angle of the 3-D triangle a, b, c (0 when degenerate).  The
+ * cotangent of the angle at a vertex is the dot product of its two sides over |cross|, the
+ * same for all three, so the smallest angle is at the vertex of the largest dot product,
+ * which is positive (the smallest angle is at most 60 degrees): tan = |cross| / max dot,
+ * increasing with the angle -- comparisons need neither atan, sqrt nor branches */
+static inline double min_tan2(const double *P, int32_t a, int32_t b, int32_t c) {
     const double *A = P + 3 * (int64_t)a, *B = P + 3 * (int64_t)b, *C = P + 3 * (int64_t)c;
     double ab[3], bc[3], ca[3];
     for (int k = 0; k < 3; k++) { ab[k] = B[k] - A[k]; bc[k] = C[k] - B[k]; ca[k] = A[k] - C[k]; }
-    double lab = ab[0] * ab[0] + ab[1] * ab[1] + ab[2] * ab[2];
-    double lbc = bc[0] * bc[0] + bc[1] * bc[1] + bc[2] * bc[2];
-    double lca = ca[0] * ca[0] + ca[1] * ca[1] + ca[2] * ca[2];
-    if (lab == 0 || lbc == 0 || lca == 0) return 0.0;
     double x = ab[1] * ca[2] - ab[2] * ca[1], y = ab[2] * ca[0] - ab[0] * ca[2];
     double z = ab[0] * ca[1] - ab[1] * ca[0];
-    double s2 = x * x + y * y + z * z, dp;
-    if (lab <= lbc && lab <= lca) dp = -(ca[0] * bc[0] + ca[1] * bc[1] + ca[2] * bc[2]);      /* at c */
-    else if (lbc <= lca) dp = -(ab[0] * ca[0] + ab[1] * ca[1] + ab[2] * ca[2]);               /* at a */
-    else dp = -(ab[0] * bc[0] + ab[1] * bc[1] + ab[2] * bc[2]);                                /* at b */
-    if (!(dp > 0)) return 0.0; /* (only by rounding, on a flat triangle) */
-    return s2 / (dp * dp);
+    double s2 = x * x + y * y + z * z;
+    double da = -(ab[0] * ca[0] + ab[1] * ca[1] + ab[2] * ca[2]);  /* at a */
+    double db = -(ab[0] * bc[0] + ab[1] * bc[1] + ab[2] * bc[2]);  /* at b */
+    double dc = -(bc[0] * ca[0] + bc[1] * ca[1] + bc[2] * ca[2]);  /* at c */
+    double m = da > db ? da : db;
+    m = m > dc ? m : dc;
+    return m > 0 ? s2 / (m * m) : 0.0; /* (m <= 0: all three points equal) */
 }
 
 typedef struct { double gain; int32_t t, e; } cand;

@@ -231,6 +231,7 @@ def triangulate(xy, segments, walls=None, xyz=None, improve=True, max_flip_passe
         P3 = _coords(xyz, 3, "3-D positions xyz")
         if len(P3) != n:
             raise InputError("cdt: xyz has %d rows, xy %d" % (len(P3), n))
+        P3 = _normalised(P3)       # angles do not change; no overflow in their products
     p0, p = p, _normalised(p)
     info = {"points": n, "segments": len(s), "triangles": 0, "splits": []}
     if n < 3:

@@ -776,6 +776,7 @@ static inline int score(const cdt *c, const double *ang, int32_t t, int e, doubl
 
 static int improve(cdt *c, int64_t passes, double eps) {
     int64_t nt = c->nt;
+    if (passes > ((int64_t)1 << 30)) passes = (int64_t)1 << 30; /* rounds are numbered in 31 bits */
     double *ang = NULL; /* tan^2 of each triangle's smallest 3-D angle */
     cand *cd = NULL;
     uint32_t *mark_ = NULL; /* round in which a triangle was last changed (+1) */

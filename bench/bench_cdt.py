@@ -16,7 +16,10 @@ Faces, as the face mesher makes them:
   ribs    the plane with 7 internal edges across it (walls=False), their nodes 3x farther
           apart than the face's, so that every one of their segments is recovered by flips.
 Wall and CPU time (process_time), each the best of several runs (fewer for the slow Python
-path at 1e5), points per CPU second, and the ratios.  The commit, the processor and the load average are printed first:
+path at 1e5), points per CPU second, and the ratios.  "Delaunay": the CPU time of the 2-D
+Delaunay kernel alone (delaunay_2d, which both paths run first) as a share of the C path's;
+"after it": the CPU-time ratio of the two paths with that time taken off both, i.e. of the
+steps that moved from Python to C.  The commit, the processor and the load average are printed first:
 figures from a machine shared with other jobs vary from run to run.
 """
 import math
@@ -34,6 +37,7 @@ sys.path.insert(0, ROOT)
 
 from freecad_fuzzymesh.cad import facemesh as fmh  # noqa: E402  (imports no FreeCAD)
 from freecad_fuzzymesh.core import cdt  # noqa: E402
+from freecad_fuzzymesh.core.delaunay import delaunay_2d  # noqa: E402
 
 
 def commit():
@@ -162,9 +166,10 @@ def main():
     print("Face triangulation benchmark, commit %s, %s, %d CPUs, load average %.2f at start"
           % (commit(), processor(), os.cpu_count() or 0, load))
     cdt.triangulate(np.array([[0, 0], [1, 0], [0, 1.0]]), [[0, 1], [1, 2], [2, 0]])  # build
-    print("%-7s %8s %9s | %17s %10s | %17s %10s | %13s | %s" % (
+    print("%-7s %8s %9s | %17s %10s | %17s %10s | %13s | %8s %9s | %s" % (
         "face", "points", "triangles", "C wall/cpu (s)", "points/s", "Python wall/cpu",
-        "points/s", "ratio wall/cpu", "C: recovery, Delaunay, quality flips"))
+        "points/s", "ratio wall/cpu", "Delaunay", "after it", "C: recovery, Delaunay, "
+        "quality flips"))
     rng = np.random.default_rng(0)
     for kind in ("sphere", "plane", "ribs"):
         per_point = []
@@ -178,18 +183,22 @@ def main():
             rep_c = 15 if n <= 10 ** 4 else 7
             rep_p = 3 if n <= 10 ** 4 else 1
             t_c, c_c, (m, info) = best(lambda: c_path(xy, segs, xyz, improve, walls), rep_c)
+            _, c_d, _ = best(lambda: delaunay_2d(xy), rep_c)
             try:
                 t_p, c_p, m_p = best(lambda: python_path(xy, segs, xyz, improve, walls), rep_p)
                 py = "%8.4f %8.4f %10.0f" % (t_p, c_p, len(xy) / c_p)
                 ratio = "%5.1fx %5.1fx" % (t_p / t_c, c_p / c_c)
+                after = "%8.1fx" % ((c_p - c_d) / max(c_c - c_d, 1e-6))
                 if m_p != m:
                     ratio += "*"
             except RuntimeError as exc:
                 py, ratio = "%28s" % ("failed: " + str(exc))[:28], "%13s" % "-"
+                after = "%9s" % "-"
             per_point.append(c_c / len(xy))
-            print("%-7s %8d %9d | %8.4f %8.4f %10.0f | %s | %13s | %d, %d, %d" % (
-                kind, len(xy), m, t_c, c_c, len(xy) / c_c, py, ratio, info["recovery_flips"],
-                info["delaunay_flips"], info["improve_flips"]), flush=True)
+            print("%-7s %8d %9d | %8.4f %8.4f %10.0f | %s | %13s | %7.0f%% %s | %d, %d, %d" % (
+                kind, len(xy), m, t_c, c_c, len(xy) / c_c, py, ratio, 100 * c_d / c_c, after,
+                info["recovery_flips"], info["delaunay_flips"], info["improve_flips"]),
+                flush=True)
         print("%-7s C CPU time a point, largest / smallest size: %.2f" % (
             kind, per_point[-1] / per_point[0]))
     print("(* the two paths returned different triangle counts; the C path returns the "

@@ -19,8 +19,8 @@ Wall and CPU time (process_time), each the best of several runs (fewer for the s
 path at 1e5), points per CPU second, and the ratios.  "Delaunay": the CPU time of the 2-D
 Delaunay kernel alone (delaunay_2d, which both paths run first) as a share of the C path's;
 "after it": the CPU-time ratio of the two paths with that time taken off both, i.e. of the
-steps that moved from Python to C.  The commit, the processor and the load average are printed first:
-figures from a machine shared with other jobs vary from run to run.
+steps that moved from Python to C.  The commit, the processor and the load average are
+printed first: figures from a machine shared with other jobs vary from run to run.
 """
 import math
 import os

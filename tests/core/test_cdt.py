@@ -231,7 +231,8 @@ def lattice_domain(k=12, hole=(4, 4, 8, 7)):
 def circle_domain(r=25):
     """The integer points of the circle x^2 + y^2 = r^2 (all exactly co-circular) as a
     convex polygon, with its centre and a co-circular inner ring."""
-    pts = [(x, y) for x, y in itertools.product(range(-r, r + 1), repeat=2) if x * x + y * y == r * r]
+    pts = [(x, y) for x, y in itertools.product(range(-r, r + 1), repeat=2)
+           if x * x + y * y == r * r]
     pts.sort(key=lambda p: math.atan2(p[1], p[0]))
     inner = [(x, y) for x, y in itertools.product(range(-5, 6), repeat=2) if x * x + y * y == 25]
     loop = np.array(pts, float)
@@ -820,7 +821,8 @@ def test_kernel_rejects_an_invalid_triangulation():
 
 # ---- sanitizers -------------------------------------------------------------------------
 
-SAN_FLAGS = "-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined -g"
+SAN_FLAGS = ("-fsanitize=address,undefined -fno-omit-frame-pointer "
+             "-fno-sanitize-recover=undefined -g")
 
 SAN_DRIVER = textwrap.dedent(r"""
     import sys

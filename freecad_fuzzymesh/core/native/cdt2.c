@@ -11,10 +11,12 @@
  *     Delaunay triangulations", Computers & Structures 47, 1993).  A walk from a to b with
  *     exact orientations lists the edges crossing the open segment a-b; each is taken from
  *     a queue and flipped when its quadrilateral is strictly convex, and the new diagonal
- *     goes back to the queue while it still crosses a-b.  Then the edges made by those
- *     flips are flipped back towards the Delaunay property (Lawson's flips, exact
- *     in-circle test, strict: co-circular quadrilaterals are left as they are), so the
- *     result is a constrained Delaunay triangulation.  Constrained edges are never flipped.
+ *     goes back to the queue while it still crosses a-b.  Once a-b is an edge (and
+ *     marked), the edges whose triangles those flips changed are flipped towards the
+ *     Delaunay property (Lawson's flips, exact in-circle test, strict: co-circular
+ *     quadrilaterals are left as they are); every other edge was locally Delaunay or
+ *     constrained before and still is, so the result is a constrained Delaunay
+ *     triangulation.  Constrained edges are never flipped.
  *
  *              c                                      c
  *             /|\                                    / \
@@ -63,7 +65,7 @@
  * as many as the input triangles: flips keep the count).  Statistics go to info[], errors
  * on the input to err[] (kind, segment, other segment, point, edge ends).
  * The input triangulation is checked (indices, neighbours that point back and share the
- * edge, positive orientation, exactly): a bad one is an argument error, not a crash.
+ * edge, positive orientation, exactly): a bad one is reported (kind TRIANGLE), not a crash.
  * Memory: every allocation is counted against the caller's byte cap (FM_ERR_LIMIT past it,
  * FM_ERR_NOMEM when the system refuses); no global state; no exit(), no abort().
  */
@@ -384,7 +386,8 @@ static int lawson(cdt *c) {
         int64_t k = 3 * (int64_t)t + e;
         int32_t r = c->N[k];
         if (r < 0 || c->S[k] >= 0) continue;
-        int32_t a = tv(c, t, e), b = tv(c, t, NX(e)), cc = tv(c, t, PV(e)), d = tv(c, r >> 2, r & 3);
+        int32_t a = tv(c, t, e), b = tv(c, t, NX(e)), cc = tv(c, t, PV(e));
+        int32_t d = tv(c, r >> 2, r & 3);
         if (fm_incircle(XY(c, a), XY(c, b), XY(c, cc), XY(c, d)) <= 0) continue;
         if (!flippable(c, t, e)) continue; /* (not locally Delaunay implies convex) */
         if (--budget < 0) return FM_ERR_INTERNAL;
@@ -416,7 +419,9 @@ static const hedge *hedge_find(const hedge *h, int64_t n, uint64_t key) {
     return lo < n && h[lo].key == key ? h + lo : NULL;
 }
 
-static inline uint64_t hkey(int32_t x, int32_t y) { return ((uint64_t)(uint32_t)x << 32) | (uint32_t)y; }
+static inline uint64_t hkey(int32_t x, int32_t y) {
+    return ((uint64_t)(uint32_t)x << 32) | (uint32_t)y;
+}
 
 /* Constrained Delaunay triangulation of the pseudo-polygon x, ch[0..m-1], y (counter-
  * clockwise, every chain vertex on the same side of x-y): triangles (x, c, y) appended to
@@ -512,7 +517,8 @@ static int cavity(cdt *c, int32_t a, int32_t b, int64_t s) {
     }
     qsort(H, (size_t)nh, sizeof(hedge), hedge_cmp);
     for (int64_t i = 0; i < nh; i++) {
-        int32_t t = H[i].ref >> 2, x = (int32_t)(H[i].key >> 32), y = (int32_t)(H[i].key & 0xffffffffu);
+        int32_t t = H[i].ref >> 2;
+        int32_t x = (int32_t)(H[i].key >> 32), y = (int32_t)(H[i].key & 0xffffffffu);
         int e = H[i].ref & 3;
         int64_t k = 3 * (int64_t)t + e;
         const hedge *o = hedge_find(O, no, H[i].key);
@@ -573,8 +579,10 @@ static int sloan(cdt *c, int32_t a, int32_t b, int64_t s) {
             c->info[CDT_RFLIPS]++;
             /* the four sides of the quadrilateral have new triangles: the restoration
              * looks at them (those still crossing are flipped before it runs) */
-            if ((st = iv_push2(&c->mem, &c->st, u, v1)) || (st = iv_push2(&c->mem, &c->st, v1, w)) ||
-                (st = iv_push2(&c->mem, &c->st, w, v2)) || (st = iv_push2(&c->mem, &c->st, v2, u)))
+            if ((st = iv_push2(&c->mem, &c->st, u, v1)) ||
+                (st = iv_push2(&c->mem, &c->st, v1, w)) ||
+                (st = iv_push2(&c->mem, &c->st, w, v2)) ||
+                (st = iv_push2(&c->mem, &c->st, v2, u)))
                 return st;
             int ou = u == a || u == b ? 0 : fm_orient2d(pa, pb, XY(c, u));
             int ow = w == a || w == b ? 0 : fm_orient2d(pa, pb, XY(c, w));
@@ -783,7 +791,8 @@ static int improve(cdt *c, int64_t passes, double eps) {
     int32_t *dirty = NULL, *next = NULL;
     int st;
     if ((st = mem_get(&c->mem, (void **)&ang, (size_t)(nt ? nt : 1), sizeof(double)))) goto done;
-    if ((st = mem_get(&c->mem, (void **)&mark_, (size_t)(nt ? nt : 1), sizeof(uint32_t)))) goto done;
+    if ((st = mem_get(&c->mem, (void **)&mark_, (size_t)(nt ? nt : 1), sizeof(uint32_t))))
+        goto done;
     if ((st = mem_get(&c->mem, (void **)&cd, (size_t)(3 * nt + 1), sizeof(cand)))) goto done;
     if ((st = mem_get(&c->mem, (void **)&dirty, (size_t)(nt + 1), sizeof(int32_t)))) goto done;
     if ((st = mem_get(&c->mem, (void **)&next, (size_t)(nt + 1), sizeof(int32_t)))) goto done;

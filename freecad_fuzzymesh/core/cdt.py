@@ -45,6 +45,13 @@ The triangles of one CAD face in its scaled (u, v) plane, steps 3-6 of
 Segments given twice (either direction) count once; such an edge is a wall only if every
 copy is.  A segment from a point to itself is an error.
 
+In ``FaceMesher.mesh_face`` the call stands for steps 3-6: ``xy`` the scaled (u, v) of the
+local points, ``segments`` its ``segs``, ``walls`` False for the pairs in ``inner`` (edges
+oriented Internal/External), ``xyz = points[gid]`` (so the copies of a pole or of a seam
+node have equal xyz and are never joined by a flip), ``improve`` False on planes and
+cylinders; step 7 (node ids, collapsed pole triangles, orientation) stays with the caller.
+A :class:`CDTInputError` names local point and segment indices, which ``gid`` maps back.
+
 The exact predicates assume no overflow or underflow.  The points are therefore scaled by a
 power of two (exactly) so that the largest coordinate magnitude lies in [0.5, 1), and a
 coordinate below 2^-150 of it in magnitude is set to zero: a move below 1e-45 of the

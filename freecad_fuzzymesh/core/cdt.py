@@ -168,17 +168,37 @@ def _dedupe(s, w, n):
     return s[first[order]], ~internal[order], first[order]
 
 
-def _check_closed(s, w, n):
+def _check_closed(s, w, n, given=None, given_walls=None):
+    """Raise ``kind="open"`` when a point ends an odd number of the (unique) wall segments
+    *s*; *given*: the caller's segments, to name walls given twice between the same points."""
     ends = s[w].reshape(-1)
     if not len(ends):
         return
     odd = np.flatnonzero(np.bincount(ends, minlength=n) % 2)
-    if len(odd):
-        show = ", ".join(str(int(p)) for p in odd[:8]) + (", ..." if len(odd) > 8 else "")
-        raise CDTInputError(
-            "cdt: the walls do not close: %d point(s) end an odd number of wall segments "
-            "(%s); each boundary loop must be closed, or the segments that do not bound the "
-            "domain marked walls=False" % (len(odd), show), "open", points=odd[:64])
+    if not len(odd):
+        return
+    show = ", ".join(str(int(p)) for p in odd[:8]) + (", ..." if len(odd) > 8 else "")
+    why, pair = "", []
+    if given is not None:
+        g = given[given_walls]
+        idx = np.flatnonzero(given_walls)
+        key = np.minimum(g[:, 0], g[:, 1]) * n + np.maximum(g[:, 0], g[:, 1])
+        order = np.argsort(key, kind="stable")
+        same = np.flatnonzero(key[order][1:] == key[order][:-1])
+        oddset = set(odd.tolist())
+        for k in same:
+            i, j = idx[order[k]], idx[order[k + 1]]
+            if int(given[i, 0]) in oddset or int(given[i, 1]) in oddset:
+                pair = [int(i), int(j)]
+                why = ("; walls %d and %d both join points %d and %d, and count once: a loop of "
+                       "two segments between the same points encloses no area (an edge loop "
+                       "with too few points: put more points on those edges)"
+                       % (i, j, given[i, 0], given[i, 1]))
+                break
+    raise CDTInputError(
+        "cdt: the walls do not close: %d point(s) end an odd number of wall segments (%s)%s; "
+        "each boundary loop must be closed, or the segments that do not bound the domain "
+        "marked walls=False" % (len(odd), show, why), "open", points=odd[:64], segments=pair)
 
 
 def _duplicates(dup, xy):
@@ -294,7 +314,7 @@ def _raise_geom(err, su, walls, p):
     kind, i, j, pt = (int(x) for x in err[:4])
     if kind == _E_OPEN:
         # the kernel names the first point; the message names them all
-        _check_closed(*_dedupe(su, walls, len(p))[:2], len(p))
+        _check_closed(*_dedupe(su, walls, len(p))[:2], len(p), su, walls)
         raise MeshingError("cdt: the walls do not close at point %d (%d points)" % (pt, err[4]))
     if kind == _E_CROSS:
         raise CDTInputError(

@@ -718,6 +718,17 @@ def test_segment_through_a_point_is_reported_or_split(dl_oracle):
     check(xy2, tris, SQ_SEGS + [[0, 4], [4, 2]], dl_oracle, loops=[SQUARE], area=1.0)
 
 
+def test_a_loop_of_two_segments_between_the_same_points_is_named():
+    """A hole bounded by two curves that got only their end points: walls 4-5 and 5-4 are
+    one edge, so the walls do not close (a triangle lost in silence otherwise)."""
+    xy = np.vstack([SQUARE, [[0.3, 0.5], [0.7, 0.5]]])
+    with pytest.raises(cdt.CDTInputError) as e:
+        cdt.triangulate(xy, SQ_SEGS + [[4, 5], [5, 4]])
+    assert e.value.kind == "open" and set(e.value.points) == {4, 5}
+    assert e.value.segments == (4, 5)
+    assert "walls 4 and 5 both join points 4 and 5" in str(e.value)
+
+
 def test_open_walls_name_their_ends():
     xy = np.vstack([SQUARE, [[0.5, 0.5]]])
     with pytest.raises(cdt.CDTInputError) as e:

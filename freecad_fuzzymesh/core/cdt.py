@@ -168,9 +168,10 @@ def _dedupe(s, w, n):
     return s[first[order]], ~internal[order], first[order]
 
 
-def _check_closed(s, w, n, given=None, given_walls=None):
+def _check_closed(s, w, n, given=None, given_walls=None, xy=None):
     """Raise ``kind="open"`` when a point ends an odd number of the (unique) wall segments
-    *s*; *given*: the caller's segments, to name walls given twice between the same points."""
+    *s*; *given*: the caller's segments, to name walls given twice between the same points;
+    *xy*: the points, to name loose ends that nearly meet."""
     ends = s[w].reshape(-1)
     if not len(ends):
         return
@@ -195,6 +196,17 @@ def _check_closed(s, w, n, given=None, given_walls=None):
                        "with too few points: put more points on those edges)"
                        % (i, j, given[i, 0], given[i, 1]))
                 break
+    if not why and xy is not None and len(odd) >= 2:
+        q = xy[odd[:256]]
+        d = np.linalg.norm(q[:, None, :] - q[None, :, :], axis=2)
+        np.fill_diagonal(d, np.inf)
+        i, j = np.unravel_index(np.argmin(d), d.shape)
+        size = float(np.max(xy.max(axis=0) - xy.min(axis=0))) or 1.0
+        if d[i, j] <= 1e-3 * size:
+            pair = []
+            why = ("; points %d and %d are %.3g apart (%.2g of the domain's size): two ends of "
+                   "a loop that do not meet, e.g. edges that meet only within the model's "
+                   "tolerance" % (odd[i], odd[j], d[i, j], d[i, j] / size))
     raise CDTInputError(
         "cdt: the walls do not close: %d point(s) end an odd number of wall segments (%s)%s; "
         "each boundary loop must be closed, or the segments that do not bound the domain "
@@ -314,7 +326,7 @@ def _raise_geom(err, su, walls, p):
     kind, i, j, pt = (int(x) for x in err[:4])
     if kind == _E_OPEN:
         # the kernel names the first point; the message names them all
-        _check_closed(*_dedupe(su, walls, len(p))[:2], len(p), su, walls)
+        _check_closed(*_dedupe(su, walls, len(p))[:2], len(p), su, walls, p)
         raise MeshingError("cdt: the walls do not close at point %d (%d points)" % (pt, err[4]))
     if kind == _E_CROSS:
         raise CDTInputError(

@@ -729,6 +729,16 @@ def test_a_loop_of_two_segments_between_the_same_points_is_named():
     assert "walls 4 and 5 both join points 4 and 5" in str(e.value)
 
 
+def test_loose_ends_that_nearly_meet_are_named():
+    """A loop whose two ends miss each other by 2e-5 (a p-curve that ends within the
+    model's tolerance of its vertex, not on it)."""
+    xy = np.array([[0, 0], [6.28, 0], [6.28, 9], [2e-5, 9], [0, 9], [3, 4]], float)
+    with pytest.raises(cdt.CDTInputError) as e:
+        cdt.triangulate(xy, [[0, 1], [1, 2], [2, 3], [4, 0]])
+    assert e.value.kind == "open" and set(e.value.points) == {3, 4}
+    assert "points 3 and 4 are 2e-05 apart" in str(e.value)
+
+
 def test_open_walls_name_their_ends():
     xy = np.vstack([SQUARE, [[0.5, 0.5]]])
     with pytest.raises(cdt.CDTInputError) as e:

@@ -60,11 +60,12 @@ become equal that way are duplicates.
 """
 import ctypes
 import math
+import os
+import types
 
 import numpy as np
 
 from . import native
-from .delaunay import Delaunay2D
 from ..errors import InputError, MeshingError, NativeError
 
 __all__ = ["triangulate", "CDTInputError"]
@@ -96,15 +97,55 @@ class CDTInputError(InputError):
         self.segments = tuple(int(s) for s in segments)
 
 
+_bound = {}
+
+
 def _lib():
-    lib = native.load("cdt2")
-    if not getattr(lib, "_fm_bound", False):
-        f = lib.fm_cdt2
-        f.restype = ctypes.c_int
-        f.argtypes = [_ptr, _i64, _ptr, _ptr, _ptr, _i64, _ptr, _ptr, _i64, _ptr, _ptr, _i64,
-                      _ptr, _ptr, _ptr, _i64, _ptr, _ptr]
-        lib._fm_bound = True
-    return lib
+    """The kernel's functions: fm_cdt2, and the 2-D Delaunay kernel's C API (fresh function
+    objects, so that their argument types -- addresses -- are ours alone)."""
+    key = (os.environ.get("FUZZYMESH_CFLAGS", ""), os.environ.get("FUZZYMESH_BUILD_DIR", ""))
+    fns = _bound.get(key)
+    if fns is not None:
+        return fns
+    lib, dl = native.load("cdt2"), native.load("delaunay")
+    spec = {"cdt": (lib, "fm_cdt2", [_ptr, _i64, _ptr, _ptr, _ptr, _i64, _ptr, _ptr, _i64, _ptr,
+                                     _ptr, _i64, _ptr, _ptr, _ptr, _i64, _ptr, _ptr]),
+            "new": (dl, "fm_del2_new", [_i64, _ptr]),
+            "insert": (dl, "fm_del2_insert", [_ptr, _ptr, _i64]),
+            "counts": (dl, "fm_del2_counts", [_ptr, _ptr]),
+            "cells": (dl, "fm_del2_cells", [_ptr, _ptr, _ptr, _i64]),
+            "duplicates": (dl, "fm_del2_duplicates", [_ptr, _ptr, _i64]),
+            "free": (dl, "fm_del2_free", [_ptr])}
+    fns = types.SimpleNamespace()
+    for name, (so, sym, args) in spec.items():
+        f = so[sym]
+        f.restype = None if name == "free" else ctypes.c_int
+        f.argtypes = args
+        setattr(fns, name, f)
+    _bound[key] = fns
+    return fns
+
+
+def _delaunay(fns, p):
+    """Triangles, neighbours and the duplicate map of the Delaunay triangulation of *p*: the
+    calls of ``delaunay.Delaunay2D`` in one go, the handle freed before returning."""
+    what = "2-D Delaunay triangulation"
+    h = ctypes.c_void_p()
+    native.check(fns.new(native.memory_cap_bytes(), ctypes.addressof(h)), what)
+    try:
+        native.check(fns.insert(h, p.ctypes.data, len(p)), what)
+        counts = np.zeros(5, dtype=np.int64)
+        native.check(fns.counts(h, counts.ctypes.data), what)
+        dup = np.empty(len(p), dtype=np.int32)
+        native.check(fns.duplicates(h, dup.ctypes.data, len(p)), what)
+        m = int(counts[3])
+        tri = np.empty((m, 3), dtype=np.int32)
+        nbr = np.empty((m, 3), dtype=np.int32)
+        if m:
+            native.check(fns.cells(h, tri.ctypes.data, nbr.ctypes.data, m), what)
+    finally:
+        fns.free(h)
+    return tri, nbr, dup
 
 
 def _coords(a, cols, what):
@@ -136,13 +177,13 @@ def _segments(segments, walls, n):
             (np.issubdtype(s.dtype, np.floating) and np.all(s == np.round(s)))):
         raise InputError("cdt: segments must be integer point indices")
     s = s.astype(np.int64)
-    out = np.flatnonzero((s < 0).any(axis=1) | (s >= n).any(axis=1))
-    if len(out):
+    if len(s) and (s.min() < 0 or s.max() >= n):
+        out = np.flatnonzero((s < 0).any(axis=1) | (s >= n).any(axis=1))
         i = out[0]
         raise InputError("cdt: segment %d (points %d-%d) names a point out of range 0..%d "
                          "(%d segment(s) do)" % (i, s[i, 0], s[i, 1], n - 1, len(out)))
-    loops = np.flatnonzero(s[:, 0] == s[:, 1])
-    if len(loops):
+    if len(s) and not (s[:, 0] != s[:, 1]).all():
+        loops = np.flatnonzero(s[:, 0] == s[:, 1])
         raise InputError("cdt: segment %d joins point %d to itself" % (loops[0], s[loops[0], 0]))
     if walls is None:
         w = np.ones(len(s), dtype=bool)
@@ -273,16 +314,14 @@ def triangulate(xy, segments, walls=None, xyz=None, improve=True, max_flip_passe
         P3 = _normalised(P3)       # angles do not change; no overflow in their products
     p0, p = p, _normalised(p)
     info = {"points": n, "segments": len(s), "triangles": 0, "splits": []}
+    fns = _lib()
     if n < 3:
         tri = np.zeros((0, 3), dtype=np.int32)
         nbr = tri
     else:
-        d = Delaunay2D(p)
-        dup = d.duplicates()
-        if np.any(dup >= 0):
+        tri, nbr, dup = _delaunay(fns, p)
+        if dup.max() >= 0:
             _duplicates(dup, p0)
-        tri, nbr = d._cells(True)
-        del d
     if len(tri) == 0:
         if len(s):
             raise CDTInputError("cdt: the %d points are collinear (or fewer than 3): they bound "
@@ -299,12 +338,11 @@ def triangulate(xy, segments, walls=None, xyz=None, improve=True, max_flip_passe
     out = np.empty((nt, 3), dtype=np.int32)
     nout = np.zeros(1, dtype=np.int64)
     spcap = max(16, len(s)) if on_point == "split" else 0
-    lib = _lib()
     while True:
         split = np.empty((max(spcap, 1), 2), dtype=np.int32)
         kinfo = np.zeros(16, dtype=np.int64)
         err = np.zeros(8, dtype=np.int64)
-        st = lib.fm_cdt2(p.ctypes.data, n, P3.ctypes.data if P3 is not None else None,
+        st = fns.cdt(p.ctypes.data, n, P3.ctypes.data if P3 is not None else None,
                          tri.ctypes.data, nbr.ctypes.data, nt, seg32.ctypes.data,
                          wall8.ctypes.data, len(seg32), dpar.ctypes.data, ipar.ctypes.data,
                          native.memory_cap_bytes(), out.ctypes.data, nout.ctypes.data,

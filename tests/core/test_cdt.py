@@ -12,7 +12,6 @@ pole segment, random polygons (hypothesis).  The result is compared with the Pyt
 of cad/facemesh.py (_Triangulation, _classify) where the triangulation is unique, the
 error messages with what they claim, and the kernel with itself under sanitizers.
 """
-import ctypes
 import itertools
 import math
 import os
@@ -26,7 +25,7 @@ from fractions import Fraction
 import numpy as np
 import pytest
 
-from freecad_fuzzymesh.core import cdt, native
+from freecad_fuzzymesh.core import cdt
 from freecad_fuzzymesh.core.delaunay import Delaunay2D
 from freecad_fuzzymesh.errors import InputError, MemoryLimitError
 
@@ -808,23 +807,21 @@ def test_kernel_rejects_an_invalid_triangulation():
     a clockwise triangle, an index out of range -- a status, not a crash."""
     xy = np.vstack([SQUARE, [[0.5, 0.5]]])
     tri, nbr = Delaunay2D(xy)._cells(True)
-    lib = cdt._lib()
+    kernel = cdt._lib().cdt
 
     def run(t, nb):
         t = np.ascontiguousarray(t, dtype=np.int32)
         nb = np.ascontiguousarray(nb, dtype=np.int32)
         out = np.empty_like(t)
-        nout = ctypes.c_int64()
+        nout = np.zeros(1, np.int64)
         info, err = np.zeros(16, np.int64), np.zeros(8, np.int64)
         seg = np.array(SQ_SEGS, np.int32)
         wall = np.ones(4, np.uint8)
-        st = lib.fm_cdt2(native.ptr(xy, ctypes.c_double), len(xy), None,
-                         native.ptr(t, ctypes.c_int32), native.ptr(nb, ctypes.c_int32), len(t),
-                         native.ptr(seg, ctypes.c_int32), native.ptr(wall, ctypes.c_uint8), 4,
-                         native.ptr(np.array([1e-10, 1e-9]), ctypes.c_double),
-                         native.ptr(np.array([0, 0, 0, -1, 1], np.int64), ctypes.c_int64),
-                         0, native.ptr(out, ctypes.c_int32), ctypes.byref(nout), None, 0,
-                         native.ptr(info, ctypes.c_int64), native.ptr(err, ctypes.c_int64))
+        dpar, ipar = np.array([1e-10, 1e-9]), np.array([0, 0, 0, -1, 1], np.int64)
+        st = kernel(xy.ctypes.data, len(xy), None, t.ctypes.data, nb.ctypes.data, len(t),
+                    seg.ctypes.data, wall.ctypes.data, 4, dpar.ctypes.data, ipar.ctypes.data, 0,
+                    out.ctypes.data, nout.ctypes.data, None, 0, info.ctypes.data,
+                    err.ctypes.data)
         return st, err
     assert run(tri, nbr)[0] == 0
     bad = nbr.copy()

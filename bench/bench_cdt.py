@@ -3,6 +3,7 @@
 
     /usr/bin/python3 bench/bench_cdt.py            # 1e3, 1e4 and 1e5 points a face
     /usr/bin/python3 bench/bench_cdt.py --quick    # 1e3 and 1e4
+    /usr/bin/python3 bench/bench_cdt.py --corpus [DIR]   # real faces (needs FreeCAD)
 
 Both paths run steps 3-6 of FaceMesher.mesh_face on the same points: Delaunay triangulation
 (the same C kernel in both), segment recovery, the flood fill, the sliver flips and, on
@@ -15,6 +16,12 @@ Faces, as the face mesher makes them:
   plane   the same points in a plane (no quality flips, as for planes and cylinders);
   ribs    the plane with 7 internal edges across it (walls=False), their nodes 3x farther
           apart than the face's, so that every one of their segments is recovered by flips.
+--corpus: every face of every solid (the first 3 of a file) of the STEP files in DIR
+(default ../shared/corpus/step, or FUZZYMESH_CORPUS) at spacing diag/50: the points,
+segments and walls that FaceMesher.mesh_face builds (captured at its calls of _triangulate,
+_Triangulation.recover and _classify), then both paths on them without the quality flips;
+totals by face size, the faces the C path refuses and why, and the Delaunay kernel's share.
+
 Wall and CPU time (process_time), each the best of several runs (fewer for the slow Python
 path at 1e5), points per CPU second, and the ratios.  "Delaunay": the CPU time of the 2-D
 Delaunay kernel alone (delaunay_2d, which both paths run first) as a share of the C path's;
@@ -159,7 +166,112 @@ def best(fn, repeat):
     return t_best, c_best, out
 
 
+def capture_corpus(folder, spacing_div=50.0, max_solids=3):
+    """(name, face, xy, segments, walls) of every face mesh_face triangulates."""
+    import glob
+    from freecad_fuzzymesh import freecad_env
+    freecad_env.ensure()
+    import Part
+    from freecad_fuzzymesh import Uniform
+    from freecad_fuzzymesh.cad.domain import Domain
+    from freecad_fuzzymesh.mesher import build_field
+    found = []
+    orig = (fmh._triangulate, fmh._Triangulation.recover, fmh.FaceMesher._classify)
+
+    def tri_(xy):
+        found.append({"xy": np.array(xy), "segs": [], "walls": None})
+        return orig[0](xy)
+
+    def recover_(self, a, b, max_iter=10000):
+        if found:
+            found[-1]["segs"].append((a, b))
+        return orig[1](self, a, b, max_iter)
+
+    def classify_(tri, walls):
+        if found and found[-1]["walls"] is None:
+            found[-1]["walls"] = set(walls)
+        return orig[2](tri, walls)
+
+    out = []
+    fmh._triangulate, fmh._Triangulation.recover = tri_, recover_
+    fmh.FaceMesher._classify = staticmethod(classify_)
+    try:
+        for path in sorted(glob.glob(os.path.join(folder, "*.st*p"))):
+            try:
+                shape = Part.read(path)
+            except Exception:       # an unreadable file is the reader's business, not ours
+                continue
+            h = shape.BoundBox.DiagonalLength / spacing_div
+            for so in shape.Solids[:max_solids]:
+                try:
+                    dom = Domain(so)
+                    ns = dom.sample(build_field([Uniform(spacing=h)]))
+                except Exception:
+                    continue
+                fm = fmh.FaceMesher(dom, ns, improve=False)
+                for fi in range(len(dom.faces)):
+                    found.clear()
+                    try:
+                        fm.mesh_face(fi)
+                    except Exception:
+                        pass
+                    c = found[0] if found else None
+                    if c is None or c["walls"] is None or not c["segs"]:
+                        continue
+                    segs = np.array(c["segs"], dtype=np.int64)
+                    walls = np.array([(min(a, b), max(a, b)) in c["walls"]
+                                      for a, b in segs.tolist()])
+                    out.append((os.path.basename(path), fi + 1, c["xy"], segs, walls))
+    finally:
+        fmh._triangulate, fmh._Triangulation.recover = orig[0], orig[1]
+        fmh.FaceMesher._classify = staticmethod(orig[2])
+    return out
+
+
+def corpus(folder):
+    print("Corpus faces, commit %s, %s, load average %.2f at start, folder %s"
+          % (commit(), processor(), os.getloadavg()[0], folder))
+    faces = capture_corpus(folder)
+    bins, refused, tot = {}, {}, [0, 0, 0.0, 0.0, 0.0]
+    for name, fi, xy, segs, walls in faces:
+        try:
+            cdt.triangulate(xy, segs, walls=walls)
+        except cdt.CDTInputError as exc:
+            refused[exc.kind] = refused.get(exc.kind, 0) + 1
+            continue
+        _, c_c, _ = best(lambda: cdt.triangulate(xy, segs, walls=walls), 5)
+        _, c_d, _ = best(lambda: delaunay_2d(xy), 5)
+        try:
+            _, c_p, _ = best(lambda: python_path(xy, segs, xyz=None, improve=False,
+                                                 walls=walls), 2)
+        except RuntimeError:
+            refused["python failed"] = refused.get("python failed", 0) + 1
+            continue
+        k = int(math.log10(max(len(xy), 1)))
+        for acc in (bins.setdefault(k, [0, 0, 0.0, 0.0, 0.0]), tot):
+            acc[0] += 1
+            acc[1] += len(xy)
+            acc[2] += c_c
+            acc[3] += c_p
+            acc[4] += c_d
+    print("%-12s %6s %8s | %8s %10s | %8s | %6s | %8s" % (
+        "face points", "faces", "points", "C cpu s", "us a face", "Py cpu s", "ratio",
+        "Delaunay"))
+    for k in sorted(bins) + ["all"]:
+        f, n, c, py, d = bins[k] if k != "all" else tot
+        label = "1e%d-1e%d" % (k, k + 1) if k != "all" else "all"
+        print("%-12s %6d %8d | %8.3f %10.0f | %8.3f | %5.1fx | %7.0f%%" % (
+            label, f, n, c, 1e6 * c / max(f, 1), py, py / max(c, 1e-9), 100 * d / max(c, 1e-9)))
+    print("refused by the C path (CDTInputError kind: faces): %s; of %d faces" % (
+        refused, len(faces)))
+
+
 def main():
+    if "--corpus" in sys.argv:
+        i = sys.argv.index("--corpus")
+        folder = sys.argv[i + 1] if len(sys.argv) > i + 1 else os.environ.get(
+            "FUZZYMESH_CORPUS", os.path.join(ROOT, "..", "shared", "corpus", "step"))
+        return corpus(folder)
     quick = "--quick" in sys.argv
     sizes = (10 ** 3, 10 ** 4) if quick else (10 ** 3, 10 ** 4, 10 ** 5)
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")

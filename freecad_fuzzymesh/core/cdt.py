@@ -280,7 +280,7 @@ def _seg_text(i, s):
 
 def triangulate(xy, segments, walls=None, xyz=None, improve=True, max_flip_passes=12,
                 on_point="raise", sliver_rel=1e-10, min_gain=1e-9, classify=True,
-                _flip_budget=-1):
+                no_chords=0, _flip_budget=-1):
     """Triangles of the domain bounded by *segments* (see the module docstring).
 
     xy : (n, 2) float -- the points (the scaled parameter plane of a face).
@@ -293,6 +293,8 @@ def triangulate(xy, segments, walls=None, xyz=None, improve=True, max_flip_passe
     sliver_rel : the sliver threshold of step 4.
     classify : False returns every triangle of the convex hull (steps 3 skipped; steps 4
         and 5 then treat every triangle as inside).
+    no_chords : the first *no_chords* points are boundary points: no quality flip makes an
+        edge between two of them (on a curved face such a chord leaves the surface).
 
     Returns ``(tris, info)``: (t, 3) int32 counter-clockwise in xy, and a dict of counts
     (``recovery_flips``, ``delaunay_flips``, ``improve_flips``, ``improve_passes``,
@@ -334,7 +336,7 @@ def triangulate(xy, segments, walls=None, xyz=None, improve=True, max_flip_passe
     wall8 = np.ascontiguousarray(w, dtype=np.uint8)
     dpar = np.array([sliver_rel, min_gain], dtype=np.float64)
     ipar = np.array([1 if improve else 0, int(max_flip_passes), 1 if on_point == "split" else 0,
-                     int(_flip_budget), 1 if classify else 0], dtype=np.int64)
+                     int(_flip_budget), 1 if classify else 0, int(no_chords)], dtype=np.int64)
     out = np.empty((nt, 3), dtype=np.int32)
     nout = np.zeros(1, dtype=np.int64)
     spcap = max(16, len(s)) if on_point == "split" else 0

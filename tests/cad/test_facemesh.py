@@ -78,15 +78,16 @@ def test_reversed_face_turns_round():
 
 def test_boundary_segment_recovered_by_flips():
     # a Delaunay triangulation of these points has no edge 0-1: points 2, 3 sit close to it
+    from freecad_fuzzymesh.core import cdt
+    from freecad_fuzzymesh.core.delaunay import delaunay_2d
     pts = np.array([[0, 0], [10, 0], [5, 0.4], [5, -0.4], [5, 3], [5, -3]], float)
-    tris, nbr = facemesh._triangulate(pts)
-    tri = facemesh._Triangulation([tuple(p) for p in pts], tris.tolist(), nbr.tolist())
-    assert not tri.has_edge(0, 1)
-    assert tri.recover(0, 1)
-    assert tri.has_edge(0, 1)
+    t0 = np.sort(delaunay_2d(pts), axis=1).tolist()
+    assert not any({0, 1} <= set(t) for t in t0)
+    tris, info = cdt.triangulate(pts, [[0, 1]], walls=[False], classify=False)
+    assert any({0, 1} <= set(t) for t in tris.tolist())
+    assert info["recovery_flips"] > 0
     # still a valid triangulation: all triangles counter-clockwise, area preserved
-    t = np.array(tri.t)
-    a, b, c = pts[t[:, 0]], pts[t[:, 1]], pts[t[:, 2]]
+    a, b, c = pts[tris[:, 0]], pts[tris[:, 1]], pts[tris[:, 2]]
     cr = (b[:, 0] - a[:, 0]) * (c[:, 1] - a[:, 1]) - (b[:, 1] - a[:, 1]) * (c[:, 0] - a[:, 0])
     assert (cr > 0).all()
     hull = 0.5 * cr.sum()

@@ -9,7 +9,7 @@ edge that is not a segment fails the in-circle test; exact rationals where float
 is unsure).  Domains: lattices and co-circular points, scaled by 1e9 and 1e-9, holes,
 strips narrower than the point spacing, a periodic face's rectangle with its seam twice, a
 pole segment, random polygons (hypothesis).  The result is compared with the Python path
-of cad/facemesh.py (_Triangulation, _classify) where the triangulation is unique, the
+of tests/core/cdt_reference.py (the former Python path of cad/facemesh.py) where the triangulation is unique, the
 error messages with what they claim, and the kernel with itself under sanitizers.
 """
 import itertools
@@ -19,7 +19,6 @@ import shutil
 import subprocess
 import sys
 import textwrap
-import types
 from fractions import Fraction
 
 import numpy as np
@@ -245,9 +244,9 @@ def python_reference(xy, segs, inner=(), restore=True):
     """Steps 3-5 of FaceMesher.mesh_face in Python, plus (when *restore*) Lawson flips to
     the constrained Delaunay triangulation with exact in-circle tests; None if its
     recovery fails."""
-    from freecad_fuzzymesh.cad import facemesh as fmh
-    tris, nbr = fmh._triangulate(xy)
-    tri = fmh._Triangulation([tuple(q) for q in xy.tolist()], tris.tolist(), nbr.tolist())
+    import cdt_reference as ref
+    tris, nbr = ref.triangulate(xy)
+    tri = ref.Triangulation([tuple(q) for q in xy.tolist()], tris.tolist(), nbr.tolist())
     constrained = set()
     for a, b in np.asarray(segs).tolist():
         if not tri.recover(a, b):
@@ -270,8 +269,8 @@ def python_reference(xy, segs, inner=(), restore=True):
                     if s > 0 and tri.flip(t, k):
                         changed = True
     walls = constrained - {(min(a, b), max(a, b)) for a, b in inner}
-    inside = fmh.FaceMesher._classify(tri, walls)
-    fmh.FaceMesher._remove_boundary_slivers(tri, constrained, inside)
+    inside = ref.classify(tri, walls)
+    ref.remove_boundary_slivers(tri, constrained, inside)
     return [t for t, ok in zip(tri.t, inside) if ok]
 
 
@@ -472,9 +471,9 @@ def test_sphere_patch_with_a_pole_segment(dl_oracle):
 
 def test_quality_flips_raise_the_smallest_angle_as_the_python_path_does(dl_oracle):
     """A sphere patch meshed in a parameter plane with a poor metric: the C flips and
-    FaceMesher._improve both raise the smallest 3-D angle; the C result is valid, keeps the
+    the Python reference (tests/core/cdt_reference.py) both raise the smallest 3-D angle; the C result is valid, keeps the
     walls, and is at least as good as the Python one to within a small margin."""
-    from freecad_fuzzymesh.cad import facemesh as fmh
+    import cdt_reference as ref
     rng = np.random.default_rng(8)
     xy, segs, loops = random_domain(rng, k_out=40, holes=1, n_inner=600)
     s = 1.3
@@ -489,13 +488,12 @@ def test_quality_flips_raise_the_smallest_angle_as_the_python_path_does(dl_oracl
     assert np.mean(a1) > np.mean(a0)
     # the Python flips from the same constrained triangulation
     full, _ = cdt.triangulate(xy, segs, improve=False, classify=False)
-    pt = fmh._Triangulation([tuple(q) for q in xy.tolist()], full.tolist(),
-                            fmh._neighbours(full, len(xy)).tolist())
+    pt = ref.Triangulation([tuple(q) for q in xy.tolist()], full.tolist(),
+                           ref.neighbours(full, len(xy)).tolist())
     cons = {(min(a, b), max(a, b)) for a, b in segs.tolist()}
-    inside = fmh.FaceMesher._classify(pt, cons)
+    inside = ref.classify(pt, cons)
     assert canon([t for t, ok in zip(pt.t, inside) if ok]) == canon(t0)
-    fmh.FaceMesher._improve(types.SimpleNamespace(points=xyz), pt, cons, inside,
-                            np.arange(len(xy)))
+    ref.improve(xyz, pt, cons, inside, np.arange(len(xy)))
     py = np.array([t for t, ok in zip(pt.t, inside) if ok])
     ap = _min_angles(xyz, py)
     assert a1.min() >= ap.min() - math.radians(2.0)
@@ -817,7 +815,7 @@ def test_kernel_rejects_an_invalid_triangulation():
         info, err = np.zeros(16, np.int64), np.zeros(8, np.int64)
         seg = np.array(SQ_SEGS, np.int32)
         wall = np.ones(4, np.uint8)
-        dpar, ipar = np.array([1e-10, 1e-9]), np.array([0, 0, 0, -1, 1], np.int64)
+        dpar, ipar = np.array([1e-10, 1e-9]), np.array([0, 0, 0, -1, 1, 0], np.int64)
         st = kernel(xy.ctypes.data, len(xy), None, t.ctypes.data, nb.ctypes.data, len(t),
                     seg.ctypes.data, wall.ctypes.data, 4, dpar.ctypes.data, ipar.ctypes.data, 0,
                     out.ctypes.data, nout.ctypes.data, None, 0, info.ctypes.data,

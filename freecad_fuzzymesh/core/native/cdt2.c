@@ -57,7 +57,8 @@
  *     candidate edges, sorts them by gain, and flips them in that order, skipping an edge
  *     whose triangle was changed earlier in the round and every flip that would not leave
  *     both triangles counter-clockwise in xy (exact test).  Only edges with both triangles
- *     inside and not constrained, never joining two points with equal xyz.  After the first
+ *     inside and not constrained, never joining two points with equal xyz nor two of the
+ *     first nb points (boundary points: such an edge is a chord across the face).  After the first
  *     round only the edges of triangles changed in the round before are scored again
  *     (the others' gains have not changed).
  *
@@ -195,6 +196,7 @@ typedef struct {
     int8_t *in;
     ivec cr, tl, st, lo, up;
     int64_t flip_cap;
+    int64_t nb; /* points 0 .. nb - 1 are boundary points: no quality flip joins two of them */
     int64_t info[CDT_NINFO];
     int64_t err[8];
 } cdt;
@@ -771,6 +773,7 @@ static inline int score(const cdt *c, const double *ang, int32_t t, int e, doubl
     const double *P = c->xyz;
     int32_t a = tv(c, t, e), b = tv(c, t, NX(e)), cc = tv(c, t, PV(e)), d = tv(c, u, r & 3);
     if (same3(P, a, d)) return 0;
+    if (a < c->nb && d < c->nb) return 0; /* a chord across the face (see cdt.py) */
     double now = ang[t] < ang[u] ? ang[t] : ang[u];
     double n1 = min_tan2(P, a, b, d), n2 = min_tan2(P, a, d, cc), nw = n1 < n2 ? n1 : n2;
     if (!(nw > now)) return 0;
@@ -917,7 +920,8 @@ static int load(cdt *c, const int32_t *tri, const int32_t *nbr) {
  *   dpar = { sliver rel, quality gain threshold (radians) };
  *   ipar = { improve (0/1), max quality rounds, split mode (0/1), recovery flip budget
  *            (-1: k^2 + 16 k + 64 for k crossing edges; 0 forces the retriangulation),
- *            classify (0: every triangle counts as inside, the whole hull is returned) };
+ *            classify (0: every triangle counts as inside, the whole hull is returned),
+ *            nb (points below it are boundary points: no quality flip joins two) };
  *   out[3nt]: the inside triangles, *nout their count; split[2 spcap]: (segment, point) of
  *   each split, in the order made; info[CDT_NINFO], err[8] (err[0] = 0: no input error).
  * Returns FM_OK, FM_CDT_GEOM (err[] says why), FM_CDT_MORE (split buffer too small; the
@@ -940,6 +944,7 @@ int fm_cdt2(const double *xy, int64_t n, const double *xyz, const int32_t *tri,
     c->nt = nt;
     c->ns = ns;
     c->flip_cap = ipar[3];
+    c->nb = ipar[5];
     *nout = 0;
     for (int k = 0; k < 8; k++) err[k] = -1;
     err[0] = 0;

@@ -32,7 +32,7 @@ def main():
     doc.recompute()
     shape = part.Shape
     rim = [e for e in shape.Edges if hasattr(e.Curve, "Radius")][0]
-    patterns = [fm.Uniform(spacing=4.0), fm.Hole(rim, spacing=1.0, extent=12.0, depth=10.0)]
+    patterns = [fm.Uniform(spacing=4.0), fm.Hole(rim, spacing=1.0, extent=12.0)]
     t = time.perf_counter()
     mesh_obj = fm.make_mesh(doc, part, patterns, order=2)
     doc.recompute()

@@ -48,7 +48,7 @@ only one.
 
 patterns file (--patterns): a JSON list of pattern dicts, e.g.
   [{"type": "Uniform", "spacing": 4},
-   {"type": "Hole", "anchor": "Edge3", "spacing": 0.5, "extent": 15, "depth": 10},
+   {"type": "Hole", "anchor": "Edge3", "spacing": 0.5, "extent": 15},
    {"type": "Corner", "anchor": [0, 0, 10], "spacing": 0.5, "extent": 5}]
   an anchor is a sub-element name of the input shape ("Edge3", "Face2", "Vertex5"), a point,
   a list of points, or the numeric anchor dict that the scripting API's to_dict() writes.

@@ -67,6 +67,16 @@ def _free_edge_count(shape):
     return sum(1 for c in counts.values() if c == 1)
 
 
+def bind_patterns(patterns, shape):
+    """Each pattern completed from the shape it meshes (``Pattern.bind``: a Hole picked by a
+    rim edge takes the whole wall of the hole it bounds)."""
+    if patterns is None:
+        return patterns
+    if not isinstance(patterns, (list, tuple)):
+        patterns = [patterns]
+    return [p.bind(shape) if hasattr(p, "bind") else p for p in patterns]
+
+
 def build_field(patterns, gradation=None):
     if patterns is None or (hasattr(patterns, "__len__") and len(patterns) == 0):
         raise InputError("no node pattern given: pass at least [fm.Uniform(spacing=...)]")
@@ -102,7 +112,7 @@ def mesh_shape(shape, patterns, kind="solid", order=1, smoothing=5, target_nodes
         raise InputError("smoothing must be a number of iterations >= 0, got %r" % (smoothing,))
     if target_nodes is not None and (int(target_nodes) < 4 or int(target_nodes) > max_nodes):
         raise InputError("target_nodes must be between 4 and %d, got %r" % (max_nodes, target_nodes))
-    field = build_field(patterns, gradation)
+    field = build_field(bind_patterns(patterns, shape), gradation)
     if kind == "shell":
         from . import shell
         return shell.mesh_shell(shape, field, order=order, quads=quads, smoothing=smoothing,

@@ -13,7 +13,8 @@ An ``App::FeaturePython`` whose properties describe a pattern of ``freecad_fuzzy
     OuterSpacing  spacing reached at the extent (0: the mesh object's base spacing)
     Grading       geometric | linear | quadratic | smooth
     Layout        explicit node layout (Hole: rings, CrackTip: rosette)
-    Depth         Hole on a rim edge: length along the axis into the hole wall (0: rim only)
+    Depth         Hole on a rim edge: length along the axis, both ways (0: the whole wall of
+                  the hole the rim bounds, found when the mesher binds the pattern)
     Spokes        CrackTip: nodes on the first ring
 
 The mesh object reads its children through ``to_pattern(obj)`` (``meshobject.patterns_of``).
@@ -95,7 +96,8 @@ class NodePatternProxy(ProxyBase):
         _add(obj, "App::PropertyBool", "Layout", "Pattern",
              "Explicit node layout: rings round a hole, rosette round a crack tip", True)
         _add(obj, "App::PropertyLength", "Depth", "Pattern",
-             "Hole on a rim edge: extend the rim along the axis by this length (0: rim only)", 0.0)
+             "Hole on a rim edge: extend the rim along the axis by this length, both ways "
+             "(0: the whole wall of the hole)", 0.0)
         _add(obj, "App::PropertyInteger", "Spokes", "Pattern",
              "Crack tip: nodes on the first ring of the rosette", 8)
 

@@ -134,6 +134,7 @@ class ZonePreview:
     def show(self, pattern, shape, base_spacing):
         """Draw *pattern* (a public pattern) on *shape*; return the number of points drawn."""
         self.cloud.clear()
+        pattern = pattern.bind(shape)          # as the mesher will use it
         core = pattern.to_core().resolved(float(base_spacing))
         P = self.samples(shape)
         d = core.distance(P) if len(P) else np.zeros(0)
@@ -194,10 +195,10 @@ class DensityPreview:
     def show(self, mesh_obj):
         """Draw the density of *mesh_obj*; return (points drawn, min spacing, max spacing)."""
         from ..app.meshobject import patterns_of
-        from ..mesher import build_field
+        from ..mesher import bind_patterns, build_field
         self.cloud.clear()
         shape = mesh_obj.Shape.Shape
-        field = build_field(patterns_of(mesh_obj),
+        field = build_field(bind_patterns(patterns_of(mesh_obj), shape),
                             float(mesh_obj.Gradation) or None)
         P = surface_samples(shape)
         h, rgb = density_colours(field, P)

@@ -135,7 +135,6 @@ def main():
     picked = ref is not None and ref[0] == part and list(ref[1]) == [rim]
     panel.editor.set_quantity("qs_spacing", 0.8)
     panel.editor.set_quantity("qs_extent", 8.0)
-    panel.editor.set_quantity("qs_depth", 8.0)
     pump(0.5)
     zone_points = panel.editor.zone.cloud.point_count if panel.editor.zone else 0
     record("hole pattern by Gui.Selection", is_pattern(pattern) and refused and picked

@@ -515,8 +515,8 @@ def cmd_mesh(args):
     q = mesh.quality()
     figures = ", ".join("%s %.3g" % (k, q[k]) for k in
                         ("min_dihedral_deg", "min_sicn", "min_angle_deg", "inverted") if k in q)
-    prog.say("wrote %s: %d nodes, %d %s elements%s; %s (write %.1f s)" % (
-        args.output, len(mesh.nodes), len(mesh.elements), mesh.element_type,
+    prog.say("wrote %s: %d nodes, %s%s; %s (write %.1f s)" % (
+        args.output, len(mesh.nodes), mesh.describe_elements(),
         (", groups " + " ".join(sorted(groups))) if groups else "", figures,
         time.perf_counter() - t))
     return EXIT_OK

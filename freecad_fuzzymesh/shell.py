@@ -6,7 +6,7 @@
           ──► Laplacian smoothing on the faces (paper, section 3.5)
           ──► quads=True: core.quads, the paper's section 3.6 (pairs -> quads, then every
               quad in four and every left-over triangle in three); quad_dominant=True keeps
-              the pairs and the left-over triangles instead
+              the pairs and the left-over triangles instead (a mixed quad4 / tria3 mesh)
           ──► smoothing again (core.smooth), nodes kept on their CAD face by Newton steps
           ──► order 2: mid-side nodes on the CAD edge or face ──► Mesh
 
@@ -359,10 +359,9 @@ def mesh_shell(shape_or_faces, field, order=1, quads=False, quad_dominant=False,
     quads          True: all-quad mesh by the paper's conversion (section 3.6);
                    "dominant": the same as quad_dominant=True
     quad_dominant  with quads=True: pair triangles into quads, keep the left-over triangles
-                   (order 1 only).  A Mesh holds one element type, so the quads are the
-                   ``elements`` (quad4) and the left-over triangles are
-                   ``stats["triangles"]`` (with their faces in ``stats["triangle_faces"]``);
-                   ``to_femmesh()`` does not see those triangles yet
+                   (order 1 only): a mixed mesh, the quads in ``elements`` (quad4) and the
+                   left-over triangles in ``triangles`` (tria3), both in the element
+                   groups, the FemMesh and its CalculiX element sets (see ``core.mesh``)
     smoothing      Laplacian iterations (before and after the conversion)
     min_quality    smallest scaled Jacobian of a triangle pair accepted as a quad; default
                    core.quads.MIN_PAIR_QUALITY (0.75) for all-quad meshes, whose pair quads
@@ -462,13 +461,12 @@ def mesh_shell(shape_or_faces, field, order=1, quads=False, quad_dominant=False,
     stats["t_total"] = time.perf_counter() - t0
     stats["nodes_kind"] = kind
     stats["nodes_entity"] = entity
-    if len(left_tris):
-        stats["triangles"] = left_tris.astype(np.int32)
-        stats["triangle_faces"] = left_labels
-    stats["element_faces"] = labels.astype(np.int32)
+    stats["element_faces"] = (np.concatenate([labels, left_labels]) if len(left_tris)
+                              else labels).astype(np.int32)
     _progress(progress, 1.0, "done")
     return Mesh(points, elements, etype, element_groups=element_groups,
-                node_groups=node_groups, stats=stats)
+                node_groups=node_groups, stats=stats,
+                triangles=left_tris if len(left_tris) else None)
 
 
 def _check_topology(elements, left_tris, shape, fm, segs, stats):
@@ -513,16 +511,21 @@ def _check_topology(elements, left_tris, shape, fm, segs, stats):
 
 
 def _groups(dom, elements, labels, seg2edge, kind, entity, left_tris, left_labels):
+    """Node groups Face<i> and Edge<i>, element groups Face<i> (the left-over triangles of a
+    mixed mesh numbered after the quads, as in ``core.mesh``)."""
     node_groups, element_groups = {}, {}
     for fi in range(len(dom.faces)):
         sel = labels == fi
         ids = [elements[sel].ravel()]
+        members = [np.nonzero(sel)[0]]
         if left_labels is not None:
-            ids.append(left_tris[left_labels == fi].ravel())
+            tsel = left_labels == fi
+            ids.append(left_tris[tsel].ravel())
+            members.append(len(elements) + np.nonzero(tsel)[0])
         allids = np.unique(np.concatenate(ids)) if ids else np.zeros(0)
         if len(allids):
             node_groups["Face%d" % (fi + 1)] = allids.astype(np.int32)
-            element_groups["Face%d" % (fi + 1)] = np.nonzero(sel)[0].astype(np.int32)
+            element_groups["Face%d" % (fi + 1)] = np.concatenate(members).astype(np.int32)
     per_edge = {}
     for (a, b), seg in seg2edge.items():
         per_edge.setdefault(seg[0], set()).update((a, b))

@@ -134,10 +134,10 @@ def apply_mesh(obj, mesh):
     if proxy is not None:
         proxy.mesh = mesh   # transient: the arrays of the last good mesh (not saved)
     obj.NodeCount = len(mesh.nodes)
-    obj.ElementCount = len(mesh.elements)
+    obj.ElementCount = mesh.element_count
     q = mesh.quality()
-    obj.Status = "ok: %d nodes, %d %s, %s" % (
-        len(mesh.nodes), len(mesh.elements), mesh.element_type,
+    obj.Status = "ok: %d nodes, %s, %s" % (
+        len(mesh.nodes), mesh.describe_elements(),
         ", ".join("%s %.3g" % (k, v) for k, v in q.items() if k in
                   ("min_dihedral_deg", "min_sicn", "min_angle_deg", "inverted")))
 

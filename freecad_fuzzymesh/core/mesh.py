@@ -9,6 +9,11 @@ Element types and node order (0-based here; FemMesh ids are these + 1):
   tria6    tria3 + mid-side nodes of 01 12 20
   quad4    n0 n1 n2 n3
   quad8    quad4 + mid-side nodes of 01 12 23 30
+
+A quad-dominant shell is a mixed mesh: quad4 ``elements`` and, beside them, the tria3
+``triangles`` left over by the pairing.  Element indices (in ``element_groups`` and
+everywhere else) run over the quads first, then the triangles: index M + k is triangle k,
+as the FemMesh numbers them (id = index + 1).
 """
 import numpy as np
 
@@ -34,10 +39,12 @@ class Mesh:
     element_groups dict name -> int32 element indices (e.g. "Solid1")
     node_groups    dict name -> int32 node indices (e.g. "Face3")
     stats          dict of timings and counts filled by the pipeline
+    triangles      (K, 3) int32 tria3 elements beside quad4 ``elements`` (a mixed,
+                   quad-dominant shell); (0, 3) otherwise
     """
 
     def __init__(self, nodes, elements, element_type, boundary=None, boundary_face_ids=None,
-                 element_groups=None, node_groups=None, stats=None):
+                 element_groups=None, node_groups=None, stats=None, triangles=None):
         if element_type not in NODES_PER_ELEMENT:
             raise InputError("unknown element type %r" % element_type)
         self.nodes = np.ascontiguousarray(nodes, dtype=np.float64).reshape(-1, 3)
@@ -50,9 +57,49 @@ class Mesh:
         self.element_groups = dict(element_groups or {})
         self.node_groups = dict(node_groups or {})
         self.stats = dict(stats or {})
+        tri = np.zeros((0, 3), np.int32) if triangles is None else triangles
+        self.triangles = np.ascontiguousarray(tri, dtype=np.int32).reshape(-1, 3)
+        if len(self.triangles) and element_type != "quad4":
+            raise InputError("triangles beside the elements make a mixed quad4/tria3 shell; "
+                             "a %s mesh cannot hold them" % element_type)
 
     def __repr__(self):
-        return "<Mesh %d nodes, %d %s>" % (len(self.nodes), len(self.elements), self.element_type)
+        return "<Mesh %d nodes, %s>" % (len(self.nodes), self.describe_elements())
+
+    @property
+    def is_mixed(self):
+        return len(self.triangles) > 0
+
+    @property
+    def element_count(self):
+        """All elements: the ``elements`` and, in a mixed mesh, the ``triangles``."""
+        return len(self.elements) + len(self.triangles)
+
+    def blocks(self):
+        """[(element type, (M, k) array), ...] in element index (FemMesh id) order."""
+        out = [(self.element_type, self.elements)]
+        if self.is_mixed:
+            out.append(("tria3", self.triangles))
+        return out
+
+    def corner_blocks(self):
+        """The corner-node connectivity of each block (see :meth:`corner_elements`)."""
+        return [self.corner_elements()] + ([self.triangles] if self.is_mixed else [])
+
+    def element_nodes(self, ids):
+        """Sorted unique nodes (mid-side nodes included) of the elements with indices *ids*."""
+        ids = np.asarray(ids, dtype=np.int64).ravel()
+        m = len(self.elements)
+        parts = [self.elements[ids[ids < m]].ravel(),
+                 self.triangles[ids[ids >= m] - m].ravel()]
+        return np.unique(np.concatenate(parts)).astype(np.int32)
+
+    def describe_elements(self):
+        """"1234 tetra10", or "1234 elements (1200 quad4, 34 tria3)" for a mixed mesh."""
+        if not self.is_mixed:
+            return "%d %s" % (len(self.elements), self.element_type)
+        return "%d elements (%d %s, %d tria3)" % (self.element_count, len(self.elements),
+                                                 self.element_type, len(self.triangles))
 
     @property
     def is_solid(self):
@@ -76,9 +123,11 @@ class Mesh:
         return math.fsum(tet_volumes(self.nodes, self.corner_elements()))
 
     def area(self):
+        """Total area of a shell mesh (straight-sided, triangles of a mixed mesh included)."""
         from .quality import surface_areas
         import math
-        return math.fsum(surface_areas(self.nodes, self.corner_elements()))
+        return math.fsum(np.concatenate([surface_areas(self.nodes, b)
+                                         for b in self.corner_blocks()]))
 
     def quality(self):
         """Quality figures as Gmsh and Netgen users know them (see core.quality)."""

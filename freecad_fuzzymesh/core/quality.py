@@ -384,18 +384,24 @@ def tet_summary(nodes, tets):
 
 
 def surface_summary(nodes, elems):
-    elems = np.asarray(elems)
-    k = 3 if elems.shape[1] in (3, 6) else 4
-    el = elems[:, :k]
-    if len(el) == 0:
+    """The figures of ``Mesh.quality()`` for triangles and quads (corner nodes); *elems* is
+    one element array or a list of them (a mixed quad/triangle mesh), judged together."""
+    blocks = [np.asarray(e) for e in (elems if isinstance(elems, (list, tuple)) else [elems])]
+    blocks = [e[:, :3 if e.shape[1] in (3, 6) else 4] for e in blocks if len(e)]
+    if not blocks:
         return {"elements": 0}
-    ang = triangle_angles(nodes, el) if k == 3 else quad_angles(nodes, el)
-    ar = aspect_ratio(nodes, el)
-    sj = scaled_jacobian(nodes, el)
-    sicn = surface_sicn(nodes, el)
-    return {"elements": len(el),
-            "min_angle_deg": float(ang.min()), "max_angle_deg": float(ang.max()),
-            "p1_angle_deg": float(np.percentile(ang.min(axis=1), 1)),
+    amin, amax, ar, sj, sicn = [], [], [], [], []
+    for el in blocks:
+        ang = triangle_angles(nodes, el) if el.shape[1] == 3 else quad_angles(nodes, el)
+        amin.append(ang.min(axis=1))
+        amax.append(ang.max(axis=1))
+        ar.append(aspect_ratio(nodes, el))
+        sj.append(scaled_jacobian(nodes, el))
+        sicn.append(surface_sicn(nodes, el))
+    amin, amax, ar, sj, sicn = (np.concatenate(v) for v in (amin, amax, ar, sj, sicn))
+    return {"elements": len(amin),
+            "min_angle_deg": float(amin.min()), "max_angle_deg": float(amax.max()),
+            "p1_angle_deg": float(np.percentile(amin, 1)),
             "max_aspect_ratio": float(ar.max()), "mean_aspect_ratio": float(ar.mean()),
             "min_scaled_jacobian": float(sj.min()), "mean_scaled_jacobian": float(sj.mean()),
             "min_sicn": float(sicn.min()), "mean_sicn": float(sicn.mean()),
@@ -406,8 +412,8 @@ def summary(mesh):
     """Quality figures of a Mesh: straight-element measures on its corner nodes, plus, for
     second-order meshes, the minimum sampled Jacobian ratio and the count of elements
     where it is not positive."""
-    el = mesh.corner_elements()
-    out = tet_summary(mesh.nodes, el) if mesh.is_solid else surface_summary(mesh.nodes, el)
+    out = (tet_summary(mesh.nodes, mesh.corner_elements()) if mesh.is_solid
+           else surface_summary(mesh.nodes, mesh.corner_blocks()))
     if mesh.element_type in LINEAR and len(mesh.elements):
         jr = jacobian_ratios(mesh.nodes, mesh.elements, mesh.element_type).min(axis=1)
         out["min_jacobian_ratio"] = float(np.nanmin(jr))

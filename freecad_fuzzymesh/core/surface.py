@@ -60,13 +60,17 @@ class SurfaceMesh:
 
     @classmethod
     def from_mesh(cls, mesh):
-        """From a core ``Mesh`` of tria3/tria6/quad4/quad8 elements (corner nodes only)."""
+        """From a core ``Mesh`` of tria3/tria6/quad4/quad8 elements, or quads and triangles
+        (corner nodes only)."""
         if mesh.is_solid:
             faces = mesh.boundary[:, :3] if mesh.boundary is not None else None
             if faces is None:
                 raise InputError("this solid mesh has no boundary faces to make a surface of")
             return cls(mesh.nodes, faces)
-        return cls(mesh.nodes, mesh.corner_elements())
+        blocks = mesh.corner_blocks()
+        if len(blocks) == 1:
+            return cls(mesh.nodes, blocks[0])
+        return cls(mesh.nodes, [f for b in blocks for f in b])
 
     # ------------------------------------------------------------------ topology (numpy)
     def half_edges(self):

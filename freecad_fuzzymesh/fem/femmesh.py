@@ -3,7 +3,8 @@
 
 Node ids are 1-based (node i of the Mesh is id i + 1).  Solid meshes get their boundary
 faces as well (tria3 / tria6), numbered first, as FreeCAD's Gmsh meshes have them, so that
-face-based constraints (force, pressure) find their elements; volumes follow.
+face-based constraints (force, pressure) find their elements; volumes follow.  A mixed
+shell (quad-dominant) gets its quads, then its triangles (element index i is id i + 1).
 """
 import Fem
 
@@ -30,7 +31,7 @@ def to_femmesh(mesh):
             eid += 1
     elif mesh.element_type in ("tria3", "tria6", "quad4", "quad8"):
         add_face = fm.addFace
-        for e in el:
+        for e in el + (mesh.triangles + 1).tolist():
             add_face(e, eid)
             eid += 1
     else:

@@ -70,9 +70,9 @@ def face_elements(mesh, fi):
             return np.zeros(0, np.int32), np.zeros(0, np.int32)
         sel = np.nonzero(mesh.boundary_face_ids == fi)[0]
         return sel.astype(np.int32), np.unique(mesh.boundary[sel]).astype(np.int32)
-    sel = mesh.element_groups.get("Face%d" % (fi + 1), np.zeros(0, np.int32))
-    return (np.asarray(sel, np.int32),
-            np.unique(mesh.elements[sel]).astype(np.int32) if len(sel) else np.zeros(0, np.int32))
+    sel = np.asarray(mesh.element_groups.get("Face%d" % (fi + 1), np.zeros(0, np.int32)),
+                     np.int32)
+    return sel, mesh.element_nodes(sel)
 
 
 def _edge_nodes(mesh, shape, ei):

@@ -35,16 +35,28 @@ def mesh_arrays(femmesh):
         for f in femmesh.Faces:
             n = femmesh.getElementNodes(f)
             rows.append(n[:3] if len(n) in (3, 6) else n[:4])
-        lengths = {len(r) for r in rows}
-        if len(lengths) > 1:               # mixed triangles and quads: judge the triangles
-            rows = [r for r in rows if len(r) == 3]
         kind = "surface"
-    el = np.array([[index[i] for i in r] for r in rows], dtype=np.int64)
+    blocks = []
+    for k in sorted({len(r) for r in rows}, reverse=True):    # quads, then triangles
+        blocks.append(np.array([[index[i] for i in r] for r in rows if len(r) == k],
+                               dtype=np.int64).reshape(-1, k))
+    el = blocks[0] if len(blocks) == 1 else blocks if blocks else np.zeros((0, 4), np.int64)
     return np.array(ids, dtype=np.int64), nodes, el, kind
 
 
+def corner_blocks(mesh):
+    """The corner connectivity of a core Mesh for these functions: one array, or a list of
+    them for a mixed quad/triangle mesh."""
+    blocks = [b.astype(np.int64) for b in mesh.corner_blocks()]
+    return blocks[0] if len(blocks) == 1 else blocks
+
+
 def element_quality(nodes, elements, kind):
-    """Per-element smallest angle in degrees (dihedral for tets, corner for surfaces)."""
+    """Per-element smallest angle in degrees (dihedral for tets, corner for surfaces);
+    *elements* may be a list of arrays (quads and triangles), taken in that order."""
+    if isinstance(elements, (list, tuple)):
+        return np.concatenate([element_quality(nodes, e, kind) for e in elements] or
+                              [np.zeros(0)])
     if len(elements) == 0:
         return np.zeros(0)
     if kind == "solid":
@@ -55,9 +67,13 @@ def element_quality(nodes, elements, kind):
 
 
 def node_quality(n_nodes, elements, values):
-    """Each node's worst (smallest) value over the elements round it (inf where none)."""
+    """Each node's worst (smallest) value over the elements round it (inf where none);
+    *elements* may be a list of arrays, with *values* in the same order."""
     out = np.full(n_nodes, np.inf)
-    np.minimum.at(out, elements.ravel(), np.repeat(values, elements.shape[1]))
+    start = 0
+    for el in (elements if isinstance(elements, (list, tuple)) else [elements]):
+        np.minimum.at(out, el.ravel(), np.repeat(values[start:start + len(el)], el.shape[1]))
+        start += len(el)
     return out
 
 
@@ -80,7 +96,7 @@ def colour_by_quality(mesh_obj, mesh=None):
     *mesh* is the ``core.mesh.Mesh`` stored in it when at hand (saves reading the FemMesh)."""
     if mesh is not None:
         ids = np.arange(1, len(mesh.nodes) + 1)
-        nodes, el = mesh.nodes, mesh.corner_elements().astype(np.int64)
+        nodes, el = mesh.nodes, corner_blocks(mesh)
         kind = "solid" if mesh.is_solid else "surface"
     else:
         ids, nodes, el, kind = mesh_arrays(mesh_obj.FemMesh)

@@ -83,7 +83,7 @@ class MeshRun:
 def result_html(mesh, quality, seconds):
     q = quality or {}
     rows = [(translate("FuzzyMesh", "Nodes"), "%d" % len(mesh.nodes)),
-            (translate("FuzzyMesh", "Elements"), "%d %s" % (len(mesh.elements), mesh.element_type))]
+            (translate("FuzzyMesh", "Elements"), mesh.describe_elements())]
     for key, label, fmt in (("min_dihedral_deg", translate("FuzzyMesh", "Smallest dihedral"), "%.1f°"),
                             ("p1_dihedral_deg", translate("FuzzyMesh", "1st percentile dihedral"), "%.1f°"),
                             ("min_angle_deg", translate("FuzzyMesh", "Smallest angle"), "%.1f°"),
@@ -346,7 +346,7 @@ class MeshTaskPanel:
         if self.last_mesh is not None and self.obj.FemMesh.NodeCount == len(self.last_mesh.nodes):
             m = self.last_mesh
             kind = "solid" if m.is_solid else "surface"
-            values = quality.element_quality(m.nodes, m.corner_elements().astype("int64"), kind)
+            values = quality.element_quality(m.nodes, quality.corner_blocks(m), kind)
         self.histogram = quality.show_histogram(self.obj, values, kind)
         return self.histogram
 

@@ -67,7 +67,7 @@ def test_all_quad_quality(name):
     make, h = CASES[name]
     shape = make()
     mesh = _mesh(shape, h, quads=True, smoothing=5)
-    assert mesh.element_type == "quad4" and "triangles" not in mesh.stats
+    assert mesh.element_type == "quad4" and not mesh.is_mixed
     rep = Q.quad_report(mesh.nodes, mesh.elements)
     assert 30.0 <= rep["min_angle_deg"] and rep["max_angle_deg"] <= 150.0, rep
     assert rep["frac_sj_ge_0.3"] >= 0.99, rep
@@ -158,9 +158,10 @@ def test_closed_shell_all_quad_is_closed():
 
 def test_quad_dominant_keeps_triangles():
     mesh = _mesh(Part.makePlane(40, 30), 3.0, quads=True, quad_dominant=True)
-    tris = mesh.stats.get("triangles", np.zeros((0, 3)))
+    tris = mesh.triangles
     assert mesh.element_type == "quad4"
     assert len(mesh.elements) > 4 * len(tris)
+    assert mesh.element_count == len(mesh.elements) + len(tris)
     s = SurfaceMesh(mesh.nodes, list(mesh.elements) + list(tris))
     assert s.is_manifold() and len(s.boundary_loops()) == 1
 

@@ -134,6 +134,28 @@ def test_other_shell_elements_match_kirchhoff(etype, spacing, order, quads, rel)
     assert w == pytest.approx(W_KIRCHHOFF, rel=rel), (etype, w, W_KIRCHHOFF)
 
 
+def test_quad_dominant_mixed_shell_matches_kirchhoff():
+    """Quads and the left-over triangles both go to CalculiX (S4 and S3 in one shell
+    section): every node of the mesh gets a result, and the plate deflects as the all-quad
+    one does (within 3 %, as quad4 above)."""
+    import glob
+    from freecad_fuzzymesh.fem.analysis import run_ccx
+    doc = FreeCAD.newDocument("platemixed")
+    try:
+        analysis, mesh = plate_analysis(doc, 40.0, 1, "dominant")
+        res = run_ccx(analysis)
+        w = max(abs(d.z) for d in res.DisplacementVectors)
+        n_result = len(res.NodeNumbers)
+        solver = [m for m in analysis.Group if m.TypeId.startswith("Fem::FemSolver")][0]
+        inp = open(glob.glob(os.path.join(solver.WorkingDir, "*.inp"))[0]).read()
+    finally:
+        FreeCAD.closeDocument(doc.Name)
+    assert mesh.is_mixed and mesh.element_type == "quad4"
+    assert "TYPE=S3" in inp and "TYPE=S4" in inp
+    assert n_result == len(mesh.nodes)
+    assert w == pytest.approx(W_KIRCHHOFF, rel=0.03), (w, W_KIRCHHOFF)
+
+
 def test_tria3_shell_is_accepted():
     # CalculiX expands S3 into linear wedges, which lock in bending (about -80 % here at
     # h = 40 mm): the mesh is accepted and solved, the element is the limit

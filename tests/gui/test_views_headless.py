@@ -52,6 +52,23 @@ def test_surface_quality(meshes, which):
     assert len(q) == len(el) and 0 < q.min() and q.max() <= smallest_possible + 1e-6
 
 
+def test_mixed_shell_quality_judges_quads_and_triangles():
+    """A quad-dominant shell: the FemMesh's quads and triangles each get their value, in the
+    FemMesh's order (quads, then triangles), the same as from the core Mesh."""
+    mesh = fm.mesh_shape(Part.makePlane(40, 30).cut(
+        Part.makeBox(10, 10, 1, FreeCAD.Vector(15, 10, -0.5))), [fm.Uniform(2.5)],
+        kind="shell", quads="dominant")
+    assert mesh.is_mixed
+    ids, nodes, el, kind = qv.mesh_arrays(mesh.to_femmesh())
+    assert [b.shape[1] for b in el] == [4, 3]
+    assert [len(b) for b in el] == [len(mesh.elements), len(mesh.triangles)]
+    q = qv.element_quality(nodes, el, kind)
+    assert len(q) == mesh.element_count
+    assert np.allclose(q, qv.element_quality(mesh.nodes, qv.corner_blocks(mesh), kind))
+    nq = qv.node_quality(len(nodes), el, q)
+    assert np.all(np.isfinite(nq)) and nq.min() == pytest.approx(q.min())
+
+
 def test_colours_run_red_to_green():
     rgb = qv.quality_colours([0.0, 5.0, 22.5, 40.0, 70.0], 5.0, 40.0)
     assert rgb[0].tolist() == [1.0, 0.0, 0.0] and rgb[1].tolist() == [1.0, 0.0, 0.0]

@@ -102,6 +102,8 @@ def mesh_shape(shape, patterns, kind="solid", order=1, smoothing=5, target_nodes
     kind      "solid" (tetrahedra) or "shell" (triangles, or quads with quads=True)
     order     1 or 2 (mid-side nodes placed on the CAD geometry)
     smoothing Laplacian iterations (paper, section 3.5)
+    target_nodes  an int: the spacing field is scaled so that the mesh has about this many
+              nodes (solids and shells; within a few per cent)
     progress  callable(fraction, text); returning False cancels (CancelledError)
     """
     if kind not in ("solid", "shell"):
@@ -116,7 +118,7 @@ def mesh_shape(shape, patterns, kind="solid", order=1, smoothing=5, target_nodes
     if kind == "shell":
         from . import shell
         return shell.mesh_shell(shape, field, order=order, quads=quads, smoothing=smoothing,
-                                progress=progress)
+                                progress=progress, target_nodes=target_nodes)
     return _mesh_solid(shape, field, order, int(smoothing), target_nodes, progress, max_nodes)
 
 

@@ -351,7 +351,7 @@ def _second_order(geo, elements, labels, segs):
 
 
 def mesh_shell(shape_or_faces, field, order=1, quads=False, quad_dominant=False, smoothing=5,
-               progress=None, min_quality=None):
+               progress=None, min_quality=None, target_nodes=None):
     """Shell mesh of the faces of *shape_or_faces*; returns a :class:`Mesh`.
 
     field          spacing field (``core.density.SpacingField``): node spacing h(x)
@@ -366,11 +366,10 @@ def mesh_shell(shape_or_faces, field, order=1, quads=False, quad_dominant=False,
     min_quality    smallest scaled Jacobian of a triangle pair accepted as a quad; default
                    core.quads.MIN_PAIR_QUALITY (0.75) for all-quad meshes, whose pair quads
                    are split again, and 0.5 (corner angles in [30, 150]) for quad-dominant
+    target_nodes   scale the spacing field so that the mesh has about this many nodes
+                   (see :func:`_to_target`)
     """
     from .cad.domain import Domain
-    from .cad import facemesh
-    from .mesher import _progress
-    t0 = time.perf_counter()
     if order not in (1, 2):
         raise InputError("order must be 1 or 2, got %r" % (order,))
     shape = shell_shape(shape_or_faces)
@@ -383,6 +382,88 @@ def mesh_shell(shape_or_faces, field, order=1, quads=False, quad_dominant=False,
         min_quality = cq.MIN_PAIR_QUALITY if all_quad else 0.5
     tri_field = field.scaled(SPACING_FACTOR) if all_quad else field
     dom = Domain(shape)
+
+    def one_pass(f):
+        return _shell_pass(shape, dom, f, order, quads, quad_dominant, all_quad, smoothing,
+                           progress, min_quality, time.perf_counter())
+    if target_nodes is None:
+        return one_pass(tri_field)[0]
+    kind = ("quad" if all_quad else "tria") + str(order)
+    return _to_target(dom, tri_field, int(target_nodes), one_pass, NODES_PER_SAMPLED[kind])
+
+
+TARGET_TOLERANCE = 0.02     # a pass within 2 % of the target is kept
+TARGET_PASSES = 6
+# final nodes per sampled node, the first guess of _to_target (a triangle mesh of N nodes has
+# about 3 N edges and 2 N triangles; measured on a plate, a sphere and the bellows: tria6 4.0,
+# all-quad 4.3, quad8 12.9); quad-dominant meshes keep the triangle mesh's nodes
+NODES_PER_SAMPLED = {"tria1": 1.0, "tria2": 4.0, "quad1": 4.3, "quad2": 12.9}
+
+
+def _to_target(dom, field, target, one_pass, ratio):
+    """The mesh of ``one_pass(field scaled)`` whose node count is nearest to *target*.
+
+    The final node count is a multiple *ratio* of the sampled one (the nodes on vertices,
+    edges and faces) that depends on the element kind (``NODES_PER_SAMPLED``).  The field is
+    scaled, sampling alone (a small part of a pass), until the sampled count times that
+    multiple is the target; a pass then meshes it and measures the multiple, and the next
+    pass corrects by it.  Once two passes bracket the target (the all-quad splits make the
+    multiple itself vary a little with the pairing), the next pass takes the geometric mean
+    of their scales."""
+    best = None
+    over, under = [], []            # (scale, nodes) of passes above / below the target
+    s = 1.0
+    for k in range(TARGET_PASSES):
+        if over and under:
+            s = (max(over)[0] * min(under)[0]) ** 0.5
+        else:
+            s = _sampled_to(dom, field, s, target / ratio)
+        mesh, n_sampled = one_pass(field.scaled(s) if s != 1.0 else field)
+        n = len(mesh.nodes)
+        err = abs(n / float(target) - 1.0)
+        if best is None or err < best[0]:
+            best = (err, mesh)
+        if err <= TARGET_TOLERANCE or n_sampled == 0:
+            break
+        (over if n > target else under).append((s, n))
+        ratio = n / float(n_sampled)
+    mesh = best[1]
+    mesh.stats.update(target_nodes=target, target_passes=k + 1)
+    return mesh
+
+
+def _sampled_to(dom, field, s, wanted, steps=12, tol=0.005):
+    """The scale, starting from *s*, at which ``dom.sample(field.scaled(scale))`` gives
+    about *wanted* nodes.
+
+    The count is a step function of the scale (whole numbers of nodes on each edge and in
+    each row of a face), so the scale steps by (n / wanted)^(1/2) (nodes on faces go as
+    1/h^2, on edges as 1/h) until the target is bracketed, then bisects geometrically; the
+    scale of the nearest count is returned."""
+    lo = hi = best = None
+    for _ in range(steps):
+        n = dom.sample(field.scaled(s) if s != 1.0 else field).n
+        if not n:
+            break
+        err = abs(n / wanted - 1.0)
+        if best is None or err < best[0]:
+            best = (err, s)
+        if err <= tol:
+            break
+        if n > wanted:
+            lo = s          # too many nodes: the spacing must grow
+        else:
+            hi = s
+        s = (lo * hi) ** 0.5 if lo is not None and hi is not None else s * (n / wanted) ** 0.5
+    return s if best is None else best[1]
+
+
+def _shell_pass(shape, dom, tri_field, order, quads, quad_dominant, all_quad, smoothing,
+                progress, min_quality, t0):
+    """One run of the shell pipeline at the spacing field *tri_field* (already scaled for
+    the all-quad splits): (Mesh, number of sampled nodes)."""
+    from .cad import facemesh
+    from .mesher import _progress
     _progress(progress, 0.05, "nodes on vertices, edges and faces")
     ns = dom.sample(tri_field)
     stats = {"t_nodes": time.perf_counter() - t0}
@@ -466,7 +547,7 @@ def mesh_shell(shape_or_faces, field, order=1, quads=False, quad_dominant=False,
     _progress(progress, 1.0, "done")
     return Mesh(points, elements, etype, element_groups=element_groups,
                 node_groups=node_groups, stats=stats,
-                triangles=left_tris if len(left_tris) else None)
+                triangles=left_tris if len(left_tris) else None), ns.n
 
 
 def _check_topology(elements, left_tris, shape, fm, segs, stats):

@@ -179,6 +179,29 @@ def test_through_mesh_shape():
     assert mesh.area() == pytest.approx(200.0, rel=1e-9)
 
 
+@pytest.mark.parametrize("name, quads, order", [
+    ("plate", False, 1), ("plate", False, 2), ("plate", True, 1), ("plate", True, 2),
+    ("plate", "dominant", 1), ("bellows", True, 1), ("bellows", True, 2)])
+def test_target_nodes_for_shells(name, quads, order):
+    """target_nodes reaches the count within 5 %, as for solids (docs/cli.md, the API), for
+    every shell element kind; the plate carries a Hole pattern, so the field is graded."""
+    if name == "plate":
+        shape = Part.makeBox(100, 40, 10).cut(Part.makeCylinder(5, 10, FreeCAD.Vector(50, 20, 0)))
+        pats = [fm.Uniform(4.0), fm.Hole(_face_of(shape, "Cylinder"), 1.0, 10.0)]
+    else:
+        shape, pats = bellows(), [fm.Uniform(4.0)]
+    target = 3000
+    plain = fm.mesh_shape(shape, pats, kind="shell", quads=quads, order=order)
+    mesh = fm.mesh_shape(shape, pats, kind="shell", quads=quads, order=order,
+                         target_nodes=target)
+    print("%s quads=%s order %d: %d nodes without the target, %d for %d (%+.1f %%)"
+          % (name, quads, order, len(plain.nodes), len(mesh.nodes), target,
+             100.0 * (len(mesh.nodes) / target - 1)))
+    assert abs(len(plain.nodes) / target - 1) > 0.2         # the target has work to do
+    assert len(mesh.nodes) == pytest.approx(target, rel=0.05)
+    assert mesh.stats["target_nodes"] == target
+
+
 def test_bad_input_says_what_to_do():
     with pytest.raises(fm.InputError, match="Part.Face"):
         shell.shell_shape([Part.makeBox(1, 1, 1)])

@@ -239,6 +239,21 @@ def test_fcstd_input_patterns_and_groups(tmp_path):
     assert r.returncode == 3 and "Nope" in one_line(r.stderr)
 
 
+def test_shell_target_nodes(tmp_path):
+    """--target-nodes works for shells as docs/cli.md promises: alone (it picks the base
+    spacing too) and beside --spacing, within 5 %."""
+    path = str(tmp_path / "sheet.step")
+    Part.makePlane(60, 40).cut(Part.makeCylinder(6, 2, FreeCAD.Vector(30, 20, -1))).exportStep(path)
+    out = str(tmp_path / "sheet.inp")
+    for extra in ([], ["--spacing", "8"]):
+        r = fuzzymesh("mesh", path, "--kind", "shell", "--order", "1", "--target-nodes", "1500",
+                      *extra, "-o", out)
+        assert r.returncode == 0, r.stderr
+        n = int(re.search(r"wrote .*?: (\d+) nodes", r.stderr).group(1))
+        assert abs(n / 1500.0 - 1) <= 0.05, (extra, n)
+        assert "TYPE=S3" in open(out).read()
+
+
 def test_iges_faces_make_a_solid_and_info_lists_them(tmp_path):
     """IGES carries faces, not solids: for --kind solid the CLI sews them into one.  (A
     cylinder comes back from FreeCAD's IGES as a surface of revolution whose seam does not

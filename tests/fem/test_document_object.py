@@ -80,3 +80,21 @@ def test_shell_mesh_object_in_an_analysis_gets_constraint_groups():
         assert obj.Proxy.mesh.element_type == "quad8"
     finally:
         FreeCAD.closeDocument(doc.Name)
+
+
+def test_shell_mesh_object_reaches_its_target_nodes():
+    """The TargetNodes property acts on shell meshes too (within 5 %), and a mixed
+    quad-dominant mesh counts its triangles in ElementCount."""
+    doc = FreeCAD.newDocument("fmshelltarget")
+    try:
+        part = doc.addObject("Part::Feature", "Plate")
+        part.Shape = Part.makePlane(100, 50)
+        doc.recompute()
+        obj = fm.make_mesh(doc, part, [fm.Uniform(spacing=10.0)], kind="shell", order=2,
+                           target_nodes=1200)
+        doc.recompute()
+        assert obj.Status.startswith("ok"), obj.Status
+        assert abs(obj.FemMesh.NodeCount / 1200.0 - 1) <= 0.05, obj.FemMesh.NodeCount
+        assert obj.ElementCount == obj.FemMesh.FaceCount
+    finally:
+        FreeCAD.closeDocument(doc.Name)

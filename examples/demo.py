@@ -62,6 +62,8 @@ def main():
           % (q["min_dihedral_deg"], q["p1_dihedral_deg"]))
     print("  min SICN         %.3f       (mean %.3f)" % (q["min_sicn"], q["mean_sicn"]))
     print("  inverted         %d" % q["inverted"])
+    print("  Jacobian ratio   %.3f min   (%d mid-side nodes left on the straight chord)"
+          % (q["min_jacobian_ratio"], q["straightened_midnodes"]))
     print("  meshing time     %.2f s (document object, incl. FemMesh)" % t_mesh)
     print("  CalculiX time    %.2f s" % t_ccx)
     print("  max displacement %.5f mm" % an.max_displacement(result))

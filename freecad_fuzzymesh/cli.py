@@ -514,7 +514,8 @@ def cmd_mesh(args):
     write_mesh(mesh, args.output, shape, groups, patterns, settings, source)
     q = mesh.quality()
     figures = ", ".join("%s %.3g" % (k, q[k]) for k in
-                        ("min_dihedral_deg", "min_sicn", "min_angle_deg", "inverted") if k in q)
+                        ("min_dihedral_deg", "min_sicn", "min_angle_deg", "inverted",
+                         "straightened_midnodes") if k in q)
     prog.say("wrote %s: %d nodes, %s%s; %s (write %.1f s)" % (
         args.output, len(mesh.nodes), mesh.describe_elements(),
         (", groups " + " ".join(sorted(groups))) if groups else "", figures,

@@ -277,7 +277,7 @@ def _mesh_solid(shape, field, order, smoothing, target_nodes, progress, max_node
         _progress(progress, 0.85, "second-order nodes on the geometry")
         t1 = time.perf_counter()
         points, elements, boundary = make_second_order(dom, points, tets, bfaces, bface_ids,
-                                                       kind, entity)
+                                                       kind, entity, stats=stats)
         etype = "tetra10"
         stats["t_order2"] = time.perf_counter() - t1
     stats["t_total"] = time.perf_counter() - t0
@@ -707,8 +707,10 @@ def _classify_boundary_faces(bfaces, node_faces):
     return ids
 
 
-def make_second_order(dom, points, tets, bfaces, bface_ids, kind, entity):
-    """tetra10 (and tria6 boundary faces) with mid-side nodes of boundary edges on the CAD shape."""
+def make_second_order(dom, points, tets, bfaces, bface_ids, kind, entity, stats=None):
+    """tetra10 (and tria6 boundary faces) with mid-side nodes of boundary edges on the CAD
+    shape, except where that folds an element: those stay on the straight chord
+    (``core.order2.unfold``), counted in ``stats["order2_straightened"]``."""
     import Part
     e = tets[:, TET_EDGES].reshape(-1, 2)
     key = np.sort(e, axis=1).astype(np.int64)
@@ -746,17 +748,13 @@ def make_second_order(dom, points, tets, bfaces, bface_ids, kind, entity):
         if not isinstance(dom.faces[fi].Surface, Part.Plane):
             mids[sel] = dom.project_to_face(int(fi), mids[sel])
     n0 = len(points)
-    straight = 0.5 * (points[uniq[:, 0]] + points[uniq[:, 1]])
     points2 = np.vstack([points, mids])
     tet10 = np.hstack([tets, (n0 + inv.reshape(-1, 6)).astype(np.int32)])
-    # curving must not invert an element: straighten the mid-nodes of those it would
-    from .core.quality import tet10_jacobian_ratios
-    for _ in range(4):
-        bad = (tet10_jacobian_ratios(points2, tet10).min(axis=1) <= 0.05)
-        if not bad.any():
-            break
-        m = np.unique(tet10[bad, 4:]) - n0
-        points2[n0 + m] = straight[m]
+    # curving must not fold an element: straighten the mid-nodes of those it would
+    from .core import order2
+    points2, moved = order2.unfold(points2, tet10, "tetra10", what="tetrahedron")
+    if stats is not None:
+        stats["order2_straightened"] = int(len(moved))
     # boundary tria6: mid-nodes of 01 12 20
     bmid = n0 + pos.reshape(-1, 3)
     tria6 = np.hstack([bfaces, bmid]).astype(np.int32)

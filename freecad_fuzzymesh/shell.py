@@ -523,6 +523,10 @@ def _shell_pass(shape, dom, tri_field, order, quads, quad_dominant, all_quad, sm
         _progress(progress, 0.9, "second-order nodes on the geometry")
         elements, segs = _second_order(geo, elements, labels, segs)
         etype = {"quad4": "quad8", "tria3": "tria6"}[etype]
+        # a mid-side node on the geometry must not fold its element: back to the chord
+        from .core import order2
+        geo.points, moved = order2.unfold(geo.points, elements, etype)
+        stats["order2_straightened"] = int(len(moved))
     points, kind, entity = geo.points, geo.kind, geo.entity
 
     node_groups, element_groups = _groups(dom, elements, labels, segs, kind, entity,

@@ -139,7 +139,8 @@ def apply_mesh(obj, mesh):
     obj.Status = "ok: %d nodes, %s, %s" % (
         len(mesh.nodes), mesh.describe_elements(),
         ", ".join("%s %.3g" % (k, v) for k, v in q.items() if k in
-                  ("min_dihedral_deg", "min_sicn", "min_angle_deg", "inverted")))
+                  ("min_dihedral_deg", "min_sicn", "min_angle_deg", "inverted")
+                  or (k == "straightened_midnodes" and v)))
 
 
 def make_mesh(doc, part_obj, patterns=None, name="FuzzyMesh", spacing=None, kind="solid",

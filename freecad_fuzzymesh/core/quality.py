@@ -341,6 +341,38 @@ def surface2_jacobian_ratios(nodes, elems, normals=None):
     return out
 
 
+def signed_jacobian_ratios(nodes, elems, element_type):
+    """Sampled Jacobian ratios signed so that a valid element is positive everywhere.
+
+    ``jacobian_ratios`` divides by the straight element's own determinant at each sample,
+    so an element whose corners are already inverted (or a quad8 whose quad4 has a reflex
+    corner) scores 1 where it is curved no further.  Here the divisor is the size of that
+    determinant, and the sign is the one of a valid element: SMESH tetrahedra have
+    det[b-a, c-a, d-a] < 0; a surface element is measured along its straight normal (the
+    quad's from its diagonals).  Equal to ``jacobian_ratios`` for valid straight elements;
+    <= 0 where the element folds or is inverted."""
+    elems = np.asarray(elems)
+    if element_type == "tetra10":
+        p0 = nodes[elems[:, :4]]
+        straight = np.linalg.det(np.stack([p0[:, 1] - p0[:, 0], p0[:, 2] - p0[:, 0],
+                                           p0[:, 3] - p0[:, 0]], axis=2))
+        return tet10_jacobian_ratios(nodes, elems) * -np.sign(straight)[:, None]
+    if element_type == "tria6":
+        # the straight triangle's determinant along its own normal is its (positive) area
+        return surface2_jacobian_ratios(nodes, elems)
+    if element_type == "quad8":
+        p0 = nodes[elems[:, :4]]
+        n = surface_normals(nodes, elems[:, :4])
+        r = surface2_jacobian_ratios(nodes, elems, n)
+        uv = [(-1, -1), (1, -1), (1, 1), (-1, 1), (0, -1), (1, 0), (0, 1), (-1, 0), (0, 0)]
+        sign = np.empty_like(r)
+        for s, (x, y) in enumerate(uv):
+            J4 = np.einsum("mnc,nk->mck", p0, _quad4_dshape(x, y))
+            sign[:, s] = np.sign(_dot(np.cross(J4[:, :, 0], J4[:, :, 1]), n))
+        return r * sign
+    return np.ones((len(elems), 1))
+
+
 def jacobian_ratios(nodes, elems, element_type):
     """Sampled Jacobian ratios of second-order elements (ones for linear elements)."""
     if element_type == "tetra10":
@@ -410,14 +442,18 @@ def surface_summary(nodes, elems):
 
 def summary(mesh):
     """Quality figures of a Mesh: straight-element measures on its corner nodes, plus, for
-    second-order meshes, the minimum sampled Jacobian ratio and the count of elements
-    where it is not positive."""
+    second-order meshes, the minimum sampled Jacobian ratio (``signed_jacobian_ratios``),
+    the count of elements where it is not positive, and the count of mid-side nodes left on
+    their straight chord (``straightened_midnodes``)."""
     out = (tet_summary(mesh.nodes, mesh.corner_elements()) if mesh.is_solid
            else surface_summary(mesh.nodes, mesh.corner_blocks()))
     if mesh.element_type in LINEAR and len(mesh.elements):
-        jr = jacobian_ratios(mesh.nodes, mesh.elements, mesh.element_type).min(axis=1)
+        jr = signed_jacobian_ratios(mesh.nodes, mesh.elements, mesh.element_type).min(axis=1)
         out["min_jacobian_ratio"] = float(np.nanmin(jr))
         out["negative_jacobian"] = int((~(jr > 0)).sum())
+        # mid-side nodes that the geometry would have folded an element with, left on the
+        # straight chord instead (core.order2): off the CAD surface by their sagitta
+        out["straightened_midnodes"] = int(mesh.stats.get("order2_straightened", 0))
     return out
 
 
@@ -425,4 +461,5 @@ __all__ = ["tet_volumes", "surface_areas", "tet_dihedral_angles", "tet_sicn", "t
            "tet_radius_ratio", "tet_inradius", "tet_circumradius", "triangle_angles",
            "quad_angles", "aspect_ratio", "scaled_jacobian", "surface_sicn",
            "tet10_jacobian_ratios", "surface2_jacobian_ratios", "jacobian_ratios",
+           "signed_jacobian_ratios",
            "tet_summary", "surface_summary", "summary", "NODES_PER_ELEMENT"]

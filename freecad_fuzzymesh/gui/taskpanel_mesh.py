@@ -90,6 +90,7 @@ def result_html(mesh, quality, seconds):
                             ("min_sicn", translate("FuzzyMesh", "Smallest SICN"), "%.3f"),
                             ("mean_sicn", translate("FuzzyMesh", "Mean SICN"), "%.3f"),
                             ("min_jacobian_ratio", translate("FuzzyMesh", "Smallest Jacobian ratio"), "%.3f"),
+                            ("straightened_midnodes", translate("FuzzyMesh", "Mid-side nodes on the straight chord"), "%d"),
                             ("inverted", translate("FuzzyMesh", "Inverted"), "%d")):
         if key in q:
             rows.append((label, fmt % q[key]))

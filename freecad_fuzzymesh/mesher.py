@@ -11,11 +11,12 @@ import time
 
 import numpy as np
 
-from .errors import CancelledError, GeometryError, InputError, MemoryLimitError, MeshingError
+from .errors import CancelledError, GeometryError, InputError, MeshingError
 from .core.density import SpacingField
 from .core.mesh import Mesh, TET_EDGES, TET_FACES
 from .core import inout, nodes as core_nodes
 from .core import native
+from . import nodebudget
 
 MAX_NODES_DEFAULT = 20_000_000
 VOLUME_LATTICE = 0.5      # volume candidate lattice step, as a fraction of the smallest spacing
@@ -122,12 +123,6 @@ def mesh_shape(shape, patterns, kind="solid", order=1, smoothing=5, target_nodes
     return _mesh_solid(shape, field, order, int(smoothing), target_nodes, progress, max_nodes)
 
 
-def estimate_nodes(volume, area, field):
-    """Rough node count for a uniform field at its smallest spacing (an upper bound)."""
-    h = field.min_spacing()
-    return 1.45 * volume / h ** 3 + 2.0 * area / h ** 2
-
-
 def _mesh_solid(shape, field, order, smoothing, target_nodes, progress, max_nodes, optimise=True):
     from .cad.domain import Domain, VOLUME
     t0 = time.perf_counter()
@@ -137,12 +132,7 @@ def _mesh_solid(shape, field, order, smoothing, target_nodes, progress, max_node
     fmap = {f.hashCode(): i for i, f in enumerate(dom.faces)}
     solid_faces = [sorted({fmap[f.hashCode()] for f in so.Faces if f.hashCode() in fmap})
                    for so in solids]
-    est = estimate_nodes(shape.Volume, shape.Area, field)
-    if est > max_nodes and target_nodes is None:
-        raise MemoryLimitError(
-            "spacing %g would need about %.3g nodes (limit %d), more than memory allows: use a "
-            "larger spacing, local patterns for the fine zones, or target_nodes"
-            % (field.min_spacing(), est, max_nodes))
+    nodebudget.check(shape, field, max_nodes, target_nodes)
     bverts = btris = None   # FreeCAD's tessellation: only for the centroid fallback
 
     attempt = 0

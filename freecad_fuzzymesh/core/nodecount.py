@@ -209,9 +209,56 @@ def _solve(field, target, samples, c):
 
 # --------------------------------------------------------------------------- quadratures
 
-def volume_quadrature(field, bbox, inside, refine=0.5, max_cells=3_000_000):
+def anchor_seeds(field, ring=16):
+    """Points on the anchors of the field's local patterns (their cores): a point, the ends
+    and middle of a segment, the vertices of a polyline, rings of a circle or tube, the
+    corners and centre of a box, the centre of a sphere, the axis of a cylinder, the samples
+    of a face.  A fine zone smaller than an octree cell lies between its corner samples; a
+    seed inside the cell still sees it."""
+    from . import patterns as cp
+    out = []
+    t = np.linspace(0.0, 2.0 * np.pi, ring, endpoint=False)
+    for p in getattr(field, "patterns", []):
+        a = getattr(p, "anchor", None)
+        if a is None:
+            continue
+        lo, hi = (np.asarray(v, dtype=np.float64).reshape(3) for v in a.bbox())
+        pts = [0.5 * (lo + hi)]
+        if isinstance(a, cp.Point):
+            pts.append(a.c)
+        elif isinstance(a, cp.Segment):
+            pts += [a.a, a.b]
+        elif isinstance(a, cp.Polyline):
+            pts += list(a.V)
+        elif isinstance(a, (cp.Circle, cp.Cylinder)):
+            e1, e2 = getattr(a, "e1", None), getattr(a, "e2", None)
+            if e1 is None:
+                e1, e2 = cp._basis(a.n)
+            r = a.R if isinstance(a, cp.Circle) else 0.0
+            for z in ((-a.hl, 0.0, a.hl) if a.hl > 0 else (0.0,)):
+                pts += list(a.c + z * a.n + r * (np.cos(t)[:, None] * e1
+                                                  + np.sin(t)[:, None] * e2))
+        elif isinstance(a, cp.Box):
+            pts += [np.array([x, y, z]) for x in (lo[0], hi[0]) for y in (lo[1], hi[1])
+                    for z in (lo[2], hi[2])]
+        elif isinstance(a, cp.Sphere):
+            pts.append(a.c)
+        elif isinstance(a, cp.SampledFace):
+            pts += list(a.X[:: max(1, len(a.X) // 4096)])
+        out.append(np.array(pts, dtype=np.float64).reshape(-1, 3))
+    return np.vstack(out) if out else np.zeros((0, 3))
+
+
+def _cell_keys(X, origin, size):
+    """A hash of the octree cell (of side *size* on the grid from *origin*) holding each X."""
+    g = np.floor((X - origin) / size).astype(np.int64)
+    return (g[:, 0] * 73856093) ^ (g[:, 1] * 19349663) ^ (g[:, 2] * 83492791)
+
+
+def volume_quadrature(field, bbox, inside, refine=0.5, max_cells=3_000_000, seeds=None):
     """Octree cell centres inside the domain and their volumes.  A cell is split in eight
-    while its size exceeds ``refine`` x the smallest spacing at its centre and 8 corners."""
+    while its size exceeds ``refine`` x the smallest spacing at its centre and 8 corners, and
+    at the *seeds* inside it (default: ``anchor_seeds(field)``)."""
     lo, hi = (np.asarray(b, dtype=np.float64).reshape(3) for b in bbox)
     ext = hi - lo
     if np.any(ext <= 0):
@@ -222,12 +269,27 @@ def volume_quadrature(field, bbox, inside, refine=0.5, max_cells=3_000_000):
     g = [lo[k] + (np.arange(n[k]) + 0.5) * size[k] for k in range(3)]
     C = np.stack(np.meshgrid(*g, indexing="ij"), axis=-1).reshape(-1, 3)
     corners = np.array([[i, j, k] for i in (-1, 1) for j in (-1, 1) for k in (-1, 1)], float)
+    S = anchor_seeds(field) if seeds is None else _pts(seeds)
+    S = S[np.all((S >= lo) & (S <= hi), axis=1)]
+    hS = field.spacing(S) if len(S) else np.zeros(0)
     leaves_c, leaves_w = [], []
     for _ in range(40):
         if not len(C):
             break
         Q = np.vstack([C] + [C + 0.5 * size * o for o in corners])
         h = field.spacing(Q).reshape(9, len(C)).min(axis=0)
+        if len(S):
+            # the finest seed in each cell (cells of one level lie on one grid from lo)
+            ks = _cell_keys(S, lo, size)
+            order = np.argsort(ks, kind="stable")
+            ks, hs = ks[order], hS[order]
+            first = np.r_[True, ks[1:] != ks[:-1]]
+            uk = ks[first]
+            hmin = np.minimum.reduceat(hs, np.flatnonzero(first))
+            kc = _cell_keys(C, lo, size)
+            pos = np.clip(np.searchsorted(uk, kc), 0, len(uk) - 1)
+            hit = uk[pos] == kc
+            h[hit] = np.minimum(h[hit], hmin[pos[hit]])
         split = size.max() > refine * h
         keep = ~split
         if keep.any():

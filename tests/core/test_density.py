@@ -222,6 +222,28 @@ def test_volume_integral_of_a_graded_field_converges():
     assert iv == pytest.approx(exact, rel=0.02)
 
 
+def test_volume_integral_sees_a_fine_zone_between_the_samples():
+    """A fine zone far smaller than the root cells (50), more than its extent away from
+    every cell centre and corner (all on multiples of 25): the anchor seeds make the octree
+    refine to it; without them the integral misses it."""
+    zone = cp.GradedCore(cp.Box((510, 510, 235), (515, 515, 240)), 0.5, 8.0, kind="region",
+                         outer_spacing=50.0)
+    f = SpacingField([cp.UniformCore(50.0), zone])
+    bbox = ((0, 0, 0), (1000, 1000, 500))
+    inside = lambda P: np.ones(len(P), bool)  # noqa: E731
+    vp, vw = nodecount.volume_quadrature(f, bbox, inside, refine=1.0, max_cells=500_000)
+    iv = float(np.sum(vw / f.spacing(vp) ** 3))
+    blind, bw = nodecount.volume_quadrature(f, bbox, inside, refine=1.0, max_cells=500_000,
+                                            seeds=np.zeros((0, 3)))
+    iv_blind = float(np.sum(bw / f.spacing(blind) ** 3))
+    base = 5e8 / 50.0 ** 3
+    # the zone's core alone: 125 mm^3 at h = 0.5, 1000 in the integral
+    assert iv - base > 1000
+    assert iv_blind - base < 0.1 * (iv - base)
+    seeds = nodecount.anchor_seeds(f)
+    assert len(seeds) == 9 and np.allclose(seeds[0], (512.5, 512.5, 237.5))
+
+
 def test_scale_for_target_hits_the_prediction():
     c = {"volume": 0.7, "surface": 0.4, "edge": 1.0}
     f = SpacingField([cp.UniformCore(1.0),

@@ -1,0 +1,65 @@
+# SPDX-License-Identifier: LGPL-2.1-or-later
+"""The memory gate of the solid pipeline: refuse, before any node is made, a spacing field
+that would give more nodes than memory allows.
+
+The estimate integrates the graded field over the shape (``core.nodecount``: the node
+generator's packing constants times the integrals of dV/h^3, dA/h^2 and ds/h), so a large
+part with one small fine zone is estimated at what it will get, not as if its smallest
+spacing filled the whole volume.  A bound from the smallest spacing comes first and costs
+nothing; only a field that fails it is integrated (on a bounded quadrature, a fraction of
+a second).
+"""
+import numpy as np
+
+from .errors import MemoryLimitError
+
+# quadrature cells per integral: the estimate is for the gate (is it above the limit?), so
+# cells of about two local spacings do (refine 2); a capped octree stops refining, which
+# undercounts only far past any limit that fits a machine
+REFINE = 2.0
+MAX_CELLS = 200_000
+
+
+def upper_bound(shape, field):
+    """The node count if the smallest spacing held everywhere (an upper bound)."""
+    h = field.min_spacing()
+    return 1.45 * shape.Volume / h ** 3 + 2.0 * shape.Area / h ** 2
+
+
+def estimate(shape, field, refine=REFINE, max_cells=MAX_CELLS):
+    """Predicted node count of a solid mesh of *shape* with *field* (``core.nodecount``)."""
+    from .core import inout, nodecount
+    bb = shape.BoundBox
+    pts, tris = shape.tessellate(max(1e-3 * bb.DiagonalLength, 1e-6))
+    V = np.array([(p.x, p.y, p.z) for p in pts], dtype=np.float64).reshape(-1, 3)
+    T = np.array(tris, dtype=np.int32).reshape(-1, 3)
+    edges = []
+    for e in shape.Edges:
+        if e.Degenerated or e.Length <= 0:
+            continue
+        P = e.discretize(Deflection=max(1e-3 * bb.DiagonalLength, 1e-6))
+        edges.append(np.array([(p.x, p.y, p.z) for p in P], dtype=np.float64))
+    samples = nodecount.DomainSamples.build(
+        field, bbox=((bb.XMin, bb.YMin, bb.ZMin), (bb.XMax, bb.YMax, bb.ZMax)),
+        inside=lambda P: inout.inside(V, T, P, votes=3), surface=(V, T), edges=edges,
+        n_vertices=len(shape.Vertexes), refine=refine, max_cells=max_cells)
+    return float(nodecount.predict(field, samples))
+
+
+def check(shape, field, max_nodes, target_nodes=None):
+    """Raise MemoryLimitError when meshing *shape* with *field* would need more than
+    *max_nodes* nodes; return the estimate (the bound when that alone passes).  With
+    *target_nodes* the field is scaled to the target, which mesh_shape has checked."""
+    bound = upper_bound(shape, field)
+    if target_nodes is not None or bound <= max_nodes:
+        return bound
+    est = estimate(shape, field)
+    if est <= max_nodes:
+        return est
+    uniform = field.min_spacing() == field.max_spacing()
+    raise MemoryLimitError(
+        "the spacing field would need about %.3g nodes (limit %d), more than memory allows "
+        "(smallest spacing %g): %s, or give target_nodes"
+        % (est, max_nodes, field.min_spacing(),
+           "use a larger spacing, and local patterns for the fine zones" if uniform else
+           "use a larger base spacing, or make the fine zones smaller or coarser"))

@@ -46,15 +46,91 @@ def report(title, mesh, seconds, paper=None, output=None, shape=None):
         print("quality: min angle %.1f deg, min SICN %.3f, inverted %d"
               % (q.get("min_angle_deg", float("nan")), q.get("min_sicn", float("nan")),
                  q.get("inverted", 0)))
+    if mesh.is_solid and "nodes_kind" in st:
+        inner, outer = split_quality(mesh)
+        print("quality inside: min dihedral %.1f deg, min SICN %.3f (elements with a node off "
+              "the boundary); on the boundary: min dihedral %.1f deg, min SICN %.3f (%d "
+              "elements with all four nodes on it)" % (inner + outer))
     if shape is not None and mesh.is_solid:
         v = mesh.volume()
-        print("volume: mesh %.6g mm^3, CAD %.6g mm^3 (%+.2f %%)"
-              % (v, shape.Volume, 100 * (v / shape.Volume - 1)))
+        ref, ref_err = reference_volume(shape)
+        gap, gap_abs = chord_gap(mesh, shape)
+        print("volume: mesh %.6g mm^3, CAD %.6g mm^3 (%+.3f %%), chordal gap %+.3f %% "
+              "(of segments %.3f %%, reference within %.3f %%)"
+              % (v, ref, 100 * (v / ref - 1), 100 * gap / ref, 100 * gap_abs / ref,
+                 100 * ref_err / ref))
     print("times: nodes %.2f s, elements %.2f s, total %.2f s" % (nodes_t, elem_t, seconds))
     if output:
         mesh.to_femmesh().write(output)
         print("wrote %s" % output)
     sys.stdout.flush()
+
+
+def split_quality(mesh):
+    """((min dihedral, min SICN) of the elements with a node off the boundary, which the
+    optimiser can move, and (min dihedral, min SICN, count) of those with all four nodes on
+    the boundary, which keep the shape the surface mesh gives them)."""
+    import numpy as np
+    from freecad_fuzzymesh.core import quality as cq
+    T = mesh.corner_elements()
+    dih = cq.tet_dihedral_angles(mesh.nodes, T).min(axis=1)
+    sicn = cq.tet_sicn(mesh.nodes, T)
+    on = (np.asarray(mesh.stats["nodes_kind"])[T] != 3).all(axis=1)   # 3: a volume node
+    inner = (float(dih[~on].min()), float(sicn[~on].min())) if (~on).any() else (90.0, 1.0)
+    outer = ((float(dih[on].min()), float(sicn[on].min()), int(on.sum())) if on.any()
+             else (90.0, 1.0, 0))
+    return inner, outer
+
+
+def reference_volume(shape):
+    """The CAD volume from a fine triangulation of the shape (divergence theorem), and an
+    estimate of its error: the change from a triangulation twice as coarse (the chordal
+    deficit falls at least in proportion to the tolerance).  OpenCASCADE's ``Shape.Volume``
+    is not accurate for every face type: for the lofted B-spline blade it is 3 % above what
+    its triangulations converge to."""
+    import numpy as np
+
+    def volume(tol):       # on a copy without triangulation: OCC keeps a finer one
+        pts, tris = shape.cleaned().tessellate(tol)
+        V = np.array([(p.x, p.y, p.z) for p in pts])
+        T = np.array(tris, dtype=np.int64)
+        a, b, c = V[T[:, 0]], V[T[:, 1]], V[T[:, 2]]
+        return abs(float(np.einsum("ij,ij->i", a, np.cross(b, c)).sum()) / 6.0)
+    tol = 2e-4 * shape.BoundBox.DiagonalLength
+    fine = volume(tol)
+    return fine, abs(fine - volume(2.0 * tol))
+
+
+def chord_gap(mesh, shape):
+    """The volume between the boundary triangles of *mesh* and the CAD faces, signed (> 0
+    where a triangle lies outside the solid, as across a concave face), for a mesh whose
+    boundary nodes lie on the faces: what its volume should differ from the CAD volume by.
+
+    The face deviates from a triangle's plane by a function that vanishes at its three
+    nodes; where that is quadratic (the face smooth at the scale of the triangle) its
+    integral over the triangle is 3/4 of the triangle's area times its value at the
+    centroid.  The deviation is measured by projecting the centroid onto the triangle's CAD
+    face, its sign by the triangle's outward normal.  Returns (gap, sum of |terms|)."""
+    import numpy as np
+    import FreeCAD
+    B = mesh.boundary[:, :3]
+    P = mesh.nodes
+    G = P[B].mean(axis=1)
+    n = np.cross(P[B[:, 1]] - P[B[:, 0]], P[B[:, 2]] - P[B[:, 0]])
+    area = 0.5 * np.linalg.norm(n, axis=1)
+    n /= np.maximum(2.0 * area, 1e-300)[:, None]
+    d = np.zeros(len(B))
+    ids = mesh.boundary_face_ids
+    for fi in np.unique(ids):
+        surf = shape.Faces[int(fi)].Surface
+        if type(surf).__name__ == "Plane":
+            continue
+        for k in np.flatnonzero(ids == fi):
+            u, v = surf.parameter(FreeCAD.Vector(*G[k]))
+            q = surf.value(u, v)
+            d[k] = float(np.dot(G[k] - (q.x, q.y, q.z), n[k]))
+    terms = 0.75 * area * d
+    return float(terms.sum()), float(np.abs(terms).sum())
 
 
 def render(mesh, path, title, elev=25, azim=-60, size=(7, 5.5)):

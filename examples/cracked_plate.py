@@ -16,6 +16,7 @@ nodes near such boundaries).  The script counts the elements that bridge a crack
 """
 from _report import Timer, arguments, freecad, render, report
 
+# as printed under Fig. 13: the same counts as under Fig. 12, most likely a copy of them
 PAPER = {"figure": "Fig. 13", "nodes": 16252, "elements": 9059}
 LENGTH, WIDTH, THICK = 120.0, 60.0, 20.0                    # mm
 GAP = 1.0                                                   # crack opening (slot width), mm

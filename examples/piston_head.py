@@ -51,7 +51,7 @@ def four_corners(shape):
 def main(argv=None):
     args = arguments(__doc__.splitlines()[0], argv)
     import freecad_fuzzymesh as fm
-    spacing, corner = (10.0, 4.0) if args.reduced else (3.8, 0.9)
+    spacing, corner = (6.0, 2.4) if args.reduced else (3.8, 0.9)
     order = args.order or (1 if args.reduced else 2)
     shape = piston_half()
     patterns = [fm.Uniform(spacing=spacing)]

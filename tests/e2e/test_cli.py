@@ -61,33 +61,57 @@ U
 """
 
 
-def test_step_to_inp_solved_by_calculix(bar_step, tmp_path):
-    shape = Part.read(bar_step)
+def solve_bar(step, spacing, workdir):
+    """Mesh *step* with the CLI (tetra10, groups Fixed and Load), append the deck, run the
+    real CalculiX; return (mean u_x of the loaded face, the .inp text before the deck)."""
+    shape = Part.read(step)
     fixed = face_number(shape, lambda c: abs(c.x) < 1e-6)
     loaded = face_number(shape, lambda c: abs(c.x - L) < 1e-6)
-    inp = str(tmp_path / "bar.inp")
-    r = fuzzymesh("mesh", bar_step, "--spacing", "4", "--order", "2",
+    inp = os.path.join(str(workdir), "bar.inp")
+    r = fuzzymesh("mesh", step, "--spacing", str(spacing), "--order", "2",
                   "--group", "Fixed=Face%d" % fixed, "--group", "Load=Face%d" % loaded,
                   "-o", inp)
     assert r.returncode == 0, r.stderr
     assert "wrote" in r.stderr and r.stdout == ""
     text = open(inp).read()
-    assert "TYPE=C3D10" in text and "*NSET, NSET=Fixed" in text
-    assert "*SURFACE, NAME=Load, TYPE=ELEMENT" in text
     with open(inp, "a") as f:
         f.write(DECK.format(E=E, p=-SIGMA))          # negative pressure: tension
-    run = subprocess.run([CCX, "bar"], cwd=str(tmp_path), capture_output=True, text=True,
+    run = subprocess.run([CCX, "bar"], cwd=str(workdir), capture_output=True, text=True,
                          timeout=120)
     assert run.returncode == 0 and "Job finished" in run.stdout, run.stdout[-2000:]
-    dat = open(str(tmp_path / "bar.dat")).read()
+    assert os.path.exists(os.path.join(str(workdir), "bar.frd"))
+    dat = open(os.path.join(str(workdir), "bar.dat")).read()
     rows = re.findall(r"^\s*\d+\s+(\S+)\s+(\S+)\s+(\S+)\s*$", dat, re.M)
     ux = [float(a) for a, _, _ in rows]
     assert len(ux) > 10
-    mean = sum(ux) / len(ux)
+    return sum(ux) / len(ux), text
+
+
+def test_plain_bar_stretches_by_sigma_l_over_e(tmp_path):
+    """Uniform tension, which tetra10 (C3D10) reproduces exactly: the mean end displacement
+    is sigma L / E within 1 % (the clamped end, where the bar cannot contract sideways,
+    stiffens it by about 0.5 %)."""
+    step = str(tmp_path / "plain.step")
+    Part.makeBox(L, 20, 10).exportStep(step)
+    mean, _ = solve_bar(step, 4, tmp_path)
     ref = SIGMA * L / E
-    assert 0.98 * ref < mean < 1.3 * ref, (mean, ref)
-    print("mean u_x %.5g mm, sigma L / E %.5g mm" % (mean, ref))
-    assert os.path.exists(str(tmp_path / "bar.frd"))
+    print("plain bar: mean u_x %.5g mm, sigma L / E %.5g mm" % (mean, ref))
+    assert mean == pytest.approx(ref, rel=0.01)
+
+
+def test_step_to_inp_solved_by_calculix(bar_step, tmp_path):
+    """The bar with a hole through the CLI and CalculiX.  The hole makes it softer than the
+    plain bar (about 8 % here), and tetra10 at the 4 mm spacing is within 1 % of the same
+    bar meshed twice as fine (a converged answer is within 1 % of both)."""
+    mean, text = solve_bar(bar_step, 4, tmp_path)
+    assert "TYPE=C3D10" in text and "*NSET, NSET=Fixed" in text
+    assert "*SURFACE, NAME=Load, TYPE=ELEMENT" in text
+    fine, _ = solve_bar(bar_step, 2, tmp_path)
+    ref = SIGMA * L / E
+    print("bar with a hole: mean u_x %.5g mm (spacing 4), %.5g mm (spacing 2), sigma L / E "
+          "%.5g mm" % (mean, fine, ref))
+    assert mean > 1.02 * ref
+    assert mean == pytest.approx(fine, rel=0.01)
 
 
 def one_line(err):

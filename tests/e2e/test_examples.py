@@ -39,9 +39,25 @@ def test_solid_example_reduced(script, paper_fig, tmp_path):
     assert etype == "tetra4"
     assert paper_fig in out
     assert int(re.search(r"inverted (\d+)", out).group(1)) == 0, out
-    assert float(re.search(r"min SICN ([\d.]+)", out).group(1)) > 0.05, out
-    dv = float(re.search(r"volume: .*\(([-+\d.]+) %\)", out).group(1))
-    assert abs(dv) < 10.0, out       # a coarse mesh of curved faces loses a few per cent
+    # quality: the optimiser's targets (min dihedral >= 18 deg, min SICN >= 0.30, BENCHMARKS
+    # "Quality") for every element it can move, i.e. with a node off the boundary; an element
+    # with all four nodes on the boundary keeps the shape the surface mesh gives it (the
+    # optimiser moves no boundary node): the README's examples section gives it SICN >= 0.15
+    q = re.search(r"quality inside: min dihedral ([\d.]+) deg, min SICN ([\d.]+) .*on the "
+                  r"boundary: min dihedral ([\d.]+) deg, min SICN ([\d.]+)", out)
+    assert q, out
+    assert float(q.group(1)) >= 18.0 and float(q.group(2)) >= 0.30, q.group(0)
+    assert float(q.group(4)) >= 0.15, q.group(0)
+    # volume: the boundary nodes lie on the CAD faces and the elements fill the solid, so the
+    # mesh volume differs from the CAD's by the chordal gap between the boundary triangles
+    # and the faces (its 3/4-of-the-centroid rule is exact for faces quadratic over a
+    # triangle; a quarter of the segments' volume covers triangles large against the
+    # curvature), plus the reference's own error; exact (rounding) for planar faces
+    v = re.search(r"volume: .*\(([-+\d.]+) %\), chordal gap ([-+\d.]+) % \(of segments "
+                  r"([\d.]+) %, reference within ([\d.]+) %\)", out)
+    assert v, out
+    dv, gap, seg, ref = (float(v.group(k)) for k in range(1, 5))
+    assert abs(dv - gap) <= 0.25 * seg + ref + 1e-3, v.group(0)
     assert re.search(r"times: nodes [\d.]+ s, elements [\d.]+ s, total [\d.]+ s", out)
     text = open(str(tmp_path / "mesh.inp")).read()
     assert "TYPE=C3D4" in text

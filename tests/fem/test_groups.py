@@ -49,11 +49,27 @@ def test_edge_and_vertex_groups(block):
     _, nodes = fg.group_sets(mesh, shape, "Rim", ["Edge%d" % (rim + 1)])
     c = shape.Edges[rim].Curve
     r = np.hypot(mesh.nodes[nodes, 0] - c.Center.x, mesh.nodes[nodes, 1] - c.Center.y)
-    # corner nodes sit on the circle; a mid-side node may be a chord's mid-point where
-    # curving it would invert its element (the mesher's fallback), so only inside the circle
-    assert (np.abs(r - c.Radius) < 1e-6).sum() >= 5
-    assert np.all((r > 0.75 * c.Radius) & (r < c.Radius + 1e-6))
     assert np.allclose(mesh.nodes[nodes, 2], c.Center.z, atol=1e-9)
+    # every node of the group lies on the circle (corner nodes, and mid-side nodes, which
+    # the mesher puts on the CAD edge) except a mid-side node that would have folded its
+    # element: that one is counted in stats["order2_straightened"] and sits at the exact
+    # mid-point of its chord between two rim nodes
+    on = np.abs(r - c.Radius) < 1e-6
+    assert on.sum() >= 8
+    off = nodes[~on]
+    assert len(off) <= mesh.stats["order2_straightened"]
+    from freecad_fuzzymesh.core.mesh import TET_EDGES
+    rim_set = set(nodes[on].tolist())
+    for n in off.tolist():
+        row, k = [(i, j) for i, j in zip(*np.nonzero(mesh.elements[:, 4:] == n))][0]
+        a, b = mesh.elements[row, TET_EDGES[k]]
+        assert {int(a), int(b)} <= rim_set
+        assert np.allclose(mesh.nodes[n], 0.5 * (mesh.nodes[a] + mesh.nodes[b]), atol=1e-9)
+    # and the group holds every mesh node on the rim
+    X = mesh.nodes
+    at_rim = (np.abs(np.hypot(X[:, 0] - c.Center.x, X[:, 1] - c.Center.y) - c.Radius) < 1e-6) \
+        & (np.abs(X[:, 2] - c.Center.z) < 1e-9)
+    assert set(np.flatnonzero(at_rim).tolist()) <= set(nodes.tolist())
     _, v = fg.group_sets(mesh, shape, "V", ["Vertex1"])
     p = shape.Vertexes[0].Point
     assert len(v) == 1 and np.allclose(mesh.nodes[v[0]], [p.x, p.y, p.z], atol=1e-9)

@@ -3,7 +3,7 @@
 PY := /usr/bin/python3
 export QTWEBENGINE_DISABLE_SANDBOX := 1
 
-.PHONY: setup demo test test-core bench build clean
+.PHONY: setup demo test test-core bench build clean gui-images
 
 setup:
 	@bash scripts/setup.sh
@@ -19,6 +19,10 @@ test: setup
 
 test-core:
 	@$(PY) -m pytest tests/core -q -p no:cacheprovider
+
+# the screenshots of docs/gui.md and the README: the GUI test's scenario, writing into docs/img
+gui-images: setup
+	@FUZZYMESH_GUI_SHOTS=$(CURDIR)/docs/img $(PY) -m pytest tests/gui/test_workbench_gui.py -q -p no:cacheprovider
 
 bench: setup
 	@for b in bench/bench_*.py; do echo "== $$b"; $(PY) $$b || exit 1; done

@@ -39,11 +39,19 @@ class MeshSelectedShape:
         return FreeCAD.ActiveDocument is not None and selected_part_object() is not None
 
     def Activated(self):
+        """Make the mesh object and mesh it in the task panel's worker thread, with a
+        progress dialog and Cancel (``meshjob.BackgroundMesh``); the object and its mesh
+        are one undo step, committed when the run ends."""
         from ..app.meshobject import make_mesh
         from .. import patterns
+        from .meshjob import BackgroundMesh
         part = selected_part_object()
         if part is None:
             FreeCAD.Console.PrintError(translate("FuzzyMesh", "Select a Part object with a solid first.\n"))
+            return
+        if BackgroundMesh.current is not None:
+            FreeCAD.Console.PrintError(translate("FuzzyMesh", "A mesh is being made; wait for "
+                                                              "it or cancel it first.\n"))
             return
         doc = part.Document
         doc.openTransaction(translate("FuzzyMesh", "FuzzyMesh mesh"))
@@ -53,11 +61,12 @@ class MeshSelectedShape:
             analysis = _active_analysis()
             if analysis is not None:
                 analysis.addObject(obj)
-            doc.recompute()
-        finally:
-            doc.commitTransaction()
+        except Exception:
+            doc.abortTransaction()
+            raise
         FreeCADGui.Selection.clearSelection()
         FreeCADGui.Selection.addSelection(obj)
+        BackgroundMesh(obj).start()
 
 
 def _active_analysis():

@@ -289,11 +289,9 @@ class MeshTaskPanel:
             return
         self.timer.stop()
         self.run = None
-        if run.mesh is not None:
-            mo.apply_mesh(self.obj, run.mesh)
-            self.obj.purgeTouched()          # the stored mesh is up to date with the settings
-            for p in self.patterns():
-                p.purgeTouched()
+        from .meshjob import apply_run
+        ok, what = apply_run(self.obj, run)
+        if ok:
             self.last_mesh, self.last_quality = run.mesh, run.quality
             f.pr_progress.setValue(100)
             f.l_stage.setText(translate("FuzzyMesh", "done"))
@@ -301,16 +299,8 @@ class MeshTaskPanel:
             if f.pb_quality.isChecked():
                 self.toggle_quality(True)
         else:
-            exc = run.error
-            if isinstance(exc, CancelledError):
-                why = translate("FuzzyMesh", "cancelled, last good mesh kept ({})").format(exc)
-            else:
-                why = translate("FuzzyMesh", "failed, last good mesh kept: {}").format(exc)
-                FreeCAD.Console.PrintError("FuzzyMesh %s: %s\n" % (self.obj.Label, exc))
-            self.obj.Status = why
-            self.obj.purgeTouched()
             f.pr_progress.setValue(0)
-            f.l_stage.setText('<span style="color:#b00">%s</span>' % why)
+            f.l_stage.setText('<span style="color:#b00">%s</span>' % what)
         self.update_buttons()
 
     def wait(self, timeout=120.0):

@@ -107,6 +107,9 @@ def main():
     FreeCADGui.Selection.clearSelection()
     FreeCADGui.Selection.addSelection(part)
     FreeCADGui.runCommand("FuzzyMesh_MeshShape")
+    from freecad_fuzzymesh.gui.meshjob import BackgroundMesh
+    if BackgroundMesh.current is not None:
+        BackgroundMesh.current.wait(90)
     pump()
     meshes = [o for o in doc.Objects if is_fuzzymesh(o)]
     obj = meshes[0] if meshes else None

@@ -25,7 +25,17 @@ try:
     FreeCADGui.Selection.clearSelection()
     FreeCADGui.Selection.addSelection(box)
     QtGui.QApplication.processEvents()
+    from freecad_fuzzymesh.gui.meshjob import BackgroundMesh
     FreeCADGui.runCommand("FuzzyMesh_MeshShape")
+    job = BackgroundMesh.current
+    # the command returns at once: the mesh is made by the worker, the dialog shows progress
+    result["returned_while_meshing"] = job is not None and job.outcome is None
+    result["dialog"] = bool(job is not None and job.dialog is not None
+                            and job.dialog.isVisible() and job.dialog.isModal())
+    result["nodes_while_meshing"] = sum(o.FemMesh.NodeCount for o in doc.Objects
+                                        if o.TypeId == "Fem::FemMeshObjectPython")
+    result["finished"] = job.wait(120) if job is not None else False
+    result["dialog_closed"] = job is not None and job.dialog is None
     QtGui.QApplication.processEvents()
     meshes = [o for o in doc.Objects if o.TypeId == "Fem::FemMeshObjectPython"]
     result["meshes"] = len(meshes)
@@ -36,6 +46,19 @@ try:
         result["status"] = m.Status
         result["undo"] = doc.UndoNames
         result["icon"] = bool(m.ViewObject.Proxy.getIcon())
+        result["touched"] = "Touched" in m.State
+        # Cancel: a second run of the command, cancelled at once, keeps its new object with
+        # the reason in Status and no mesh, as one more undo step
+        FreeCADGui.Selection.clearSelection()
+        FreeCADGui.Selection.addSelection(box)
+        FreeCADGui.runCommand("FuzzyMesh_MeshShape")
+        job = BackgroundMesh.current
+        job.cancel()
+        job.wait(120)
+        second = [o for o in doc.Objects if o.TypeId == "Fem::FemMeshObjectPython"][1]
+        result["cancel_status"] = second.Status
+        result["cancel_nodes"] = second.FemMesh.NodeCount
+        result["cancel_undo"] = doc.UndoNames
     result["ok"] = True
 except Exception:
     result["error"] = traceback.format_exc()

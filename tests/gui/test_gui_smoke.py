@@ -29,7 +29,15 @@ def test_workbench_loads_and_meshes_the_selection(tmp_path):
     assert r["toolbar"] == ["FuzzyMesh"]
     assert r["menu"]
     assert r["meshes"] == 1
+    # meshed in the worker thread: the command returned before the mesh was there, with a
+    # modal progress dialog, which closed when the run ended
+    assert r["returned_while_meshing"] and r["dialog"] and r["nodes_while_meshing"] == 0, r
+    assert r["finished"] and r["dialog_closed"], r
     assert r["nodes"] > 0 and r["volumes"] > 0, r
     assert r["status"].startswith("ok"), r["status"]
     assert r["undo"] == ["FuzzyMesh mesh"]
+    assert not r["touched"]                 # a later recompute does not mesh again
     assert r["icon"]
+    assert r["cancel_status"].startswith("cancelled"), r["cancel_status"]
+    assert r["cancel_nodes"] == 0
+    assert r["cancel_undo"] == ["FuzzyMesh mesh", "FuzzyMesh mesh"]

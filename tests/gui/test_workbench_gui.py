@@ -4,8 +4,11 @@
 One FreeCAD GUI session runs ``gui_scenario.py``: activate the workbench, make a mesh object
 from a Part, open its task panel, add a Hole pattern by selecting the hole's edge through
 Gui.Selection, mesh, cancel a long run half-way (the previous mesh stays), colour by quality,
-density preview, save, close and reopen.  Its screenshots go to docs/img (gui_*.png).
+density preview, save, close and reopen.  Its screenshots go to a temporary folder, so a
+test run leaves the work tree as it was; ``make gui-images`` runs the same scenario with
+FUZZYMESH_GUI_SHOTS=docs/img to refresh the pictures of docs/gui.md and the README.
 """
+import hashlib
 import json
 import os
 import shutil
@@ -16,7 +19,9 @@ import pytest
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(os.path.dirname(HERE))
 SCENARIO = os.path.join(HERE, "gui_scenario.py")
-SHOTS = os.path.join(ROOT, "docs", "img")
+DOC_IMAGES = os.path.join(ROOT, "docs", "img")
+SHOT_NAMES = ("gui_mesh_panel.png", "gui_pattern_panel.png", "gui_meshed_part.png",
+              "gui_density.png", "gui_quality_histogram.png", "gui_suggest.png")
 
 needs_gui = pytest.mark.skipif(not (shutil.which("freecad") and shutil.which("xvfb-run")),
                                reason="needs the FreeCAD GUI and xvfb-run")
@@ -54,9 +59,12 @@ def scenario(tmp_path_factory):
         pytest.skip("the workbench is not linked into FreeCAD's Mod folder: run scripts/setup.sh")
     work = tmp_path_factory.mktemp("gui")
     result = work / "result.json"
-    os.makedirs(SHOTS, exist_ok=True)
+    # screenshots: a temporary folder, unless 'make gui-images' asks for docs/img
+    shots = os.environ.get("FUZZYMESH_GUI_SHOTS") or str(work / "shots")
+    os.makedirs(shots, exist_ok=True)
+    before = _digests(DOC_IMAGES)
     env = dict(os.environ, QTWEBENGINE_DISABLE_SANDBOX="1", FUZZYMESH_GUI_RESULT=str(result),
-               FUZZYMESH_GUI_SHOTS=SHOTS, FUZZYMESH_GUI_WORK=str(work),
+               FUZZYMESH_GUI_SHOTS=shots, FUZZYMESH_GUI_WORK=str(work),
                FUZZYMESH_GUI_HEADLESS_DOC=_headless_document(str(work / "headless.FCStd")))
     proc = subprocess.run(["xvfb-run", "-a", "-s", "-screen 0 1600x1200x24", "freecad", SCENARIO],
                           env=env, cwd=str(work), stdout=subprocess.PIPE,
@@ -65,7 +73,19 @@ def scenario(tmp_path_factory):
     data = json.loads(result.read_text())
     data["returncode"] = proc.returncode
     data["log"] = proc.stdout.decode(errors="replace")[-3000:]
+    data["shots"] = shots
+    data["doc_images_before"], data["doc_images_after"] = before, _digests(DOC_IMAGES)
     return data
+
+
+def _digests(folder):
+    """{file name: sha256} of the PNG files in *folder*."""
+    out = {}
+    for name in sorted(os.listdir(folder)) if os.path.isdir(folder) else []:
+        if name.endswith(".png"):
+            with open(os.path.join(folder, name), "rb") as f:
+                out[name] = hashlib.sha256(f.read()).hexdigest()
+    return out
 
 
 def _step(data, name):
@@ -101,7 +121,15 @@ def test_scenario_finished(scenario):
 
 @needs_gui
 def test_screenshots_written(scenario):
-    for name in ("gui_mesh_panel.png", "gui_pattern_panel.png", "gui_meshed_part.png",
-                 "gui_density.png", "gui_quality_histogram.png", "gui_suggest.png"):
-        path = os.path.join(SHOTS, name)
+    for name in SHOT_NAMES:
+        path = os.path.join(scenario["shots"], name)
         assert os.path.getsize(path) > 10000, path
+
+
+@needs_gui
+def test_a_test_run_leaves_the_documentation_pictures_alone(scenario):
+    """The tracked pictures in docs/img are written only by 'make gui-images'."""
+    if os.path.realpath(scenario["shots"]) == os.path.realpath(DOC_IMAGES):
+        pytest.skip("this run refreshes docs/img (make gui-images)")
+    assert os.path.realpath(scenario["shots"]) != os.path.realpath(DOC_IMAGES)
+    assert scenario["doc_images_after"] == scenario["doc_images_before"]

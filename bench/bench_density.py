@@ -19,6 +19,8 @@ import time
 import numpy as np
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from _provenance import table  # noqa: E402
 
 from freecad_fuzzymesh.core import patterns as cp          # noqa: E402
 from freecad_fuzzymesh.core.density import SpacingField    # noqa: E402
@@ -42,6 +44,7 @@ def bench_rate(n=2_000_000, repeat=5):
     rng = np.random.default_rng(1)
     P = rng.random((n, 3)) * [100.0, 40.0, 10.0]
     field = SpacingField(ten_patterns())
+    print(table("Spacing-field evaluation rate"))
     print("spacing-field evaluation, %d patterns, %d points in a 100 x 40 x 10 box"
           % (len(field.patterns), n))
     for name, f in (("max-membership", field), ("with gradation 1.3", field.graded(1.3))):
@@ -180,7 +183,7 @@ def measure(case_list, gradation=None):
 
 
 def bench_packing():
-    print("packing constants of the node generator (order-1 meshes, no smoothing):")
+    print(table("Packing constants of the node generator (order-1 meshes, no smoothing)"))
     rows = measure(list(cases()))
     fitted = {}
     for group in ("uniform", "graded"):
@@ -198,7 +201,7 @@ def bench_packing():
 
 
 def bench_predict():
-    print("predicted (core.nodecount.PACKING) vs meshed node counts:")
+    print(table("Predicted (core.nodecount.PACKING) vs meshed node counts"))
     rows = measure(list(cases()))
     for r in rows:
         pred = nodecount.predict(r["field"], r["samples"])
@@ -208,6 +211,7 @@ def bench_predict():
 
 def bench_target(targets):
     import freecad_fuzzymesh as fm
+    print(table("One-shot node-count control: scale_for_target, then one mesh_shape"))
     from freecad_fuzzymesh.core.density import SpacingField as SF
     for name, shape, pats in (("plate with a hole", plate_with_hole(), None),
                               ("bracket", bracket(), None)):
@@ -219,8 +223,7 @@ def bench_target(targets):
             t = time.perf_counter()
             s = nodecount.scale_for_target(field, target, smp)
             scaled = [_scaled_pattern(p, s) for p in pats]
-            # the pipeline's memory guard bounds the count by the smallest spacing over the
-            # whole volume; the prediction here is the better estimate, so lift the guard
+            # the memory gate (nodebudget) stays on, with room for the largest targets
             from freecad_fuzzymesh import mesher
             m = mesher.mesh_shape(shape, scaled, kind="solid", smoothing=0,
                                   max_nodes=max(20_000_000, int(50 * target)))

@@ -22,6 +22,8 @@ import numpy as np
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, os.path.dirname(HERE))
+sys.path.insert(0, HERE)
+from _provenance import table  # noqa: E402
 
 from freecad_fuzzymesh.core import nodes  # noqa: E402
 from freecad_fuzzymesh.core.density import SpacingField  # noqa: E402
@@ -139,6 +141,7 @@ def make_case(kind, target):
 
 
 def node_generation(targets, repeat):
+    print(table("Node generation"))
     print("Node generation (fill_volume), plate %gx%gx%g with a hole r=%g; "
           "best of %d" % (A, B, H, R, repeat))
     print("%-8s %8s %9s %9s %9s %11s %11s %7s" % ("field", "target", "nodes", "wall s", "cpu s",
@@ -172,7 +175,7 @@ def pipeline(targets, out_png):
         print("pipeline: FreeCAD not importable (%s); skipped" % exc)
         return None
     plate = Part.makeBox(A, B, H).cut(Part.makeCylinder(R, H, FreeCAD.Vector(A / 2, B / 2, 0)))
-    print("Total meshing time (mesh_shape, kind='solid', Uniform), plate with a hole")
+    print(table("Total meshing time (mesh_shape, kind='solid', Uniform), plate with a hole"))
     print("%9s %10s %10s %s" % ("target", "nodes", "total s", "stages"))
     rows = []
     for target in targets:

@@ -11,7 +11,9 @@ import sys
 import time
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from freecad_fuzzymesh import freecad_env  # noqa: E402
+from _provenance import table  # noqa: E402
 
 FreeCAD = freecad_env.ensure()
 import Part  # noqa: E402
@@ -22,6 +24,7 @@ import freecad_fuzzymesh as fm  # noqa: E402
 def main(spacings):
     plate = Part.makeBox(100, 40, 10).cut(Part.makeCylinder(5, 10, FreeCAD.Vector(50, 20, 0)))
     rows = []
+    print(table("Whole solid pipeline, plate with a hole, Uniform(h), tetra4"))
     for h in spacings:
         t, c = time.perf_counter(), time.process_time()
         m = fm.mesh_shape(plate, [fm.Uniform(spacing=h)], order=1)

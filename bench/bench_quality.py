@@ -31,6 +31,7 @@ import numpy as np
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)
+sys.path.insert(0, HERE)
 WORK = os.path.join(tempfile.gettempdir(), "fm_bench_quality")
 
 
@@ -204,6 +205,8 @@ def main():
         return worker(args)
     os.makedirs(WORK, exist_ok=True)
     FreeCAD, Part = freecad()
+    from _provenance import table
+    print(table("Mesh quality and time beside Gmsh and Netgen (%d tets)" % args.tets))
     rows = []
     for name in args.parts.split(","):
         shape = PARTS[name]()
@@ -225,6 +228,7 @@ def main():
                 print("    stages (s): %s" % times["stages"])
             sys.stdout.flush()
     print()
+    print(table("Mesh quality and time beside Gmsh and Netgen (%d tets)" % args.tets))
     print_table(rows)
 
 

@@ -32,6 +32,8 @@ import time
 import numpy as np
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from _provenance import table  # noqa: E402
 
 L, W, T, D = 50.0, 40.0, 2.0, 10.0        # half length, width, thickness, hole diameter (mm)
 SIGMA, E, NU = 10.0, 210000.0, 0.3
@@ -173,6 +175,7 @@ def main(argv=None):
     ap.add_argument("--quick", action="store_true", help="two meshes per family")
     args = ap.parse_args(argv)
     uni, hole = (UNIFORM[:2], HOLE[:2]) if args.quick else (UNIFORM, HOLE)
+    print(table("Plate with a hole in tension, CalculiX against Heywood"))
     print("plate 2x%g x %g x %g mm, hole d = %g mm (d/W = %.2f): Heywood Kt = %.4f"
           % (L, W, T, D, D / W, heywood()))
     print("| mesh    | pattern           |   nodes | tetra10 |  Kt   |  error   | Kt mid  "

@@ -143,6 +143,10 @@ def test_quad_dominant_mixed_shell_matches_kirchhoff():
     doc = FreeCAD.newDocument("platemixed")
     try:
         analysis, mesh = plate_analysis(doc, 40.0, 1, "dominant")
+        fem = [m for m in analysis.Group if m.TypeId == "Fem::FemMeshObject"][0].FemMesh
+        names = {fem.getGroupName(g): g for g in fem.Groups}
+        loaded = fem.getGroupElements(names["ConstraintPressure_Faces"])
+        assert len(loaded) == mesh.element_count == fem.FaceCount   # quads and triangles
         res = run_ccx(analysis)
         w = max(abs(d.z) for d in res.DisplacementVectors)
         n_result = len(res.NodeNumbers)

@@ -48,7 +48,7 @@ only one.
 
 patterns file (--patterns): a JSON list of pattern dicts, e.g.
   [{"type": "Uniform", "spacing": 4},
-   {"type": "Hole", "anchor": "Edge3", "spacing": 0.5, "extent": 15, "depth": 10},
+   {"type": "Hole", "anchor": "Edge3", "spacing": 0.5, "extent": 15},
    {"type": "Corner", "anchor": [0, 0, 10], "spacing": 0.5, "extent": 5}]
   an anchor is a sub-element name of the input shape ("Edge3", "Face2", "Vertex5"), a point,
   a list of points, or the numeric anchor dict that the scripting API's to_dict() writes.
@@ -514,9 +514,10 @@ def cmd_mesh(args):
     write_mesh(mesh, args.output, shape, groups, patterns, settings, source)
     q = mesh.quality()
     figures = ", ".join("%s %.3g" % (k, q[k]) for k in
-                        ("min_dihedral_deg", "min_sicn", "min_angle_deg", "inverted") if k in q)
-    prog.say("wrote %s: %d nodes, %d %s elements%s; %s (write %.1f s)" % (
-        args.output, len(mesh.nodes), len(mesh.elements), mesh.element_type,
+                        ("min_dihedral_deg", "min_sicn", "min_angle_deg", "inverted",
+                         "straightened_midnodes") if k in q)
+    prog.say("wrote %s: %d nodes, %s%s; %s (write %.1f s)" % (
+        args.output, len(mesh.nodes), mesh.describe_elements(),
         (", groups " + " ".join(sorted(groups))) if groups else "", figures,
         time.perf_counter() - t))
     return EXIT_OK

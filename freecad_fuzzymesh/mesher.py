@@ -20,11 +20,12 @@ import time
 
 import numpy as np
 
-from .errors import CancelledError, GeometryError, InputError, MemoryLimitError, MeshingError
+from .errors import CancelledError, GeometryError, InputError, MeshingError
 from .core.density import SpacingField
 from .core.mesh import Mesh, TET_EDGES, TET_FACES
 from .core import inout, nodes as core_nodes
 from .core import native
+from . import nodebudget
 
 MAX_NODES_DEFAULT = 20_000_000
 
@@ -75,6 +76,16 @@ def _free_edge_count(shape):
     return sum(1 for c in counts.values() if c == 1)
 
 
+def bind_patterns(patterns, shape):
+    """Each pattern completed from the shape it meshes (``Pattern.bind``: a Hole picked by a
+    rim edge takes the whole wall of the hole it bounds)."""
+    if patterns is None:
+        return patterns
+    if not isinstance(patterns, (list, tuple)):
+        patterns = [patterns]
+    return [p.bind(shape) if hasattr(p, "bind") else p for p in patterns]
+
+
 def build_field(patterns, gradation=None):
     if patterns is None or (hasattr(patterns, "__len__") and len(patterns) == 0):
         raise InputError("no node pattern given: pass at least [fm.Uniform(spacing=...)]")
@@ -100,6 +111,8 @@ def mesh_shape(shape, patterns, kind="solid", order=1, smoothing=5, target_nodes
     kind      "solid" (tetrahedra) or "shell" (triangles, or quads with quads=True)
     order     1 or 2 (mid-side nodes placed on the CAD geometry)
     smoothing Laplacian iterations (paper, section 3.5)
+    target_nodes  an int: the spacing field is scaled so that the mesh has about this many
+              nodes (solids and shells; within a few per cent)
     progress  callable(fraction, text); returning False cancels (CancelledError)
     """
     if kind not in ("solid", "shell"):
@@ -110,18 +123,12 @@ def mesh_shape(shape, patterns, kind="solid", order=1, smoothing=5, target_nodes
         raise InputError("smoothing must be a number of iterations >= 0, got %r" % (smoothing,))
     if target_nodes is not None and (int(target_nodes) < 4 or int(target_nodes) > max_nodes):
         raise InputError("target_nodes must be between 4 and %d, got %r" % (max_nodes, target_nodes))
-    field = build_field(patterns, gradation)
+    field = build_field(bind_patterns(patterns, shape), gradation)
     if kind == "shell":
         from . import shell
         return shell.mesh_shell(shape, field, order=order, quads=quads, smoothing=smoothing,
-                                progress=progress)
+                                progress=progress, target_nodes=target_nodes)
     return _mesh_solid(shape, field, order, int(smoothing), target_nodes, progress, max_nodes)
-
-
-def estimate_nodes(volume, area, field):
-    """Rough node count for a uniform field at its smallest spacing (an upper bound)."""
-    h = field.min_spacing()
-    return 1.45 * volume / h ** 3 + 2.0 * area / h ** 2
 
 
 def _mesh_solid(shape, field, order, smoothing, target_nodes, progress, max_nodes):
@@ -135,17 +142,7 @@ def _mesh_solid(shape, field, order, smoothing, target_nodes, progress, max_node
     fmap = {f.hashCode(): i for i, f in enumerate(dom.faces)}
     solid_faces = [sorted({fmap[f.hashCode()] for f in so.Faces if f.hashCode() in fmap})
                    for so in solids]
-    if target_nodes is None:
-        # the bounding box bounds the volume; OCC's exact Volume and Area (tens of
-        # milliseconds a solid) only when that bound is over the limit
-        bb = shape.BoundBox
-        if estimate_nodes(bb.XLength * bb.YLength * bb.ZLength, 0.0, field) > max_nodes:
-            est = estimate_nodes(shape.Volume, shape.Area, field)
-            if est > max_nodes:
-                raise MemoryLimitError(
-                    "spacing %g would need about %.3g nodes (limit %d), more than memory "
-                    "allows: use a larger spacing, local patterns for the fine zones, or "
-                    "target_nodes" % (field.min_spacing(), est, max_nodes))
+    nodebudget.check(shape, field, max_nodes, target_nodes)
 
     attempt = 0
     while True:
@@ -224,7 +221,7 @@ def _mesh_solid(shape, field, order, smoothing, target_nodes, progress, max_node
         _progress(progress, 0.85, "second-order nodes on the geometry")
         t1 = time.perf_counter()
         points, elements, boundary = make_second_order(dom, points, tets, bfaces, bface_ids,
-                                                       kind, entity)
+                                                       kind, entity, stats=stats)
         etype = "tetra10"
         stats["t_order2"] = time.perf_counter() - t1
     stats["t_total"] = time.perf_counter() - t0
@@ -564,8 +561,10 @@ def boundary_faces(tets, keys=None, n_points=None):
     return tets[:, TET_FACES][nb < 0].astype(np.int32)
 
 
-def make_second_order(dom, points, tets, bfaces, bface_ids, kind, entity):
-    """tetra10 (and tria6 boundary faces) with mid-side nodes of boundary edges on the CAD shape."""
+def make_second_order(dom, points, tets, bfaces, bface_ids, kind, entity, stats=None):
+    """tetra10 (and tria6 boundary faces) with mid-side nodes of boundary edges on the CAD
+    shape, except where that folds an element: those stay on the straight chord
+    (``core.order2.unfold``), counted in ``stats["order2_straightened"]``."""
     import Part
     e = tets[:, TET_EDGES].reshape(-1, 2)
     key = np.sort(e, axis=1).astype(np.int64)
@@ -603,17 +602,13 @@ def make_second_order(dom, points, tets, bfaces, bface_ids, kind, entity):
         if not isinstance(dom.faces[fi].Surface, Part.Plane):
             mids[sel] = dom.project_to_face(int(fi), mids[sel])
     n0 = len(points)
-    straight = 0.5 * (points[uniq[:, 0]] + points[uniq[:, 1]])
     points2 = np.vstack([points, mids])
     tet10 = np.hstack([tets, (n0 + inv.reshape(-1, 6)).astype(np.int32)])
-    # curving must not invert an element: straighten the mid-nodes of those it would
-    from .core.quality import tet10_jacobian_ratios
-    for _ in range(4):
-        bad = (tet10_jacobian_ratios(points2, tet10).min(axis=1) <= 0.05)
-        if not bad.any():
-            break
-        m = np.unique(tet10[bad, 4:]) - n0
-        points2[n0 + m] = straight[m]
+    # curving must not fold an element: straighten the mid-nodes of those it would
+    from .core import order2
+    points2, moved = order2.unfold(points2, tet10, "tetra10", what="tetrahedron")
+    if stats is not None:
+        stats["order2_straightened"] = int(len(moved))
     # boundary tria6: mid-nodes of 01 12 20
     bmid = n0 + pos.reshape(-1, 3)
     tria6 = np.hstack([bfaces, bmid]).astype(np.int32)

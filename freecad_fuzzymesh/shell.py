@@ -6,7 +6,7 @@
           ──► Laplacian smoothing on the faces (paper, section 3.5)
           ──► quads=True: core.quads, the paper's section 3.6 (pairs -> quads, then every
               quad in four and every left-over triangle in three); quad_dominant=True keeps
-              the pairs and the left-over triangles instead
+              the pairs and the left-over triangles instead (a mixed quad4 / tria3 mesh)
           ──► smoothing again (core.smooth), nodes kept on their CAD face by Newton steps
           ──► order 2: mid-side nodes on the CAD edge or face ──► Mesh
 
@@ -351,7 +351,7 @@ def _second_order(geo, elements, labels, segs):
 
 
 def mesh_shell(shape_or_faces, field, order=1, quads=False, quad_dominant=False, smoothing=5,
-               progress=None, min_quality=None):
+               progress=None, min_quality=None, target_nodes=None):
     """Shell mesh of the faces of *shape_or_faces*; returns a :class:`Mesh`.
 
     field          spacing field (``core.density.SpacingField``): node spacing h(x)
@@ -359,19 +359,17 @@ def mesh_shell(shape_or_faces, field, order=1, quads=False, quad_dominant=False,
     quads          True: all-quad mesh by the paper's conversion (section 3.6);
                    "dominant": the same as quad_dominant=True
     quad_dominant  with quads=True: pair triangles into quads, keep the left-over triangles
-                   (order 1 only).  A Mesh holds one element type, so the quads are the
-                   ``elements`` (quad4) and the left-over triangles are
-                   ``stats["triangles"]`` (with their faces in ``stats["triangle_faces"]``);
-                   ``to_femmesh()`` does not see those triangles yet
+                   (order 1 only): a mixed mesh, the quads in ``elements`` (quad4) and the
+                   left-over triangles in ``triangles`` (tria3), both in the element
+                   groups, the FemMesh and its CalculiX element sets (see ``core.mesh``)
     smoothing      Laplacian iterations (before and after the conversion)
     min_quality    smallest scaled Jacobian of a triangle pair accepted as a quad; default
                    core.quads.MIN_PAIR_QUALITY (0.75) for all-quad meshes, whose pair quads
                    are split again, and 0.5 (corner angles in [30, 150]) for quad-dominant
+    target_nodes   scale the spacing field so that the mesh has about this many nodes
+                   (see :func:`_to_target`)
     """
     from .cad.domain import Domain
-    from .cad import facemesh
-    from .mesher import _progress
-    t0 = time.perf_counter()
     if order not in (1, 2):
         raise InputError("order must be 1 or 2, got %r" % (order,))
     shape = shell_shape(shape_or_faces)
@@ -384,6 +382,88 @@ def mesh_shell(shape_or_faces, field, order=1, quads=False, quad_dominant=False,
         min_quality = cq.MIN_PAIR_QUALITY if all_quad else 0.5
     tri_field = field.scaled(SPACING_FACTOR) if all_quad else field
     dom = Domain(shape)
+
+    def one_pass(f):
+        return _shell_pass(shape, dom, f, order, quads, quad_dominant, all_quad, smoothing,
+                           progress, min_quality, time.perf_counter())
+    if target_nodes is None:
+        return one_pass(tri_field)[0]
+    kind = ("quad" if all_quad else "tria") + str(order)
+    return _to_target(dom, tri_field, int(target_nodes), one_pass, NODES_PER_SAMPLED[kind])
+
+
+TARGET_TOLERANCE = 0.02     # a pass within 2 % of the target is kept
+TARGET_PASSES = 6
+# final nodes per sampled node, the first guess of _to_target (a triangle mesh of N nodes has
+# about 3 N edges and 2 N triangles; measured on a plate, a sphere and the bellows: tria6 4.0,
+# all-quad 4.3, quad8 12.9); quad-dominant meshes keep the triangle mesh's nodes
+NODES_PER_SAMPLED = {"tria1": 1.0, "tria2": 4.0, "quad1": 4.3, "quad2": 12.9}
+
+
+def _to_target(dom, field, target, one_pass, ratio):
+    """The mesh of ``one_pass(field scaled)`` whose node count is nearest to *target*.
+
+    The final node count is a multiple *ratio* of the sampled one (the nodes on vertices,
+    edges and faces) that depends on the element kind (``NODES_PER_SAMPLED``).  The field is
+    scaled, sampling alone (a small part of a pass), until the sampled count times that
+    multiple is the target; a pass then meshes it and measures the multiple, and the next
+    pass corrects by it.  Once two passes bracket the target (the all-quad splits make the
+    multiple itself vary a little with the pairing), the next pass takes the geometric mean
+    of their scales."""
+    best = None
+    over, under = [], []            # (scale, nodes) of passes above / below the target
+    s = 1.0
+    for k in range(TARGET_PASSES):
+        if over and under:
+            s = (max(over)[0] * min(under)[0]) ** 0.5
+        else:
+            s = _sampled_to(dom, field, s, target / ratio)
+        mesh, n_sampled = one_pass(field.scaled(s) if s != 1.0 else field)
+        n = len(mesh.nodes)
+        err = abs(n / float(target) - 1.0)
+        if best is None or err < best[0]:
+            best = (err, mesh)
+        if err <= TARGET_TOLERANCE or n_sampled == 0:
+            break
+        (over if n > target else under).append((s, n))
+        ratio = n / float(n_sampled)
+    mesh = best[1]
+    mesh.stats.update(target_nodes=target, target_passes=k + 1)
+    return mesh
+
+
+def _sampled_to(dom, field, s, wanted, steps=12, tol=0.005):
+    """The scale, starting from *s*, at which ``dom.sample(field.scaled(scale))`` gives
+    about *wanted* nodes.
+
+    The count is a step function of the scale (whole numbers of nodes on each edge and in
+    each row of a face), so the scale steps by (n / wanted)^(1/2) (nodes on faces go as
+    1/h^2, on edges as 1/h) until the target is bracketed, then bisects geometrically; the
+    scale of the nearest count is returned."""
+    lo = hi = best = None
+    for _ in range(steps):
+        n = dom.sample(field.scaled(s) if s != 1.0 else field).n
+        if not n:
+            break
+        err = abs(n / wanted - 1.0)
+        if best is None or err < best[0]:
+            best = (err, s)
+        if err <= tol:
+            break
+        if n > wanted:
+            lo = s          # too many nodes: the spacing must grow
+        else:
+            hi = s
+        s = (lo * hi) ** 0.5 if lo is not None and hi is not None else s * (n / wanted) ** 0.5
+    return s if best is None else best[1]
+
+
+def _shell_pass(shape, dom, tri_field, order, quads, quad_dominant, all_quad, smoothing,
+                progress, min_quality, t0):
+    """One run of the shell pipeline at the spacing field *tri_field* (already scaled for
+    the all-quad splits): (Mesh, number of sampled nodes)."""
+    from .cad import facemesh
+    from .mesher import _progress
     _progress(progress, 0.05, "nodes on vertices, edges and faces")
     ns = dom.sample(tri_field)
     stats = {"t_nodes": time.perf_counter() - t0}
@@ -443,6 +523,10 @@ def mesh_shell(shape_or_faces, field, order=1, quads=False, quad_dominant=False,
         _progress(progress, 0.9, "second-order nodes on the geometry")
         elements, segs = _second_order(geo, elements, labels, segs)
         etype = {"quad4": "quad8", "tria3": "tria6"}[etype]
+        # a mid-side node on the geometry must not fold its element: back to the chord
+        from .core import order2
+        geo.points, moved = order2.unfold(geo.points, elements, etype)
+        stats["order2_straightened"] = int(len(moved))
     points, kind, entity = geo.points, geo.kind, geo.entity
 
     node_groups, element_groups = _groups(dom, elements, labels, segs, kind, entity,
@@ -462,13 +546,12 @@ def mesh_shell(shape_or_faces, field, order=1, quads=False, quad_dominant=False,
     stats["t_total"] = time.perf_counter() - t0
     stats["nodes_kind"] = kind
     stats["nodes_entity"] = entity
-    if len(left_tris):
-        stats["triangles"] = left_tris.astype(np.int32)
-        stats["triangle_faces"] = left_labels
-    stats["element_faces"] = labels.astype(np.int32)
+    stats["element_faces"] = (np.concatenate([labels, left_labels]) if len(left_tris)
+                              else labels).astype(np.int32)
     _progress(progress, 1.0, "done")
     return Mesh(points, elements, etype, element_groups=element_groups,
-                node_groups=node_groups, stats=stats)
+                node_groups=node_groups, stats=stats,
+                triangles=left_tris if len(left_tris) else None), ns.n
 
 
 def _check_topology(elements, left_tris, shape, fm, segs, stats):
@@ -513,16 +596,21 @@ def _check_topology(elements, left_tris, shape, fm, segs, stats):
 
 
 def _groups(dom, elements, labels, seg2edge, kind, entity, left_tris, left_labels):
+    """Node groups Face<i> and Edge<i>, element groups Face<i> (the left-over triangles of a
+    mixed mesh numbered after the quads, as in ``core.mesh``)."""
     node_groups, element_groups = {}, {}
     for fi in range(len(dom.faces)):
         sel = labels == fi
         ids = [elements[sel].ravel()]
+        members = [np.nonzero(sel)[0]]
         if left_labels is not None:
-            ids.append(left_tris[left_labels == fi].ravel())
+            tsel = left_labels == fi
+            ids.append(left_tris[tsel].ravel())
+            members.append(len(elements) + np.nonzero(tsel)[0])
         allids = np.unique(np.concatenate(ids)) if ids else np.zeros(0)
         if len(allids):
             node_groups["Face%d" % (fi + 1)] = allids.astype(np.int32)
-            element_groups["Face%d" % (fi + 1)] = np.nonzero(sel)[0].astype(np.int32)
+            element_groups["Face%d" % (fi + 1)] = np.concatenate(members).astype(np.int32)
     per_edge = {}
     for (a, b), seg in seg2edge.items():
         per_edge.setdefault(seg[0], set()).update((a, b))

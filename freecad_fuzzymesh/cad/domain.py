@@ -20,7 +20,7 @@ from ..core import nodes as core_nodes
 VERTEX, EDGE, FACE, VOLUME = 0, 1, 2, 3
 ACCEPT_RATIO = 0.85   # a candidate is kept when no node is closer than ACCEPT_RATIO * h
 LATTICE = 0.35        # face lattice step as a fraction of the local spacing
-TURN_PER_SEGMENT = 2.0 * math.pi / 7.0   # largest turn of an edge's tangent along one segment
+TURN_PER_SEGMENT = 0.5 * math.pi   # largest turn of an edge's tangent along one segment
 
 
 def _vec_array(vectors):
@@ -189,9 +189,11 @@ class Domain:
         dens = 0.5 * (1.0 / hp[1:] + 1.0 / hp[:-1]) * seg
         w = np.concatenate([[0.0], np.cumsum(dens)])
         closed = edge.isClosed() if hasattr(edge, "isClosed") else edge.Closed
-        # a curve turns by at most TURN_PER_SEGMENT per segment (a full circle gets seven,
-        # a half circle four): chords of a coarser curve cross each other or their
-        # neighbour's in the faces the curve bounds
+        # a curve turns by at most TURN_PER_SEGMENT per segment (a full circle gets four,
+        # a half circle two): the chords of a coarser curve cross those of its neighbours
+        # in the faces it bounds.  (Curvature proper is the feature-size pattern's: it
+        # grades the spacing of the faces round the curve too, which a count of edge
+        # segments alone cannot.)
         d = np.diff(poly, axis=0)
         d = d[seg > 0] / seg[seg > 0, None]
         turn = float(np.arccos(np.clip(np.einsum("ij,ij->i", d[1:], d[:-1]), -1.0, 1.0)).sum())

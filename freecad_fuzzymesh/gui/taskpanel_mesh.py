@@ -83,13 +83,14 @@ class MeshRun:
 def result_html(mesh, quality, seconds):
     q = quality or {}
     rows = [(translate("FuzzyMesh", "Nodes"), "%d" % len(mesh.nodes)),
-            (translate("FuzzyMesh", "Elements"), "%d %s" % (len(mesh.elements), mesh.element_type))]
+            (translate("FuzzyMesh", "Elements"), mesh.describe_elements())]
     for key, label, fmt in (("min_dihedral_deg", translate("FuzzyMesh", "Smallest dihedral"), "%.1f°"),
                             ("p1_dihedral_deg", translate("FuzzyMesh", "1st percentile dihedral"), "%.1f°"),
                             ("min_angle_deg", translate("FuzzyMesh", "Smallest angle"), "%.1f°"),
                             ("min_sicn", translate("FuzzyMesh", "Smallest SICN"), "%.3f"),
                             ("mean_sicn", translate("FuzzyMesh", "Mean SICN"), "%.3f"),
                             ("min_jacobian_ratio", translate("FuzzyMesh", "Smallest Jacobian ratio"), "%.3f"),
+                            ("straightened_midnodes", translate("FuzzyMesh", "Mid-side nodes on the straight chord"), "%d"),
                             ("inverted", translate("FuzzyMesh", "Inverted"), "%d")):
         if key in q:
             rows.append((label, fmt % q[key]))
@@ -288,11 +289,9 @@ class MeshTaskPanel:
             return
         self.timer.stop()
         self.run = None
-        if run.mesh is not None:
-            mo.apply_mesh(self.obj, run.mesh)
-            self.obj.purgeTouched()          # the stored mesh is up to date with the settings
-            for p in self.patterns():
-                p.purgeTouched()
+        from .meshjob import apply_run
+        ok, what = apply_run(self.obj, run)
+        if ok:
             self.last_mesh, self.last_quality = run.mesh, run.quality
             f.pr_progress.setValue(100)
             f.l_stage.setText(translate("FuzzyMesh", "done"))
@@ -300,29 +299,9 @@ class MeshTaskPanel:
             if f.pb_quality.isChecked():
                 self.toggle_quality(True)
         else:
-            exc = run.error
-            if isinstance(exc, CancelledError):
-                why = translate("FuzzyMesh", "cancelled, last good mesh kept ({})").format(exc)
-            else:
-                why = translate("FuzzyMesh", "failed, last good mesh kept: {}").format(exc)
-                FreeCAD.Console.PrintError("FuzzyMesh %s: %s\n" % (self.obj.Label, exc))
-                self.show_failure_place(exc)
-            self.obj.Status = why
-            self.obj.purgeTouched()
             f.pr_progress.setValue(0)
-            f.l_stage.setText('<span style="color:#b00">%s</span>' % why)
+            f.l_stage.setText('<span style="color:#b00">%s</span>' % what)
         self.update_buttons()
-
-    def show_failure_place(self, exc):
-        """Select the face or edge a MeshingError names, so that the 3-D view shows where."""
-        part = self.obj.Shape
-        subs = [name % n for name, n in (("Face%d", getattr(exc, "face", None)),
-                                         ("Edge%d", getattr(exc, "edge", None))) if n]
-        if part is None or not subs:
-            return
-        FreeCADGui.Selection.clearSelection()
-        for sub in subs:
-            FreeCADGui.Selection.addSelection(part, sub)
 
     def wait(self, timeout=120.0):
         """Process events until the current run has ended (for scripts and tests)."""
@@ -358,7 +337,7 @@ class MeshTaskPanel:
         if self.last_mesh is not None and self.obj.FemMesh.NodeCount == len(self.last_mesh.nodes):
             m = self.last_mesh
             kind = "solid" if m.is_solid else "surface"
-            values = quality.element_quality(m.nodes, m.corner_elements().astype("int64"), kind)
+            values = quality.element_quality(m.nodes, quality.corner_blocks(m), kind)
         self.histogram = quality.show_histogram(self.obj, values, kind)
         return self.histogram
 

@@ -156,37 +156,87 @@ def hull_measure(points):
 
 def measures(points, cells):
     """(total measure of the cells, measure of the convex hull).  Both in floating point
-    (cells with math.fsum, hull by Qhull); where Qhull gives up on a nearly flat 2-D set,
-    both exactly in rationals (the cells' signed areas; the hull by monotone chain), since
-    the floating-point cell sum is then as unreliable as Qhull."""
+    (cells with math.fsum, hull by Qhull); where Qhull gives up on a nearly flat set, both
+    exactly in rationals (the cells' signed measures; the hull by a monotone chain in 2-D, by
+    its facets in 3-D), since the floating-point cell sum is then as unreliable as Qhull."""
     from scipy.spatial import QhullError
     try:
         return measure_sum(points, cells), hull_measure(points)
     except QhullError:
-        if np.asarray(points).shape[1] != 2:
-            raise
-    from fractions import Fraction
-    X = [(Fraction(float(x)), Fraction(float(y))) for x, y in np.asarray(points)]
+        pass
+    X = [tuple(_F(c) for c in p) for p in np.asarray(points)]
+    dim = len(X[0])
+    fact = 2 if dim == 2 else 6
+    cells_measure = sum((det_exact([[a - b for a, b in zip(X[j], X[c[0]])] for j in c[1:]])
+                         for c in np.asarray(cells).tolist()), Fraction(0)) / fact
+    hull = _hull_area_exact(X) if dim == 2 else _hull_volume_exact(X)
+    return float(cells_measure), float(hull)
 
-    def cross(o, a, b):
-        return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
-    cells_area = sum((cross(X[i], X[j], X[k]) for i, j, k in np.asarray(cells).tolist()),
-                     Fraction(0)) / 2
-    P = sorted(set(X))
+
+def _cross2(o, a, b):
+    return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
+
+
+def _hull_2d(P):
+    """Convex hull (counter-clockwise, no collinear points) of 2-D points, exactly."""
+    P = sorted(set(P))
     lower, upper = [], []
     for p in P:
-        while len(lower) >= 2 and cross(lower[-2], lower[-1], p) <= 0:
+        while len(lower) >= 2 and _cross2(lower[-2], lower[-1], p) <= 0:
             lower.pop()
         lower.append(p)
     for p in reversed(P):
-        while len(upper) >= 2 and cross(upper[-2], upper[-1], p) <= 0:
+        while len(upper) >= 2 and _cross2(upper[-2], upper[-1], p) <= 0:
             upper.pop()
         upper.append(p)
-    hull = lower[:-1] + upper[:-1]
+    return lower[:-1] + upper[:-1]
+
+
+def _hull_area_exact(X):
+    hull = _hull_2d(X)
     n = len(hull)
     twice = sum((hull[i][0] * hull[(i + 1) % n][1] - hull[(i + 1) % n][0] * hull[i][1]
                  for i in range(n)), Fraction(0)) if n >= 3 else Fraction(0)
-    return float(cells_area), float(abs(twice) / 2)
+    return abs(twice) / 2
+
+
+def _hull_volume_exact(X):
+    """Volume of the convex hull of full-dimensional 3-D points, exactly: every supporting
+    plane through three points is a facet; each facet polygon (its points' 2-D hull in the
+    plane's dominant projection) is fanned into pyramids from the centroid."""
+    P = sorted(set(X))
+    n = len(P)
+    o = tuple(sum(p[k] for p in P) / n for k in range(3))
+    sub = lambda a, b: (a[0] - b[0], a[1] - b[1], a[2] - b[2])  # noqa: E731
+
+    def cross(u, v):
+        return (u[1] * v[2] - u[2] * v[1], u[2] * v[0] - u[0] * v[2], u[0] * v[1] - u[1] * v[0])
+
+    def dot(u, v):
+        return u[0] * v[0] + u[1] * v[1] + u[2] * v[2]
+
+    seen, total = set(), Fraction(0)
+    for i in range(n):
+        for j in range(i + 1, n):
+            for k in range(j + 1, n):
+                nrm = cross(sub(P[j], P[i]), sub(P[k], P[i]))
+                if nrm == (0, 0, 0):
+                    continue
+                d = [dot(nrm, sub(p, P[i])) for p in P]
+                if min(d) < 0 < max(d):
+                    continue
+                on = frozenset(m for m in range(n) if d[m] == 0)
+                if on in seen:
+                    continue
+                seen.add(on)
+                axis = max(range(3), key=lambda a: abs(nrm[a]))
+                keep = [a for a in range(3) if a != axis]
+                proj = {(P[m][keep[0]], P[m][keep[1]]): P[m] for m in on}
+                poly = [proj[q] for q in _hull_2d(list(proj))]
+                for t in range(1, len(poly) - 1):
+                    total += abs(det_exact([sub(poly[0], o), sub(poly[t], o),
+                                            sub(poly[t + 1], o)]))
+    return total / 6
 
 
 def check_neighbors(cells, nbrs):

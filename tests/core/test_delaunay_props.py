@@ -79,8 +79,10 @@ def test_incremental_batches_3d(batches, scale, dl_oracle):
     check_all(p, tri, tri.tetrahedra(), dl_oracle)
 
 
-# arbitrary doubles, within the range the predicates assume (no underflow: see fm_predicates.h)
-coord_f = st.floats(-1e3, 1e3).filter(lambda x: x == 0 or abs(x) > 1e-6)
+# arbitrary doubles, within the range the predicates assume (no underflow: see fm_predicates.h):
+# zero or 1e-6 < |x| <= 1e3, drawn directly (a filter on st.floats rejects too many draws)
+coord_f = st.one_of(st.just(0.0), st.floats(1e-6, 1e3, exclude_min=True),
+                    st.floats(-1e3, -1e-6, exclude_max=True))
 
 
 @settings(max_examples=40, deadline=None)

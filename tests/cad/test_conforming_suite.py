@@ -62,7 +62,10 @@ def compsolid():
 
 
 def thin_walled():
-    return Part.makeBox(60, 40, 30).makeThickness([Part.makeBox(60, 40, 30).Faces[5]], -2.0, 1e-3)
+    """An open box, walls 2 mm: the top face of the box itself removed by makeThickness."""
+    box = Part.makeBox(60, 40, 30)
+    top = next(f for f in box.Faces if abs(f.CenterOfMass.z - 30) < 1e-9)
+    return box.makeThickness([top], -2.0, 1e-3)
 
 
 # name: (shape, spacing, smallest radius of curvature or None for planar parts)

@@ -27,6 +27,20 @@ def arguments(description, argv=None):
     return p.parse_args(argv)
 
 
+def cad_volume(shape):
+    """The volume of *shape*: OCC's mass properties, except for shapes with B-spline faces,
+    where they are not reliable (3.6 % high on a lofted part with OCCT 7.6, 11.7 % off on
+    the blade's loft with OCCT 7.8) and the volume of a fine tessellation is used."""
+    import math
+    import numpy as np
+    import Part
+    if not any(isinstance(f.Surface, Part.BSplineSurface) for f in shape.Faces):
+        return shape.Volume
+    pts, tris = shape.tessellate(1e-4 * shape.BoundBox.DiagonalLength)
+    p = np.array([tuple(v) for v in pts])[np.array(tris, dtype=np.int64)]
+    return abs(math.fsum(np.einsum("ij,ij->i", p[:, 0], np.cross(p[:, 1], p[:, 2])))) / 6.0
+
+
 def report(title, mesh, seconds, paper=None, output=None, shape=None):
     """Print the figures of *mesh* in the fixed format the example test parses."""
     st = mesh.stats
@@ -47,9 +61,8 @@ def report(title, mesh, seconds, paper=None, output=None, shape=None):
               % (q.get("min_angle_deg", float("nan")), q.get("min_sicn", float("nan")),
                  q.get("inverted", 0)))
     if shape is not None and mesh.is_solid:
-        v = mesh.volume()
-        print("volume: mesh %.6g mm^3, CAD %.6g mm^3 (%+.2f %%)"
-              % (v, shape.Volume, 100 * (v / shape.Volume - 1)))
+        v, cad = mesh.volume(), cad_volume(shape)
+        print("volume: mesh %.6g mm^3, CAD %.6g mm^3 (%+.2f %%)" % (v, cad, 100 * (v / cad - 1)))
     print("times: nodes %.2f s, elements %.2f s, total %.2f s" % (nodes_t, elem_t, seconds))
     if output:
         mesh.to_femmesh().write(output)

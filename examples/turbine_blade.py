@@ -13,7 +13,7 @@ to the base spacing above it.
 """
 import math
 
-from _report import Timer, arguments, freecad, render, report
+from _report import Timer, arguments, cad_volume, freecad, render, report
 
 PAPER = {"figure": "Fig. 12", "nodes": 16252, "elements": 9059}
 CHORD, THICKNESS, CAMBER, SPAN = 60.0, 0.13, 0.08, 90.0       # mm, fractions of the chord
@@ -71,7 +71,7 @@ def main(argv=None):
         mesh = fm.mesh_shape(shape, patterns, kind="solid", order=order, smoothing=5)
     kinds = sorted({type(f.Surface).__name__ for f in shape.Faces})
     report("turbine blade: %d faces (%s), volume %.0f mm^3, spacing %g mm"
-           % (len(shape.Faces), ", ".join(kinds), shape.Volume, spacing),
+           % (len(shape.Faces), ", ".join(kinds), cad_volume(shape), spacing),
            mesh, t.seconds, PAPER, args.output, shape)
     if args.png:
         render(mesh, args.png, "%s: %d nodes, %d elements" % (PAPER["figure"], len(mesh.nodes),

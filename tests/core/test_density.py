@@ -3,6 +3,7 @@
 import numpy as np
 import pytest
 from hypothesis import given, settings, strategies as st
+from scipy.integrate import trapezoid
 from scipy.spatial import cKDTree
 
 from freecad_fuzzymesh.core import patterns as cp
@@ -218,7 +219,7 @@ def test_volume_integral_of_a_graded_field_converges():
     iv = np.sum(vw / f.spacing(vp) ** 3)
     r = np.linspace(0, 6, 200001)
     h = np.minimum(0.2 + 1.8 * r / 4.0, 2.0)
-    exact = np.trapz(4 * np.pi * r ** 2 / h ** 3, r)
+    exact = trapezoid(4 * np.pi * r ** 2 / h ** 3, r)
     assert iv == pytest.approx(exact, rel=0.02)
 
 

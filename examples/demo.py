@@ -44,7 +44,7 @@ def main():
     q = mesh.quality()
     fixed = an.faces_where(shape, lambda c: abs(c.x) < 1e-6)
     loaded = an.faces_where(shape, lambda c: abs(c.x - 100.0) < 1e-6)
-    analysis = an.static_analysis(doc, part, mesh_obj, fixed=fixed, force=10000.0,
+    analysis = an.static_analysis(doc, part, mesh_obj, fixed=fixed, force="10 kN",
                                   force_faces=loaded, force_direction_edge=None)
     force = doc.getObject("ConstraintForce")
     force.Direction = (part, [_edge_along_x(shape)])

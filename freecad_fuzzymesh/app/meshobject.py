@@ -1,9 +1,10 @@
 # SPDX-License-Identifier: LGPL-2.1-or-later
 """The FuzzyMesh mesh document object: a FEM mesh object that meshes its shape on recompute.
 
-On FreeCAD 0.20 it is a ``Fem::FemMeshObjectPython`` (on 1.x the same type, which FEM treats
-as a shape-based mesh) with a ``Shape`` link, which FreeCAD's CalculiX writer reads to find
-the geometry of constraints.  Settings are properties with units; patterns are kept as plain
+On FreeCAD 1.x it is a ``Fem::FemMeshShapeBaseObjectPython``, the type of FreeCAD's own Gmsh
+and Netgen meshes, on 0.20 a ``Fem::FemMeshObjectPython`` (``compat.mesh_object_type``); both
+have a ``Shape`` link, which FreeCAD's CalculiX writer reads to find the geometry of
+constraints.  Documents saved on 0.20 keep their type and open on 1.x.  Settings are properties with units; patterns are kept as plain
 dicts (JSON) beside the base spacing.  A failed or cancelled run keeps the last good mesh and
 reports the reason in ``Status``.
 """
@@ -12,10 +13,10 @@ import time
 
 import FreeCAD
 
+from .. import compat
 from .proxy import ProxyBase, add_property as _add
 from ..errors import FuzzyMeshError, InputError
 
-TYPE = "Fem::FemMeshObjectPython"
 PROXY_TYPE = "FuzzyMesh::MeshObject"
 
 
@@ -162,7 +163,7 @@ def make_mesh(doc, part_obj, patterns=None, name="FuzzyMesh", spacing=None, kind
     if base is None:
         raise InputError("give a base spacing: spacing=... or a Uniform(spacing=...) pattern")
     pat.Uniform(base)  # validates
-    obj = doc.addObject(TYPE, name)
+    obj = doc.addObject(compat.mesh_object_type(), name)
     MeshObjectProxy(obj)
     obj.Shape = part_obj
     obj.BaseSpacing = float(base)

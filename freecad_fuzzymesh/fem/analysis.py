@@ -5,6 +5,7 @@ import tempfile
 
 import FreeCAD
 
+from .. import compat
 from ..errors import FuzzyMeshError
 
 
@@ -17,10 +18,11 @@ def static_analysis(doc, part_obj, mesh_obj, fixed, force=None, force_faces=None
                     force_direction_edge=None, pressure=None, pressure_faces=None,
                     youngs_modulus="210000 MPa", poisson_ratio="0.30", name="Analysis"):
     """An analysis with CalculiX (ccxtools), a solid material, a fixed constraint on the
-    faces *fixed*, and a force (N) or a pressure (MPa) on other faces."""
+    faces *fixed*, and a force or a pressure on other faces, each a quantity with units
+    (``force="10 kN"``, ``pressure="1 MPa"``; a bare number is refused)."""
     import ObjectsFem
     analysis = ObjectsFem.makeAnalysis(doc, name)
-    solver = ObjectsFem.makeSolverCalculixCcxTools(doc, "CalculiXccxTools")
+    solver = compat.make_ccx_solver(doc, "CalculiXccxTools")
     solver.WorkingDir = tempfile.mkdtemp(prefix="fuzzymesh_ccx_")
     solver.AnalysisType = "static"
     solver.GeometricalNonlinearity = "linear"
@@ -40,7 +42,7 @@ def static_analysis(doc, part_obj, mesh_obj, fixed, force=None, force_faces=None
     if force is not None:
         con = ObjectsFem.makeConstraintForce(doc, "ConstraintForce")
         con.References = [(part_obj, force_faces)]
-        con.Force = float(force)
+        compat.set_force(con, force)
         if force_direction_edge:
             con.Direction = (part_obj, [force_direction_edge])
         con.Reversed = False
@@ -48,7 +50,7 @@ def static_analysis(doc, part_obj, mesh_obj, fixed, force=None, force_faces=None
     if pressure is not None:
         con = ObjectsFem.makeConstraintPressure(doc, "ConstraintPressure")
         con.References = [(part_obj, pressure_faces)]
-        con.Pressure = float(pressure)
+        compat.set_pressure(con, pressure)
         analysis.addObject(con)
     analysis.addObject(mesh_obj)
     doc.recompute()

@@ -27,7 +27,7 @@ def test_cantilever_tetra10_matches_reference(doc):
     assert mesh_obj.Status.startswith("ok"), mesh_obj.Status
     fixed = an.faces_where(box.Shape, lambda c: abs(c.x) < 1e-6)
     loaded = an.faces_where(box.Shape, lambda c: abs(c.x - 8000) < 1e-6)
-    analysis = an.static_analysis(doc, box, mesh_obj, fixed=fixed, force=9e6, force_faces=loaded,
+    analysis = an.static_analysis(doc, box, mesh_obj, fixed=fixed, force="9 MN", force_faces=loaded,
                                   force_direction_edge="Edge5")
     doc.ConstraintForce.Reversed = True
     doc.recompute()

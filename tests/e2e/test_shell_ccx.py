@@ -22,6 +22,8 @@ if __name__ == "__main__":
 FreeCAD = pytest.importorskip("FreeCAD")
 import Part  # noqa: E402
 
+from freecad_fuzzymesh import compat  # noqa: E402
+
 pytestmark = pytest.mark.skipif(shutil.which("ccx") is None, reason="CalculiX (ccx) not installed")
 
 A, T, E, NU, Q = 1000.0, 10.0, 210000.0, 0.3, 0.01
@@ -41,7 +43,7 @@ def plate_analysis(doc, spacing=100.0, order=2, quads=True):
     mesh = shell.mesh_shell(part.Shape, build_field([fm.Uniform(spacing)]), order=order,
                             quads=quads, smoothing=5)
     analysis = ObjectsFem.makeAnalysis(doc, "Analysis")
-    solver = ObjectsFem.makeSolverCalculixCcxTools(doc, "CalculiXccxTools")
+    solver = compat.make_ccx_solver(doc, "CalculiXccxTools")
     import tempfile
     solver.WorkingDir = tempfile.mkdtemp(prefix="fuzzymesh_plate_")
     solver.AnalysisType = "static"
@@ -62,15 +64,15 @@ def plate_analysis(doc, spacing=100.0, order=2, quads=True):
     along_y = ["Edge%d" % (i + 1) for i, e in enumerate(edges) if "Edge%d" % (i + 1) not in along_x]
     sx = doc.addObject("Fem::ConstraintDisplacement", "SupportAlongX")
     sx.References = [(part, along_x)]
-    sx.zFix, sx.zFree, sx.xFix, sx.xFree = True, False, True, False
+    compat.fix_displacement(sx, "xz")
     sy = doc.addObject("Fem::ConstraintDisplacement", "SupportAlongY")
     sy.References = [(part, along_y)]
-    sy.zFix, sy.zFree, sy.yFix, sy.yFree = True, False, True, False
+    compat.fix_displacement(sy, "yz")
     analysis.addObject(sx)
     analysis.addObject(sy)
     prs = ObjectsFem.makeConstraintPressure(doc, "ConstraintPressure")
     prs.References = [(part, "Face1")]
-    prs.Pressure = Q
+    compat.set_pressure(prs, "%g MPa" % Q)
     analysis.addObject(prs)
     femmesh = mesh.to_femmesh()
     shellgroups.add_analysis_groups(femmesh, analysis, mesh, part.Shape)
@@ -180,7 +182,7 @@ def solve_cylinder(spacing=25.0):
         shape = part.Shape
         mesh = shell.mesh_shell(shape, build_field([fm.Uniform(spacing)]), order=2, quads=True)
         analysis = ObjectsFem.makeAnalysis(doc, "Analysis")
-        solver = ObjectsFem.makeSolverCalculixCcxTools(doc, "CalculiXccxTools")
+        solver = compat.make_ccx_solver(doc, "CalculiXccxTools")
         solver.WorkingDir = tempfile.mkdtemp(prefix="fuzzymesh_tube_")
         solver.AnalysisType = "static"
         solver.GeometricalNonlinearity = "linear"
@@ -206,12 +208,11 @@ def solve_cylinder(spacing=25.0):
                                 ("AtYPlus", vertex(0, R_CYL), "x")):
             c = doc.addObject("Fem::ConstraintDisplacement", name)
             c.References = [(part, refs)]
-            setattr(c, dof + "Fix", True)
-            setattr(c, dof + "Free", False)
+            compat.fix_displacement(c, dof)
             analysis.addObject(c)
         prs = ObjectsFem.makeConstraintPressure(doc, "ConstraintPressure")
         prs.References = [(part, ["Face%d" % (i + 1) for i in range(len(shape.Faces))])]
-        prs.Pressure = P_CYL
+        compat.set_pressure(prs, "%g MPa" % P_CYL)
         analysis.addObject(prs)
         femmesh = mesh.to_femmesh()
         shellgroups.add_analysis_groups(femmesh, analysis, mesh, shape)

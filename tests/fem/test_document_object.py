@@ -16,7 +16,12 @@ def test_save_close_reopen(tmp_path):
     doc.recompute()
     obj = fm.make_mesh(doc, box, [fm.Uniform(spacing=3.0)], order=1)
     doc.recompute()
-    assert obj.TypeId == "Fem::FemMeshObjectPython"
+    # the type of FreeCAD's own Gmsh and Netgen meshes where FreeCAD has it (1.x), else 0.20's
+    import Fem  # noqa: F401
+    shape_base = not FreeCAD.Base.TypeId.fromName("Fem::FemMeshShapeBaseObjectPython").isBad()
+    assert obj.TypeId == ("Fem::FemMeshShapeBaseObjectPython" if shape_base
+                          else "Fem::FemMeshObjectPython")
+    assert obj.isDerivedFrom("Fem::FemMeshObject")
     assert obj.Shape == box
     n_nodes, n_vols = obj.FemMesh.NodeCount, obj.FemMesh.VolumeCount
     assert n_nodes > 0 and n_vols > 0

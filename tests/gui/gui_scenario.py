@@ -81,7 +81,8 @@ def main():
     mw = FreeCADGui.getMainWindow()
     mw.resize(1500, 1150)
     from PySide import QtCore
-    dock = next(d for d in mw.findChildren(QtGui.QDockWidget) if d.objectName() == "Combo View")
+    from freecad_fuzzymesh import compat
+    dock = compat.task_dock(mw)      # the dock that shows the task panel
     mw.resizeDocks([dock], [460], QtCore.Qt.Horizontal)
     FreeCADGui.activateWorkbench("FuzzyMeshWorkbench")
     from freecad_fuzzymesh.gui import commands

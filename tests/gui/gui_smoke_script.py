@@ -27,7 +27,8 @@ try:
     QtGui.QApplication.processEvents()
     FreeCADGui.runCommand("FuzzyMesh_MeshShape")
     QtGui.QApplication.processEvents()
-    meshes = [o for o in doc.Objects if o.TypeId == "Fem::FemMeshObjectPython"]
+    from freecad_fuzzymesh.app.meshobject import is_fuzzymesh
+    meshes = [o for o in doc.Objects if is_fuzzymesh(o)]
     result["meshes"] = len(meshes)
     if meshes:
         m = meshes[0]

@@ -23,7 +23,8 @@ needs_gui = pytest.mark.skipif(not (shutil.which("freecad") and shutil.which("xv
 
 
 def _mod_linked():
-    mod = os.path.expanduser("~/.local/share/FreeCAD/Mod/FuzzyMesh")
+    from freecad_fuzzymesh import compat
+    mod = os.path.join(compat.user_mod_dir(), "FuzzyMesh")
     return os.path.realpath(mod) == os.path.realpath(ROOT)
 
 

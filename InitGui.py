@@ -1,5 +1,6 @@
 # SPDX-License-Identifier: LGPL-2.1-or-later
-# FuzzyMesh: FreeCAD start-up (GUI side). Registers the workbench, nothing else.
+# FuzzyMesh: FreeCAD start-up (GUI side). Registers the workbench and, where FreeCAD has
+# workbench manipulators, FuzzyMesh's mesh commands in the FEM workbench; nothing else.
 import FreeCADGui
 
 
@@ -24,3 +25,11 @@ class FuzzyMeshWorkbench(FreeCADGui.Workbench):
 
 
 FreeCADGui.addWorkbench(FuzzyMeshWorkbench())
+
+
+def _fem_workbench_entries():
+    from freecad_fuzzymesh.gui import femworkbench
+    femworkbench.install()
+
+
+_fem_workbench_entries()

@@ -37,6 +37,23 @@ try:
         result["status"] = m.Status
         result["undo"] = doc.UndoNames
         result["icon"] = bool(m.ViewObject.Proxy.getIcon())
+    # the FEM workbench: FuzzyMesh's mesh commands in its Mesh menu and toolbar (1.x), and the
+    # toolbar button meshes the selection there
+    result["manipulators"] = hasattr(FreeCADGui, "addWorkbenchManipulator")
+    FreeCADGui.activateWorkbench("FemWorkbench")
+    QtGui.QApplication.processEvents()
+    fem_menu = [a.menu() for a in mw.menuBar().actions()
+                if a.menu() and a.text().replace("&", "") == "Mesh"]
+    result["fem_menu"] = [x.objectName() for x in fem_menu[0].actions()] if fem_menu else []
+    bars = [t for t in mw.findChildren(QtGui.QToolBar) if t.objectName() == "Mesh"]
+    result["fem_toolbar"] = [x.objectName() for x in bars[0].actions()] if bars else []
+    button = [x for x in (bars[0].actions() if bars else []) if x.objectName() == "FuzzyMesh_MeshShape"]
+    if button:
+        FreeCADGui.Selection.clearSelection()
+        FreeCADGui.Selection.addSelection(box)
+        button[0].trigger()
+        QtGui.QApplication.processEvents()
+        result["fem_meshes"] = len([o for o in doc.Objects if is_fuzzymesh(o)])
     result["ok"] = True
 except Exception:
     result["error"] = traceback.format_exc()

@@ -1,6 +1,7 @@
 # SPDX-License-Identifier: LGPL-2.1-or-later
 """FEM workbench helpers: a static CalculiX analysis on a FuzzyMesh mesh object."""
 import os
+import re
 import tempfile
 
 import FreeCAD
@@ -57,10 +58,67 @@ def static_analysis(doc, part_obj, mesh_obj, fixed, force=None, force_faces=None
     return analysis
 
 
+def nonpositive_jacobian_elements(mesh):
+    """0-based indices of the elements of a FuzzyMesh Mesh whose Jacobian is not positive
+    everywhere it is sampled: inverted straight elements, and second-order elements folded by
+    their mid-side nodes (``core.quality.jacobian_ratios``).  FuzzyMesh's own check, the same on
+    every FreeCAD line, whatever the solver reports."""
+    import numpy as np
+    from ..core import quality as cq
+    el = mesh.corner_elements()
+    if len(el) == 0:
+        return np.zeros(0, dtype=np.int64)
+    if mesh.is_solid:
+        bad = ~(cq.tet_volumes(mesh.nodes, el) > 0)
+    else:
+        bad = ~(cq.scaled_jacobian(mesh.nodes, el) > 0)
+    if mesh.element_type not in ("tetra4", "tria3", "quad4"):
+        bad |= ~(cq.jacobian_ratios(mesh.nodes, mesh.elements, mesh.element_type).min(axis=1) > 0)
+    return np.flatnonzero(bad)
+
+
+def femmesh_element_ids(mesh, indices):
+    """FemMesh ids of elements *indices* of *mesh* (``fem.femmesh.to_femmesh`` numbers a solid
+    mesh's boundary faces first)."""
+    offset = len(mesh.boundary) if mesh.is_solid and mesh.boundary is not None else 0
+    return [int(i) + offset + 1 for i in indices]
+
+
+def ccx_jacobian_elements(ccx_output):
+    """Element ids CalculiX reports with a non-positive Jacobian determinant."""
+    return sorted({int(m) for m in re.findall(r"nonpositive jacobian\s+determinant in element\s+(\d+)",
+                                                ccx_output or "", flags=re.I)})
+
+
+def _jacobian_failure(mesh_obj, ids, who):
+    """Show the elements *ids* (FemMesh ids) in the quality colours and raise."""
+    if FreeCAD.GuiUp and mesh_obj is not None and getattr(mesh_obj, "ViewObject", None):
+        from ..gui import quality
+        mesh = getattr(getattr(mesh_obj, "Proxy", None), "mesh", None)
+        quality.colour_by_quality(mesh_obj, mesh, highlight=ids)
+    shown = ", ".join(str(i) for i in ids[:10]) + (", ..." if len(ids) > 10 else "")
+    raise FuzzyMeshError(
+        "%s: %d element(s) of %s have a non-positive Jacobian (ids %s), shown red in the "
+        "quality colours: re-mesh with a smaller spacing where they are, more smoothing, or "
+        "first-order elements" % (who, len(ids), mesh_obj.Label if mesh_obj else "the mesh",
+                                  shown))
+
+
 def run_ccx(analysis):
-    """Write the input, run CalculiX, load the results; return the result object."""
+    """Write the input, run CalculiX, load the results; return the result object.
+
+    Elements with a non-positive Jacobian stop the run with an error that names them and
+    shows them in FuzzyMesh's quality colours: found by FuzzyMesh's own check before CalculiX
+    runs, or from CalculiX's report."""
     from femtools import ccxtools
+    from ..app.meshobject import is_fuzzymesh
     solver = [m for m in analysis.Group if m.isDerivedFrom("Fem::FemSolverObjectPython")][0]
+    for m in analysis.Group:
+        mesh = getattr(getattr(m, "Proxy", None), "mesh", None) if is_fuzzymesh(m) else None
+        if mesh is not None:
+            bad = nonpositive_jacobian_elements(mesh)
+            if len(bad):
+                _jacobian_failure(m, femmesh_element_ids(mesh, bad), "FuzzyMesh's mesh check")
     fea = ccxtools.FemToolsCcx(analysis, solver)
     fea.update_objects()
     fea.setup_working_dir(solver.WorkingDir)
@@ -72,6 +130,9 @@ def run_ccx(analysis):
     if not fea.inp_file_name or not os.path.exists(fea.inp_file_name):
         raise FuzzyMeshError("FreeCAD's CalculiX writer wrote no input file")
     fea.ccx_run()
+    bad = ccx_jacobian_elements(getattr(fea, "ccx_stdout", ""))
+    if bad:
+        _jacobian_failure(getattr(fea, "mesh", None), bad, "CalculiX")
     fea.load_results()
     results = [m for m in analysis.Group if m.isDerivedFrom("Fem::FemResultObject")]
     if not results:

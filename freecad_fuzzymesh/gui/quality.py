@@ -74,10 +74,12 @@ def measure_name(kind):
             else translate("FuzzyMesh", "smallest corner angle (deg)"))
 
 
-def colour_by_quality(mesh_obj, mesh=None):
+def colour_by_quality(mesh_obj, mesh=None, highlight=()):
     """Colour the nodes of *mesh_obj* by quality; return (element values, kind).
 
-    *mesh* is the ``core.mesh.Mesh`` stored in it when at hand (saves reading the FemMesh)."""
+    *mesh* is the ``core.mesh.Mesh`` stored in it when at hand (saves reading the FemMesh);
+    with it, elements with a non-positive Jacobian (``fem.analysis``'s check) are red whatever
+    their angles.  *highlight*: FemMesh element ids to show red as well (a solver's report)."""
     if mesh is not None:
         ids = np.arange(1, len(mesh.nodes) + 1)
         nodes, el = mesh.nodes, mesh.corner_elements().astype(np.int64)
@@ -88,6 +90,8 @@ def colour_by_quality(mesh_obj, mesh=None):
     nq = node_quality(len(nodes), el, q)
     used = np.isfinite(nq)
     bad, good = LIMITS[kind]
+    red = _red_nodes(mesh_obj, mesh, highlight, ids)
+    nq[red] = bad - 1.0
     rgb = quality_colours(nq[used], bad, good)
     vobj = mesh_obj.ViewObject
     if vobj is not None:
@@ -95,6 +99,21 @@ def colour_by_quality(mesh_obj, mesh=None):
                           for i, col in zip(ids[used].tolist(), rgb.tolist())}
         COLOURED[(mesh_obj.Document.Name, mesh_obj.Name)] = int(used.sum())
     return q, kind
+
+
+def _red_nodes(mesh_obj, mesh, highlight, ids):
+    """Indices (into *ids*) of the nodes of elements with a non-positive Jacobian and of the
+    elements *highlight*."""
+    index = {int(n): k for k, n in enumerate(ids.tolist())}
+    out = set()
+    if mesh is not None:
+        from ..fem.analysis import nonpositive_jacobian_elements
+        for e in mesh.elements[nonpositive_jacobian_elements(mesh)].tolist():
+            out.update(e)
+    fem = mesh_obj.FemMesh if highlight else None
+    for eid in highlight:
+        out.update(index[n] for n in fem.getElementNodes(int(eid)) if n in index)
+    return np.array(sorted(out), dtype=np.int64)
 
 
 def coloured_nodes(mesh_obj):

@@ -3,7 +3,7 @@
 PY := /usr/bin/python3
 export QTWEBENGINE_DISABLE_SANDBOX := 1
 
-.PHONY: setup demo test test-core bench build clean
+.PHONY: setup demo test test-core test-freecad1 demo-freecad1 bench build clean
 
 setup:
 	@bash scripts/setup.sh
@@ -16,6 +16,14 @@ demo: setup
 
 test: setup
 	@$(PY) -m pytest tests -q -p no:cacheprovider
+
+# The FreeCAD 1.x line: a Debian 13 chroot (FREECAD_SUITE=unstable: Debian unstable), built
+# once under ~/.cache/fuzzymesh, the working tree copied in, the same target run there.
+test-freecad1:
+	@bash scripts/freecad1.sh test
+
+demo-freecad1:
+	@bash scripts/freecad1.sh demo
 
 test-core:
 	@$(PY) -m pytest tests/core -q -p no:cacheprovider

@@ -42,9 +42,11 @@ try:
     result["manipulators"] = hasattr(FreeCADGui, "addWorkbenchManipulator")
     FreeCADGui.activateWorkbench("FemWorkbench")
     QtGui.QApplication.processEvents()
-    fem_menu = [a.menu() for a in mw.menuBar().actions()
-                if a.menu() and a.text().replace("&", "") == "Mesh"]
-    result["fem_menu"] = [x.objectName() for x in fem_menu[0].actions()] if fem_menu else []
+    result["fem_menu"] = []
+    for action in mw.menuBar().actions():
+        menu = action.menu()
+        if menu is not None and action.text().replace("&", "") == "Mesh":
+            result["fem_menu"] = [x.objectName() for x in menu.actions()]
     bars = [t for t in mw.findChildren(QtGui.QToolBar) if t.objectName() == "Mesh"]
     result["fem_toolbar"] = [x.objectName() for x in bars[0].actions()] if bars else []
     button = [x for x in (bars[0].actions() if bars else []) if x.objectName() == "FuzzyMesh_MeshShape"]

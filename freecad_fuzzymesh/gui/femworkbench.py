@@ -3,7 +3,8 @@
 
 On FreeCAD versions with workbench manipulators (1.x, ``compat.add_workbench_manipulator``)
 the commands of ``FEM_COMMANDS`` go into the FEM workbench's Mesh menu after
-"FEM mesh from shape by Gmsh" and into its Mesh toolbar before the Netgen button, so a FEM
+"FEM mesh from shape by Gmsh" and into its Mesh toolbar before the Gmsh button (after
+Netgen's, where FreeCAD is built with Netgen), so a FEM
 user meshes with FuzzyMesh without switching workbenches.  The entries are placed relative to
 FEM's own commands, which no other workbench has, so no other workbench changes.  Where
 FreeCAD has no manipulators (0.20) nothing is installed and the FuzzyMesh workbench is the
@@ -13,7 +14,7 @@ from .. import compat
 
 FEM_COMMANDS = ["FuzzyMesh_MeshShape", "FuzzyMesh_EditMesh"]
 MENU_AFTER = "FEM_MeshGmshFromShape"
-TOOLBAR_BEFORE = "FEM_MeshNetgenFromShape"
+TOOLBAR_BEFORE = "FEM_MeshGmshFromShape"
 
 
 def _commands_registered():

@@ -42,12 +42,12 @@ def test_mesh_commands_in_the_fem_workbench(tmp_path):
     r = run_gui_script(os.path.join(HERE, "gui_smoke_script.py"), tmp_path)
     assert r["ok"], r.get("error")
     menu, bar = r["fem_menu"], r["fem_toolbar"]
-    assert "FEM_MeshGmshFromShape" in menu and "FEM_MeshNetgenFromShape" in bar, r
+    assert "FEM_MeshGmshFromShape" in menu and "FEM_MeshGmshFromShape" in bar, r
     if r["manipulators"]:
         gmsh = menu.index("FEM_MeshGmshFromShape")
         assert menu[gmsh + 1:gmsh + 3] == ["FuzzyMesh_MeshShape", "FuzzyMesh_EditMesh"], menu
-        netgen = bar.index("FEM_MeshNetgenFromShape")
-        assert bar[netgen - 2:netgen] == ["FuzzyMesh_MeshShape", "FuzzyMesh_EditMesh"], bar
+        gmsh = bar.index("FEM_MeshGmshFromShape")
+        assert bar[gmsh - 2:gmsh] == ["FuzzyMesh_MeshShape", "FuzzyMesh_EditMesh"], bar
         assert r["fem_meshes"] == 2, r        # one from the FuzzyMesh workbench, one from FEM's
     else:
         assert not any(c.startswith("FuzzyMesh_") for c in menu + bar), r

@@ -57,6 +57,14 @@ build_chroot() {
   echo "freecad1: chroot base built in $(( $(date +%s) - t0 )) s"
 }
 
+# one run at a time per chroot (a second one waits): they share its /work and its Mod folder
+mkdir -p "$cache"
+exec 9>"$root.lock"
+if ! flock -n 9; then
+  echo "freecad1: waiting for another run in $root"
+  flock 9
+fi
+
 [ -f "$root/.fuzzymesh-chroot" ] || build_chroot
 
 # The working tree (not only what is committed), without build products, copied afresh.

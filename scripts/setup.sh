@@ -95,7 +95,8 @@ fi
 
 if ! $PY -c "import openmesh" 2>/dev/null; then
   echo "setup: building OpenMesh for FreeCAD's Python (about two minutes)"
-  $SUDO $PY -m pip install --break-system-packages --no-input -q openmesh
+  # CMake 4 (Debian unstable) builds OpenMesh's old CMakeLists only with this policy floor
+  $SUDO env CMAKE_POLICY_VERSION_MINIMUM=3.5 $PY -m pip install --break-system-packages --no-input -q openmesh
 fi
 
 echo "setup: building the C kernels"

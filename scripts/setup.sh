@@ -52,7 +52,8 @@ ccx_from_debian12() {
   echo "setup: this Debian has no calculix-ccx package; using Debian 12's calculix-ccx 2.20"
   # the libraries ccx and libspooles need, from this Debian (ARPACK is libarpack2t64 since 13)
   if has_candidate libarpack2t64; then apt_install libarpack2t64; else apt_install libarpack2; fi
-  apt_install libblas3 liblapack3 libgfortran5 libopenmpi40
+  # OpenBLAS as BLAS/LAPACK, as Debian 12's calculix-ccx has it there
+  apt_install libblas3 liblapack3 libopenblas0-pthread libgfortran5 libopenmpi40
   tmp=$(mktemp -d)
   mkdir -p "$tmp/lists/partial" "$tmp/cache/archives/partial"
   echo "deb $MIRROR bookworm main" > "$tmp/sources.list"

@@ -29,8 +29,7 @@ from .errors import InputError
 #: it is a plain float
 _FLOAT_UNITS = {"Force": "N", "Pressure": "MPa", "xDisplacement": "mm",
                 "yDisplacement": "mm", "zDisplacement": "mm"}
-_EXAMPLES = {"Force": "10 kN", "Pressure": "1 MPa", "xDisplacement": "0 mm",
-             "yDisplacement": "0 mm", "zDisplacement": "0 mm"}
+_KINDS = {"1 N": ("a force", "10 kN"), "1 MPa": ("a pressure", "1 MPa"), "1 mm": ("a length", "0 mm")}
 
 LEGACY_MESH_TYPE = "Fem::FemMeshObjectPython"
 SHAPE_MESH_TYPE = "Fem::FemMeshShapeBaseObjectPython"
@@ -81,13 +80,13 @@ def quantity(value, like, what):
         raise InputError("%s: %r is not a quantity FreeCAD can read (%s); write e.g. '%s'"
                          % (what, value, exc, _example_of(like))) from exc
     if q.Unit != Q(like).Unit:
-        raise InputError("%s: %r has the wrong unit for %s; write e.g. '%s'"
-                         % (what, value, like.split()[-1], _example_of(like)))
+        raise InputError("%s: %r has the wrong unit, %s is wanted; write e.g. '%s'"
+                         % (what, value, _KINDS.get(like, ("a " + like,))[0], _example_of(like)))
     return q
 
 
 def _example_of(like):
-    return {"1 N": "10 kN", "1 MPa": "1 MPa", "1 mm": "0 mm"}.get(like, like)
+    return _KINDS.get(like, (None, like))[1]
 
 
 def set_quantity(obj, prop, value):

@@ -30,17 +30,20 @@ apt_install() {   # apt_install PKG...: install those not installed yet
 }
 
 has_candidate() {   # has_candidate PKG: this Debian's archive carries PKG
+  local c
   if [ -z "$apt_updated" ] && ! apt-cache show "$1" >/dev/null 2>&1; then
     $SUDO apt-get update -q; apt_updated=1
   fi
-  apt-cache policy "$1" 2>/dev/null | grep -q "Candidate: [0-9]"
+  # read all of apt-cache's output (an early-exiting grep -q would fail the pipe: pipefail)
+  c=$(apt-cache policy "$1" 2>/dev/null | sed -n 's/^ *Candidate: *//p')
+  [ -n "$c" ] && [ "$c" != "(none)" ]
 }
 
 apt_install freecad xvfb xauth gcc g++ make cmake python3-dev python3-pip \
   python3-numpy python3-scipy python3-matplotlib python3-pytest python3-hypothesis
 # FreeCAD 1.1's FEM workbench does not start without VTK's Python modules, which Debian's
 # freecad package recommends there (recommends are not installed here)
-if apt-cache show freecad 2>/dev/null | grep "^Recommends:" | grep -q "python3-vtk9"; then
+if apt-cache show freecad 2>/dev/null | sed -n 's/^Recommends: //p' | grep -w "python3-vtk9" >/dev/null; then
   apt_install python3-vtk9
 fi
 
@@ -73,8 +76,7 @@ ccx_from_debian12() {
   printf '#!/bin/sh\n# CalculiX from Debian 12 packages, set up by FuzzyMesh scripts/setup.sh\nLD_LIBRARY_PATH=%s${LD_LIBRARY_PATH:+:$LD_LIBRARY_PATH} exec %s "$@"\n' \
     "$lib" "$CCX_DIR/usr/bin/ccx" | $SUDO tee /usr/local/bin/ccx >/dev/null
   $SUDO chmod +x /usr/local/bin/ccx
-  if LD_LIBRARY_PATH="$lib" ldd "$CCX_DIR/usr/bin/ccx" | grep -q "not found"; then
-    LD_LIBRARY_PATH="$lib" ldd "$CCX_DIR/usr/bin/ccx" | grep "not found" >&2
+  if LD_LIBRARY_PATH="$lib" ldd "$CCX_DIR/usr/bin/ccx" | grep "not found" >&2; then
     echo "setup: Debian 12's ccx misses the libraries above on this Debian" >&2
     exit 1
   fi

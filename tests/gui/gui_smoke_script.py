@@ -37,6 +37,15 @@ try:
         result["status"] = m.Status
         result["undo"] = doc.UndoNames
         result["icon"] = bool(m.ViewObject.Proxy.getIcon())
+        # quality colours with a solver-reported element shown red
+        import numpy as np
+        from freecad_fuzzymesh.gui import quality
+        vid = m.FemMesh.Volumes[0]
+        quality.colour_by_quality(m, m.Proxy.mesh, highlight=[vid])
+        result["coloured"] = quality.coloured_nodes(m)
+        red = quality._red_nodes(m, m.Proxy.mesh, [vid], np.arange(1, m.FemMesh.NodeCount + 1))
+        result["red"] = [int(i) + 1 for i in red]
+        result["highlighted"] = [int(n) for n in m.FemMesh.getElementNodes(vid)]
     # the FEM workbench: FuzzyMesh's mesh commands in its Mesh menu and toolbar (1.x), and the
     # toolbar button meshes the selection there
     result["manipulators"] = hasattr(FreeCADGui, "addWorkbenchManipulator")

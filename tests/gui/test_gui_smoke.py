@@ -33,6 +33,8 @@ def test_workbench_loads_and_meshes_the_selection(tmp_path):
     assert r["status"].startswith("ok"), r["status"]
     assert r["undo"] == ["FuzzyMesh mesh"]
     assert r["icon"]
+    assert r["coloured"] > 0
+    assert sorted(r["red"]) == sorted(r["highlighted"])   # the sound box has no other red node
 
 
 def test_mesh_commands_in_the_fem_workbench(tmp_path):

@@ -62,6 +62,13 @@ try:
     if button:
         FreeCADGui.Selection.clearSelection()
         FreeCADGui.Selection.addSelection(box)
+        import time
+        for _ in range(50):                  # the button is enabled once the selection is seen
+            QtGui.QApplication.processEvents()
+            if button[0].isEnabled():
+                break
+            time.sleep(0.02)
+        result["fem_button_enabled"] = button[0].isEnabled()
         button[0].trigger()
         QtGui.QApplication.processEvents()
         result["fem_meshes"] = len([o for o in doc.Objects if is_fuzzymesh(o)])

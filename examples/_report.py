@@ -27,6 +27,16 @@ def arguments(description, argv=None):
     return p.parse_args(argv)
 
 
+def cad_volume(shape):
+    """The volume of *shape*: OCC's mass properties, except for shapes with B-spline faces,
+    where they are not reliable (3.6 % high on a lofted part with OCCT 7.6, 11.7 % off on
+    the blade's loft with OCCT 7.8): there the fine triangulation of reference_volume."""
+    import Part
+    if not any(isinstance(f.Surface, Part.BSplineSurface) for f in shape.Faces):
+        return shape.Volume
+    return reference_volume(shape)[0]
+
+
 def report(title, mesh, seconds, paper=None, output=None, shape=None):
     """Print the figures of *mesh* in the fixed format the example test parses."""
     st = mesh.stats

@@ -41,3 +41,24 @@ def test_workbench_loads_and_meshes_the_selection(tmp_path):
     assert r["cancel_status"].startswith("cancelled"), r["cancel_status"]
     assert r["cancel_nodes"] == 0
     assert r["cancel_undo"] == ["FuzzyMesh mesh", "FuzzyMesh mesh"]
+    assert r["coloured"] > 0
+    assert sorted(r["red"]) == sorted(r["highlighted"])   # the sound box has no other red node
+
+
+def test_mesh_commands_in_the_fem_workbench(tmp_path):
+    """Where FreeCAD has workbench manipulators (1.x) the FEM workbench's Mesh menu and
+    toolbar carry FuzzyMesh's mesh commands beside Gmsh and Netgen, and the button meshes;
+    where it has none (0.20) FEM's bars are FreeCAD's own."""
+    r = run_gui_script(os.path.join(HERE, "gui_smoke_script.py"), tmp_path)
+    assert r["ok"], r.get("error")
+    menu, bar = r["fem_menu"], r["fem_toolbar"]
+    assert "FEM_MeshGmshFromShape" in menu and "FEM_MeshGmshFromShape" in bar, r
+    if r["manipulators"]:
+        gmsh = menu.index("FEM_MeshGmshFromShape")
+        assert menu[gmsh + 1:gmsh + 3] == ["FuzzyMesh_MeshShape", "FuzzyMesh_EditMesh"], menu
+        gmsh = bar.index("FEM_MeshGmshFromShape")
+        assert bar[gmsh - 2:gmsh] == ["FuzzyMesh_MeshShape", "FuzzyMesh_EditMesh"], bar
+        # one from the FuzzyMesh workbench, the cancelled one, one from FEM's button
+        assert r["fem_meshes"] == 3, r
+    else:
+        assert not any(c.startswith("FuzzyMesh_") for c in menu + bar), r

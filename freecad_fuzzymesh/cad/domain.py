@@ -43,54 +43,67 @@ class NodeSet:
     the vertex / edge / face in the shape's Vertexes / Edges / Faces; uv (N,2) face
     parameters of face nodes (NaN elsewhere); h (N,) spacing at each node;
     edge_nodes: edge index -> (node ids ordered along the edge, curve parameters).
+
+    The arrays grow by doubling, so adding a face's nodes costs what they are, not what
+    the set holds; the properties are views of the first N rows (read them, do not keep
+    them across an ``add``).
     """
 
+    _FIELDS = (("points", (3,), np.float64, 0.0), ("kind", (), np.int8, 0),
+               ("entity", (), np.int32, 0), ("uv", (2,), np.float64, np.nan),
+               ("h", (), np.float64, 0.0))
+
     def __init__(self):
-        self._pts, self._kind, self._ent, self._uv, self._h = [], [], [], [], []
         self.edge_nodes = {}
         self.n = 0
-        self._cache = {}
+        self._cap = 0
+        self._arrays = {name: np.zeros((0,) + shape, dtype) for name, shape, dtype, _ in
+                        self._FIELDS}
+
+    def _reserve(self, n):
+        if n <= self._cap:
+            return
+        cap = max(n, 2 * self._cap, 1024)
+        for name, shape, dtype, fill in self._FIELDS:
+            new = np.full((cap,) + shape, fill, dtype)
+            new[:self.n] = self._arrays[name][:self.n]
+            self._arrays[name] = new
+        self._cap = cap
 
     def add(self, pts, kind, entity, h, uv=None):
-        self._cache = {}
         pts = np.asarray(pts, dtype=np.float64).reshape(-1, 3)
         k = len(pts)
         ids = np.arange(self.n, self.n + k, dtype=np.int32)
-        self._pts.append(pts)
-        self._kind.append(np.full(k, kind, dtype=np.int8))
-        self._ent.append(np.broadcast_to(np.asarray(entity, dtype=np.int32), (k,)).copy())
-        self._uv.append(np.full((k, 2), np.nan) if uv is None else np.asarray(uv, float).reshape(-1, 2))
-        self._h.append(np.broadcast_to(np.asarray(h, dtype=np.float64), (k,)).copy())
+        self._reserve(self.n + k)
+        sl = slice(self.n, self.n + k)
+        A = self._arrays
+        A["points"][sl] = pts
+        A["kind"][sl] = kind
+        A["entity"][sl] = entity
+        A["uv"][sl] = np.nan if uv is None else np.asarray(uv, float).reshape(-1, 2)
+        A["h"][sl] = h
         self.n += k
         return ids
 
-    def _cat(self, name, parts, empty):
-        """The concatenated parts (cached until the next ``add``; callers must not write
-        into the returned array)."""
-        out = self._cache.get(name)
-        if out is None:
-            out = self._cache[name] = np.concatenate(parts) if parts else empty
-        return out
-
     @property
     def points(self):
-        return self._cat("points", self._pts, np.zeros((0, 3)))
+        return self._arrays["points"][:self.n]
 
     @property
     def kind(self):
-        return self._cat("kind", self._kind, np.zeros(0, np.int8))
+        return self._arrays["kind"][:self.n]
 
     @property
     def entity(self):
-        return self._cat("entity", self._ent, np.zeros(0, np.int32))
+        return self._arrays["entity"][:self.n]
 
     @property
     def uv(self):
-        return self._cat("uv", self._uv, np.zeros((0, 2)))
+        return self._arrays["uv"][:self.n]
 
     @property
     def h(self):
-        return self._cat("h", self._h, np.zeros(0))
+        return self._arrays["h"][:self.n]
 
 
 class Domain:

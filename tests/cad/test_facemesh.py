@@ -108,8 +108,7 @@ def _hand_nodeset(dom, h):
     Domain.sample: edge nodes shared, face nodes kept h/2 away from the edges."""
     from freecad_fuzzymesh.cad.domain import NodeSet, VERTEX, EDGE, FACE
     ns = NodeSet()
-    vids = ns.add(dom.vertex_points, VERTEX, 0, h)
-    ns._ent[-1][:] = np.arange(len(dom.vertices))
+    vids = ns.add(dom.vertex_points, VERTEX, np.arange(len(dom.vertices)), h)
     vpos = dom.vertex_points
     for ei, e in enumerate(dom.edges):
         n = max(1, int(round(e.Length / h)))

@@ -74,6 +74,14 @@ mkdir -p "$dest"
 tar -C "$here" --exclude=./.git --exclude=./out --exclude='./freecad_fuzzymesh/core/native/_build' \
     --exclude='__pycache__' --exclude='.pytest_cache' --exclude='.hypothesis' -cf - . \
   | tar -C "$dest" -xf -
+# the STEP corpus, where this machine has one (CI has it beside the repository), so that the
+# tests that read it find it inside the chroot too
+corpus=${FUZZYMESH_CORPUS:-$here/../shared/corpus/step}
+rm -rf "$root/work/corpus"
+if [ -d "$corpus" ]; then
+  mkdir -p "$root/work/corpus"
+  cp -a "$corpus/." "$root/work/corpus/"
+fi
 cp -L /etc/resolv.conf "$root/etc/resolv.conf" 2>/dev/null || true
 # the certificate authorities this machine trusts beyond Debian's (a proxy's, say), so that
 # pip inside the chroot reaches PyPI as it does outside
@@ -92,7 +100,9 @@ exec unshare --mount --propagation private bash -c '
   mount -t sysfs sys "$r/sys"
   mount --rbind /dev "$r/dev"
   mount -t tmpfs tmpfs "$r/tmp"
-  exec chroot "$r" /usr/bin/env -i HOME=/root LANG=C.UTF-8 TERM=dumb CI="${CI:-}" \
+  corpus_env=""
+  [ -d "$r/work/corpus" ] && corpus_env="FUZZYMESH_CORPUS=/work/corpus"
+  exec chroot "$r" /usr/bin/env -i HOME=/root LANG=C.UTF-8 TERM=dumb CI="${CI:-}" $corpus_env \
       PATH=/usr/local/sbin:/usr/local/bin:/usr/sbin:/usr/bin:/sbin:/bin \
       bash -c "$1"
 ' freecad1 "$root" "$inner"

@@ -260,15 +260,10 @@ class Domain:
         face = self.faces[fi]
         bnd = boundaries(self, ns, fi)
         u0, u1, v0, v1 = bnd.range
-        # surface metric on a coarse grid: largest |S_u|, |S_v| and the smallest spacing
+        # the largest |S_u|, |S_v| over the face and the smallest spacing on it set the step
         se = self.surface(fi)
-        k = 9
-        grid = np.stack(np.meshgrid(np.linspace(u0, u1, k), np.linspace(v0, v1, k),
-                                    indexing="ij"), axis=-1).reshape(-1, 2)
-        probe, du, dv = se.derivatives(grid)
-        su = float(np.linalg.norm(du, axis=1).max())
-        sv = float(np.linalg.norm(dv, axis=1).max())
-        hprobe = field.spacing(probe)
+        su, sv = bnd.su_max, bnd.sv_max
+        hprobe = field.spacing(bnd.probe)
         gb = np.unique(bnd.gid)
         hmin = min(float(hprobe.min()), field.min_spacing() * 4.0)
         if len(gb):

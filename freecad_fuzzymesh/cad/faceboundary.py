@@ -42,17 +42,19 @@ def _snap_iso(uv, su, sv, span, rel=1e-9):
     return uv
 
 
-def face_metric(surface, k=7):
-    """Root-mean-square |S_u| and |S_v| over a k x k grid of the face's parameter range
-    (*surface*: its cad.geomeval.SurfaceEval): the scales that make (u, v) roughly
-    isometric to the surface."""
+def face_metric(surface, k=9):
+    """The metric of the face (*surface*: its cad.geomeval.SurfaceEval) on a k x k grid of
+    its parameter range: (su, sv, su_max, sv_max, grid points), su and sv the
+    root-mean-square |S_u| and |S_v| -- the scales that make (u, v) roughly isometric to
+    the surface -- and su_max, sv_max their largest values."""
     u0, u1, v0, v1 = surface.range
     grid = np.stack(np.meshgrid(np.linspace(u0, u1, k), np.linspace(v0, v1, k),
                                 indexing="ij"), axis=-1).reshape(-1, 2)
-    _, du, dv = surface.derivatives(grid)
-    su = math.sqrt(float(np.mean(np.einsum("ij,ij->i", du, du))))
-    sv = math.sqrt(float(np.mean(np.einsum("ij,ij->i", dv, dv))))
-    return (su or 1.0), (sv or 1.0)
+    P, du, dv = surface.derivatives(grid)
+    lu = np.einsum("ij,ij->i", du, du)
+    lv = np.einsum("ij,ij->i", dv, dv)
+    su, sv = math.sqrt(float(lu.mean())), math.sqrt(float(lv.mean()))
+    return (su or 1.0), (sv or 1.0), math.sqrt(float(lu.max())), math.sqrt(float(lv.max())), P
 
 
 def ordered_edge_nodes(dom, ns, ei):
@@ -107,14 +109,16 @@ class FaceBoundary:
     bool (False for edges inside the face); seg_edge (s,) the CAD edge of each segment;
     poles: node ids of degenerated edges; sides:
     edge index -> the number of times the edge bounds the face (2 for a seam);
-    su, sv: the metric scales; range (u0, u1, v0, v1); span and tol (scaled units).
+    su, sv: the metric scales (root mean square; su_max, sv_max the largest, probe the
+    surface points they were measured at); range (u0, u1, v0, v1); span and tol (scaled units).
     """
 
     def __init__(self, dom, ns, fi):
         self.fi = fi
         face = dom.faces[fi]
         surface = dom.surface(fi)
-        self.su, self.sv = su, sv = face_metric(surface)
+        self.su, self.sv, self.su_max, self.sv_max, self.probe = face_metric(surface)
+        su, sv = self.su, self.sv
         u0, u1, v0, v1 = self.range = face.ParameterRange
         self.span = span = max((u1 - u0) * su, (v1 - v0) * sv, 1e-300)
         self.tol = tol = 1e-7 * span

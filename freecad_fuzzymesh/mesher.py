@@ -20,11 +20,12 @@ import time
 
 import numpy as np
 
-from .errors import CancelledError, GeometryError, InputError, MemoryLimitError, MeshingError
+from .errors import CancelledError, GeometryError, InputError, MeshingError
 from .core.density import SpacingField
 from .core.mesh import Mesh, TET_EDGES, TET_FACES
 from .core import inout, nodes as core_nodes
 from .core import native
+from . import nodebudget
 
 MAX_NODES_DEFAULT = 20_000_000
 
@@ -61,7 +62,7 @@ def check_solid_shape(shape):
             "the shape is a %s with no faces or solids (%d edges): a solid mesh needs a solid, "
             "e.g. extrude or revolve the wire first" % (kind.lower(), len(shape.Edges)))
     for i, solid in enumerate(solids):
-        if any(not sh.isClosed() for sh in solid.Shells) or solid.Volume <= 0:
+        if any(not sh.isClosed() for sh in solid.Shells):
             raise GeometryError("solid %d is not closed (it is built from an open shell): "
                                 "close its boundary, or mesh it with kind='shell'" % (i + 1))
     return solids
@@ -73,6 +74,16 @@ def _free_edge_count(shape):
         for e in f.Edges:
             counts[e.hashCode()] = counts.get(e.hashCode(), 0) + 1
     return sum(1 for c in counts.values() if c == 1)
+
+
+def bind_patterns(patterns, shape):
+    """Each pattern completed from the shape it meshes (``Pattern.bind``: a Hole picked by a
+    rim edge takes the whole wall of the hole it bounds)."""
+    if patterns is None:
+        return patterns
+    if not isinstance(patterns, (list, tuple)):
+        patterns = [patterns]
+    return [p.bind(shape) if hasattr(p, "bind") else p for p in patterns]
 
 
 def with_feature_size(patterns, shape, feature_size=True, kind="solid"):
@@ -129,6 +140,8 @@ def mesh_shape(shape, patterns, kind="solid", order=1, smoothing=5, target_nodes
     kind      "solid" (tetrahedra) or "shell" (triangles, or quads with quads=True)
     order     1 or 2 (mid-side nodes placed on the CAD geometry)
     smoothing Laplacian iterations (paper, section 3.5)
+    target_nodes  an int: the spacing field is scaled so that the mesh has about this many
+              nodes (solids and shells; within a few per cent)
     progress  callable(fraction, text); returning False cancels (CancelledError)
     feature_size  the geometry's pattern (``patterns.FeatureSize``): True adds the default
               one unless *patterns* holds one, a FeatureSize(...) adds that one, False none
@@ -143,14 +156,15 @@ def mesh_shape(shape, patterns, kind="solid", order=1, smoothing=5, target_nodes
         raise InputError("target_nodes must be between 4 and %d, got %r" % (max_nodes, target_nodes))
     if kind == "shell":
         from . import shell
-        return shell.mesh_shell(shape, patterns, order=order, quads=quads, smoothing=smoothing,
-                                progress=progress, gradation=gradation,
-                                feature_size=feature_size)
+        return shell.mesh_shell(shape, bind_patterns(patterns, shape), order=order, quads=quads,
+                                smoothing=smoothing, progress=progress, target_nodes=target_nodes,
+                                gradation=gradation, feature_size=feature_size)
     if feature_size is not False and feature_size is not None:
         check_solid_shape(shape)          # say what is wrong with the shape before measuring it
     _progress(progress, 0.0, "feature sizes of the geometry")
     t0 = time.perf_counter()
-    field = build_field(patterns, gradation, shape=shape, feature_size=feature_size)
+    field = build_field(bind_patterns(patterns, shape), gradation, shape=shape,
+                        feature_size=feature_size)
     t_field = time.perf_counter() - t0
     mesh = _mesh_solid(shape, field, order, int(smoothing), target_nodes, progress, max_nodes)
     _feature_stats(mesh.stats, field, t_field)
@@ -165,22 +179,6 @@ def _feature_stats(stats, field, t_field):
         stats["feature_reasons"] = b.sources.summary()
 
 
-def estimate_nodes(volume, area, field, bound_box=None):
-    """Rough node count: for a uniform field at its smallest spacing (an upper bound); for a
-    field with a bound (the geometry's pattern, whose smallest spacing is that of its
-    smallest feature alone) the mean of 1/h^3 and 1/h^2 over points of the shape's
-    bounding box (a 16^3 grid) stands in."""
-    h = field.min_spacing()
-    if bound_box is None or not getattr(field, "bounds", None):
-        return 1.45 * volume / h ** 3 + 2.0 * area / h ** 2
-    lo = np.array([bound_box.XMin, bound_box.YMin, bound_box.ZMin])
-    hi = np.array([bound_box.XMax, bound_box.YMax, bound_box.ZMax])
-    t = (np.arange(16) + 0.5) / 16.0
-    X = lo + np.stack(np.meshgrid(t, t, t, indexing="ij"), axis=-1).reshape(-1, 3) * (hi - lo)
-    hx = field.spacing(X)
-    return 1.45 * volume * float(np.mean(hx ** -3.0)) + 2.0 * area * float(np.mean(hx ** -2.0))
-
-
 def _mesh_solid(shape, field, order, smoothing, target_nodes, progress, max_nodes):
     """Tetrahedra whose boundary is exactly the surface mesh of the shape's faces, or a
     MeshingError that names the solid and the face or edge where a stage failed."""
@@ -192,12 +190,7 @@ def _mesh_solid(shape, field, order, smoothing, target_nodes, progress, max_node
     fmap = {f.hashCode(): i for i, f in enumerate(dom.faces)}
     solid_faces = [sorted({fmap[f.hashCode()] for f in so.Faces if f.hashCode() in fmap})
                    for so in solids]
-    est = estimate_nodes(shape.Volume, shape.Area, field, shape.BoundBox)
-    if est > max_nodes and target_nodes is None:
-        raise MemoryLimitError(
-            "spacing %g would need about %.3g nodes (limit %d), more than memory allows: use a "
-            "larger spacing, local patterns for the fine zones, or target_nodes"
-            % (field.min_spacing(), est, max_nodes))
+    nodebudget.check(shape, field, max_nodes, target_nodes)
 
     attempt = 0
     while True:
@@ -252,6 +245,15 @@ def _mesh_solid(shape, field, order, smoothing, target_nodes, progress, max_node
     region = np.asarray(region, np.int32)
     stats["optimize"] = {k: v for k, v in opt.items() if np.isscalar(v)}
     stats["t_smooth"] = time.perf_counter() - t1
+    if len(solid_faces) == 1:
+        # (several solids: a cap may touch an interface face, which the check below guards)
+        from .core import conform
+        tets, bfaces, bface_ids, ncap = conform.remove_boundary_caps(
+            points, tets, bfaces, bface_ids,
+            lambda a, b: _on_one_edge(dom, kind[a], entity[a], kind[b], entity[b]))
+        region = np.zeros(len(tets), np.int32)
+        S, S_face = bfaces, bface_ids
+        stats["boundary_caps_removed"] = ncap
     check_solid_mesh(dom, points, tets, bfaces, region, solids, solid_faces, S, S_face)
     node_groups = {}
     for fi in range(len(dom.faces)):
@@ -267,7 +269,7 @@ def _mesh_solid(shape, field, order, smoothing, target_nodes, progress, max_node
         _progress(progress, 0.85, "second-order nodes on the geometry")
         t1 = time.perf_counter()
         points, elements, boundary = make_second_order(dom, points, tets, bfaces, bface_ids,
-                                                       kind, entity)
+                                                       kind, entity, stats=stats)
         etype = "tetra10"
         stats["t_order2"] = time.perf_counter() - t1
     stats["t_total"] = time.perf_counter() - t0
@@ -553,6 +555,20 @@ def _common_edge(dom, ka, ea, kb, eb):
     return -1
 
 
+def _on_one_edge(dom, ka, ea, kb, eb):
+    """Whether two nodes (kind, entity) lie on one CAD edge (its interior or its ends)."""
+    from .cad.domain import EDGE, VERTEX
+    if ka == EDGE and kb == EDGE:
+        return int(ea) == int(eb)
+    if ka == EDGE and kb == VERTEX:
+        return int(eb) in dom.edge_vertices[int(ea)]
+    if ka == VERTEX and kb == EDGE:
+        return int(ea) in dom.edge_vertices[int(eb)]
+    if ka == VERTEX and kb == VERTEX:
+        return dom.edge_between(int(ea), int(eb)) is not None
+    return False
+
+
 def volume_nodes(field, fixed, hfixed, bverts, btris, stats=None):
     """Interior nodes by the bucketing method (core.nodes.fill_volume, paper section 3.3).
 
@@ -593,8 +609,10 @@ def boundary_faces(tets, keys=None, n_points=None):
     return tets[:, TET_FACES][nb < 0].astype(np.int32)
 
 
-def make_second_order(dom, points, tets, bfaces, bface_ids, kind, entity):
-    """tetra10 (and tria6 boundary faces) with mid-side nodes of boundary edges on the CAD shape."""
+def make_second_order(dom, points, tets, bfaces, bface_ids, kind, entity, stats=None):
+    """tetra10 (and tria6 boundary faces) with mid-side nodes of boundary edges on the CAD
+    shape, except where that folds an element: those stay on the straight chord
+    (``core.order2.unfold``), counted in ``stats["order2_straightened"]``."""
     import Part
     e = tets[:, TET_EDGES].reshape(-1, 2)
     key = np.sort(e, axis=1).astype(np.int64)
@@ -632,17 +650,13 @@ def make_second_order(dom, points, tets, bfaces, bface_ids, kind, entity):
         if not isinstance(dom.faces[fi].Surface, Part.Plane):
             mids[sel] = dom.project_to_face(int(fi), mids[sel])
     n0 = len(points)
-    straight = 0.5 * (points[uniq[:, 0]] + points[uniq[:, 1]])
     points2 = np.vstack([points, mids])
     tet10 = np.hstack([tets, (n0 + inv.reshape(-1, 6)).astype(np.int32)])
-    # curving must not invert an element: straighten the mid-nodes of those it would
-    from .core.quality import tet10_jacobian_ratios
-    for _ in range(4):
-        bad = (tet10_jacobian_ratios(points2, tet10).min(axis=1) <= 0.05)
-        if not bad.any():
-            break
-        m = np.unique(tet10[bad, 4:]) - n0
-        points2[n0 + m] = straight[m]
+    # curving must not fold an element: straighten the mid-nodes of those it would
+    from .core import order2
+    points2, moved = order2.unfold(points2, tet10, "tetra10", what="tetrahedron")
+    if stats is not None:
+        stats["order2_straightened"] = int(len(moved))
     # boundary tria6: mid-nodes of 01 12 20
     bmid = n0 + pos.reshape(-1, 3)
     tria6 = np.hstack([bfaces, bmid]).astype(np.int32)

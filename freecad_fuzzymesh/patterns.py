@@ -385,9 +385,9 @@ class FeatureSize(Pattern):
         self.gaps = bool(gaps)
         self.short_edges = bool(short_edges)
         self.small_faces = bool(small_faces)
-        self.sources = None          # set by bind()
+        self._shape = None           # set by bind()
+        self._sources = None         # measured from it when first asked for
         self.stats = {}
-        self._bound_to = None
 
     def settings(self):
         return dict(layers=self.layers, per_radian=self.per_radian, gap_layers=self.gap_layers,
@@ -403,28 +403,37 @@ class FeatureSize(Pattern):
         return FeatureSize(**d)
 
     def bind(self, shape):
-        """This pattern measured on *shape* (a new pattern; binding the same shape again
-        returns it unchanged)."""
-        if self.sources is not None and self._bound_to is shape:
+        """This pattern for *shape* (a new pattern; binding the same shape again returns it
+        unchanged).  The shape is measured when the sources are first asked for (by
+        ``to_core()``), so binding costs nothing until the field is built."""
+        if self._shape is shape:
             return self
-        from .cad import features
         p = FeatureSize(**self.settings())
-        st = {}
-        p.sources = features.feature_sources(
-            shape, layers=self.layers, per_radian=self.per_radian, gap_layers=self.gap_layers,
-            deviation=self.deviation, min_spacing=self.min_spacing, curvature=self.curvature, thickness=self.thickness,
-            gaps=self.gaps, short_edges=self.short_edges, small_faces=self.small_faces,
-            stats=st)
-        p.stats = st
-        p._bound_to = shape
+        p._shape = shape
         return p
 
     @property
+    def sources(self):
+        """The size sources (``core.sizefield.Sources``) measured on the bound shape; None
+        before ``bind``."""
+        if self._sources is None and self._shape is not None:
+            from .cad import features
+            st = {}
+            self._sources = features.feature_sources(
+                self._shape, layers=self.layers, per_radian=self.per_radian,
+                gap_layers=self.gap_layers, deviation=self.deviation,
+                min_spacing=self.min_spacing, curvature=self.curvature,
+                thickness=self.thickness, gaps=self.gaps, short_edges=self.short_edges,
+                small_faces=self.small_faces, stats=st)
+            self.stats = st
+        return self._sources
+
+    @property
     def bound(self):
-        return self.sources is not None
+        return self._shape is not None
 
     def to_core(self):
-        if self.sources is None:
+        if not self.bound:
             raise InputError("FeatureSize measures the shape it meshes: mesh_shape binds it; "
                              "to use it alone, call pattern.bind(shape) first")
         from .core import sizefield

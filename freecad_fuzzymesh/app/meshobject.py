@@ -1,9 +1,10 @@
 # SPDX-License-Identifier: LGPL-2.1-or-later
 """The FuzzyMesh mesh document object: a FEM mesh object that meshes its shape on recompute.
 
-On FreeCAD 0.20 it is a ``Fem::FemMeshObjectPython`` (on 1.x the same type, which FEM treats
-as a shape-based mesh) with a ``Shape`` link, which FreeCAD's CalculiX writer reads to find
-the geometry of constraints.  Settings are properties with units; patterns are kept as plain
+On FreeCAD 1.x it is a ``Fem::FemMeshShapeBaseObjectPython``, the type of FreeCAD's own Gmsh
+and Netgen meshes, on 0.20 a ``Fem::FemMeshObjectPython`` (``compat.mesh_object_type``); both
+have a ``Shape`` link, which FreeCAD's CalculiX writer reads to find the geometry of
+constraints.  Documents saved on 0.20 keep their type and open on 1.x.  Settings are properties with units; patterns are kept as plain
 dicts (JSON) beside the base spacing.  A failed or cancelled run keeps the last good mesh and
 reports the reason in ``Status``.
 
@@ -18,10 +19,10 @@ import time
 
 import FreeCAD
 
+from .. import compat
 from .proxy import ProxyBase, add_property as _add
 from ..errors import FuzzyMeshError, InputError
 
-TYPE = "Fem::FemMeshObjectPython"
 PROXY_TYPE = "FuzzyMesh::MeshObject"
 
 
@@ -176,12 +177,13 @@ def apply_mesh(obj, mesh):
     if proxy is not None:
         proxy.mesh = mesh   # transient: the arrays of the last good mesh (not saved)
     obj.NodeCount = len(mesh.nodes)
-    obj.ElementCount = len(mesh.elements)
+    obj.ElementCount = mesh.element_count
     q = mesh.quality()
-    obj.Status = "ok: %d nodes, %d %s, %s" % (
-        len(mesh.nodes), len(mesh.elements), mesh.element_type,
+    obj.Status = "ok: %d nodes, %s, %s" % (
+        len(mesh.nodes), mesh.describe_elements(),
         ", ".join("%s %.3g" % (k, v) for k, v in q.items() if k in
-                  ("min_dihedral_deg", "min_sicn", "min_angle_deg", "inverted")))
+                  ("min_dihedral_deg", "min_sicn", "min_angle_deg", "inverted")
+                  or (k == "straightened_midnodes" and v)))
 
 
 def make_mesh(doc, part_obj, patterns=None, name="FuzzyMesh", spacing=None, kind="solid",
@@ -213,7 +215,7 @@ def make_mesh(doc, part_obj, patterns=None, name="FuzzyMesh", spacing=None, kind
     if base is None:
         raise InputError("give a base spacing: spacing=... or a Uniform(spacing=...) pattern")
     pat.Uniform(base)  # validates
-    obj = doc.addObject(TYPE, name)
+    obj = doc.addObject(compat.mesh_object_type(), name)
     MeshObjectProxy(obj)
     obj.Shape = part_obj
     obj.BaseSpacing = float(base)

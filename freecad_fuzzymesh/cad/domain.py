@@ -20,7 +20,7 @@ from ..core import nodes as core_nodes
 VERTEX, EDGE, FACE, VOLUME = 0, 1, 2, 3
 ACCEPT_RATIO = 0.85   # a candidate is kept when no node is closer than ACCEPT_RATIO * h
 LATTICE = 0.35        # face lattice step as a fraction of the local spacing
-TURN_PER_SEGMENT = 2.0 * math.pi / 7.0   # largest turn of an edge's tangent along one segment
+TURN_PER_SEGMENT = 0.5 * math.pi   # largest turn of an edge's tangent along one segment
 
 
 def _vec_array(vectors):
@@ -28,26 +28,12 @@ def _vec_array(vectors):
 
 
 def surface_points(face, UV):
-    """3-D points of face parameters (K, 2): closed form for planes and cylinders, else
-    FreeCAD's evaluation point by point."""
-    surf = face.Surface
-    if isinstance(surf, (Part.Plane, Part.Cylinder)) and len(UV):
-        o = _vec_array([face.valueAt(0.0, 0.0)])[0]
-        if isinstance(surf, Part.Plane):
-            du = _vec_array([face.valueAt(1.0, 0.0)])[0] - o
-            dv = _vec_array([face.valueAt(0.0, 1.0)])[0] - o
-            return o + UV[:, :1] * du + UV[:, 1:] * dv
-        c = _vec_array([surf.Center])[0]
-        ax = _vec_array([surf.Axis])[0]
-        x0 = _vec_array([surf.value(0.0, 0.0)])[0]
-        xa = _vec_array([surf.value(0.5 * math.pi, 0.0)])[0]
-        vdir = _vec_array([surf.value(0.0, 1.0)])[0] - x0
-        e1 = x0 - c - np.dot(x0 - c, ax) * ax
-        e2 = xa - c - np.dot(xa - c, ax) * ax
-        base = c + np.dot(x0 - c, ax) * ax
-        u, v = UV[:, :1], UV[:, 1:]
-        return base + np.cos(u) * e1 + np.sin(u) * e2 + v * vdir
-    return _vec_array([face.valueAt(float(a), float(b)) for a, b in UV])
+    """3-D points of face parameters (K, 2), evaluated in bulk (cad.geomeval)."""
+    from .geomeval import SurfaceEval
+    UV = np.asarray(UV, dtype=np.float64).reshape(-1, 2)
+    if not len(UV):
+        return np.zeros((0, 3))
+    return SurfaceEval.of_face(face).points(UV)
 
 
 def local_min_spacing(field, bound_box):
@@ -65,9 +51,10 @@ MAX_FACE_CANDIDATES = 4_000_000
 TILE_CANDIDATES = 40_000   # a face lattice larger than this is made of tiles, each with its step
 
 
-def _face_lattice(face, bnd, box, su, sv, hmin, field):
+def _face_lattice(points, bnd, box, su, sv, hmin, field):
     """(K, 2) face parameters inside the face, on a lattice of step LATTICE * h in the
-    surface metric, or None when that would be more than MAX_FACE_CANDIDATES.
+    surface metric, or None when that would be more than MAX_FACE_CANDIDATES (``points``
+    maps (K, 2) parameters to (K, 3) points of the surface).
 
     A lattice at the face's smallest spacing everywhere costs area / h_min^2 candidates
     (a big face with one fine spot, a small hole or a narrow strip next to it, would be
@@ -96,7 +83,7 @@ def _face_lattice(face, bnd, box, su, sv, hmin, field):
     for i in range(tu):
         for j in range(tv):
             uv = np.stack(np.meshgrid(cu[i], cv[j], indexing="ij"), axis=-1).reshape(-1, 2)
-            X = surface_points(face, uv)
+            X = points(uv)
             pad = 0.5 * math.hypot((eu[i + 1] - eu[i]) * su, (ev[j + 1] - ev[j]) * sv)
             lo, hi = X.min(axis=0) - pad, X.max(axis=0) + pad
             try:
@@ -125,54 +112,67 @@ class NodeSet:
     the vertex / edge / face in the shape's Vertexes / Edges / Faces; uv (N,2) face
     parameters of face nodes (NaN elsewhere); h (N,) spacing at each node;
     edge_nodes: edge index -> (node ids ordered along the edge, curve parameters).
+
+    The arrays grow by doubling, so adding a face's nodes costs what they are, not what
+    the set holds; the properties are views of the first N rows (read them, do not keep
+    them across an ``add``).
     """
 
+    _FIELDS = (("points", (3,), np.float64, 0.0), ("kind", (), np.int8, 0),
+               ("entity", (), np.int32, 0), ("uv", (2,), np.float64, np.nan),
+               ("h", (), np.float64, 0.0))
+
     def __init__(self):
-        self._pts, self._kind, self._ent, self._uv, self._h = [], [], [], [], []
         self.edge_nodes = {}
         self.n = 0
-        self._cache = {}
+        self._cap = 0
+        self._arrays = {name: np.zeros((0,) + shape, dtype) for name, shape, dtype, _ in
+                        self._FIELDS}
+
+    def _reserve(self, n):
+        if n <= self._cap:
+            return
+        cap = max(n, 2 * self._cap, 1024)
+        for name, shape, dtype, fill in self._FIELDS:
+            new = np.full((cap,) + shape, fill, dtype)
+            new[:self.n] = self._arrays[name][:self.n]
+            self._arrays[name] = new
+        self._cap = cap
 
     def add(self, pts, kind, entity, h, uv=None):
-        self._cache = {}
         pts = np.asarray(pts, dtype=np.float64).reshape(-1, 3)
         k = len(pts)
         ids = np.arange(self.n, self.n + k, dtype=np.int32)
-        self._pts.append(pts)
-        self._kind.append(np.full(k, kind, dtype=np.int8))
-        self._ent.append(np.broadcast_to(np.asarray(entity, dtype=np.int32), (k,)).copy())
-        self._uv.append(np.full((k, 2), np.nan) if uv is None else np.asarray(uv, float).reshape(-1, 2))
-        self._h.append(np.broadcast_to(np.asarray(h, dtype=np.float64), (k,)).copy())
+        self._reserve(self.n + k)
+        sl = slice(self.n, self.n + k)
+        A = self._arrays
+        A["points"][sl] = pts
+        A["kind"][sl] = kind
+        A["entity"][sl] = entity
+        A["uv"][sl] = np.nan if uv is None else np.asarray(uv, float).reshape(-1, 2)
+        A["h"][sl] = h
         self.n += k
         return ids
 
-    def _cat(self, name, parts, empty):
-        """The concatenated parts (cached until the next ``add``; callers must not write
-        into the returned array)."""
-        out = self._cache.get(name)
-        if out is None:
-            out = self._cache[name] = np.concatenate(parts) if parts else empty
-        return out
-
     @property
     def points(self):
-        return self._cat("points", self._pts, np.zeros((0, 3)))
+        return self._arrays["points"][:self.n]
 
     @property
     def kind(self):
-        return self._cat("kind", self._kind, np.zeros(0, np.int8))
+        return self._arrays["kind"][:self.n]
 
     @property
     def entity(self):
-        return self._cat("entity", self._ent, np.zeros(0, np.int32))
+        return self._arrays["entity"][:self.n]
 
     @property
     def uv(self):
-        return self._cat("uv", self._uv, np.zeros((0, 2)))
+        return self._arrays["uv"][:self.n]
 
     @property
     def h(self):
-        return self._cat("h", self._h, np.zeros(0))
+        return self._arrays["h"][:self.n]
 
 
 class Domain:
@@ -203,10 +203,28 @@ class Domain:
         self.face_wires = [[[self._emap[e.hashCode()] for e in w.OrderedEdges
                              if e.hashCode() in self._emap] for w in f.Wires if w.isClosed()]
                            for f in self.faces]
+        self._surfaces, self._curves = {}, {}
         self.edge_faces = [[] for _ in self.edges]
         for fi, eis in enumerate(self.face_edges):
             for ei in set(eis):
                 self.edge_faces[ei].append(fi)
+
+    # ---------------------------------------------------------------- bulk evaluators
+    def surface(self, fi):
+        """The bulk evaluator (cad.geomeval.SurfaceEval) of face fi, built once."""
+        ev = self._surfaces.get(fi)
+        if ev is None:
+            from .geomeval import SurfaceEval
+            ev = self._surfaces[fi] = SurfaceEval.of_face(self.faces[fi])
+        return ev
+
+    def curve(self, ei):
+        """The bulk evaluator (cad.geomeval.CurveEval) of edge ei, built once."""
+        ev = self._curves.get(ei)
+        if ev is None:
+            from .geomeval import CurveEval
+            ev = self._curves[ei] = CurveEval.of_edge(self.edges[ei])
+        return ev
 
     # ---------------------------------------------------------------- boundary triangulation
     def boundary_triangulation(self, tolerance=None):
@@ -238,25 +256,32 @@ class Domain:
         edge = self.edges[ei]
         if edge.Degenerated or edge.Length < 1e-12 * max(self.size, 1.0):
             return None
-        length = edge.Length
+        ce = self.curve(ei)
+        length = ce.length
         hmin = local_min_spacing(field, edge.BoundBox)
         n_poly = int(min(max(64, 8 * length / hmin), 200000))
-        poly = _vec_array(edge.discretize(Number=n_poly + 1))
+        t0, t1 = ce.range
+        tp = np.linspace(t0, t1, n_poly + 1)
+        poly = ce.points(tp)
         seg = np.linalg.norm(np.diff(poly, axis=0), axis=1)
-        s = np.concatenate([[0.0], np.cumsum(seg)])
+        # the polyline's chord lengths, scaled to the exact length (the node parameters
+        # below come from exact arc lengths)
+        s = np.concatenate([[0.0], np.cumsum(seg)]) * (length / max(float(seg.sum()), 1e-300))
         hp = field.spacing(poly)
         dens = 0.5 * (1.0 / hp[1:] + 1.0 / hp[:-1]) * seg
         w = np.concatenate([[0.0], np.cumsum(dens)])
         closed = edge.isClosed() if hasattr(edge, "isClosed") else edge.Closed
-        # a curve turns by at most TURN_PER_SEGMENT per segment (a full circle gets seven,
-        # a half circle four): chords of a coarser curve cross each other or their
-        # neighbour's in the faces the curve bounds
+        # a curve turns by at most TURN_PER_SEGMENT per segment (a full circle gets four,
+        # a half circle two): the chords of a coarser curve cross those of its neighbours
+        # in the faces it bounds.  (Curvature proper is the feature-size pattern's: it
+        # grades the spacing of the faces round the curve too, which a count of edge
+        # segments alone cannot.)
         d = np.diff(poly, axis=0)
         d = d[seg > 0] / seg[seg > 0, None]
         turn = float(np.arccos(np.clip(np.einsum("ij,ij->i", d[1:], d[:-1]), -1.0, 1.0)).sum())
         nseg = max(3 if closed else 1, int(round(w[-1])),
                    int(math.ceil(turn / TURN_PER_SEGMENT - 1e-9)))
-        return {"s": s, "w": w, "length": length, "nseg": nseg}
+        return {"s": s, "w": w, "length": length, "nseg": nseg, "t": tp}
 
     def _wire_minimum(self, plans, face_set):
         """Every closed wire of a face gets at least three segments, so that the face has
@@ -278,16 +303,17 @@ class Domain:
             ns.edge_nodes[ei] = (np.array([vids[i] for i in self.edge_vertices[ei][:1]], np.int32),
                                  np.array([edge.FirstParameter]))
             return
-        s, w, length, nseg = plan["s"], plan["w"], plan["length"], plan["nseg"]
+        s, w, nseg = plan["s"], plan["w"], plan["nseg"]
+        ce = self.curve(ei)
         targets = np.linspace(0.0, w[-1], nseg + 1)[1:-1]
-        s_nodes = np.interp(targets, w, s) * (length / s[-1])
-        params = np.array([edge.getParameterByLength(float(x)) for x in s_nodes])
-        pts = _vec_array([edge.valueAt(float(t)) for t in params])
+        s_nodes = np.interp(targets, w, s)
+        params = ce.parameters_at_lengths(s_nodes) if len(s_nodes) else np.zeros(0)
+        pts = ce.points(params) if len(params) else np.zeros((0, 3))
         ids = ns.add(pts, EDGE, ei, field.spacing(pts) if len(pts) else np.zeros(0))
         # Edge.Vertexes are not always in parameter order: match the ends by position
         ends = self.edge_vertices[ei]
         first, last = vids[ends[0]], vids[ends[-1]]
-        p0 = np.array(tuple(edge.valueAt(edge.FirstParameter)))
+        p0 = ce.points([edge.FirstParameter])[0]
         if (np.linalg.norm(self.vertex_points[ends[-1]] - p0) <
                 np.linalg.norm(self.vertex_points[ends[0]] - p0)):
             first, last = last, first
@@ -303,31 +329,24 @@ class Domain:
         face = self.faces[fi]
         bnd = boundaries(self, ns, fi)
         u0, u1, v0, v1 = bnd.range
-        # surface metric on a coarse grid: largest |S_u|, |S_v| and the smallest spacing
-        k = 9
-        su = sv = 0.0
-        probe = []
-        for u in np.linspace(u0, u1, k):
-            for v in np.linspace(v0, v1, k):
-                du, dv = face.derivative1At(float(u), float(v))
-                su = max(su, du.Length)
-                sv = max(sv, dv.Length)
-                probe.append(face.valueAt(float(u), float(v)))
-        hprobe = field.spacing(_vec_array(probe))
+        # the largest |S_u|, |S_v| over the face and the smallest spacing on it set the step
+        se = self.surface(fi)
+        su, sv = bnd.su_max, bnd.sv_max
+        hprobe = field.spacing(bnd.probe)
         gb = np.unique(bnd.gid)
         fmin = local_min_spacing(field, face.BoundBox)
         hmin = min(float(hprobe.min()), fmin * 4.0)
         if len(gb):
             hmin = min(hmin, float(ns.h[gb].min()))
         hmin = max(hmin, fmin)
-        UV = _face_lattice(face, bnd, (u0, u1, v0, v1), su, sv, hmin, field)
+        UV = _face_lattice(se.points, bnd, (u0, u1, v0, v1), su, sv, hmin, field)
         if UV is None:
             raise InputError("%s would need more than %d surface candidates at spacing %g: use "
                              "a coarser spacing or a local pattern instead of a fine base spacing"
                              % (self.describe_face(fi), MAX_FACE_CANDIDATES, hmin))
         if not len(UV):
             return
-        P = surface_points(face, UV)
+        P = se.points(UV)
         H = field.spacing(P)
         acc = core_nodes.accept(P, H, ns.points[gb], ns.h[gb], ratio=ACCEPT_RATIO)
         ns.add(P[acc], FACE, fi, H[acc], uv=UV[acc])
@@ -340,9 +359,8 @@ class Domain:
             ids, pars = ns.edge_nodes[ei]
             if len(ids) < 2:
                 continue
-            edge = self.edges[ei]
             mid = 0.5 * (np.asarray(pars[:-1]) + np.asarray(pars[1:]))
-            pts = _vec_array([edge.valueAt(float(t)) for t in mid])
+            pts = self.curve(ei).points(mid)
             h = 0.5 * np.linalg.norm(ns.points[ids[1:]] - ns.points[ids[:-1]], axis=1)
             new = ns.add(pts, EDGE, ei, h)
             order = np.empty(len(ids) + len(new), np.int32)
@@ -372,23 +390,14 @@ class Domain:
         return None
 
     # ---------------------------------------------------------------- projection
-    def project_to_face(self, fi, points):
-        face = self.faces[fi]
-        surf = face.Surface
-        out = np.empty_like(points)
-        for i, p in enumerate(points):
-            u, v = surf.parameter(FreeCAD.Vector(*p))
-            q = surf.value(u, v)
-            out[i] = (q.x, q.y, q.z)
-        return out
+    def project_to_face(self, fi, points, guess=None):
+        """The points (n, 3) moved to their nearest points on face fi's surface."""
+        return self.surface(fi).project(np.asarray(points, dtype=np.float64).reshape(-1, 3),
+                                        guess)[1]
 
     def project_to_edge(self, ei, points):
-        curve = self.edges[ei].Curve
-        out = np.empty_like(points)
-        for i, p in enumerate(points):
-            q = curve.value(curve.parameter(FreeCAD.Vector(*p)))
-            out[i] = (q.x, q.y, q.z)
-        return out
+        """The points (n, 3) moved to their nearest points on edge ei's curve."""
+        return self.curve(ei).project(np.asarray(points, dtype=np.float64).reshape(-1, 3))[1]
 
     def distance_to_shape(self, points):
         """Distance of each point to the shape's boundary (slow: tests and checks only)."""

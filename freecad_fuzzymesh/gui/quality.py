@@ -35,16 +35,28 @@ def mesh_arrays(femmesh):
         for f in femmesh.Faces:
             n = femmesh.getElementNodes(f)
             rows.append(n[:3] if len(n) in (3, 6) else n[:4])
-        lengths = {len(r) for r in rows}
-        if len(lengths) > 1:               # mixed triangles and quads: judge the triangles
-            rows = [r for r in rows if len(r) == 3]
         kind = "surface"
-    el = np.array([[index[i] for i in r] for r in rows], dtype=np.int64)
+    blocks = []
+    for k in sorted({len(r) for r in rows}, reverse=True):    # quads, then triangles
+        blocks.append(np.array([[index[i] for i in r] for r in rows if len(r) == k],
+                               dtype=np.int64).reshape(-1, k))
+    el = blocks[0] if len(blocks) == 1 else blocks if blocks else np.zeros((0, 4), np.int64)
     return np.array(ids, dtype=np.int64), nodes, el, kind
 
 
+def corner_blocks(mesh):
+    """The corner connectivity of a core Mesh for these functions: one array, or a list of
+    them for a mixed quad/triangle mesh."""
+    blocks = [b.astype(np.int64) for b in mesh.corner_blocks()]
+    return blocks[0] if len(blocks) == 1 else blocks
+
+
 def element_quality(nodes, elements, kind):
-    """Per-element smallest angle in degrees (dihedral for tets, corner for surfaces)."""
+    """Per-element smallest angle in degrees (dihedral for tets, corner for surfaces);
+    *elements* may be a list of arrays (quads and triangles), taken in that order."""
+    if isinstance(elements, (list, tuple)):
+        return np.concatenate([element_quality(nodes, e, kind) for e in elements] or
+                              [np.zeros(0)])
     if len(elements) == 0:
         return np.zeros(0)
     if kind == "solid":
@@ -55,9 +67,13 @@ def element_quality(nodes, elements, kind):
 
 
 def node_quality(n_nodes, elements, values):
-    """Each node's worst (smallest) value over the elements round it (inf where none)."""
+    """Each node's worst (smallest) value over the elements round it (inf where none);
+    *elements* may be a list of arrays, with *values* in the same order."""
     out = np.full(n_nodes, np.inf)
-    np.minimum.at(out, elements.ravel(), np.repeat(values, elements.shape[1]))
+    start = 0
+    for el in (elements if isinstance(elements, (list, tuple)) else [elements]):
+        np.minimum.at(out, el.ravel(), np.repeat(values[start:start + len(el)], el.shape[1]))
+        start += len(el)
     return out
 
 
@@ -74,13 +90,15 @@ def measure_name(kind):
             else translate("FuzzyMesh", "smallest corner angle (deg)"))
 
 
-def colour_by_quality(mesh_obj, mesh=None):
+def colour_by_quality(mesh_obj, mesh=None, highlight=()):
     """Colour the nodes of *mesh_obj* by quality; return (element values, kind).
 
-    *mesh* is the ``core.mesh.Mesh`` stored in it when at hand (saves reading the FemMesh)."""
+    *mesh* is the ``core.mesh.Mesh`` stored in it when at hand (saves reading the FemMesh);
+    with it, elements with a non-positive Jacobian (``fem.analysis``'s check) are red whatever
+    their angles.  *highlight*: FemMesh element ids to show red as well (a solver's report)."""
     if mesh is not None:
         ids = np.arange(1, len(mesh.nodes) + 1)
-        nodes, el = mesh.nodes, mesh.corner_elements().astype(np.int64)
+        nodes, el = mesh.nodes, corner_blocks(mesh)
         kind = "solid" if mesh.is_solid else "surface"
     else:
         ids, nodes, el, kind = mesh_arrays(mesh_obj.FemMesh)
@@ -88,6 +106,8 @@ def colour_by_quality(mesh_obj, mesh=None):
     nq = node_quality(len(nodes), el, q)
     used = np.isfinite(nq)
     bad, good = LIMITS[kind]
+    red = _red_nodes(mesh_obj, mesh, highlight, ids)
+    nq[red] = bad - 1.0
     rgb = quality_colours(nq[used], bad, good)
     vobj = mesh_obj.ViewObject
     if vobj is not None:
@@ -95,6 +115,21 @@ def colour_by_quality(mesh_obj, mesh=None):
                           for i, col in zip(ids[used].tolist(), rgb.tolist())}
         COLOURED[(mesh_obj.Document.Name, mesh_obj.Name)] = int(used.sum())
     return q, kind
+
+
+def _red_nodes(mesh_obj, mesh, highlight, ids):
+    """Indices (into *ids*) of the nodes of elements with a non-positive Jacobian and of the
+    elements *highlight*."""
+    index = {int(n): k for k, n in enumerate(ids.tolist())}
+    out = set()
+    if mesh is not None:
+        from ..fem.analysis import nonpositive_jacobian_elements
+        for e in mesh.elements[nonpositive_jacobian_elements(mesh)].tolist():
+            out.update(e)
+    fem = mesh_obj.FemMesh if highlight else None
+    for eid in highlight:
+        out.update(index[n] for n in fem.getElementNodes(int(eid)) if n in index)
+    return np.array(sorted(out), dtype=np.int64)
 
 
 def coloured_nodes(mesh_obj):

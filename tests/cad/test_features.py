@@ -252,11 +252,14 @@ def test_pattern_json_round_trip(tmp_path):
         fm.FeatureSize().to_core()             # not measured on a shape yet
 
 
-def test_bind_measures_once_and_keeps_the_settings():
+def test_bind_measures_once_when_asked_and_keeps_the_settings():
     box = Part.makeBox(10, 10, 10)
     p = fm.FeatureSize(per_radian=3)
     b = p.bind(box)
     assert b is not p and b.bound and not p.bound
     assert b.bind(box) is b
-    assert b.per_radian == 3 and b.stats["t_total"] > 0
+    assert b.stats == {}                         # measured when first asked for
     assert "wall thickness" in b.sources.summary()
+    assert b.per_radian == 3 and b.stats["t_total"] > 0
+    first = b.sources
+    assert b.sources is first                    # once

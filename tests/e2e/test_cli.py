@@ -61,33 +61,57 @@ U
 """
 
 
-def test_step_to_inp_solved_by_calculix(bar_step, tmp_path):
-    shape = Part.read(bar_step)
+def solve_bar(step, spacing, workdir):
+    """Mesh *step* with the CLI (tetra10, groups Fixed and Load), append the deck, run the
+    real CalculiX; return (mean u_x of the loaded face, the .inp text before the deck)."""
+    shape = Part.read(step)
     fixed = face_number(shape, lambda c: abs(c.x) < 1e-6)
     loaded = face_number(shape, lambda c: abs(c.x - L) < 1e-6)
-    inp = str(tmp_path / "bar.inp")
-    r = fuzzymesh("mesh", bar_step, "--spacing", "4", "--order", "2",
+    inp = os.path.join(str(workdir), "bar.inp")
+    r = fuzzymesh("mesh", step, "--spacing", str(spacing), "--order", "2",
                   "--group", "Fixed=Face%d" % fixed, "--group", "Load=Face%d" % loaded,
                   "-o", inp)
     assert r.returncode == 0, r.stderr
     assert "wrote" in r.stderr and r.stdout == ""
     text = open(inp).read()
-    assert "TYPE=C3D10" in text and "*NSET, NSET=Fixed" in text
-    assert "*SURFACE, NAME=Load, TYPE=ELEMENT" in text
     with open(inp, "a") as f:
         f.write(DECK.format(E=E, p=-SIGMA))          # negative pressure: tension
-    run = subprocess.run([CCX, "bar"], cwd=str(tmp_path), capture_output=True, text=True,
+    run = subprocess.run([CCX, "bar"], cwd=str(workdir), capture_output=True, text=True,
                          timeout=120)
     assert run.returncode == 0 and "Job finished" in run.stdout, run.stdout[-2000:]
-    dat = open(str(tmp_path / "bar.dat")).read()
+    assert os.path.exists(os.path.join(str(workdir), "bar.frd"))
+    dat = open(os.path.join(str(workdir), "bar.dat")).read()
     rows = re.findall(r"^\s*\d+\s+(\S+)\s+(\S+)\s+(\S+)\s*$", dat, re.M)
     ux = [float(a) for a, _, _ in rows]
     assert len(ux) > 10
-    mean = sum(ux) / len(ux)
+    return sum(ux) / len(ux), text
+
+
+def test_plain_bar_stretches_by_sigma_l_over_e(tmp_path):
+    """Uniform tension, which tetra10 (C3D10) reproduces exactly: the mean end displacement
+    is sigma L / E within 1 % (the clamped end, where the bar cannot contract sideways,
+    stiffens it by about 0.5 %)."""
+    step = str(tmp_path / "plain.step")
+    Part.makeBox(L, 20, 10).exportStep(step)
+    mean, _ = solve_bar(step, 4, tmp_path)
     ref = SIGMA * L / E
-    assert 0.98 * ref < mean < 1.3 * ref, (mean, ref)
-    print("mean u_x %.5g mm, sigma L / E %.5g mm" % (mean, ref))
-    assert os.path.exists(str(tmp_path / "bar.frd"))
+    print("plain bar: mean u_x %.5g mm, sigma L / E %.5g mm" % (mean, ref))
+    assert mean == pytest.approx(ref, rel=0.01)
+
+
+def test_step_to_inp_solved_by_calculix(bar_step, tmp_path):
+    """The bar with a hole through the CLI and CalculiX.  The hole makes it softer than the
+    plain bar (about 8 % here), and tetra10 at the 4 mm spacing is within 1 % of the same
+    bar meshed twice as fine (a converged answer is within 1 % of both)."""
+    mean, text = solve_bar(bar_step, 4, tmp_path)
+    assert "TYPE=C3D10" in text and "*NSET, NSET=Fixed" in text
+    assert "*SURFACE, NAME=Load, TYPE=ELEMENT" in text
+    fine, _ = solve_bar(bar_step, 2, tmp_path)
+    ref = SIGMA * L / E
+    print("bar with a hole: mean u_x %.5g mm (spacing 4), %.5g mm (spacing 2), sigma L / E "
+          "%.5g mm" % (mean, fine, ref))
+    assert mean > 1.02 * ref
+    assert mean == pytest.approx(fine, rel=0.01)
 
 
 def one_line(err):
@@ -237,6 +261,21 @@ def test_fcstd_input_patterns_and_groups(tmp_path):
     assert "bad.json" in line and "pattern 1 (Hole)" in line and "circular" in line
     r = fuzzymesh("mesh", src, "--spacing", "5", "--object", "Nope", "-o", out)
     assert r.returncode == 3 and "Nope" in one_line(r.stderr)
+
+
+def test_shell_target_nodes(tmp_path):
+    """--target-nodes works for shells as docs/cli.md promises: alone (it picks the base
+    spacing too) and beside --spacing, within 5 %."""
+    path = str(tmp_path / "sheet.step")
+    Part.makePlane(60, 40).cut(Part.makeCylinder(6, 2, FreeCAD.Vector(30, 20, -1))).exportStep(path)
+    out = str(tmp_path / "sheet.inp")
+    for extra in ([], ["--spacing", "8"]):
+        r = fuzzymesh("mesh", path, "--kind", "shell", "--order", "1", "--target-nodes", "1500",
+                      *extra, "-o", out)
+        assert r.returncode == 0, r.stderr
+        n = int(re.search(r"wrote .*?: (\d+) nodes", r.stderr).group(1))
+        assert abs(n / 1500.0 - 1) <= 0.05, (extra, n)
+        assert "TYPE=S3" in open(out).read()
 
 
 def test_iges_faces_make_a_solid_and_info_lists_them(tmp_path):

@@ -16,7 +16,12 @@ def test_save_close_reopen(tmp_path):
     doc.recompute()
     obj = fm.make_mesh(doc, box, [fm.Uniform(spacing=3.0)], order=1)
     doc.recompute()
-    assert obj.TypeId == "Fem::FemMeshObjectPython"
+    # the type of FreeCAD's own Gmsh and Netgen meshes where FreeCAD has it (1.x), else 0.20's
+    import Fem  # noqa: F401
+    shape_base = not FreeCAD.Base.TypeId.fromName("Fem::FemMeshShapeBaseObjectPython").isBad()
+    assert obj.TypeId == ("Fem::FemMeshShapeBaseObjectPython" if shape_base
+                          else "Fem::FemMeshObjectPython")
+    assert obj.isDerivedFrom("Fem::FemMeshObject")
     assert obj.Shape == box
     n_nodes, n_vols = obj.FemMesh.NodeCount, obj.FemMesh.VolumeCount
     assert n_nodes > 0 and n_vols > 0
@@ -78,6 +83,24 @@ def test_shell_mesh_object_in_an_analysis_gets_constraint_groups():
         faces = [g for g in fem.Groups if fem.getGroupName(g) == "ConstraintPressure_Faces"][0]
         assert len(fem.getGroupElements(faces)) == fem.FaceCount > 0
         assert obj.Proxy.mesh.element_type == "quad8"
+    finally:
+        FreeCAD.closeDocument(doc.Name)
+
+
+def test_shell_mesh_object_reaches_its_target_nodes():
+    """The TargetNodes property acts on shell meshes too (within 5 %), and a mixed
+    quad-dominant mesh counts its triangles in ElementCount."""
+    doc = FreeCAD.newDocument("fmshelltarget")
+    try:
+        part = doc.addObject("Part::Feature", "Plate")
+        part.Shape = Part.makePlane(100, 50)
+        doc.recompute()
+        obj = fm.make_mesh(doc, part, [fm.Uniform(spacing=10.0)], kind="shell", order=2,
+                           target_nodes=1200)
+        doc.recompute()
+        assert obj.Status.startswith("ok"), obj.Status
+        assert abs(obj.FemMesh.NodeCount / 1200.0 - 1) <= 0.05, obj.FemMesh.NodeCount
+        assert obj.ElementCount == obj.FemMesh.FaceCount
     finally:
         FreeCAD.closeDocument(doc.Name)
 

@@ -82,7 +82,8 @@ def main():
     mw = FreeCADGui.getMainWindow()
     mw.resize(1500, 1150)
     from PySide import QtCore
-    dock = next(d for d in mw.findChildren(QtGui.QDockWidget) if d.objectName() == "Combo View")
+    from freecad_fuzzymesh import compat
+    dock = compat.task_dock(mw)      # the dock that shows the task panel
     mw.resizeDocks([dock], [460], QtCore.Qt.Horizontal)
     FreeCADGui.activateWorkbench("FuzzyMeshWorkbench")
     from freecad_fuzzymesh.gui import commands
@@ -108,6 +109,9 @@ def main():
     FreeCADGui.Selection.clearSelection()
     FreeCADGui.Selection.addSelection(part)
     FreeCADGui.runCommand("FuzzyMesh_MeshShape")
+    from freecad_fuzzymesh.gui.meshjob import BackgroundMesh
+    if BackgroundMesh.current is not None:
+        BackgroundMesh.current.wait(90)
     pump()
     meshes = [o for o in doc.Objects if is_fuzzymesh(o)]
     obj = meshes[0] if meshes else None
@@ -136,7 +140,6 @@ def main():
     picked = ref is not None and ref[0] == part and list(ref[1]) == [rim]
     panel.editor.set_quantity("qs_spacing", 0.8)
     panel.editor.set_quantity("qs_extent", 8.0)
-    panel.editor.set_quantity("qs_depth", 8.0)
     pump(0.5)
     zone_points = panel.editor.zone.cloud.point_count if panel.editor.zone else 0
     record("hole pattern by Gui.Selection", is_pattern(pattern) and refused and picked

@@ -1,0 +1,211 @@
+# SPDX-License-Identifier: LGPL-2.1-or-later
+"""Slivers that no flip can remove: one new interior node each.
+
+Between two parallel faces about one spacing apart (a sheet, a thin rib) the surface meshes
+of both sides can be translates of each other.  Four of their nodes then lie in one plane
+across the wall, and the tetrahedron they make is flat; every flip of it needs a fifth node
+that is not there, and none of its nodes may move (they are on the boundary).  The remedy is
+a node inside the wall: the tetrahedra whose circumsphere contains the flat element's centre
+(its Delaunay cavity, grown through faces that are not constrained) are replaced by the
+tetrahedra joining that centre to the cavity's boundary faces, when every one of them is
+positive and the worst is better than the worst it replaces.  The optimiser then smooths
+the new nodes like any other interior node.
+
+The work is per bad element (a handful on a mesh of a million); it is done in numpy over a
+vertex-to-element index, not in the optimiser's kernel.
+"""
+import numpy as np
+
+from .mesh import TET_FACES
+
+WORST_DIHEDRAL = 10.0   # elements whose worst dihedral angle is under this are worked on
+MAX_ELEMENTS = 2000     # at most this many per call (the optimiser has done the bulk)
+MAX_GROWTH = 12         # rounds of adding the element behind a face the new node cannot see
+ROUNDS = 3              # rebuild the index and try the elements left near earlier insertions
+
+
+def worst_angles(nodes, tets):
+    """Per element, the smaller of its smallest dihedral angle and 180 - its largest, in
+    degrees: the arcsine of its smallest dihedral sine, sin = 3 V |e| / (2 A1 A2) at the
+    edge e between faces of areas A1 and A2."""
+    p = nodes[tets[:, :4]]
+    vol = np.abs(np.einsum("ij,ij->i", np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]),
+                           p[:, 3] - p[:, 0])) / 6.0
+    area = np.empty((len(tets), 4))   # area[:, k]: the face opposite vertex k
+    for k in range(4):
+        a, b, c = [m for m in range(4) if m != k]
+        area[:, k] = 0.5 * np.linalg.norm(np.cross(p[:, b] - p[:, a], p[:, c] - p[:, a]), axis=1)
+    smin = np.full(len(tets), np.inf)
+    for i in range(4):
+        for j in range(i + 1, 4):
+            k, l = [m for m in range(4) if m not in (i, j)]
+            e = np.linalg.norm(p[:, j] - p[:, i], axis=1)
+            with np.errstate(divide="ignore", invalid="ignore"):
+                s = 1.5 * vol * e / (area[:, k] * area[:, l])
+            smin = np.minimum(smin, np.nan_to_num(s, nan=0.0, posinf=0.0))
+    return np.degrees(np.arcsin(np.clip(smin, 0.0, 1.0)))
+
+
+def _in_sphere(P, t, p):
+    """True where point *p* is strictly inside the circumsphere of element *t*."""
+    a, b, c, d = P[t[0]], P[t[1]], P[t[2]], P[t[3]]
+    M = np.array([b - a, c - a, d - a])
+    rhs = 0.5 * np.array([np.dot(b - a, b - a), np.dot(c - a, c - a), np.dot(d - a, d - a)])
+    try:
+        x = np.linalg.solve(M, rhs)
+    except np.linalg.LinAlgError:
+        return True          # flat: the sphere is unbounded on the side of p (or a plane)
+    if not np.all(np.isfinite(x)):
+        return True
+    r2 = float(np.dot(x, x))
+    return float(np.dot(p - a - x, p - a - x)) < r2 * (1.0 - 1e-12)
+
+
+class _Index:
+    """Vertex -> live elements, for the neighbour across a face."""
+
+    def __init__(self, tets, dead):
+        flat = tets.ravel()
+        order = np.argsort(flat, kind="stable")
+        self.start = np.searchsorted(flat[order], np.arange(int(flat.max()) + 2))
+        self.elem = (order // 4).astype(np.int64)
+        self.dead = dead
+
+    def around(self, v):
+        if v + 1 >= len(self.start):
+            return np.zeros(0, np.int64)
+        e = self.elem[self.start[v]:self.start[v + 1]]
+        return e[~self.dead[e]]
+
+    def across(self, tets, t, face):
+        a, b, c = face
+        for u in self.around(a):
+            if u != t:
+                s = tets[u]
+                if b in s and c in s:
+                    return int(u)
+        return -1
+
+
+def _quality(P, elems, centre):
+    """Worst angle of *elems* (vertex -1 standing for *centre*), on their own points."""
+    E = np.asarray(elems, np.int64)
+    used, local = np.unique(E, return_inverse=True)
+    pts = np.vstack([centre[None], P[used[used >= 0]]])   # -1 sorts first: row 0
+    if used[0] >= 0:
+        pts = pts[1:]
+    return float(worst_angles(pts, local.reshape(E.shape)).min())
+
+
+def _try_insert(P, tets, labels, index, constrained, t0, touched, centre):
+    """The new elements around *centre* replacing a cavity around element *t0*, or None."""
+    lab = None if labels is None else labels[t0]
+    cavity = {t0}
+    stack = [t0]
+    while stack:
+        t = stack.pop()
+        for f in TET_FACES:
+            face = tuple(int(v) for v in tets[t, f])
+            if tuple(sorted(face)) in constrained:
+                continue
+            u = index.across(tets, t, face)
+            if u < 0 or u in cavity or (lab is not None and labels[u] != lab):
+                continue
+            if _in_sphere(P, tets[u], centre):
+                cavity.add(u)
+                stack.append(u)
+    for _ in range(MAX_GROWTH):
+        new, grow = [], None
+        for t in cavity:
+            for f in TET_FACES:
+                face = tuple(int(v) for v in tets[t, f])
+                u = -1 if tuple(sorted(face)) in constrained else index.across(tets, t, face)
+                if u >= 0 and u in cavity:
+                    continue
+                apex = [i for i in range(4) if i not in f][0]
+                if _signed6_face(P, tets[t], apex, centre) <= 0:
+                    # the new node does not see this face from the cavity's side
+                    if u < 0 or (lab is not None and labels[u] != lab):
+                        return None
+                    grow = u if grow is None else grow
+                e = tets[t].copy()
+                e[apex] = -1
+                new.append(e)
+        if grow is None:
+            break
+        cavity.add(grow)
+    else:
+        return None
+    if any(int(v) in touched for t in cavity for v in tets[t]):
+        return "busy"
+    return cavity, new
+
+
+def _signed6_face(P, tet, apex, p):
+    """Six times the signed volume of *tet* with its vertex *apex* moved to point *p*."""
+    q = [P[v] for v in tet]
+    q[apex] = p
+    return -np.dot(np.cross(q[1] - q[0], q[2] - q[0]), q[3] - q[0])
+
+
+def split_slivers(nodes, tets, boundary_faces, labels=None, worst=WORST_DIHEDRAL, stats=None):
+    """Insert one interior node in each element whose worst dihedral angle is under *worst*
+    degrees where its Delaunay cavity allows it (see the module doc).
+
+    nodes (N, 3), tets (M, 4) SMESH-oriented, boundary_faces (F, 3) faces that stay, labels
+    optional (M,) region per element (a cavity never crosses two).  Returns
+    (nodes, tets, labels, added): the nodes with the new ones appended (N + added rows),
+    the elements, the labels (None if none were given) and the number of new nodes.
+    """
+    P = np.array(nodes, dtype=np.float64).reshape(-1, 3)
+    T = np.asarray(tets, dtype=np.int64).reshape(-1, 4).copy()
+    L = None if labels is None else np.asarray(labels).copy()
+    constrained = set(map(tuple, np.sort(np.asarray(boundary_faces, np.int64)[:, :3], axis=1)))
+    added = tried = 0
+    for _ in range(ROUNDS):
+        w = worst_angles(P, T)
+        bad = np.where(w < worst)[0]
+        if not len(bad):
+            break
+        bad = bad[np.argsort(w[bad])][:MAX_ELEMENTS]
+        dead = np.zeros(len(T), bool)
+        index = _Index(T, dead)
+        touched = set()
+        new_tets, new_lab, new_pts = [], [], []
+        busy = 0
+        for t0 in bad:
+            if dead[t0]:
+                continue
+            tried += 1
+            cand = P[T[t0]].mean(axis=0)
+            res = _try_insert(P, T, L, index, constrained, int(t0), touched, cand)
+            if res == "busy":
+                busy += 1
+                continue
+            if res is None:
+                continue
+            cavity, elems = res
+            q_new = _quality(P, elems, cand)
+            if not q_new > float(w[list(cavity)].min()) + 1e-9:
+                continue
+            E = np.array(elems, np.int64)
+            E[E < 0] = len(P) + len(new_pts)
+            for c in cavity:
+                dead[c] = True
+                touched.update(int(v) for v in T[c])
+            new_pts.append(cand[None])
+            new_tets.append(E)
+            if L is not None:
+                new_lab.append(np.full(len(E), L[t0], L.dtype))
+            added += 1
+        if not new_pts:
+            break
+        P = np.vstack([P] + new_pts)
+        T = np.vstack([T[~dead]] + new_tets)
+        if L is not None:
+            L = np.concatenate([L[~dead]] + new_lab)
+        if not busy:
+            break
+    if stats is not None:
+        stats.update(steiner_nodes=added, steiner_tried=tried)
+    return P, T.astype(np.int32), L, added

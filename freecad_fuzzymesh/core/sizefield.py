@@ -19,6 +19,7 @@ the fuzzy superposition (see ``core.density``): it never coarsens the spacing th
 patterns give, it makes it finer where the geometry needs it, h = min(h_user, h_geo).
 """
 import ctypes
+import math
 
 import numpy as np
 
@@ -31,6 +32,8 @@ REASONS = {SHORT_EDGE: "short edge", NARROW_FACE: "narrow face", THICKNESS: "wal
            GAP: "narrow gap"}
 DEFAULT_RATIO = 1.5          # the growth ratio of the geometry's field (measured: docs/patterns.md)
 CHUNK = 65536
+MERGE_CELL = 0.25            # Sources.merged: grid cell, times the spacing
+MERGE_LEVEL = 1.25           # Sources.merged: spacings within this factor share a grid
 
 _D = ctypes.POINTER(ctypes.c_double)
 _I64 = ctypes.POINTER(ctypes.c_int64)
@@ -92,6 +95,39 @@ class Sources:
     def floored(self, hmin):
         """The sources with every spacing raised to at least ``hmin``."""
         return Sources(self.points, np.maximum(self.h, float(hmin)), self.radius, self.reason)
+
+    def merged(self, cell=MERGE_CELL, level=MERGE_LEVEL):
+        """Fewer sources for the same field, never coarser: the sources whose spacings lie
+        within one factor *level* of each other and whose centres fall in one grid cell of
+        side *cell* times that spacing become one ball (the smallest spacing, the members'
+        mean centre c, the radius max |c_j - c| + r_j, so the ball holds every member's and
+        the field is at most each member's anywhere); finer than the original by at most
+        the slope times the grown radius, about *cell* times the spacing."""
+        k = len(self)
+        if k < 2:
+            return self
+        lev = np.floor(np.log(self.h) / math.log(level)).astype(np.int64)
+        side = cell * level ** lev.astype(np.float64)
+        q = np.floor(self.points / side[:, None]).astype(np.int64)
+        key = np.column_stack([lev, q])
+        _, inv, cnt = np.unique(key, axis=0, return_inverse=True, return_counts=True)
+        inv = inv.ravel()
+        if len(cnt) == k:
+            return self
+        g = len(cnt)
+        c = np.zeros((g, 3))
+        np.add.at(c, inv, self.points)
+        c /= cnt[:, None]
+        reach = np.linalg.norm(self.points - c[inv], axis=1) + self.radius
+        r = np.zeros(g)
+        np.maximum.at(r, inv, reach)
+        h = np.full(g, np.inf)
+        np.minimum.at(h, inv, self.h)
+        order = np.lexsort((self.h, inv))        # per group, its finest member first
+        first = order[np.r_[0, np.flatnonzero(np.diff(inv[order])) + 1]]
+        reason = np.empty(g, np.int8)
+        reason[inv[first]] = self.reason[first]
+        return Sources(c, h, r, reason)
 
     def summary(self):
         """{reason name: (count, smallest h)}."""

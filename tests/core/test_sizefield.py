@@ -195,3 +195,30 @@ def test_rays_first_hit_on_a_box_surface():
     X = O + t[:, None] * D
     assert np.isfinite(t).all()
     assert (np.isclose(X, 0, atol=1e-9) | np.isclose(X, 1, atol=1e-9)).any(axis=1).all()
+
+
+def test_merged_sources_are_fewer_and_never_coarser():
+    # clusters of near-identical sources, as the feature scan makes them along a fillet
+    rng = np.random.default_rng(5)
+    centres = rng.uniform(0, 100, (40, 3))
+    pts = np.repeat(centres, 50, axis=0) + rng.normal(0, 0.05, (2000, 3))
+    h = np.repeat(rng.uniform(0.5, 4.0, 40), 50) * rng.uniform(0.9, 1.1, 2000)
+    src = sf.Sources(pts, h, rng.uniform(0, 0.3, 2000), rng.integers(1, 7, 2000))
+    merged = src.merged()
+    assert len(merged) < len(src) / 5
+    slope = 0.3
+    P = np.vstack([rng.uniform(-10, 110, (3000, 3)), pts[::7] + rng.normal(0, 0.5, (286, 3))])
+    exact = sf.brute_force(P, src, slope)
+    got = sf.brute_force(P, merged, slope)
+    assert np.all(got <= exact + 1e-12)               # never coarser
+    # finer by at most one spacing level and the slope over the grown radius
+    grow = np.sqrt(3) * sf.MERGE_CELL * sf.MERGE_LEVEL * h.max()
+    assert np.all(got >= exact / sf.MERGE_LEVEL - slope * grow - 1e-12)
+    # every source's reason survives with its finest member
+    assert set(np.unique(merged.reason)) <= set(np.unique(src.reason))
+
+
+def test_merged_keeps_sources_that_are_apart():
+    rng = np.random.default_rng(6)
+    src = sf.Sources(rng.uniform(0, 1000, (50, 3)), rng.uniform(0.5, 1.0, 50))
+    assert src.merged() is src

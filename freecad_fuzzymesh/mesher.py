@@ -243,6 +243,17 @@ def _mesh_solid(shape, field, order, smoothing, target_nodes, progress, max_node
     points, tets, region = optimize.improve(points, tets, boundary_faces=S,
                                             fixed_mask=fixed_mask, labels=region, stats=opt)
     region = np.asarray(region, np.int32)
+    from .core import steiner
+    points, tets, region, added = steiner.split_slivers(points, tets, S, labels=region,
+                                                        stats=stats)
+    if added:
+        # the new interior nodes are free: one more optimiser run smooths them
+        kind = np.concatenate([kind, np.full(added, VOLUME, np.int8)])
+        entity = np.concatenate([entity, np.full(added, -1, np.int32)])
+        fixed_mask = kind != VOLUME
+        points, tets, region = optimize.improve(points, tets, boundary_faces=S,
+                                                fixed_mask=fixed_mask, labels=region)
+        region = np.asarray(region, np.int32)
     stats["optimize"] = {k: v for k, v in opt.items() if np.isscalar(v)}
     stats["t_smooth"] = time.perf_counter() - t1
     if len(solid_faces) == 1:
@@ -405,7 +416,13 @@ def check_solid_mesh(dom, points, tets, bfaces, region, solids, solid_faces, S, 
                            "(a bug): please report it with the shape" % (filled, enclosed))
 
 
-def conform_solid(dom, field, points, kind, entity, S, S_face, stats, solid_faces, rounds=16):
+# the boundary recovery gives up when it has split more surface edges than this fraction of
+# the surface nodes (or this many, on small meshes): the surface mesh is then being remade
+RECOVERY_SPLITS = 0.5
+RECOVERY_SPLITS_MIN = 2000
+
+
+def conform_solid(dom, field, points, kind, entity, S, S_face, stats, solid_faces, rounds=24):
     """Tetrahedra whose boundary is exactly the surface mesh S (core.conform).
 
     Delaunay of all nodes; while surface triangles are missing, volume nodes that encroach
@@ -422,16 +439,25 @@ def conform_solid(dom, field, points, kind, entity, S, S_face, stats, solid_face
     vol_P = points[ns_surf:]
     splits = removed = flips = 0
     history = []
+    n_surface = ns_surf
 
     def failure(why, miss):
         fcount = np.bincount(S_face[miss], minlength=len(dom.faces))
         worst = [int(f) for f in np.argsort(-fcount)[:3] if fcount[f]]
         solid = _solid_of_face(solid_faces, worst[0]) if worst else None
+        where = ", ".join(dom.describe_face(f) for f in worst) or "no face"
+        invalid = dom.validity_report()
+        if invalid:
+            return MeshingError(
+                "solid %s: %s; the missing triangles lie on %s. The shape is not a valid "
+                "solid: OpenCASCADE's check (Part > Check geometry, BOP check on) reports %s. "
+                "Repair the CAD model (Part > Check geometry lists the faces and edges) and "
+                "mesh again" % (solid, why, where, invalid),
+                solid=solid, face=worst[0] + 1 if worst else None)
         return MeshingError(
             "solid %s: %s; the missing triangles lie on %s. The surface mesh there is too "
             "coarse or too distorted for the volume: use a smaller spacing near these faces "
-            "(a local pattern), or keep the feature-size pattern on"
-            % (solid, why, ", ".join(dom.describe_face(f) for f in worst) or "no face"),
+            "(a local pattern), or keep the feature-size pattern on" % (solid, why, where),
             solid=solid, face=worst[0] + 1 if worst else None)
 
     for _ in range(rounds):
@@ -441,17 +467,26 @@ def conform_solid(dom, field, points, kind, entity, S, S_face, stats, solid_face
         miss = conform.missing_triangles(tets, S, len(P), tkeys)
         if not miss.any():
             break
-        history.append(int(miss.sum()))
-        if len(history) >= 4 and history[-1] > max(history[-4:-1]):
-            # refinement that makes more triangles go missing than it recovers diverges
-            raise failure("the boundary recovery diverged (%s surface triangles missing in "
-                          "the last rounds)" % ", ".join(map(str, history[-4:])), miss)
         S, nflip = conform.flip_to_match(P, tets, S, S_face, miss, tkeys)
         flips += nflip
         if nflip:
             miss = conform.missing_triangles(tets, S, len(P), tkeys)
             if not miss.any():
                 break
+        Tm = P[S[miss]]
+        area = 0.5 * float(np.linalg.norm(np.cross(Tm[:, 1] - Tm[:, 0], Tm[:, 2] - Tm[:, 0]),
+                                          axis=1).sum())
+        history.append((int(miss.sum()), area))
+        if (len(history) >= 4 and area > min(a for _, a in history[-4:-1])) or \
+                splits > max(RECOVERY_SPLITS_MIN, RECOVERY_SPLITS * n_surface):
+            # splitting halves the missing triangles: while their area shrinks the recovery
+            # converges (to the scale of the thin wall or gap that hides them), even where
+            # their number grows; refinement that does not shrink it, or that would remake
+            # the surface mesh, diverges
+            raise failure("the boundary recovery diverged (%s surface triangles missing in "
+                          "the last rounds, %s mm^2)" % (
+                              ", ".join(str(n) for n, _ in history[-4:]),
+                              ", ".join("%.3g" % a for _, a in history[-4:])), miss)
         movable = np.zeros(len(P), bool)
         movable[ns_surf:] = True
         enc, blocked = conform.encroaching(P, S[miss], movable, per_triangle=True)

@@ -371,6 +371,19 @@ class Domain:
         forget_edges(self, ns, edges)
 
     # ---------------------------------------------------------------- names for messages
+    def validity_report(self):
+        """What OpenCASCADE's own check of the shape (``Shape.check(True)``, the BOP
+        argument analyser of Part > Check geometry) finds wrong with it, as one line, or None
+        where it finds nothing.  Asked for only when a stage failed: it explains a failure,
+        it never decides a path."""
+        try:
+            self.shape.check(True)
+        except ValueError as err:
+            found = sorted({ln.split(":", 1)[1].strip() for ln in str(err).splitlines()
+                            if ln.startswith("Error in") and ":" in ln})
+            return ", ".join(found) or str(err).strip()
+        return None
+
     def describe_face(self, fi):
         """'face 15 (Cylinder, 1631 mm^2)' for the 0-based face index *fi*."""
         f = self.faces[fi]

@@ -70,6 +70,7 @@ MIN_RELATIVE = 1e-3        # default floor of the spacing, times the bounding-bo
 DEFLECTION = 2e-3          # linear deflection of the sampling triangulation, times the diagonal
 ANGULAR = 0.35             # its angular deflection (rad)
 FACING = math.cos(math.radians(45.0))   # a ray's hit counts when the face is turned within 45 deg
+ARTEFACT_DEFLECTIONS = 4   # hits on a touching face nearer than this many deflections: artefacts
 MAX_SAMPLES = 400_000      # sample cells, at most
 MAX_LEVELS = 12            # quarterings of a cell, at most
 
@@ -541,6 +542,8 @@ def feature_sources(shape, layers=LAYERS, per_radian=PER_RADIAN, gap_layers=GAP_
     st["t_facets"] = time.perf_counter() - t4
     src = acc.sources()
     src = src.select(src.h < diag).floored(floor)
+    st["sources_measured"] = len(src)
+    src = src.merged()
     st["sources"] = len(src)
     st["reasons"] = src.summary()
     st["t_total"] = time.perf_counter() - t0
@@ -666,6 +669,38 @@ def _segment_distance(X, A, B):
     return np.sqrt(np.einsum("ij,ij->i", D, D))
 
 
+def _adjacent_faces(faces):
+    """Codes a * n + b (a <= b) of the pairs of faces that are one face or touch (share an
+    edge or a vertex)."""
+    n = len(faces)
+    owners = {}
+    for fi, face in enumerate(faces):
+        for e in face.Vertexes:
+            owners.setdefault(e.hashCode(), set()).add(fi)
+    codes = {fi * n + fi for fi in range(n)}
+    for fs in owners.values():
+        fs = sorted(fs)
+        codes.update(a * n + b for i, a in enumerate(fs) for b in fs[i:])
+    return n, np.array(sorted(codes), np.int64)
+
+
+def _artefact(t, hit, f_from, fid, near_pair, near_t):
+    """Ray hits closer than the sampling triangulation can tell (a few deflections) on the
+    ray's own face or a face that touches it: where two faces meet at a tangent
+    or shallow concave edge their facets cross within the deflection, and a ray from near
+    the edge finds a "wall" of any thickness down to zero.  A wall or gap between faces that
+    do not touch is measured at any distance."""
+    n, codes = near_pair
+    out = np.zeros(len(t), bool)
+    m = np.isfinite(t) & (t < near_t) & (hit >= 0)
+    if not m.any():
+        return out
+    a, b = f_from[m].astype(np.int64), fid[hit[m]].astype(np.int64)
+    lo, hi = np.minimum(a, b), np.maximum(a, b)
+    out[m] = (lo >= 0) & np.isin(lo * n + hi, codes)
+    return out
+
+
 def _facet_sources(shape, V, T, fid, layers, curv, gap_layers, floor, curvature,
                    thickness, gaps, diag, st, acc):
     from ..core.rays import RayTarget
@@ -683,6 +718,8 @@ def _facet_sources(shape, V, T, fid, layers, curv, gap_layers, floor, curvature,
             hc[sel] = curv(kap)
     target = RayTarget(V, T) if (thickness or gaps) else None
     tmin = 1e-9 * diag
+    near_pair = _adjacent_faces(faces)
+    near_t = ARTEFACT_DEFLECTIONS * DEFLECTION * diag
     # the samples: cells of the facets, no larger than the facet's curvature asks for
     # (nor diag / 16), quartered while larger than what the rays find
     cells = _Cells(A0, B0, C0, np.minimum(hc, diag / 16.0))
@@ -700,6 +737,7 @@ def _facet_sources(shape, V, T, fid, layers, curv, gap_layers, floor, curvature,
             rays += len(cen)
             ok = np.isfinite(tw)
             ok[ok] = np.abs(np.einsum("ij,ij->i", N0[hit[ok]], N[ok])) >= FACING
+            ok &= ~_artefact(tw, hit, fid[tri], fid, near_pair, near_t)
             tw[~ok] = np.inf
             want = np.minimum(want, tw / (layers + 0.5))
         if gaps:
@@ -707,6 +745,7 @@ def _facet_sources(shape, V, T, fid, layers, curv, gap_layers, floor, curvature,
             rays += len(cen)
             ok = np.isfinite(tg)
             ok[ok] = np.abs(np.einsum("ij,ij->i", N0[hit[ok]], N[ok])) >= FACING
+            ok &= ~_artefact(tg, hit, fid[tri], fid, near_pair, near_t)
             tg[~ok] = np.inf
             want = np.minimum(want, tg / gap_layers)
         want = np.maximum(want, floor)

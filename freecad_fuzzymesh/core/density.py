@@ -24,6 +24,12 @@ core, 0 from its extent on) and a spacing law h_k(x).  The patterns combine by t
    capped by a cone of slope ``ratio - 1`` grown out of every pattern's own law, so that it
    never grows by more than ``ratio`` from one node to the next.
 
+Most patterns are laws of the distance from an anchor (``distance``, ``law_of_distance``).
+A pattern that is a field sampled on a mesh (the result pattern, :mod:`.resultfield`)
+answers for points directly instead: ``law_at(P)`` gives its membership, spacing and where
+it is in force, ``cone(P, ratio, scale)`` its own graded envelope; it takes part in the
+superposition by the same rule.
+
 Spacing means node spacing, the distance between neighbouring nodes.
 """
 import numpy as np
@@ -127,13 +133,14 @@ class SpacingField:
         if self._tables is None:
             from .gradation import cone_table
             hmax = self.max_spacing()
-            self._tables = [cone_table(p, self.gradation, self.scale, hmax)
+            self._tables = [None if hasattr(p, "law_at") else
+                            cone_table(p, self.gradation, self.scale, hmax)
                             for _, p in self._local]
         return self._tables
 
     def _graded_reach(self):
         """Largest anchor distance at which each pattern's cone still matters."""
-        return [len(t[3]) * t[2] for t in self._graded_tables()]
+        return [None if t is None else len(t[3]) * t[2] for t in self._graded_tables()]
 
     def _evaluate(self, P, owner=False):
         if len(P) <= CHUNK:
@@ -158,13 +165,14 @@ class SpacingField:
             cone = np.full(n, np.inf)
             reach = self._graded_reach()
         else:
-            reach = [p.r1 for _, p in self._local]
+            reach = [getattr(p, "r1", None) for _, p in self._local]
         # a spatially coherent chunk (the mesher's bucketed candidates) skips most patterns
         # (per-column reductions: a reduction over axis 0 of an (N, 3) array is far slower)
         plo = np.array([P[:, 0].min(), P[:, 1].min(), P[:, 2].min()]) if n else np.zeros(3)
         phi = np.array([P[:, 0].max(), P[:, 1].max(), P[:, 2].max()]) if n else np.zeros(3)
         for j, (k, pat) in enumerate(self._local):
-            if graded:
+            sampled = hasattr(pat, "law_at")
+            if graded and not sampled:
                 lo, hi, step, vals, slope = tables[j]
             else:
                 lo, hi = pat.lo, pat.hi
@@ -173,16 +181,26 @@ class SpacingField:
             idx = _cull(P, lo, hi)
             if idx.size == 0:
                 continue
-            d = pat.distance(P[idx], reach[j])
-            if graded:
-                cone[idx] = np.minimum(cone[idx], _lookup(d, step, vals, slope))
-            f = pat.in_force(d)
-            if not f.all():
-                idx = idx[f]
-                d = d[f]
-                if idx.size == 0:
-                    continue
-            mu, h = pat.law_of_distance(d)
+            if sampled:
+                mu, h, f = pat.law_at(P[idx])
+                if graded:
+                    cone[idx] = np.minimum(cone[idx], pat.cone(P[idx], self.gradation,
+                                                               self.scale))
+                if not f.all():
+                    idx, mu, h = idx[f], mu[f], h[f]
+                    if idx.size == 0:
+                        continue
+            else:
+                d = pat.distance(P[idx], reach[j])
+                if graded:
+                    cone[idx] = np.minimum(cone[idx], _lookup(d, step, vals, slope))
+                f = pat.in_force(d)
+                if not f.all():
+                    idx = idx[f]
+                    d = d[f]
+                    if idx.size == 0:
+                        continue
+                mu, h = pat.law_of_distance(d)
             bm = best_mu[idx]
             bh = best_h[idx]
             take = (mu > bm) | ((mu == bm) & (h < bh))
@@ -237,15 +255,14 @@ class SpacingField:
             if X is None or len(X) == 0:
                 continue
             X = _points(X)
-            mu_own, _ = pat.law_of_distance(pat.distance(X))
+            mu_own = _membership(pat, X)
             keep = mu_own > 0
             for k2, other in self._local:
                 if k2 == k:
                     continue
                 idx = _cull(X, other.lo, other.hi)
                 if idx.size:
-                    mu_o = other.law_of_distance(other.distance(X[idx]))[0]
-                    keep[idx] &= mu_own[idx] >= mu_o
+                    keep[idx] &= mu_own[idx] >= _membership(other, X[idx])
             X_all.append(X[keep])
             mu_all.append(mu_own[keep])
             own_all.append(np.full(int(keep.sum()), k, dtype=np.int64))
@@ -262,6 +279,14 @@ class SpacingField:
             keep = _thin(X, min_distance * h)
             X, own = X[keep], own[keep]
         return (X, own) if return_owner else X
+
+
+def _membership(pat, X):
+    """The membership of a local pattern at the points X (0 where it is not in force)."""
+    if hasattr(pat, "law_at"):
+        mu, _, f = pat.law_at(X)
+        return np.where(f, mu, 0.0)
+    return pat.law_of_distance(pat.distance(X))[0]
 
 
 def _thin(X, r):

@@ -41,7 +41,7 @@ From the nodal displacements u_h of a solved static analysis and the material (E
    the relative error eta / sqrt(||u_h||^2 + eta^2) (the ZZ convention, since
    ||u||^2 = ||u_h||^2 + ||e||^2 for the exact solution u).
 
-Everything is numpy; a patch fit costs a few bincounts and one batched solve.
+Everything is numpy but the sums of the patches' normal equations (C kernel ``spr.c``).
 """
 import numpy as np
 
@@ -132,17 +132,14 @@ def element_fields(X, el, etype, U, D):
     Y = np.empty((M, len(xi_s), 3))
     S = np.empty((M, len(xi_s), 6))
     Sn = np.empty((M, n, 6))
+    xi = np.vstack([xi_s, xi_n]) if n == 10 else xi_s
     for s in range(0, M, CHUNK):
         e = el[s:s + CHUNK]
         Xe, Ue = X[e], U[e]
-        Y[s:s + CHUNK] = np.einsum("qa,mai->mqi", Ns, Xe)
-        G, _ = fe.gradients(Xe, etype, xi_s)
-        S[s:s + CHUNK] = fe.strains(Ue, G) @ D.T
-        if n == 4:
-            Sn[s:s + CHUNK] = S[s:s + CHUNK, :1]            # constant stress
-        else:
-            G, _ = fe.gradients(Xe, etype, xi_n)
-            Sn[s:s + CHUNK] = fe.strains(Ue, G) @ D.T
+        Y[s:s + CHUNK] = Ns @ Xe
+        sig = fe.voigt(fe.displacement_gradients(Xe, Ue, etype, xi)) @ D.T
+        S[s:s + CHUNK] = sig[:, :len(xi_s)]
+        Sn[s:s + CHUNK] = sig[:, len(xi_s):] if n == 10 else sig[:, :1]   # tetra4: constant
     return Y, S, Sn
 
 
@@ -155,52 +152,81 @@ def _basis(Z, order):
     return np.stack(cols, axis=1)
 
 
+def _spr_sums():
+    import ctypes
+    from . import native
+    lib = native.load("spr")
+    f = lib.fm_spr_sums
+    if f.argtypes is None:
+        c = ctypes.c_void_p
+        f.argtypes = [ctypes.c_int64, ctypes.c_int64, c, ctypes.c_int64, c, c, c,
+                      ctypes.c_int32, c, c, c, c]
+        f.restype = ctypes.c_int
+    return f
+
+
 def _fit_patches(X, el, Y, S, order, n_nodes):
     """Least-squares polynomial of every corner-node patch.
 
-    Returns (centre scale (n_nodes,), coefficients (n_nodes, T, 6), usable (n_nodes,) bool)."""
+    Returns (scale (n_nodes,), coefficients (n_nodes, T, 6), usable (n_nodes,) bool, number
+    of corner nodes).  The normal equations are summed by the C kernel ``spr.c`` and solved
+    all at once (:func:`_cholesky_solve`)."""
+    from . import native
     T = 4 if order == 1 else 10
     M, nq = Y.shape[:2]
-    corners = el[:, :4]
-    scale = np.zeros(n_nodes)
-    for c in range(4):
-        v = corners[:, c]
-        d = np.linalg.norm(Y - X[v][:, None, :], axis=2).max(axis=1)
-        np.maximum.at(scale, v, d)
-    scale[scale == 0] = 1.0
-    iu, ju = np.triu_indices(T)
-    A = np.zeros((len(iu), n_nodes))
-    B = np.zeros((T, 6, n_nodes))
-    count = np.zeros(n_nodes)
-    step = max(1, CHUNK // 2)
-    for s in range(0, M, step):
-        Ys, Ss, cs = Y[s:s + step], S[s:s + step], corners[s:s + step]
-        for c in range(4):
-            v = np.repeat(cs[:, c], nq)
-            Z = (Ys.reshape(-1, 3) - X[v]) / scale[v][:, None]
-            P = _basis(Z, order)
-            Sv = Ss.reshape(-1, 6)
-            for k in range(len(iu)):
-                A[k] += np.bincount(v, P[:, iu[k]] * P[:, ju[k]], minlength=n_nodes)
-            for i in range(T):
-                for j in range(6):
-                    B[i, j] += np.bincount(v, P[:, i] * Sv[:, j], minlength=n_nodes)
-            count += np.bincount(v, minlength=n_nodes)
-    verts = np.flatnonzero(count > 0)
+    verts, vid = np.unique(el[:, :4], return_inverse=True)
+    nv = len(verts)
+    vid = native.as_i32(vid.reshape(-1, 4))
+    xv = native.as_f64(X[verts])
+    Yc, Sc = native.as_f64(Y.reshape(-1, 3)), native.as_f64(S.reshape(-1, 6))
+    sc = np.empty(nv)
+    count = np.empty(nv, np.int64)
+    A = np.empty((nv, T, T))
+    B = np.empty((nv, T, 6))
+    native.check(_spr_sums()(M, nq, vid.ctypes.data, nv, xv.ctypes.data, Yc.ctypes.data,
+                             Sc.ctypes.data, order, sc.ctypes.data, count.ctypes.data,
+                             A.ctypes.data, B.ctypes.data), "patch recovery")
+    scale = np.ones(n_nodes)
+    scale[verts] = sc
     usable = np.zeros(n_nodes, bool)
     coef = np.zeros((n_nodes, T, 6))
-    cand = verts[count[verts] >= 2 * T]
-    if len(cand):
-        Am = np.zeros((len(cand), T, T))
-        Am[:, iu, ju] = A[:, cand].T
-        Am[:, ju, iu] = A[:, cand].T
-        w = np.linalg.eigvalsh(Am)
-        ok = w[:, 0] > 1e-10 * w[:, -1]
-        good = cand[ok]
-        if len(good):
-            coef[good] = np.linalg.solve(Am[ok], np.moveaxis(B[:, :, good], 2, 0))
-            usable[good] = True
-    return scale, coef, usable, len(verts)
+    sel = np.flatnonzero(count >= 2 * T)
+    if len(sel):
+        ok, sol = _cholesky_solve(np.moveaxis(A[sel], 0, 2), np.moveaxis(B[sel], 0, 2))
+        good = verts[sel[ok]]
+        coef[good] = np.moveaxis(sol[:, :, ok], 2, 0)
+        usable[good] = True
+    return scale, coef, usable, nv
+
+
+def _cholesky_solve(A, B, rcond=1e-10):
+    """Solve A x = B for many small symmetric positive definite systems at once.
+
+    A (T, T, K), B (T, c, K), the last axis running over the systems (so that each step is
+    one vector operation over all of them).  Returns (ok (K,), x (T, c, K)): ok is False
+    where a pivot falls below rcond times the largest diagonal entry (an ill-conditioned
+    patch)."""
+    T, K = A.shape[0], A.shape[2]
+    L = np.zeros_like(A)
+    ok = np.ones(K, bool)
+    top = np.max(np.stack([A[i, i] for i in range(T)]), axis=0)
+    for j in range(T):
+        d = A[j, j] - np.einsum("kn,kn->n", L[j, :j], L[j, :j]) if j else A[j, j].copy()
+        ok &= d > rcond * top
+        d = np.sqrt(np.where(d > 0, d, 1.0))
+        L[j, j] = d
+        for i in range(j + 1, T):
+            v = A[i, j] - (np.einsum("kn,kn->n", L[i, :j], L[j, :j]) if j else 0.0)
+            L[i, j] = v / d
+    y = np.empty_like(B)
+    for i in range(T):
+        v = B[i] - (np.einsum("kn,kcn->cn", L[i, :i], y[:i]) if i else 0.0)
+        y[i] = v / L[i, i]
+    x = np.empty_like(B)
+    for i in reversed(range(T)):
+        v = y[i] - (np.einsum("kn,kcn->cn", L[i + 1:, i], x[i + 1:]) if i < T - 1 else 0.0)
+        x[i] = v / L[i, i]
+    return ok, x
 
 
 def _evaluate(X, scale, coef, order, nodes_idx, patch_idx, out, weight):
@@ -303,11 +329,9 @@ def estimate(nodes, elements, element_type, displacements, E, nu, recovery="spr"
             idx = sel[s:s + CHUNK]
             sn = Sn[s:s + CHUNK]
             err = rec[e_k[s:s + CHUNK]] - sn                       # (m, n, 6)
-            Ce = err @ C
-            eta2[idx] = vol[idx] * np.einsum("ab,mai,mbi->m", Mref, Ce, err)
-            Cs = sn @ C
-            energy[idx] = vol[idx] * np.einsum("ab,mai,mbi->m", Mref, Cs, sn)
-            centre[idx] = np.einsum("a,mai->mi", Nc, sn)
+            eta2[idx] = vol[idx] * np.einsum("mai,mai->m", err, Mref @ (err @ C))
+            energy[idx] = vol[idx] * np.einsum("mai,mai->m", sn, Mref @ (sn @ C))
+            centre[idx] = Nc @ sn
     np.maximum(eta2, 0.0, out=eta2)
     e2, u2 = float(eta2.sum()), float(energy.sum())
     rel = float(np.sqrt(e2 / (u2 + e2))) if u2 + e2 > 0 else 0.0

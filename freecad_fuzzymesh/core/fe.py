@@ -77,6 +77,30 @@ def shape_derivatives(etype, xi):
     return out
 
 
+def inv3(J):
+    """Inverses and determinants of (..., 3, 3) matrices by cofactors (numpy's batched inv
+    is slow on many small matrices)."""
+    a, b, c = J[..., 0, 0], J[..., 0, 1], J[..., 0, 2]
+    d, e, f = J[..., 1, 0], J[..., 1, 1], J[..., 1, 2]
+    g, h, i = J[..., 2, 0], J[..., 2, 1], J[..., 2, 2]
+    A, B, C = e * i - f * h, f * g - d * i, d * h - e * g
+    det = a * A + b * B + c * C
+    if not np.all(np.isfinite(det)) or np.any(det == 0):
+        bad = int(np.count_nonzero(~(np.abs(det) > 0)))
+        raise InputError("%d element sample point(s) have a singular Jacobian (a flat or "
+                         "folded element): re-mesh the part" % bad)
+    out = np.empty(J.shape)
+    r = 1.0 / det
+    out[..., 0, 0], out[..., 1, 0], out[..., 2, 0] = A * r, B * r, C * r
+    out[..., 0, 1] = (c * h - b * i) * r
+    out[..., 1, 1] = (a * i - c * g) * r
+    out[..., 2, 1] = (b * g - a * h) * r
+    out[..., 0, 2] = (b * f - c * e) * r
+    out[..., 1, 2] = (c * d - a * f) * r
+    out[..., 2, 2] = (a * e - b * d) * r
+    return out, det
+
+
 def gradients(X, etype, xi):
     """Physical shape-function gradients of elements with node coordinates *X* (M, n, 3) at
     the natural coordinates *xi* (nq, 3): (grad N (M, nq, n, 3), det J (M, nq)).
@@ -84,21 +108,50 @@ def gradients(X, etype, xi):
     det J is negative for SMESH-oriented elements; volumes use its absolute value."""
     dN = shape_derivatives(etype, xi)                         # (nq, n, 3)
     J = np.einsum("mai,qaj->mqij", X, dN)                     # dx_i / dxi_j
-    det = np.linalg.det(J)
-    if not np.all(np.isfinite(det)) or np.any(det == 0):
-        bad = int(np.count_nonzero(~(np.abs(det) > 0)))
-        raise InputError("%d element sample point(s) have a singular Jacobian (a flat or "
-                         "folded element): re-mesh the part" % bad)
-    Jinv = np.linalg.inv(J)                                   # dxi_j / dx_i
+    Jinv, det = inv3(J)                                       # dxi_j / dx_i
     G = np.einsum("qaj,mqji->mqai", dN, Jinv)                 # dN_a / dx_i
     return G, det
+
+
+def displacement_gradients(X, U, etype, xi):
+    """du_i/dx_j (M, nq, 3, 3) of elements with nodes *X* and displacements *U* (M, n, 3) at
+    the natural coordinates *xi*: the Jacobian once per element where the element is
+    straight (its mid-side nodes at the edge mid-points), at every point where it is
+    curved."""
+    dN = shape_derivatives(etype, xi)                         # (nq, n, 3)
+    M, n = X.shape[:2]
+    Xt = np.ascontiguousarray(np.swapaxes(X, 1, 2))           # (M, 3, n)
+    Ut = np.ascontiguousarray(np.swapaxes(U, 1, 2))
+    c = X[:, :4]
+    J0 = np.stack([c[:, 1] - c[:, 0], c[:, 2] - c[:, 0], c[:, 3] - c[:, 0]], axis=2)
+    Jinv0, _ = inv3(J0)
+    curved = np.zeros(M, bool)
+    if n == 10:
+        mid = 0.5 * (X[:, [a for a, _ in TET10_EDGES]] + X[:, [b for _, b in TET10_EDGES]])
+        dev = np.abs(X[:, 4:] - mid).max(axis=(1, 2))
+        scale = np.abs(J0).max(axis=(1, 2))
+        curved = dev > 1e-9 * scale
+    idx = np.flatnonzero(curved)
+    nq = len(dN)
+    dNc = np.ascontiguousarray(np.moveaxis(dN, 0, 1).reshape(n, nq * 3))   # (n, nq * 3)
+    Hxi = np.moveaxis((Ut @ dNc).reshape(M, 3, nq, 3), 2, 1)   # du_i / dxi_k (M, nq, 3, 3)
+    out = Hxi @ Jinv0[:, None]
+    if len(idx):
+        Jq = np.moveaxis((Xt[idx] @ dNc).reshape(len(idx), 3, nq, 3), 2, 1)
+        Jinv_q, _ = inv3(Jq)
+        out[idx] = Hxi[idx] @ Jinv_q
+    return out
 
 
 def strains(U, G):
     """Voigt strains (M, nq, 6) from element displacements *U* (M, n, 3) and gradients *G*
     (M, nq, n, 3): (exx, eyy, ezz, gxy, gyz, gzx), engineering shears."""
-    H = np.einsum("mai,mqaj->mqij", U, G)                     # du_i / dx_j
-    e = np.empty(H.shape[:2] + (6,))
+    return voigt(np.einsum("mai,mqaj->mqij", U, G))
+
+
+def voigt(H):
+    """Voigt strains (..., 6) of displacement gradients H (..., 3, 3)."""
+    e = np.empty(H.shape[:-2] + (6,))
     e[..., 0] = H[..., 0, 0]
     e[..., 1] = H[..., 1, 1]
     e[..., 2] = H[..., 2, 2]

@@ -19,8 +19,9 @@ def static_analysis(doc, part_obj, mesh_obj, fixed, force=None, force_faces=None
                     force_direction_edge=None, pressure=None, pressure_faces=None,
                     youngs_modulus="210000 MPa", poisson_ratio="0.30", name="Analysis"):
     """An analysis with CalculiX (ccxtools), a solid material, a fixed constraint on the
-    faces *fixed*, and a force or a pressure on other faces, each a quantity with units
-    (``force="10 kN"``, ``pressure="1 MPa"``; a bare number is refused)."""
+    faces *fixed* (None: none; add supports with ``add_displacement``), and a force or a
+    pressure on other faces, each a quantity with units (``force="10 kN"``,
+    ``pressure="1 MPa"``; a bare number is refused)."""
     import ObjectsFem
     analysis = ObjectsFem.makeAnalysis(doc, name)
     solver = compat.make_ccx_solver(doc, "CalculiXccxTools")
@@ -37,9 +38,10 @@ def static_analysis(doc, part_obj, mesh_obj, fixed, force=None, force_faces=None
     m["Density"] = "7900 kg/m^3"
     mat.Material = m
     analysis.addObject(mat)
-    fix = ObjectsFem.makeConstraintFixed(doc, "ConstraintFixed")
-    fix.References = [(part_obj, fixed)]
-    analysis.addObject(fix)
+    if fixed:
+        fix = ObjectsFem.makeConstraintFixed(doc, "ConstraintFixed")
+        fix.References = [(part_obj, fixed)]
+        analysis.addObject(fix)
     if force is not None:
         con = ObjectsFem.makeConstraintForce(doc, "ConstraintForce")
         con.References = [(part_obj, force_faces)]
@@ -56,6 +58,18 @@ def static_analysis(doc, part_obj, mesh_obj, fixed, force=None, force_faces=None
     analysis.addObject(mesh_obj)
     doc.recompute()
     return analysis
+
+
+def add_displacement(analysis, part_obj, subs, dofs, name="ConstraintDisplacement"):
+    """A displacement constraint holding the translations *dofs* ("x", "yz", ...) of the
+    sub-elements *subs* ("Face3", "Vertex2", ...) at zero: a symmetry plane, a support."""
+    import ObjectsFem
+    doc = analysis.Document
+    con = ObjectsFem.makeConstraintDisplacement(doc, name)
+    con.References = [(part_obj, list(subs))]
+    compat.fix_displacement(con, dofs)
+    analysis.addObject(con)
+    return con
 
 
 def nonpositive_jacobian_elements(mesh):
@@ -104,40 +118,157 @@ def _jacobian_failure(mesh_obj, ids, who):
                                   shown))
 
 
+class CcxJob:
+    """One CalculiX run of *analysis* in steps, so that a caller can wait for it or poll it:
+    ``prepare()`` (the input file, in the thread that owns the document), ``start()`` (the
+    ccx process), ``poll()`` / ``wait()`` / ``kill()``, ``finish()`` (the results loaded into
+    the analysis; returns the result object).
+
+    Elements with a non-positive Jacobian stop the run with an error that names them and
+    shows them in FuzzyMesh's quality colours: found by FuzzyMesh's own check before CalculiX
+    runs, or from CalculiX's report."""
+
+    def __init__(self, analysis):
+        self.analysis = analysis
+        self.process = None
+        self.fea = None
+        self.log_path = None
+        self.t0 = None
+        self.seconds = 0.0
+
+    def prepare(self):
+        from femtools import ccxtools
+        from ..app.meshobject import is_fuzzymesh
+        analysis = self.analysis
+        solvers = [m for m in analysis.Group if m.isDerivedFrom("Fem::FemSolverObjectPython")]
+        if not solvers:
+            raise FuzzyMeshError("the analysis %s has no solver: add a CalculiX solver (ccxtools)"
+                                 % analysis.Label)
+        solver = solvers[0]
+        for m in analysis.Group:
+            mesh = getattr(getattr(m, "Proxy", None), "mesh", None) if is_fuzzymesh(m) else None
+            if mesh is not None:
+                bad = nonpositive_jacobian_elements(mesh)
+                if len(bad):
+                    _jacobian_failure(m, femmesh_element_ids(mesh, bad), "FuzzyMesh's mesh check")
+        fea = ccxtools.FemToolsCcx(analysis, solver)
+        fea.update_objects()
+        fea.setup_working_dir(solver.WorkingDir)
+        fea.setup_ccx()
+        message = fea.check_prerequisites()
+        if message:
+            raise FuzzyMeshError("the analysis is not ready for CalculiX: %s" % message)
+        fea.write_inp_file()
+        if not fea.inp_file_name or not os.path.exists(fea.inp_file_name):
+            raise FuzzyMeshError("FreeCAD's CalculiX writer wrote no input file")
+        if not getattr(fea, "ccx_binary", None):
+            raise FuzzyMeshError("CalculiX (ccx) was not found: install it (Debian: apt install "
+                                 "calculix-ccx) or set its path in FreeCAD's FEM preferences")
+        self.fea = fea
+        return self
+
+    def start(self):
+        import subprocess
+        fea = self.fea
+        folder, name = os.path.split(os.path.splitext(fea.inp_file_name)[0])
+        env = dict(os.environ)
+        if "OMP_NUM_THREADS" not in env:
+            n = FreeCAD.ParamGet("User parameter:BaseApp/Preferences/Mod/Fem/Ccx").GetInt(
+                "AnalysisNumCPUs", 1)
+            env["OMP_NUM_THREADS"] = str(n if n > 1 else (os.cpu_count() or 1))
+        self.log_path = os.path.join(folder, name + "_ccx_output.txt")
+        self._log = open(self.log_path, "w")
+        import time
+        self.t0 = time.perf_counter()
+        try:
+            self.process = subprocess.Popen([fea.ccx_binary, "-i", name], cwd=folder, env=env,
+                                            stdout=self._log, stderr=subprocess.STDOUT)
+        except OSError as exc:
+            self._log.close()
+            raise FuzzyMeshError("CalculiX (%s) could not be started: %s"
+                                 % (fea.ccx_binary, exc)) from exc
+        return self
+
+    def poll(self):
+        """True once the ccx process has ended."""
+        return self.process is not None and self.process.poll() is not None
+
+    def wait(self, timeout=None):
+        self.process.wait(timeout)
+
+    def kill(self):
+        if self.process is not None and self.process.poll() is None:
+            self.process.kill()
+            self.process.wait()
+        self._close_log()
+
+    def _close_log(self):
+        log = getattr(self, "_log", None)
+        if log is not None and not log.closed:
+            log.close()
+
+    def output(self):
+        try:
+            with open(self.log_path, errors="replace") as f:
+                return f.read()
+        except (OSError, TypeError):
+            return ""
+
+    def finish(self):
+        """Read the results into the analysis; the new result object."""
+        import time
+        self._close_log()
+        self.seconds = time.perf_counter() - self.t0
+        fea = self.fea
+        text = self.output()
+        fea.ccx_stdout = text
+        bad = ccx_jacobian_elements(text)
+        if bad:
+            _jacobian_failure(getattr(fea, "mesh", None), bad, "CalculiX")
+        if self.process.returncode != 0 or "Job finished" not in text:
+            tail = " ".join(text.strip().splitlines()[-3:])
+            raise FuzzyMeshError("CalculiX failed (exit code %s): %s; see %s"
+                                 % (self.process.returncode, tail or "no output",
+                                    self.log_path))
+        before = set(o.Name for o in results_of(self.analysis))
+        fea.load_results()
+        new = [m for m in results_of(self.analysis) if m.Name not in before]
+        if not new:
+            raise FuzzyMeshError("CalculiX produced no result; see %s"
+                                 % os.path.dirname(self.log_path))
+        return new[-1]
+
+    def run(self):
+        """prepare, start, wait, finish: the result object."""
+        self.prepare().start()
+        self.wait()
+        return self.finish()
+
+
+def results_of(analysis):
+    return [m for m in analysis.Group if m.isDerivedFrom("Fem::FemResultObject")]
+
+
+def remove_results(analysis, keep=()):
+    """Remove the analysis's result objects (and their result meshes) except *keep*."""
+    doc = analysis.Document
+    names = {k.Name for k in keep}
+    for r in results_of(analysis):
+        if r.Name in names:
+            continue
+        rmesh = getattr(r, "Mesh", None)
+        doc.removeObject(r.Name)
+        if rmesh is not None and rmesh.Document is not None and not rmesh.InList:
+            doc.removeObject(rmesh.Name)
+
+
 def run_ccx(analysis):
     """Write the input, run CalculiX, load the results; return the result object.
 
     Elements with a non-positive Jacobian stop the run with an error that names them and
     shows them in FuzzyMesh's quality colours: found by FuzzyMesh's own check before CalculiX
     runs, or from CalculiX's report."""
-    from femtools import ccxtools
-    from ..app.meshobject import is_fuzzymesh
-    solver = [m for m in analysis.Group if m.isDerivedFrom("Fem::FemSolverObjectPython")][0]
-    for m in analysis.Group:
-        mesh = getattr(getattr(m, "Proxy", None), "mesh", None) if is_fuzzymesh(m) else None
-        if mesh is not None:
-            bad = nonpositive_jacobian_elements(mesh)
-            if len(bad):
-                _jacobian_failure(m, femmesh_element_ids(mesh, bad), "FuzzyMesh's mesh check")
-    fea = ccxtools.FemToolsCcx(analysis, solver)
-    fea.update_objects()
-    fea.setup_working_dir(solver.WorkingDir)
-    fea.setup_ccx()
-    message = fea.check_prerequisites()
-    if message:
-        raise FuzzyMeshError("the analysis is not ready for CalculiX: %s" % message)
-    fea.write_inp_file()
-    if not fea.inp_file_name or not os.path.exists(fea.inp_file_name):
-        raise FuzzyMeshError("FreeCAD's CalculiX writer wrote no input file")
-    fea.ccx_run()
-    bad = ccx_jacobian_elements(getattr(fea, "ccx_stdout", ""))
-    if bad:
-        _jacobian_failure(getattr(fea, "mesh", None), bad, "CalculiX")
-    fea.load_results()
-    results = [m for m in analysis.Group if m.isDerivedFrom("Fem::FemResultObject")]
-    if not results:
-        raise FuzzyMeshError("CalculiX produced no result; see %s" % solver.WorkingDir)
-    return results[-1]
+    return CcxJob(analysis).run()
 
 
 def max_displacement(result):

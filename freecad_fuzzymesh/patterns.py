@@ -342,15 +342,28 @@ def _as_xyz(v):
 
 PATTERN_TYPES = {c.__name__: c for c in (Uniform, Region, Hole, CrackTip, Corner,
                                          EdgeRefinement, FaceRefinement)}
+# pattern types declared in a module of their own: {type name: module of this package}
+DECLARED_TYPES = {"ResultRefinement": "resultpattern"}
+
+
+def declared_type(name):
+    """The class of a pattern type declared in a module of its own, or None."""
+    mod = DECLARED_TYPES.get(name)
+    if mod is None:
+        return None
+    import importlib
+    return getattr(importlib.import_module("." + mod, __package__), name)
 
 
 def pattern_from_dict(d):
     """The pattern ``to_dict()`` wrote (plain JSON-able data)."""
-    if not isinstance(d, dict) or d.get("type") not in PATTERN_TYPES:
+    t = d.get("type") if isinstance(d, dict) else None
+    if t in DECLARED_TYPES:
+        return declared_type(t).from_dict(d)
+    if t not in PATTERN_TYPES:
         raise InputError("not a pattern description: %r; expected a dict with 'type' one of %s"
-                         % (d if not isinstance(d, dict) else d.get("type"),
-                            ", ".join(PATTERN_TYPES)))
-    t = d["type"]
+                         % (d if not isinstance(d, dict) else t,
+                            ", ".join(list(PATTERN_TYPES) + list(DECLARED_TYPES))))
     try:
         if t == "Uniform":
             return Uniform(d["spacing"])

@@ -17,6 +17,11 @@ An ``App::FeaturePython`` whose properties describe a pattern of ``freecad_fuzzy
                   the hole the rim bounds, found when the mesher binds the pattern)
     Spokes        CrackTip: nodes on the first ring
 
+A ``ResultRefinement`` (``freecad_fuzzymesh.resultpattern``) is placed on a solved analysis,
+not on picked geometry: it has no Reference, and keeps its parameters (TargetError,
+MaxRatio, GradationRatio, MinSpacing, MaxSpacing) and its error estimate (the included file
+ResultData) in the properties that module declares.
+
 The mesh object reads its children through ``to_pattern(obj)`` (``meshobject.patterns_of``).
 The geometry is re-read from the referenced object at every call, so a pattern follows its edge
 when the Part changes.  No FreeCADGui import here.
@@ -24,17 +29,20 @@ when the Part changes.  No FreeCADGui import here.
 import FreeCAD
 
 from .proxy import ProxyBase, add_property as _add
+from .. import resultpattern as rp
 from ..errors import GeometryError, InputError
 
 TYPE = "App::FeaturePython"
 PROXY_TYPE = "FuzzyMesh::NodePattern"
 
-PATTERN_TYPES = ["Hole", "CrackTip", "Corner", "EdgeRefinement", "FaceRefinement", "Region"]
+PATTERN_TYPES = ["Hole", "CrackTip", "Corner", "EdgeRefinement", "FaceRefinement", "Region",
+                 rp.NAME]
 GRADINGS = ["geometric", "linear", "quadratic", "smooth"]
 
 # which sub-elements each pattern type can be anchored on ("" is the whole object)
 ACCEPTS = {"Hole": ("Edge", "Face"), "CrackTip": ("Vertex", "Edge"), "Corner": ("Vertex",),
-           "EdgeRefinement": ("Edge",), "FaceRefinement": ("Face",), "Region": ("",)}
+           "EdgeRefinement": ("Edge",), "FaceRefinement": ("Face",), "Region": ("",),
+           rp.NAME: ()}
 
 
 def fits(pattern_type, element):
@@ -100,6 +108,10 @@ class NodePatternProxy(ProxyBase):
              "(0: the whole wall of the hole)", 0.0)
         _add(obj, "App::PropertyInteger", "Spokes", "Pattern",
              "Crack tip: nodes on the first ring of the rosette", 8)
+        for typ, name, doc, value in rp.object_properties():
+            _add(obj, typ, name, "Pattern", doc, value)
+        obj.setEditorMode(rp.DATA_PROPERTY, 2)
+        obj.setEditorMode(rp.SOURCE_PROPERTY, 1)
 
     def execute(self, obj):
         return None
@@ -130,6 +142,8 @@ def reference_element(obj):
 
 
 def what_to_pick(pattern_type):
+    if pattern_type == rp.NAME:
+        return "nothing: it is made from a solved analysis (FuzzyMesh > Adapt)"
     return {"Hole": "the hole's circular edge or cylindrical face",
             "CrackTip": "the crack-tip vertex or crack-front edge",
             "Corner": "the corner vertex", "EdgeRefinement": "an edge",
@@ -140,6 +154,8 @@ def what_to_pick(pattern_type):
 def to_pattern(obj):
     """The public pattern (``freecad_fuzzymesh.patterns``) that *obj* describes."""
     from .. import patterns as pat
+    if obj.PatternType == rp.NAME:
+        return rp.load(obj)
     part, sub, element = reference_element(obj)
     t = obj.PatternType
     if not fits(t, element):
@@ -170,17 +186,26 @@ def to_pattern(obj):
 
 def make_pattern(doc, mesh_obj, pattern_type, reference=None, spacing=1.0, extent=10.0,
                  core=0.0, outer_spacing=0.0, grading="geometric", layout=True, depth=0.0,
-                 spokes=8, name=None):
+                 spokes=8, name=None, source=None):
     """Make a NodePattern object of *pattern_type* as a child of *mesh_obj* (may be None).
 
     *reference* is ``(part_object, "Edge3")``, ``(part_object, "")`` for a Region, or None to
-    pick it later in the pattern panel."""
+    pick it later in the pattern panel.  A ResultRefinement takes *source* instead: the
+    ``fm.ResultRefinement`` itself, an error estimate or a solved analysis."""
     if pattern_type not in PATTERN_TYPES:
         raise InputError("unknown pattern type %r: choose one of %s"
                          % (pattern_type, ", ".join(PATTERN_TYPES)))
+    if pattern_type == rp.NAME:
+        if source is None:
+            raise InputError("a ResultRefinement is made from a solved analysis: pass "
+                             "source=analysis (or its error estimate)")
+        pattern = source if isinstance(source, rp.ResultRefinement) else \
+            rp.ResultRefinement(source)
     obj = doc.addObject(TYPE, name or pattern_type)
     NodePatternProxy(obj)
     obj.PatternType = pattern_type
+    if pattern_type == rp.NAME:
+        rp.store(obj, pattern)
     if reference is not None:
         part, sub = reference
         obj.Reference = (part, [sub] if sub else [])
@@ -198,6 +223,20 @@ def make_pattern(doc, mesh_obj, pattern_type, reference=None, spacing=1.0, exten
         from ..gui import viewproviders
         viewproviders.attach_pattern(obj.ViewObject)
     return obj
+
+
+def describe(obj):
+    """One line for the pattern list of the mesh panel."""
+    if obj.PatternType == rp.NAME:
+        return "%s  %s" % (obj.Label, rp.describe_object(obj))
+    ref = obj.Reference
+    where = "-"
+    if ref is not None and ref[0] is not None:
+        subs = list(ref[1] or [])
+        where = ref[0].Label + ("." + subs[0] if subs else "")
+    return "%s  %s  h=%g mm, extent %g mm" % (obj.Label, where,
+                                             float(obj.Spacing.getValueAs("mm")),
+                                             float(obj.Extent.getValueAs("mm")))
 
 
 def add_to_mesh(mesh_obj, pattern_obj):

@@ -40,6 +40,8 @@ finest mesh, small where it allows the coarsest.  So it beats the Uniform base (
 0) over the whole part, and may coarsen it; the user's local patterns keep their zones (in
 their core, membership 1, they decide; in their grading zones, the larger membership does).
 """
+import time
+
 import numpy as np
 
 from ..errors import InputError
@@ -151,16 +153,24 @@ class ResultCore:
         self.lo, self.hi = lo - pad, hi + pad
         self._locator = None
         self._cones = {}
+        self.seconds = 0.0          # spent answering points (locator build included)
+        self.evaluations = 0
 
     @property
     def locator(self):
         if self._locator is None:
+            t = time.perf_counter()
             self._locator = locate.TetLocator(self.nodes, self.tets)
+            self.seconds += time.perf_counter() - t
         return self._locator
 
     def _interpolate(self, P, values):
+        t = time.perf_counter()
         elem, lam, _ = self.locator.locate(P)
-        return np.einsum("nk,nk->n", lam, values[self.tets[elem]])
+        out = np.einsum("nk,nk->n", lam, values[self.tets[elem]])
+        self.seconds += time.perf_counter() - t
+        self.evaluations += len(P)
+        return out
 
     # ---- the SpacingField protocol
     def resolved(self, base):

@@ -137,6 +137,10 @@ class ZonePreview:
         pattern = pattern.bind(shape)          # as the mesher will use it
         core = pattern.to_core().resolved(float(base_spacing))
         P = self.samples(shape)
+        if hasattr(core, "law_at"):            # a field on a mesh: it reaches everywhere
+            h = core.spacing(P)
+            self.cloud.add(P, spacing_colours(h), 4.0)
+            return len(P)
         d = core.distance(P) if len(P) else np.zeros(0)
         inside = d <= core.r1 if hasattr(core, "r1") else d <= pattern.extent
         Q = P[inside]

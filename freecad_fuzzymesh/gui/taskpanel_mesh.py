@@ -197,15 +197,8 @@ class MeshTaskPanel:
         lw.blockSignals(True)
         lw.clear()
         for o in self.patterns():
-            ref = o.Reference
-            where = "-"
-            if ref is not None and ref[0] is not None:
-                subs = list(ref[1] or [])
-                where = ref[0].Label + ("." + subs[0] if subs else "")
             item = QtGui.QListWidgetItem(QtGui.QIcon(icon("FuzzyMesh_Pattern%s" % o.PatternType)),
-                                         "%s  %s  h=%g mm, extent %g mm" % (
-                                             o.Label, where, float(o.Spacing.getValueAs("mm")),
-                                             float(o.Extent.getValueAs("mm"))))
+                                         po.describe(o))
             item.setData(QtCore.Qt.UserRole, o.Name)
             lw.addItem(item)
             if current is not None and o.Name == current.Name:
@@ -223,6 +216,18 @@ class MeshTaskPanel:
     def add_pattern(self, pattern_type, reference=None, **numbers):
         """Add a NodePattern child of *pattern_type* and open it in the editor."""
         base = float(self.form.qs_base.property("rawValue") or self.obj.BaseSpacing)
+        if po.ACCEPTS.get(pattern_type) == ():
+            # made from the solved analysis the mesh is in
+            from ..fem.shellgroups import analysis_of
+            try:
+                p = po.make_pattern(self.doc, self.obj, pattern_type,
+                                    source=numbers.get("source") or analysis_of(self.obj))
+            except FuzzyMeshError as exc:
+                self.form.l_stage.setText('<span style="color:#b00">%s</span>' % exc)
+                return None
+            self.refresh_patterns(keep=p)
+            self.edit_pattern(p)
+            return p
         numbers.setdefault("spacing", round(base / 4.0, 4))
         numbers.setdefault("extent", round(3.0 * base, 4))
         p = po.make_pattern(self.doc, self.obj, pattern_type, reference, **numbers)

@@ -83,7 +83,7 @@ class PatternEditor:
             self._loading = False
         self.update_widgets()
         has_ref = obj.Reference is not None and obj.Reference[0] is not None
-        f.pb_pick.setChecked(not has_ref)
+        f.pb_pick.setChecked(not has_ref and po.ACCEPTS.get(obj.PatternType) != ())
         self.update_zone()
 
     def release(self):
@@ -110,6 +110,11 @@ class PatternEditor:
         f.sb_spokes.setEnabled(t == "CrackTip")
         f.ck_layout.setEnabled(t in ("Hole", "CrackTip"))
         f.qs_core.setEnabled(t != "Region")
+        placed = po.ACCEPTS.get(t) != ()          # picked geometry (not a solved analysis)
+        for w in (f.qs_spacing, f.qs_extent, f.qs_outer, f.cb_grading, f.pb_pick):
+            w.setEnabled(placed)
+        if not placed:
+            f.qs_core.setEnabled(False)
 
     # ---------------------------------------------------------------- slots
     def type_changed(self, index):
@@ -117,6 +122,15 @@ class PatternEditor:
             return
         t = po.PATTERN_TYPES[index]
         if t == self.obj.PatternType:
+            return
+        if po.ACCEPTS.get(t) == ():
+            # made from a solved analysis, never from a geometry pattern: keep the type
+            self._loading = True
+            self.form.cb_type.setCurrentIndex(po.PATTERN_TYPES.index(self.obj.PatternType))
+            self._loading = False
+            self.form.l_status.setText(translate(
+                "FuzzyMesh", "A {} is made from a solved analysis: use Add in the mesh "
+                "panel or FuzzyMesh > Adapt.").format(t))
             return
         self.obj.PatternType = t
         ref = self.obj.Reference
@@ -196,6 +210,10 @@ class PatternEditor:
             n = self.zone.show(pattern, mesh.Shape.Shape, base)
         except FuzzyMeshError as exc:
             f.l_status.setText(str(exc))
+            return
+        if hasattr(pattern, "summary"):
+            f.l_status.setText(translate("FuzzyMesh", "{} {} ({} surface points shown)")
+                               .format(self.obj.PatternType, pattern.summary(), n))
             return
         f.l_status.setText(translate(
             "FuzzyMesh", "{}: spacing {:g} mm at the anchor, {:g} mm at {:g} mm from it "

@@ -12,6 +12,7 @@ from .errors import (FuzzyMeshError, InputError, GeometryError, NativeError,  # 
 from .patterns import (Pattern, Uniform, Region, Hole, CrackTip, Corner,  # noqa: F401
                        EdgeRefinement, FaceRefinement, pattern_from_dict,
                        save_patterns, load_patterns)
+from .resultpattern import ResultRefinement  # noqa: F401
 from .core.mesh import Mesh  # noqa: F401
 
 __version__ = "0.1.0"
@@ -30,3 +31,19 @@ def make_mesh(doc, part_obj, patterns=None, name="FuzzyMesh", **settings):
     """Make a FuzzyMesh FEM mesh document object for *part_obj* (see ``app.meshobject``)."""
     from .app.meshobject import make_mesh as _make_mesh
     return _make_mesh(doc, part_obj, patterns, name=name, **settings)
+
+
+def estimate_error(analysis, mesh_obj=None, result=None, recovery="spr"):
+    """The Zienkiewicz-Zhu error estimate of a solved static analysis on its FuzzyMesh mesh
+    (see ``fem.estimate.estimate_error``)."""
+    from .fem.estimate import estimate_error as _estimate
+    return _estimate(analysis, mesh_obj, result, recovery)
+
+
+def adapt(analysis, mesh_obj=None, target_error=0.05, max_steps=6, quantity=None,
+          quantity_tol=0.01, progress=None, **pattern):
+    """Solve, estimate, re-mesh and solve again until the estimated error or a quantity of
+    interest settles; returns the history (see ``fem.adapt.adapt``)."""
+    from .fem.adapt import adapt as _adapt
+    return _adapt(analysis, mesh_obj, target_error=target_error, max_steps=max_steps,
+                  quantity=quantity, quantity_tol=quantity_tol, progress=progress, **pattern)

@@ -135,12 +135,14 @@ def displacements(result, mesh, label="the mesh"):
     fm = getattr(rmesh, "FemMesh", None)
     if fm is not None and fm.NodeCount:
         pick = used[np.linspace(0, len(used) - 1, min(len(used), 400)).astype(np.int64)]
-        diag = float(np.linalg.norm(mesh.nodes.max(axis=0) - mesh.nodes.min(axis=0)))
+        # the .frd keeps 6 significant digits of a coordinate; another mesh is off by a
+        # spacing
+        tol = 2e-5 * float(np.abs(mesh.nodes).max()) + 1e-12
         try:
             there = np.array([tuple(fm.getNodeById(int(i) + 1)) for i in pick])
         except Exception:          # a node id the result mesh does not have
             there = None
-        if there is None or np.abs(there - mesh.nodes[pick]).max() > 1e-6 * max(diag, 1e-12):
+        if there is None or np.abs(there - mesh.nodes[pick]).max() > tol:
             raise InputError("the result %s was computed on another mesh (its nodes are not "
                              "those of %s): run the solver again on the current mesh"
                              % (result.Label, label))

@@ -1,5 +1,6 @@
 # SPDX-License-Identifier: LGPL-2.1-or-later
-"""Headless batch meshing: ``fuzzymesh mesh part.step --spacing 4 --order 2 -o part.inp``.
+"""Headless batch meshing: ``fuzzymesh mesh part.step --spacing 4 --order 2 -o part.inp``;
+headless adaptive meshing: ``fuzzymesh adapt part.FCStd --target-error 0.05``.
 
 Run it with FreeCAD's Python (``python3 -m freecad_fuzzymesh ...`` on Debian's /usr/bin/python3,
 or the ``fuzzymesh`` launcher that scripts/setup.sh installs); it finds FreeCAD's libraries
@@ -11,7 +12,8 @@ itself (``freecad_env.ensure``).
             object and a FuzzyMesh mesh object; .obj .off .stl .ply through OpenMesh (the
             shell elements, or the boundary of a solid mesh)
 
-Progress goes to stderr, one line per stage; nothing but ``info`` writes to stdout.  Every
+Progress goes to stderr, one line per stage; nothing but ``info`` (the listing) and ``adapt``
+(the history) writes to stdout.  Every
 failure is one line on stderr that names the file and the fault, and the exit code says
 which kind of failure it was (EXIT_* below).
 """
@@ -58,6 +60,17 @@ groups (--group NAME=Face3,Face5, repeatable): node and face groups NAME_Nodes /
   in the FEM mesh (as FreeCAD's CalculiX writer looks them up); in an .inp file *NSET NAME
   and, for solids, *SURFACE NAME (element faces) or, for shells, *ELSET NAME.
   'fuzzymesh info part.step' lists the faces, edges and vertices with their numbers.
+"""
+
+
+ADAPT_EPILOG = """\
+exit codes: 0 the loop ended (converged, or stopped after --max-steps: the history says
+which) and the document was written; 2 usage; 3 the document has no analysis, no FuzzyMesh
+mesh, no material, or cannot be read; 4 meshing or CalculiX failed (the last solved mesh is
+kept in the document written); 5 the output cannot be written.
+
+example:
+  fuzzymesh adapt bracket.FCStd --target-error 0.05 --quantity max_von_mises -o out.FCStd
 """
 
 
@@ -138,6 +151,41 @@ def build_parser():
     m.add_argument("--object", metavar="NAME",
                    help="FCStd input: the document object to mesh (Name or Label)")
     m.add_argument("-q", "--quiet", action="store_true", help="no progress on stderr")
+    a = sub.add_parser("adapt", help="adapt the mesh of a FreeCAD analysis to its CalculiX "
+                       "result: solve, estimate the error, re-mesh, until it settles",
+                       description="Solve the static analysis of a FreeCAD document with "
+                       "CalculiX, estimate the error of the result (Zienkiewicz-Zhu, energy "
+                       "norm), re-mesh its FuzzyMesh mesh with a result pattern and solve "
+                       "again, until the estimated error or a quantity settles.  The history "
+                       "goes to stdout, progress to stderr; the adapted document is saved.",
+                       epilog=ADAPT_EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
+    a.add_argument("input", help="a FreeCAD document (.FCStd) with a static CalculiX analysis "
+                                 "whose mesh is a FuzzyMesh mesh")
+    a.add_argument("-o", "--output", help="the adapted document (default: INPUT_adapted.FCStd "
+                                          "beside the input; the input is never overwritten "
+                                          "unless named here)")
+    a.add_argument("--analysis", metavar="NAME", help="the analysis (Name or Label) when the "
+                                                      "document has several")
+    a.add_argument("--target-error", type=_positive(float, "--target-error"), default=0.05,
+                   help="relative error in the energy norm to reach (default 0.05 = 5 %%)")
+    a.add_argument("--max-steps", type=_non_negative_int, default=6,
+                   help="most re-meshing steps (default 6)")
+    a.add_argument("--quantity", metavar="Q",
+                   help="a quantity of interest that must settle: max_von_mises, "
+                        "max_displacement or displacement:X,Y,Z (mm)")
+    a.add_argument("--quantity-tol", type=_positive(float, "--quantity-tol"), default=0.01,
+                   help="relative change of the quantity that counts as settled (default 0.01)")
+    a.add_argument("--max-ratio", type=_positive(float, "--max-ratio"), default=3.0,
+                   help="largest change of the local spacing in one step (default 3)")
+    a.add_argument("--gradation", type=_positive(float, "--gradation"), default=1.3,
+                   help="largest growth of the spacing from one node to the next (default 1.3)")
+    a.add_argument("--min-spacing", type=_positive(float, "--min-spacing"),
+                   help="finest spacing the loop may ask for, mm")
+    a.add_argument("--max-spacing", type=_positive(float, "--max-spacing"),
+                   help="coarsest spacing, mm (default: the mesh's base spacing)")
+    a.add_argument("--history", metavar="FILE.json|FILE.csv",
+                   help="also write the history to this file")
+    a.add_argument("-q", "--quiet", action="store_true", help="no progress on stderr")
     i = sub.add_parser("info", help="list the solids, faces, edges and vertices of a CAD file",
                        description="List the sub-elements of a CAD file (their numbers are "
                                    "the names --group and --patterns use).")
@@ -595,12 +643,133 @@ def cmd_info(args):
     return EXIT_OK
 
 
+def _quantity_arg(text):
+    if text is None:
+        return None
+    if text in ("max_von_mises", "max_displacement"):
+        return text
+    if text.startswith("displacement:"):
+        try:
+            xyz = tuple(float(v) for v in text.split(":", 1)[1].split(","))
+        except ValueError:
+            xyz = ()
+        if len(xyz) == 3:
+            return ("displacement", xyz)
+    raise CliError(EXIT_USAGE, "fuzzymesh adapt: --quantity %r: give max_von_mises, "
+                   "max_displacement or displacement:X,Y,Z" % text)
+
+
+def _analysis_of(doc, path, name):
+    from .fem.estimate import fuzzymesh_meshes
+    found = [o for o in doc.Objects if o.isDerivedFrom("Fem::FemAnalysis")]
+    if name:
+        found = [o for o in found if name in (o.Name, o.Label)]
+        if not found:
+            raise CliError(EXIT_INPUT, "fuzzymesh: %s: no analysis named %r" % (path, name))
+    with_mesh = [o for o in found if fuzzymesh_meshes(o)]
+    if not with_mesh:
+        raise CliError(EXIT_INPUT, "fuzzymesh: %s: no FEM analysis with a FuzzyMesh mesh (%s): "
+                       "mesh the part with FuzzyMesh and put the mesh in the analysis"
+                       % (path, "analyses: " + ", ".join(o.Label for o in found) if found
+                          else "no analysis at all"))
+    if len(with_mesh) > 1:
+        raise CliError(EXIT_USAGE, "fuzzymesh: %s: %d analyses have a FuzzyMesh mesh (%s): "
+                       "choose one with --analysis" % (path, len(with_mesh),
+                                                      ", ".join(o.Label for o in with_mesh)))
+    return with_mesh[0]
+
+
+def write_history(history, path):
+    import csv
+    keys = ["step", "nodes", "dofs", "elements", "error", "quantity", "t_mesh", "t_solve",
+            "t_estimate", "t_field", "t_field_eval"]
+    if path.lower().endswith(".csv"):
+        with open(path, "w", newline="") as f:
+            w = csv.writer(f)
+            w.writerow(keys)
+            for r in history:
+                w.writerow([r[k] for k in keys])
+    else:
+        with open(path, "w") as f:
+            json.dump({"reason": history.reason, "converged": history.converged,
+                       "cancelled": history.cancelled,
+                       "history": [{k: r[k] for k in keys} for r in history]}, f, indent=1)
+
+
+def cmd_adapt(args):
+    import contextlib
+    from .errors import FuzzyMeshError, InputError
+    if os.path.splitext(args.input)[1].lower() != ".fcstd":
+        raise CliError(EXIT_USAGE, "fuzzymesh adapt: %s: give a FreeCAD document (.FCStd) with "
+                       "a static analysis" % args.input)
+    _check_readable(args.input)
+    out = args.output or os.path.splitext(args.input)[0] + "_adapted.FCStd"
+    if os.path.splitext(out)[1].lower() != ".fcstd":
+        raise CliError(EXIT_USAGE, "fuzzymesh adapt: -o %s: the output is a .FCStd document"
+                       % out)
+    _check_output(out)
+    quantity = _quantity_arg(args.quantity)
+    FreeCAD = _freecad()
+    import Fem  # noqa: F401  (registers the FEM types before the document is read)
+    import ObjectsFem  # noqa: F401
+    try:
+        doc = FreeCAD.openDocument(os.path.abspath(args.input))
+    except Exception as exc:
+        raise CliError(EXIT_INPUT, "fuzzymesh: %s: cannot open it as a FreeCAD document (%s)"
+                       % (args.input, _one_line(_occ_message(exc))))
+    prog = _Progress(args.quiet)
+    history = None
+    try:
+        analysis = _analysis_of(doc, args.input, args.analysis)
+        import freecad_fuzzymesh as fm
+        last = [None]
+
+        def progress(fraction, text):
+            if text != last[0]:
+                prog(fraction, text)
+                last[0] = text
+            return True
+        try:
+            with contextlib.redirect_stdout(sys.stderr):    # FreeCAD's writer prints
+                history = fm.adapt(analysis, target_error=args.target_error,
+                                   max_steps=args.max_steps, quantity=quantity,
+                                   quantity_tol=args.quantity_tol, progress=progress,
+                                   max_ratio=args.max_ratio, gradation=args.gradation,
+                                   min_spacing=args.min_spacing, max_spacing=args.max_spacing)
+        except InputError as exc:
+            raise CliError(EXIT_INPUT, "fuzzymesh: %s: %s" % (args.input, _one_line(exc)))
+        except FuzzyMeshError as exc:
+            _save(doc, out)
+            raise CliError(EXIT_MESH, "fuzzymesh: %s: %s (the last solved mesh is kept in %s)"
+                           % (args.input, _one_line(exc), out))
+        _save(doc, out)
+    finally:
+        FreeCAD.closeDocument(doc.Name)
+    sys.stdout.write(history.table() + "\n")
+    if args.history:
+        try:
+            write_history(history, args.history)
+        except OSError as exc:
+            raise CliError(EXIT_OUTPUT, "fuzzymesh: %s: cannot write the history (%s)"
+                           % (args.history, exc.strerror or exc))
+    prog.say("wrote %s: %s" % (out, history.reason))
+    return EXIT_OK
+
+
+def _save(doc, path):
+    try:
+        doc.saveAs(os.path.abspath(path))
+    except Exception as exc:
+        raise CliError(EXIT_OUTPUT, "fuzzymesh: %s: cannot write the document (%s)"
+                       % (path, _one_line(exc)))
+
+
 def main(argv=None):
     """Run the CLI with *argv* (default sys.argv[1:]); return the exit code."""
     argv = sys.argv[1:] if argv is None else list(argv)
     try:
         args = build_parser().parse_args(argv)
-        return {"mesh": cmd_mesh, "info": cmd_info}[args.command](args)
+        return {"mesh": cmd_mesh, "info": cmd_info, "adapt": cmd_adapt}[args.command](args)
     except CliError as exc:
         sys.stderr.write(_one_line(exc) + "\n")
         return exc.code

@@ -153,7 +153,11 @@ class CcxJob:
                     _jacobian_failure(m, femmesh_element_ids(mesh, bad), "FuzzyMesh's mesh check")
         fea = ccxtools.FemToolsCcx(analysis, solver)
         fea.update_objects()
-        fea.setup_working_dir(solver.WorkingDir)
+        folder = solver.WorkingDir
+        if not folder or not os.path.isdir(folder):
+            # a document saved elsewhere: its temporary folder is gone
+            folder = tempfile.mkdtemp(prefix="fuzzymesh_ccx_")
+        fea.setup_working_dir(folder)
         fea.setup_ccx()
         message = fea.check_prerequisites()
         if message:

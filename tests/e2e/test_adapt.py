@@ -189,3 +189,43 @@ def test_a_shell_mesh_is_refused_with_the_reason(doc):
         fm.estimate_error(a)
     with pytest.raises(InputError, match="shell"):
         fm.adapt(a)
+
+
+def test_cli_adapt_headless(doc, tmp_path):
+    import json
+    import subprocess
+    import sys
+    root = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+    symmetric_analysis(doc, plate(), 2.5, 1)
+    src = str(tmp_path / "plate.FCStd")
+    doc.saveAs(src)
+    out, hist = str(tmp_path / "plate_out.FCStd"), str(tmp_path / "history.json")
+    env = dict(os.environ, PYTHONPATH=root)
+    res = subprocess.run([sys.executable, "-m", "freecad_fuzzymesh", "adapt", src,
+                          "--target-error", "0.02", "--max-steps", "2", "--quantity",
+                          "displacement:20,5,2.5", "-o", out, "--history", hist],
+                         env=env, capture_output=True, text=True, timeout=300)
+    assert res.returncode == 0, res.stderr[-2000:]
+    lines = res.stdout.strip().splitlines()
+    assert lines[0].startswith("step") and len(lines) >= 3, res.stdout
+    assert "ccx_elset" not in res.stdout            # FreeCAD's writer prints go to stderr
+    data = json.load(open(hist))
+    rows = data["history"]
+    assert rows[-1]["error"] < rows[0]["error"] and rows[0]["quantity"] > 0
+    assert os.path.getsize(out) > 0 and os.path.exists(src)
+    d2 = FreeCAD.openDocument(out)
+    try:
+        m = [o for o in d2.Objects if o.isDerivedFrom("Fem::FemMeshObject")
+             and getattr(getattr(o, "Proxy", None), "Type", "") == "FuzzyMesh::MeshObject"][0]
+        assert m.FemMesh.NodeCount == rows[-1]["nodes"]
+    finally:
+        FreeCAD.closeDocument(d2.Name)
+    # a document without an analysis: exit code 3 and the reason
+    bare = FreeCAD.newDocument("bare")
+    bare.addObject("Part::Feature", "Box").Shape = Part.makeBox(1, 1, 1)
+    bare_path = str(tmp_path / "bare.FCStd")
+    bare.saveAs(bare_path)
+    FreeCAD.closeDocument(bare.Name)
+    res = subprocess.run([sys.executable, "-m", "freecad_fuzzymesh", "adapt", bare_path],
+                         env=env, capture_output=True, text=True, timeout=120)
+    assert res.returncode == 3 and "no FEM analysis" in res.stderr, res.stderr

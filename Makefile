@@ -30,7 +30,7 @@ test-core:
 
 # the screenshots of docs/gui.md and the README: the GUI test's scenario, writing into docs/img
 gui-images: setup
-	@FUZZYMESH_GUI_SHOTS=$(CURDIR)/docs/img $(PY) -m pytest tests/gui/test_workbench_gui.py -q -p no:cacheprovider
+	@FUZZYMESH_GUI_SHOTS=$(CURDIR)/docs/img $(PY) -m pytest tests/gui/test_workbench_gui.py tests/gui/test_adapt_gui.py -q -p no:cacheprovider
 
 bench: setup
 	@for b in bench/bench_*.py; do echo "== $$b"; $(PY) $$b || exit 1; done

@@ -1,10 +1,13 @@
 # SPDX-License-Identifier: LGPL-2.1-or-later
-"""Plots of a spacing field: along a line and on a plane slice (matplotlib, imported lazily).
+"""Plots of a spacing field: along a line and on a plane slice (matplotlib, imported lazily);
+the convergence plot of the adaptive loop.
 
     plot_line(field, p0, p1)                 spacing (top) and each pattern's membership
                                              (bottom) along the segment p0 -> p1
     plot_slice(field, origin, u, v, size)    spacing map on the plane origin + a u + b v,
                                              with the explicit layout nodes near the plane
+    plot_convergence(history)                estimated error and quantity against DOFs,
+                                             log-log (no pyplot: safe inside FreeCAD's GUI)
 
 Both return the matplotlib Figure; with ``path`` they save it (Agg backend, no display
 needed) and close it.  They are the docs' figures and the GUI's density preview.
@@ -123,6 +126,59 @@ def plot_slice(field, origin, u, v, size, n=200, path=None, title=None, dpi=110,
     if title:
         ax.set_title(title)
     return _save(plt, fig, path, dpi)
+
+
+def plot_convergence(history, path=None, series=(), quantity_label="quantity",
+                     reference=None, title=None, dpi=110, size=(6.4, 5.6)):
+    """Estimated relative error (top, log-log) and the quantity of interest (bottom, log DOFs)
+    against DOFs for the rows of an adaptive history (dicts with dofs, error, quantity).
+
+    ``series``: more curves (label, dofs, errors[, quantities]) drawn beside the loop's, e.g.
+    uniform refinement; ``reference``: a line at a known value of the quantity.  Made with
+    matplotlib's Figure and Agg canvas directly, so it changes no global backend; returns
+    the Figure, saved to *path* (PNG) when given."""
+    from matplotlib.figure import Figure
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    rows = list(history)
+    fig = Figure(figsize=size)
+    FigureCanvasAgg(fig)
+    has_q = any(r.get("quantity") is not None for r in rows) or any(len(s) > 3 for s in series)
+    axs = fig.subplots(2, 1, sharex=True) if has_q else [fig.subplots(1, 1)]
+    ax = axs[0]
+    if rows:
+        d = np.array([r["dofs"] for r in rows], float)
+        e = np.array([r["error"] for r in rows], float)
+        ax.loglog(d, 100 * e, "o-", color="C0", label="adaptive (estimated)")
+        for r, x, y in zip(rows, d, e):
+            ax.annotate(str(r["step"]), (x, 100 * y), textcoords="offset points",
+                        xytext=(4, 4), fontsize=7)
+    for k, srs in enumerate(series):
+        ax.loglog(srs[1], 100 * np.asarray(srs[2], float), "s--", color="C%d" % (k + 1),
+                  label=srs[0])
+    ax.set_ylabel("estimated relative error [%]")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=8)
+    if title:
+        ax.set_title(title, fontsize=10)
+    if has_q:
+        aq = axs[1]
+        qs = [(r["dofs"], r["quantity"]) for r in rows if r.get("quantity") is not None]
+        if qs:
+            x, y = np.array(qs, float).T
+            aq.semilogx(x, y, "o-", color="C0", label="adaptive")
+        for k, srs in enumerate(series):
+            if len(srs) > 3:
+                aq.semilogx(srs[1], srs[3], "s--", color="C%d" % (k + 1), label=srs[0])
+        if reference is not None:
+            aq.axhline(reference[1], color="k", lw=1, ls=":", label=reference[0])
+        aq.set_ylabel(quantity_label)
+        aq.grid(True, which="both", alpha=0.3)
+        aq.legend(fontsize=8)
+    axs[-1].set_xlabel("degrees of freedom")
+    fig.tight_layout()
+    if path is not None:
+        fig.savefig(path, dpi=dpi)
+    return fig
 
 
 def doc_figures(outdir):

@@ -268,8 +268,10 @@ class AdaptiveLoop:
         while True:
             self._progress(0.9, "estimating")
             t = time.perf_counter()
-            self.estimate = fe.estimate_error(self.analysis, self.obj, self.result,
-                                              self.recovery)
+            inputs = fe.estimate_inputs(self.analysis, self.obj, self.result)
+            recovery = self.recovery
+            self.estimate = yield Compute(
+                lambda progress: fe.estimate_from_inputs(inputs, recovery), "estimating")
             times["t_estimate"] = time.perf_counter() - t
             row = self._record(self.estimate, times)
             why = self._converged(row)
@@ -286,18 +288,12 @@ class AdaptiveLoop:
             times = {}
             # the new field and mesh, in memory first
             self._progress(0.0, "result pattern")
-            t = time.perf_counter()
             pattern = rp.ResultRefinement(self.estimate, **self.params)
-            core = pattern.to_core()
-            core.locator
-            times["t_field"] = time.perf_counter() - t
             job = self._job(pattern)
             self._progress(0.05, "meshing")
-            t = time.perf_counter()
-            eval0 = core.seconds
-            mesh = yield Compute(lambda progress: mo.run_prepared(job, progress), "meshing")
-            times["t_mesh"] = time.perf_counter() - t
-            times["t_field_eval"] = core.seconds - eval0
+            mesh, t_field, t_mesh, t_eval = yield Compute(
+                lambda progress: _field_and_mesh(pattern, job, progress), "meshing")
+            times.update(t_field=t_field, t_mesh=t_mesh, t_field_eval=t_eval)
             # into the document; solved; undone if the solve does not end well
             prev_mesh = fe.mesh_of(self.obj)
             prev_result = self.result
@@ -319,6 +315,20 @@ class AdaptiveLoop:
             times["t_solve"] = ccx.seconds
             self.result = result
             remove_results(self.analysis, keep=[result])
+
+
+def _field_and_mesh(pattern, job, progress):
+    """The result pattern's field (its spacing and point location: t_field), then the mesh
+    (t_mesh, of which t_field_eval answering the mesher's points)."""
+    from ..app import meshobject as mo
+    t = time.perf_counter()
+    core = pattern.to_core()
+    core.locator
+    t_field = time.perf_counter() - t
+    eval0 = core.seconds
+    t = time.perf_counter()
+    mesh = mo.run_prepared(job, progress)
+    return mesh, t_field, time.perf_counter() - t, core.seconds - eval0
 
 
 def run(loop, progress=None, poll=0.1):

@@ -224,8 +224,9 @@ def element_material(analysis, mesh):
     return E, nu
 
 
-def estimate_error(analysis, mesh_obj=None, result=None, recovery="spr"):
-    """The ZZ error estimate of the static result of *analysis* on its FuzzyMesh mesh."""
+def estimate_inputs(analysis, mesh_obj=None, result=None):
+    """What the estimate needs, read from the document (the caller's thread): a dict of the
+    mesh, the displacements, the materials and the source."""
     mesh_obj = mesh_object_of(analysis, mesh_obj)
     if not mesh_obj.FemMesh.Volumes and mesh_obj.FemMesh.NodeCount:
         raise InputError(_shell_reason(mesh_obj.Label))
@@ -235,9 +236,21 @@ def estimate_error(analysis, mesh_obj=None, result=None, recovery="spr"):
     result = result if result is not None else result_of(analysis)
     U = displacements(result, mesh, mesh_obj.Label)
     E, nu = element_material(analysis, mesh)
-    est = core_estimate.estimate(mesh.nodes, mesh.elements, mesh.element_type, U, E, nu,
-                                 recovery=recovery)
+    return dict(mesh=mesh, U=U, E=E, nu=nu,
+                source="%s on %s (%d nodes)" % (result.Label, mesh_obj.Label, len(mesh.nodes)))
+
+
+def estimate_from_inputs(inputs, recovery="spr"):
+    """The estimate of ``estimate_inputs``; touches no document object."""
+    mesh = inputs["mesh"]
+    est = core_estimate.estimate(mesh.nodes, mesh.elements, mesh.element_type, inputs["U"],
+                                 inputs["E"], inputs["nu"], recovery=recovery)
     est.nodes, est.elements, est.mesh = mesh.nodes, mesh.elements, mesh
-    est.displacements = U
-    est.source = "%s on %s (%d nodes)" % (result.Label, mesh_obj.Label, len(mesh.nodes))
+    est.displacements = inputs["U"]
+    est.source = inputs["source"]
     return est
+
+
+def estimate_error(analysis, mesh_obj=None, result=None, recovery="spr"):
+    """The ZZ error estimate of the static result of *analysis* on its FuzzyMesh mesh."""
+    return estimate_from_inputs(estimate_inputs(analysis, mesh_obj, result), recovery)

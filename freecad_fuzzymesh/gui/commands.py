@@ -297,16 +297,62 @@ class SuggestPatterns:
             MeshTaskPanel.current.suggest()
 
 
+def adapt_target():
+    """(analysis, FuzzyMesh mesh) from the selection: a mesh in an analysis, or an analysis
+    (the selected one, else FEM's active one) with one FuzzyMesh mesh; else None."""
+    from ..fem.estimate import fuzzymesh_meshes
+    from ..fem.shellgroups import analysis_of
+    mesh = selected_mesh_object()
+    if mesh is not None:
+        a = analysis_of(mesh)
+        return (a, mesh) if a is not None else None
+    analyses = [s.Object for s in FreeCADGui.Selection.getSelectionEx()
+                if s.Object.isDerivedFrom("Fem::FemAnalysis")]
+    active = _active_analysis()
+    for a in analyses + ([active] if active is not None else []):
+        meshes = fuzzymesh_meshes(a)
+        if len(meshes) == 1:
+            return a, meshes[0]
+    return None
+
+
+class Adapt:
+    """Open the adaptive loop's task panel for the selected analysis or mesh."""
+
+    def GetResources(self):
+        return {"Pixmap": icon("FuzzyMesh_Adapt"),
+                "MenuText": QT_TRANSLATE_NOOP("FuzzyMesh_Adapt", "Adapt mesh to results"),
+                "ToolTip": QT_TRANSLATE_NOOP(
+                    "FuzzyMesh_Adapt",
+                    "Solve the analysis with CalculiX, estimate the error of its result and "
+                    "re-mesh with a result pattern until the error or a quantity settles")}
+
+    def IsActive(self):
+        return (FreeCAD.ActiveDocument is not None and not FreeCADGui.Control.activeDialog()
+                and adapt_target() is not None)
+
+    def Activated(self):
+        target = adapt_target()
+        if target is None:
+            FreeCAD.Console.PrintError(translate(
+                "FuzzyMesh", "Select a FuzzyMesh mesh in an analysis, or the analysis.\n"))
+            return
+        from .taskpanel_adapt import AdaptTaskPanel
+        FreeCADGui.Control.showDialog(AdaptTaskPanel(*target))
+
+
 COMMANDS = {"FuzzyMesh_MeshShape": MeshSelectedShape(),
             "FuzzyMesh_EditMesh": EditMesh(),
             "FuzzyMesh_AddPattern": AddPattern(),
             "FuzzyMesh_SuggestPatterns": SuggestPatterns(),
             "FuzzyMesh_DensityPreview": DensityPreview(),
             "FuzzyMesh_ColorByQuality": ColorByQuality(),
-            "FuzzyMesh_QualityHistogram": QualityHistogram()}
+            "FuzzyMesh_QualityHistogram": QualityHistogram(),
+            "FuzzyMesh_Adapt": Adapt()}
 TOOLBAR = ["FuzzyMesh_MeshShape", "FuzzyMesh_EditMesh", "FuzzyMesh_AddPattern",
            "FuzzyMesh_SuggestPatterns",
-           "FuzzyMesh_DensityPreview", "FuzzyMesh_ColorByQuality", "FuzzyMesh_QualityHistogram"]
+           "FuzzyMesh_DensityPreview", "FuzzyMesh_ColorByQuality", "FuzzyMesh_QualityHistogram",
+           "FuzzyMesh_Adapt"]
 MENU = list(TOOLBAR)
 
 for _name, _cmd in COMMANDS.items():

@@ -1,0 +1,219 @@
+# SPDX-License-Identifier: LGPL-2.1-or-later
+"""Task panel of the adaptive loop: targets, Adapt with progress and Cancel, the history and
+its convergence plot (estimated error and quantity against DOFs, log-log).
+
+The loop runs through ``adaptjob.AdaptRun``: computations in a worker thread, CalculiX as a
+polled process, every document change in the GUI thread.  Cancel stops it with the last
+solved mesh and result kept.  The panel holds one transaction: OK commits the whole
+adaptation (meshes, the result pattern, results) as one undo step, Cancel aborts it.
+"""
+import os
+import tempfile
+import time
+
+from PySide import QtCore, QtGui
+
+import FreeCAD
+import FreeCADGui
+
+from ..errors import FuzzyMeshError
+from ..fem import adapt as fa
+from .icons import ROOT, icon
+
+translate = FreeCAD.Qt.translate
+
+UI = os.path.join(ROOT, "resources", "ui", "AdaptPanel.ui")
+QUANTITIES = [("", "none (the error alone)"), ("max_von_mises", "maximum von Mises stress"),
+              ("max_displacement", "maximum displacement"),
+              ("displacement", "displacement at a point")]
+COLUMNS = ["step", "nodes", "DOFs", "error %", "quantity", "mesh s", "solve s", "estimate s"]
+
+
+class AdaptTaskPanel:
+    """Task panel of the adaptive loop for a FuzzyMesh mesh in an analysis."""
+
+    current = None          # the open panel, for macros and tests
+
+    def __init__(self, analysis, mesh_obj):
+        AdaptTaskPanel.current = self
+        self.analysis, self.obj = analysis, mesh_obj
+        self.doc = analysis.Document
+        self.form = FreeCADGui.PySideUic.loadUi(UI)
+        self.form.setWindowIcon(QtGui.QIcon(icon("FuzzyMesh_Adapt")))
+        self.run = None
+        self.history = None
+        self.plot_path = None
+        f = self.form
+        f.l_analysis.setText(analysis.Label)
+        f.l_mesh.setText("%s (%d nodes)" % (mesh_obj.Label, mesh_obj.FemMesh.NodeCount))
+        for key, text in QUANTITIES:
+            f.cb_quantity.addItem(translate("FuzzyMesh", text), key)
+        f.cb_quantity.currentIndexChanged.connect(self.update_widgets)
+        f.tw_history.setColumnCount(len(COLUMNS))
+        f.tw_history.setHorizontalHeaderLabels(COLUMNS)
+        f.tw_history.verticalHeader().setVisible(False)
+        f.pb_run.clicked.connect(self.start)
+        f.pb_cancel.clicked.connect(self.cancel)
+        self.timer = QtCore.QTimer()
+        self.timer.setInterval(100)
+        self.timer.timeout.connect(self.poll)
+        self.doc.openTransaction(translate("FuzzyMesh", "Adapt FuzzyMesh mesh"))
+        self.update_widgets()
+
+    def getStandardButtons(self):
+        return int(QtGui.QDialogButtonBox.Ok | QtGui.QDialogButtonBox.Cancel)
+
+    def update_widgets(self, *args):
+        f = self.form
+        point = f.cb_quantity.currentData() == "displacement"
+        f.le_point.setEnabled(point)
+        busy = self.run is not None
+        f.pb_run.setEnabled(not busy)
+        f.pb_cancel.setEnabled(busy)
+
+    # ---------------------------------------------------------------- settings
+    def set_target(self, percent):
+        self.form.ds_target.setValue(float(percent))
+
+    def set_steps(self, n):
+        self.form.sb_steps.setValue(int(n))
+
+    def set_quantity(self, key, point=None):
+        f = self.form
+        f.cb_quantity.setCurrentIndex(max(0, f.cb_quantity.findData(key)))
+        if point is not None:
+            f.le_point.setText(", ".join("%g" % v for v in point))
+
+    def quantity(self):
+        f = self.form
+        key = f.cb_quantity.currentData()
+        if not key:
+            return None
+        if key == "displacement":
+            try:
+                xyz = tuple(float(v) for v in f.le_point.text().split(","))
+            except ValueError:
+                xyz = ()
+            if len(xyz) != 3:
+                raise FuzzyMeshError("the point of the displacement is three numbers x, y, z "
+                                     "(mm), got %r" % f.le_point.text())
+            return ("displacement", xyz)
+        return key
+
+    # ---------------------------------------------------------------- the loop
+    def start(self):
+        if self.run is not None:
+            return False
+        f = self.form
+        try:
+            loop = fa.AdaptiveLoop(self.analysis, self.obj,
+                                   target_error=f.ds_target.value() / 100.0,
+                                   max_steps=f.sb_steps.value(), quantity=self.quantity(),
+                                   quantity_tol=f.ds_qtol.value() / 100.0,
+                                   max_ratio=f.ds_ratio.value(),
+                                   gradation=f.ds_gradation.value())
+        except FuzzyMeshError as exc:
+            f.l_stage.setText('<span style="color:#b00">%s</span>' % exc)
+            return False
+        from .adaptjob import AdaptRun
+        self.history = loop.history
+        self.run = AdaptRun(loop).start()
+        f.pr_progress.setValue(0)
+        f.l_stage.setText(translate("FuzzyMesh", "adapting..."))
+        self.update_widgets()
+        self.timer.start()
+        self.poll()
+        return True
+
+    def cancel(self):
+        if self.run is not None:
+            self.run.cancel()
+            self.form.l_stage.setText(translate("FuzzyMesh", "cancelling..."))
+
+    @property
+    def running(self):
+        return self.run is not None
+
+    def poll(self):
+        run, f = self.run, self.form
+        if run is None:
+            self.timer.stop()
+            return
+        run.poll()
+        loop = run.loop
+        f.pr_progress.setValue(int(round(100 * loop.fraction)))
+        if not run.cancel_requested:
+            extra = (": " + run.inner) if run.inner and "meshing" in loop.stage else ""
+            f.l_stage.setText("%s%s (%.1f s)" % (loop.stage, extra,
+                                                 time.perf_counter() - run.t0))
+        if f.tw_history.rowCount() != len(loop.history):
+            self.show_history(loop.history)
+        if not run.done:
+            return
+        self.timer.stop()
+        self.run = None
+        f.l_mesh.setText("%s (%d nodes)" % (self.obj.Label, self.obj.FemMesh.NodeCount))
+        if run.error is not None:
+            f.l_stage.setText('<span style="color:#b00">%s</span>' % run.error)
+            FreeCAD.Console.PrintError("FuzzyMesh adapt: %s\n" % run.error)
+        else:
+            f.pr_progress.setValue(100 if loop.history.converged else f.pr_progress.value())
+            f.l_stage.setText(loop.history.reason)
+        self.show_history(loop.history)
+        self.update_widgets()
+
+    def show_history(self, history):
+        tw = self.form.tw_history
+        tw.setRowCount(len(history))
+        for i, r in enumerate(history):
+            q = "-" if r["quantity"] is None else "%.5g" % r["quantity"]
+            cells = ["%d" % r["step"], "%d" % r["nodes"], "%d" % r["dofs"],
+                     "%.3f" % (100 * r["error"]), q, "%.2f" % r["t_mesh"],
+                     "%.2f" % r["t_solve"], "%.2f" % r["t_estimate"]]
+            for j, c in enumerate(cells):
+                tw.setItem(i, j, QtGui.QTableWidgetItem(c))
+        tw.resizeColumnsToContents()
+        if len(history):
+            self.show_plot(history)
+
+    def show_plot(self, history):
+        from ..core.plots import plot_convergence
+        if self.plot_path is None:
+            fd, self.plot_path = tempfile.mkstemp(prefix="fuzzymesh_adapt_", suffix=".png")
+            os.close(fd)
+        q = self.form.cb_quantity.currentText() if self.form.cb_quantity.currentData() else None
+        plot_convergence(history, path=self.plot_path, quantity_label=q or "quantity",
+                         size=(4.6, 4.2), dpi=90)
+        pix = QtGui.QPixmap(self.plot_path)
+        self.form.l_plot.setPixmap(pix)
+        self.pixmap = pix
+
+    def wait(self, timeout=600.0):
+        """Process events until the run has ended (for scripts and tests)."""
+        t = time.perf_counter()
+        while self.run is not None and time.perf_counter() - t < timeout:
+            QtGui.QApplication.processEvents()
+            time.sleep(0.02)
+            self.poll()
+        return self.run is None
+
+    # ---------------------------------------------------------------- closing
+    def _close(self):
+        if self.run is not None:
+            self.run.cancel()
+            self.wait(120)
+        self.timer.stop()
+        if self.plot_path and os.path.exists(self.plot_path):
+            os.remove(self.plot_path)
+        FreeCADGui.Control.closeDialog()
+        AdaptTaskPanel.current = None
+
+    def accept(self):
+        self._close()
+        self.doc.commitTransaction()
+        return True
+
+    def reject(self):
+        self._close()
+        self.doc.abortTransaction()
+        return True

@@ -41,7 +41,8 @@ From the nodal displacements u_h of a solved static analysis and the material (E
    the relative error eta / sqrt(||u_h||^2 + eta^2) (the ZZ convention, since
    ||u||^2 = ||u_h||^2 + ||e||^2 for the exact solution u).
 
-Everything is numpy but the sums of the patches' normal equations (C kernel ``spr.c``).
+Numpy, with the element loop (stresses at the sample points and nodes) and the patch fits
+(normal equations summed and solved) in the C kernel ``spr.c``.
 """
 import numpy as np
 
@@ -123,23 +124,30 @@ def _material(E, nu, m):
 
 def element_fields(X, el, etype, U, D):
     """Stresses of the elements *el*: at the recovery samples (positions Y (M, nq, 3),
-    stresses S (M, nq, 6)) and at the element's own nodes (M, n, 6)."""
+    stresses S (M, nq, 6)) and at the element's own nodes (M, n, 6).  The element loop is
+    the C kernel ``spr.c`` (fm_tet_stresses); :func:`.fe.displacement_gradients` is the same
+    computation in numpy, which the tests compare it with."""
+    from . import native
     n = fe.nodes_per_element(etype)
     xi_s, _ = fe.sample_rule(etype)
-    Ns = fe.shape_values(etype, xi_s)
-    xi_n = fe.NODE_XI[:n]
+    xi = np.vstack([xi_s, fe.NODE_XI[:n]]) if n == 10 else xi_s
+    dN = native.as_f64(fe.shape_derivatives(etype, xi))
+    Ns = native.as_f64(fe.shape_values(etype, xi_s))
     M = len(el)
-    Y = np.empty((M, len(xi_s), 3))
-    S = np.empty((M, len(xi_s), 6))
-    Sn = np.empty((M, n, 6))
-    xi = np.vstack([xi_s, xi_n]) if n == 10 else xi_s
-    for s in range(0, M, CHUNK):
-        e = el[s:s + CHUNK]
-        Xe, Ue = X[e], U[e]
-        Y[s:s + CHUNK] = Ns @ Xe
-        sig = fe.voigt(fe.displacement_gradients(Xe, Ue, etype, xi)) @ D.T
-        S[s:s + CHUNK] = sig[:, :len(xi_s)]
-        Sn[s:s + CHUNK] = sig[:, len(xi_s):] if n == 10 else sig[:, :1]   # tetra4: constant
+    ns = len(xi_s)
+    el = np.ascontiguousarray(el, dtype=np.int64)
+    Xc, Uc, Dc = native.as_f64(X), native.as_f64(U), native.as_f64(D)
+    sig = np.empty((M, len(xi), 6))
+    Y = np.empty((M, ns, 3))
+    st = _kernel("fm_tet_stresses")(M, n, el.ctypes.data, len(Xc), Xc.ctypes.data,
+                                    Uc.ctypes.data, len(xi), dN.ctypes.data, ns, Ns.ctypes.data,
+                                    Dc.ctypes.data, sig.ctypes.data, Y.ctypes.data)
+    if st == native.FM_ERR_ARG:
+        raise InputError("an element has a singular Jacobian (a flat or folded element): "
+                         "re-mesh the part")
+    native.check(st, "element stresses")
+    S = sig[:, :ns]
+    Sn = sig[:, ns:] if n == 10 else np.repeat(sig[:, :1], 4, axis=1)   # tetra4: constant
     return Y, S, Sn
 
 
@@ -152,29 +160,51 @@ def _basis(Z, order):
     return np.stack(cols, axis=1)
 
 
-def _spr_sums():
+def _kernel(name):
+    """A function of the C kernel spr.c, its argument types set once."""
     import ctypes
     from . import native
-    lib = native.load("spr")
-    f = lib.fm_spr_sums
+    f = getattr(native.load("spr"), name)
     if f.argtypes is None:
-        c = ctypes.c_void_p
-        f.argtypes = [ctypes.c_int64, ctypes.c_int64, c, ctypes.c_int64, c, c, c,
-                      ctypes.c_int32, c, c, c, c]
+        i64, i32, p, d = ctypes.c_int64, ctypes.c_int32, ctypes.c_void_p, ctypes.c_double
+        f.argtypes = {"fm_spr_sums": [i64, i64, p, i64, p, p, p, i32, p, p, p, p],
+                      "fm_spr_solve": [i64, i32, p, p, p, i64, d, p, p],
+                      "fm_tet_stresses": [i64, i32, p, i64, p, p, i64, p, i64, p, p, p, p],
+                      "fm_spr_eval": [i64, p, p, i64, p, p, p, i32, p, p]}[name]
         f.restype = ctypes.c_int
     return f
+
+
+def _compact(idx, n):
+    """(used values sorted, idx renumbered into them), in O(n) without sorting."""
+    mark = np.zeros(n, bool)
+    mark[idx.ravel()] = True
+    used = np.flatnonzero(mark)
+    new = np.full(n, -1, np.int64)
+    new[used] = np.arange(len(used))
+    return used, new[idx]
+
+
+def _first_occurrence(values, n):
+    """For each distinct value of *values* (flat), the value and the index of its first
+    occurrence, without sorting (later writes of a reversed sweep win)."""
+    first = np.full(n, -1, np.int64)
+    v = values.ravel()
+    first[v[::-1]] = np.arange(len(v) - 1, -1, -1)
+    used = np.flatnonzero(first >= 0)
+    return used, first[used]
 
 
 def _fit_patches(X, el, Y, S, order, n_nodes):
     """Least-squares polynomial of every corner-node patch.
 
     Returns (scale (n_nodes,), coefficients (n_nodes, T, 6), usable (n_nodes,) bool, number
-    of corner nodes).  The normal equations are summed by the C kernel ``spr.c`` and solved
-    all at once (:func:`_cholesky_solve`)."""
+    of corner nodes).  The normal equations are summed and solved (Cholesky, with the
+    conditioning check) by the C kernel ``spr.c``."""
     from . import native
     T = 4 if order == 1 else 10
     M, nq = Y.shape[:2]
-    verts, vid = np.unique(el[:, :4], return_inverse=True)
+    verts, vid = _compact(el[:, :4], len(X))
     nv = len(verts)
     vid = native.as_i32(vid.reshape(-1, 4))
     xv = native.as_f64(X[verts])
@@ -183,66 +213,39 @@ def _fit_patches(X, el, Y, S, order, n_nodes):
     count = np.empty(nv, np.int64)
     A = np.empty((nv, T, T))
     B = np.empty((nv, T, 6))
-    native.check(_spr_sums()(M, nq, vid.ctypes.data, nv, xv.ctypes.data, Yc.ctypes.data,
-                             Sc.ctypes.data, order, sc.ctypes.data, count.ctypes.data,
-                             A.ctypes.data, B.ctypes.data), "patch recovery")
+    native.check(_kernel("fm_spr_sums")(M, nq, vid.ctypes.data, nv, xv.ctypes.data,
+                                        Yc.ctypes.data, Sc.ctypes.data, order, sc.ctypes.data,
+                                        count.ctypes.data, A.ctypes.data, B.ctypes.data),
+                 "patch recovery")
+    coef_v = np.empty((nv, T, 6))
+    ok = np.empty(nv, np.int8)
+    native.check(_kernel("fm_spr_solve")(nv, order, A.ctypes.data, B.ctypes.data,
+                                         count.ctypes.data, 2 * T, 1e-10, coef_v.ctypes.data,
+                                         ok.ctypes.data), "patch recovery")
     scale = np.ones(n_nodes)
     scale[verts] = sc
     usable = np.zeros(n_nodes, bool)
+    usable[verts] = ok.astype(bool)
     coef = np.zeros((n_nodes, T, 6))
-    sel = np.flatnonzero(count >= 2 * T)
-    if len(sel):
-        ok, sol = _cholesky_solve(np.moveaxis(A[sel], 0, 2), np.moveaxis(B[sel], 0, 2))
-        good = verts[sel[ok]]
-        coef[good] = np.moveaxis(sol[:, :, ok], 2, 0)
-        usable[good] = True
+    coef[verts] = coef_v
     return scale, coef, usable, nv
 
 
-def _cholesky_solve(A, B, rcond=1e-10):
-    """Solve A x = B for many small symmetric positive definite systems at once.
-
-    A (T, T, K), B (T, c, K), the last axis running over the systems (so that each step is
-    one vector operation over all of them).  Returns (ok (K,), x (T, c, K)): ok is False
-    where a pivot falls below rcond times the largest diagonal entry (an ill-conditioned
-    patch)."""
-    T, K = A.shape[0], A.shape[2]
-    L = np.zeros_like(A)
-    ok = np.ones(K, bool)
-    top = np.max(np.stack([A[i, i] for i in range(T)]), axis=0)
-    for j in range(T):
-        d = A[j, j] - np.einsum("kn,kn->n", L[j, :j], L[j, :j]) if j else A[j, j].copy()
-        ok &= d > rcond * top
-        d = np.sqrt(np.where(d > 0, d, 1.0))
-        L[j, j] = d
-        for i in range(j + 1, T):
-            v = A[i, j] - (np.einsum("kn,kn->n", L[i, :j], L[j, :j]) if j else 0.0)
-            L[i, j] = v / d
-    y = np.empty_like(B)
-    for i in range(T):
-        v = B[i] - (np.einsum("kn,kcn->cn", L[i, :i], y[:i]) if i else 0.0)
-        y[i] = v / L[i, i]
-    x = np.empty_like(B)
-    for i in reversed(range(T)):
-        v = y[i] - (np.einsum("kn,kcn->cn", L[i + 1:, i], x[i + 1:]) if i < T - 1 else 0.0)
-        x[i] = v / L[i, i]
-    return ok, x
-
-
 def _evaluate(X, scale, coef, order, nodes_idx, patch_idx, out, weight):
-    """Add the patch polynomials *patch_idx* evaluated at *nodes_idx* to out / weight."""
-    step = 200000
-    for s in range(0, len(nodes_idx), step):
-        n_, v_ = nodes_idx[s:s + step], patch_idx[s:s + step]
-        Z = (X[n_] - X[v_]) / scale[v_][:, None]
-        vals = np.einsum("kt,ktc->kc", _basis(Z, order), coef[v_])
-        for j in range(6):
-            out[:, j] += np.bincount(n_, vals[:, j], minlength=len(out))
-        weight += np.bincount(n_, minlength=len(out))
+    """Add the patch polynomials *patch_idx* evaluated at *nodes_idx* to out / weight (the
+    C kernel's fm_spr_eval)."""
+    from . import native
+    pn = np.ascontiguousarray(nodes_idx, dtype=np.int64)
+    pv = np.ascontiguousarray(patch_idx, dtype=np.int64)
+    native.check(_kernel("fm_spr_eval")(len(pn), pn.ctypes.data, pv.ctypes.data, len(X),
+                                        X.ctypes.data, scale.ctypes.data, coef.ctypes.data,
+                                        order, out.ctypes.data, weight.ctypes.data),
+                 "patch recovery")
 
 
-def recover(X, el, etype, Y, S, Sn, recovery="spr"):
-    """Recovered nodal stresses (N, 6) and (patches fitted, corner nodes)."""
+def recover(X, el, etype, Y, S, Sn, recovery="spr", boundary=None):
+    """Recovered nodal stresses (N, 6) and (patches fitted, corner nodes).  *boundary*: the
+    (N,) mask of the boundary nodes when the caller has it (else found from the elements)."""
     n_nodes = len(X)
     n = fe.nodes_per_element(etype)
     order = 1 if n == 4 else 2
@@ -254,13 +257,14 @@ def recover(X, el, etype, Y, S, Sn, recovery="spr"):
         avg[:, j] = np.bincount(el.ravel(), flat[:, j], minlength=n_nodes)
     used = cnt > 0
     avg[used] /= cnt[used][:, None]
-    n_corner = len(np.unique(el[:, :4]))
     if recovery == "average":
-        return avg, 0, n_corner
+        return avg, 0, len(_compact(el[:, :4], n_nodes)[0])
     if recovery != "spr":
         raise InputError("unknown recovery %r: choose one of %s" % (recovery, ", ".join(RECOVERIES)))
-    scale, coef, usable, _ = _fit_patches(X, el, Y, S, order, n_nodes)
-    inner = usable & ~fe.boundary_nodes(el, n_nodes)
+    scale, coef, usable, n_corner = _fit_patches(X, el, Y, S, order, n_nodes)
+    if boundary is None:
+        boundary = fe.boundary_nodes(el, n_nodes)
+    inner = usable & ~boundary
     out = np.zeros((n_nodes, 6))
     weight = np.zeros(n_nodes)
     # interior corner nodes: their own patch
@@ -268,7 +272,7 @@ def recover(X, el, etype, Y, S, Sn, recovery="spr"):
     _evaluate(X, scale, coef, order, own, own, out, weight)
     # mid-side nodes: the patches of their edge's two interior ends
     if n == 10:
-        mids, first = np.unique(el[:, 4:], return_index=True)
+        mids, first = _first_occurrence(el[:, 4:], n_nodes)
         e_idx, slot = np.divmod(first, 6)
         ends = np.array(fe.TET10_EDGES)[slot]
         a = el[e_idx, ends[:, 0]]
@@ -296,10 +300,13 @@ def recover(X, el, etype, Y, S, Sn, recovery="spr"):
     return out, int(usable.sum()), n_corner
 
 
-def estimate(nodes, elements, element_type, displacements, E, nu, recovery="spr"):
+def estimate(nodes, elements, element_type, displacements, E, nu, recovery="spr",
+             boundary=None):
     """The ZZ error estimate (:class:`ErrorEstimate`) of the displacements of a tetra4 or
     tetra10 mesh (0-based ``elements`` in SMESH order) with Young's modulus *E* and Poisson's
-    ratio *nu* (numbers, or one per element)."""
+    ratio *nu* (numbers, or one per element).  *boundary*: optionally the (F, >= 3) boundary
+    faces of the mesh, which spare finding them from the elements (one material only: the
+    faces between materials are boundaries of their recoveries)."""
     X, el, U = _check(nodes, elements, element_type, displacements)
     n = fe.nodes_per_element(element_type)
     mats, group = _material(E, nu, len(el))
@@ -314,17 +321,24 @@ def estimate(nodes, elements, element_type, displacements, E, nu, recovery="spr"
     centre = np.zeros((len(el), 6))
     fitted = total = 0
     Nc = fe.shape_values(element_type, fe.centroid()[0])[0]
+    bmask = None
+    if boundary is not None and len(mats) == 1:
+        bmask = np.zeros(len(X), bool)
+        bmask[np.asarray(boundary)[:, :3].ravel()] = True
     for k, (Ek, nuk) in enumerate(mats):
         sel = np.flatnonzero(group == k)
         e_k = el[sel]
         D = fe.elasticity(Ek, nuk)
         C = fe.compliance(Ek, nuk)
         Y, S, Sn = element_fields(X, e_k, element_type, U, D)
-        rec, used, tot = recover(X, e_k, element_type, Y, S, Sn, recovery)
+        rec, used, tot = recover(X, e_k, element_type, Y, S, Sn, recovery, bmask)
         fitted += used
         total += tot
-        nodes_k = np.unique(e_k)
-        recovered[nodes_k] = rec[nodes_k]
+        if len(mats) == 1:
+            recovered = rec
+        else:
+            nodes_k = _compact(e_k, len(X))[0]
+            recovered[nodes_k] = rec[nodes_k]
         for s in range(0, len(sel), CHUNK):
             idx = sel[s:s + CHUNK]
             sn = Sn[s:s + CHUNK]

@@ -244,7 +244,8 @@ def estimate_from_inputs(inputs, recovery="spr"):
     """The estimate of ``estimate_inputs``; touches no document object."""
     mesh = inputs["mesh"]
     est = core_estimate.estimate(mesh.nodes, mesh.elements, mesh.element_type, inputs["U"],
-                                 inputs["E"], inputs["nu"], recovery=recovery)
+                                 inputs["E"], inputs["nu"], recovery=recovery,
+                                 boundary=mesh.boundary)
     est.nodes, est.elements, est.mesh = mesh.nodes, mesh.elements, mesh
     est.displacements = inputs["U"]
     est.source = inputs["source"]

@@ -48,6 +48,32 @@ def test_shape_functions(etype):
         assert np.allclose(fd, d[:, :, k], atol=1e-8)
 
 
+def test_element_stresses_of_the_kernel_match_numpy():
+    """fm_tet_stresses (C) against fe.displacement_gradients (numpy), on tetra10 with curved
+    edges (mid-side nodes moved off the chords) and straight ones."""
+    X, T = box(3, order=2, jitter=0.2, seed=9)
+    rng = np.random.default_rng(4)
+    mids = np.unique(T[:40, 4:])
+    X = X.copy()
+    X[mids] += rng.uniform(-0.02, 0.02, (len(mids), 3))
+    U = 1e-3 * np.stack([np.sin(X[:, 0]), X[:, 1] ** 2, X[:, 0] * X[:, 2]], axis=1)
+    D = fe.elasticity(E, NU)
+    Y, S, Sn = es.element_fields(X, T, "tetra10", U, D)
+    xi_s, _ = fe.gauss4()
+    ref = fe.voigt(fe.displacement_gradients(X[T], U[T], "tetra10",
+                                             np.vstack([xi_s, fe.NODE_XI]))) @ D.T
+    assert np.allclose(S, ref[:, :4], rtol=1e-10, atol=1e-12)
+    assert np.allclose(Sn, ref[:, 4:], rtol=1e-10, atol=1e-12)
+    assert np.allclose(Y, fe.shape_values("tetra10", xi_s) @ X[T])
+    # and both against the plain isoparametric gradients
+    G, _ = fe.gradients(X[T], "tetra10", xi_s)
+    assert np.allclose(fe.strains(U[T], G) @ D.T, S, rtol=1e-10, atol=1e-12)
+    flat = X.copy()
+    flat[T[0, :4]] = flat[T[0, 0]]
+    with pytest.raises(InputError, match="singular Jacobian"):
+        es.element_fields(flat, T, "tetra10", U, D)
+
+
 def test_elasticity_and_compliance_are_inverse():
     assert np.allclose(fe.elasticity(E, NU) @ fe.compliance(E, NU), np.eye(6), atol=1e-12)
     with pytest.raises(InputError, match="Poisson"):
@@ -143,3 +169,15 @@ def test_bad_input_is_named():
         es.estimate(X, T, "tetra4", np.zeros_like(X), E, 0.7)
     with pytest.raises(InputError, match="unknown recovery"):
         es.estimate(X, T, "tetra4", np.zeros_like(X), E, NU, recovery="magic")
+
+
+def test_given_boundary_faces_give_the_same_estimate():
+    X, T = box(4, order=2, jitter=0.2, seed=8)
+    U = _smooth(X)
+    a = es.estimate(X, T, "tetra10", U, E, NU)
+    t = T[:, :4].astype(np.int64)
+    faces = np.sort(np.concatenate([t[:, [0, 1, 2]], t[:, [0, 1, 3]], t[:, [0, 2, 3]],
+                                    t[:, [1, 2, 3]]]), axis=1)
+    u, cnt = np.unique(faces, axis=0, return_counts=True)
+    b = es.estimate(X, T, "tetra10", U, E, NU, boundary=u[cnt == 1])
+    assert np.allclose(a.indicator, b.indicator) and np.allclose(a.recovered, b.recovered)

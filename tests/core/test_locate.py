@@ -1,6 +1,7 @@
 # SPDX-License-Identifier: LGPL-2.1-or-later
 """Point location in tetrahedral meshes and the Lipschitz envelope on their edges
-(core.locate, C kernel meshfield.c), against brute force and scipy."""
+(core.locate, C kernel meshfield.c), against brute force and scipy; both kernels of the
+adaptive loop (meshfield.c, spr.c) under AddressSanitizer and UBSan."""
 import numpy as np
 import pytest
 from hypothesis import given, settings, strategies as st
@@ -119,6 +120,18 @@ for n, jitter, power in ((1, 0.0, 1), (3, 0.3, 1), (8, 0.2, 4)):
     E = locate.mesh_edges(T)
     w = np.linalg.norm(X[E[:, 0]] - X[E[:, 1]], axis=1)
     locate.lipschitz_envelope(rng.uniform(0.1, 1.0, len(X)), E, w, 0.3)
+from freecad_fuzzymesh.core import estimate, fe
+for order, et in ((1, "tetra4"), (2, "tetra10")):
+    for n in (1, 2, 4):
+        X, T = box(n, order=order, jitter=0.2, seed=n)
+        estimate.estimate(X, T, et, 1e-3 * np.sin(X), 2e5, 0.3)
+X, T = box(2, order=2)
+X[T[0, :4]] = X[T[0, 0]]
+try:
+    estimate.element_fields(X, T, "tetra10", np.zeros_like(X), fe.elasticity(2e5, 0.3))
+    raise SystemExit("no InputError")
+except Exception as exc:
+    assert "singular" in str(exc), exc
 flat = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [1, 1, 0], [0, 0, 1.0]])
 locate.TetLocator(flat, [[0, 1, 2, 3], [0, 1, 2, 4]]).locate(rng.random((100, 3)))
 os.environ["FUZZYMESH_MEMORY_CAP_MB"] = "1"

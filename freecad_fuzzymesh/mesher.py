@@ -86,17 +86,45 @@ def bind_patterns(patterns, shape):
     return [p.bind(shape) if hasattr(p, "bind") else p for p in patterns]
 
 
-def build_field(patterns, gradation=None):
+def with_feature_size(patterns, shape, feature_size=True, kind="solid"):
+    """*patterns* with the geometry's pattern added and bound to *shape*.
+
+    ``feature_size``: True adds ``FeatureSize()`` unless the list holds a FeatureSize, a
+    ``FeatureSize(...)`` instance is added (in place of the list's own), False adds none.
+    Every FeatureSize of the list is bound to *shape* (shells: without wall thickness and
+    gaps)."""
+    from .patterns import FeatureSize
+    patterns = list(patterns)
+    have = [p for p in patterns if isinstance(p, FeatureSize)]
+    if isinstance(feature_size, FeatureSize):
+        patterns = [p for p in patterns if not isinstance(p, FeatureSize)] + [feature_size]
+    elif feature_size is True and not have:
+        patterns.append(FeatureSize())
+    elif feature_size not in (True, False, None):
+        raise InputError("feature_size must be True, False or a FeatureSize(...) pattern, "
+                         "got %r" % (feature_size,))
+    out = []
+    for p in patterns:
+        if isinstance(p, FeatureSize):
+            p = (p.for_surfaces() if kind == "shell" else p).bind(shape)
+        out.append(p)
+    return out
+
+
+def build_field(patterns, gradation=None, shape=None, feature_size=False, kind="solid"):
+    """The spacing field of *patterns*.  With *shape*, the geometry's pattern is added and
+    bound to it first (``with_feature_size``; ``feature_size`` True adds the default)."""
     if patterns is None or (hasattr(patterns, "__len__") and len(patterns) == 0):
         raise InputError("no node pattern given: pass at least [fm.Uniform(spacing=...)]")
     if not isinstance(patterns, (list, tuple)):
         patterns = [patterns]
-    cores = []
     for p in patterns:
         if not hasattr(p, "to_core"):
             raise InputError("%r is not a node pattern: use fm.Uniform(spacing=...) and the other "
                              "pattern classes" % (p,))
-        cores.append(p.to_core())
+    if shape is not None:
+        patterns = with_feature_size(patterns, shape, feature_size, kind)
+    cores = [p.to_core() for p in patterns]
     field = SpacingField(cores)
     if gradation is not None:
         from .core import gradation as grad
@@ -105,7 +133,8 @@ def build_field(patterns, gradation=None):
 
 
 def mesh_shape(shape, patterns, kind="solid", order=1, smoothing=5, target_nodes=None,
-               quads=False, gradation=None, progress=None, max_nodes=MAX_NODES_DEFAULT):
+               quads=False, gradation=None, progress=None, max_nodes=MAX_NODES_DEFAULT,
+               feature_size=True):
     """Mesh *shape* with the spacing field of *patterns*; return a :class:`Mesh`.
 
     kind      "solid" (tetrahedra) or "shell" (triangles, or quads with quads=True)
@@ -114,6 +143,8 @@ def mesh_shape(shape, patterns, kind="solid", order=1, smoothing=5, target_nodes
     target_nodes  an int: the spacing field is scaled so that the mesh has about this many
               nodes (solids and shells; within a few per cent)
     progress  callable(fraction, text); returning False cancels (CancelledError)
+    feature_size  the geometry's pattern (``patterns.FeatureSize``): True adds the default
+              one unless *patterns* holds one, a FeatureSize(...) adds that one, False none
     """
     if kind not in ("solid", "shell"):
         raise InputError("kind must be 'solid' or 'shell', got %r" % (kind,))
@@ -123,12 +154,29 @@ def mesh_shape(shape, patterns, kind="solid", order=1, smoothing=5, target_nodes
         raise InputError("smoothing must be a number of iterations >= 0, got %r" % (smoothing,))
     if target_nodes is not None and (int(target_nodes) < 4 or int(target_nodes) > max_nodes):
         raise InputError("target_nodes must be between 4 and %d, got %r" % (max_nodes, target_nodes))
-    field = build_field(bind_patterns(patterns, shape), gradation)
     if kind == "shell":
         from . import shell
-        return shell.mesh_shell(shape, field, order=order, quads=quads, smoothing=smoothing,
-                                progress=progress, target_nodes=target_nodes)
-    return _mesh_solid(shape, field, order, int(smoothing), target_nodes, progress, max_nodes)
+        return shell.mesh_shell(shape, bind_patterns(patterns, shape), order=order, quads=quads,
+                                smoothing=smoothing, progress=progress, target_nodes=target_nodes,
+                                gradation=gradation, feature_size=feature_size)
+    if feature_size is not False and feature_size is not None:
+        check_solid_shape(shape)          # say what is wrong with the shape before measuring it
+    _progress(progress, 0.0, "feature sizes of the geometry")
+    t0 = time.perf_counter()
+    field = build_field(bind_patterns(patterns, shape), gradation, shape=shape,
+                        feature_size=feature_size)
+    t_field = time.perf_counter() - t0
+    mesh = _mesh_solid(shape, field, order, int(smoothing), target_nodes, progress, max_nodes)
+    _feature_stats(mesh.stats, field, t_field)
+    return mesh
+
+
+def _feature_stats(stats, field, t_field):
+    """The geometry pattern's figures in a mesh's stats: its time, its sources by reason."""
+    stats["t_features"] = t_field
+    for b in getattr(field, "bounds", []):
+        stats["feature_sources"] = len(b.sources)
+        stats["feature_reasons"] = b.sources.summary()
 
 
 def _mesh_solid(shape, field, order, smoothing, target_nodes, progress, max_nodes):

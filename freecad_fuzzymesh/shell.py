@@ -351,10 +351,14 @@ def _second_order(geo, elements, labels, segs):
 
 
 def mesh_shell(shape_or_faces, field, order=1, quads=False, quad_dominant=False, smoothing=5,
-               progress=None, min_quality=None, target_nodes=None):
+               progress=None, min_quality=None, target_nodes=None, gradation=None,
+               feature_size=True):
     """Shell mesh of the faces of *shape_or_faces*; returns a :class:`Mesh`.
 
-    field          spacing field (``core.density.SpacingField``): node spacing h(x)
+    field          spacing field (``core.density.SpacingField``): node spacing h(x); or a
+                   list of node patterns, made into the field here with the geometry's
+                   pattern (``feature_size`` as in ``mesher.mesh_shape``: curvature, short
+                   edges and narrow faces; a shell has no wall thickness) and ``gradation``
     order          1 (tria3 / quad4) or 2 (tria6 / quad8, mid-side nodes on the geometry)
     quads          True: all-quad mesh by the paper's conversion (section 3.6);
                    "dominant": the same as quad_dominant=True
@@ -373,6 +377,14 @@ def mesh_shell(shape_or_faces, field, order=1, quads=False, quad_dominant=False,
     if order not in (1, 2):
         raise InputError("order must be 1 or 2, got %r" % (order,))
     shape = shell_shape(shape_or_faces)
+    t_field = None
+    if not hasattr(field, "spacing"):
+        from .mesher import build_field, _progress
+        t0 = time.perf_counter()
+        _progress(progress, 0.0, "feature sizes of the geometry")
+        field = build_field(field, gradation, shape=shape, feature_size=feature_size,
+                            kind="shell")
+        t_field = time.perf_counter() - t0
     if isinstance(quads, str):
         if quads != "dominant":
             raise InputError("quads must be True, False or 'dominant', got %r" % (quads,))
@@ -387,9 +399,14 @@ def mesh_shell(shape_or_faces, field, order=1, quads=False, quad_dominant=False,
         return _shell_pass(shape, dom, f, order, quads, quad_dominant, all_quad, smoothing,
                            progress, min_quality, time.perf_counter())
     if target_nodes is None:
-        return one_pass(tri_field)[0]
-    kind = ("quad" if all_quad else "tria") + str(order)
-    return _to_target(dom, tri_field, int(target_nodes), one_pass, NODES_PER_SAMPLED[kind])
+        mesh = one_pass(tri_field)[0]
+    else:
+        kind = ("quad" if all_quad else "tria") + str(order)
+        mesh = _to_target(dom, tri_field, int(target_nodes), one_pass, NODES_PER_SAMPLED[kind])
+    if t_field is not None:
+        from .mesher import _feature_stats
+        _feature_stats(mesh.stats, field, t_field)
+    return mesh
 
 
 TARGET_TOLERANCE = 0.02     # a pass within 2 % of the target is kept

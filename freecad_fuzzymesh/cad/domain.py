@@ -36,6 +36,75 @@ def surface_points(face, UV):
     return SurfaceEval.of_face(face).points(UV)
 
 
+def local_min_spacing(field, bound_box):
+    """A lower bound of the field's spacing over a FreeCAD BoundBox (the field's global
+    one for fields that cannot bound a region)."""
+    try:
+        lo = (bound_box.XMin, bound_box.YMin, bound_box.ZMin)
+        hi = (bound_box.XMax, bound_box.YMax, bound_box.ZMax)
+        return float(field.min_spacing(lo, hi))
+    except TypeError:
+        return float(field.min_spacing())
+
+
+MAX_FACE_CANDIDATES = 4_000_000
+TILE_CANDIDATES = 40_000   # a face lattice larger than this is made of tiles, each with its step
+
+
+def _face_lattice(points, bnd, box, su, sv, hmin, field):
+    """(K, 2) face parameters inside the face, on a lattice of step LATTICE * h in the
+    surface metric, or None when that would be more than MAX_FACE_CANDIDATES (``points``
+    maps (K, 2) parameters to (K, 3) points of the surface).
+
+    A lattice at the face's smallest spacing everywhere costs area / h_min^2 candidates
+    (a big face with one fine spot, a small hole or a narrow strip next to it, would be
+    fine all over): past TILE_CANDIDATES the (u, v) range is cut into tiles, and each tile
+    takes the step of the field's smallest spacing over its region in space (a lower bound
+    from ``field.min_spacing(lo, hi)``), never finer than ``hmin``."""
+    u0, u1, v0, v1 = box
+    step = LATTICE * hmin
+    nu = max(2, int(math.ceil((u1 - u0) * su / step)))
+    nv = max(2, int(math.ceil((v1 - v0) * sv / step)))
+    if nu * nv <= TILE_CANDIDATES:
+        gu = u0 + (np.arange(nu) + 0.5) * (u1 - u0) / nu
+        gv = v0 + (np.arange(nv) + 0.5) * (v1 - v0) / nv
+        keep = bnd.inside(gu, gv)
+        return np.stack(np.meshgrid(gu, gv, indexing="ij"), axis=-1).reshape(-1, 2)[keep]
+    tiles = int(math.ceil(math.sqrt(nu * nv / float(TILE_CANDIDATES))))
+    tu = min(tiles, nu)
+    tv = min(tiles, nv)
+    eu = np.linspace(u0, u1, tu + 1)
+    ev = np.linspace(v0, v1, tv + 1)
+    # each tile's region in space: 3 x 3 surface points, grown by half its metric size
+    cu = np.array([np.linspace(eu[i], eu[i + 1], 3) for i in range(tu)])
+    cv = np.array([np.linspace(ev[j], ev[j + 1], 3) for j in range(tv)])
+    out = []
+    total = 0
+    for i in range(tu):
+        for j in range(tv):
+            uv = np.stack(np.meshgrid(cu[i], cv[j], indexing="ij"), axis=-1).reshape(-1, 2)
+            X = points(uv)
+            pad = 0.5 * math.hypot((eu[i + 1] - eu[i]) * su, (ev[j + 1] - ev[j]) * sv)
+            lo, hi = X.min(axis=0) - pad, X.max(axis=0) + pad
+            try:
+                ht = float(field.min_spacing(lo, hi))
+            except TypeError:
+                ht = hmin
+            st = LATTICE * max(hmin, ht)
+            mu = max(1, int(math.ceil((eu[i + 1] - eu[i]) * su / st)))
+            mv = max(1, int(math.ceil((ev[j + 1] - ev[j]) * sv / st)))
+            total += mu * mv
+            if total > MAX_FACE_CANDIDATES:
+                return None
+            gu = eu[i] + (np.arange(mu) + 0.5) * (eu[i + 1] - eu[i]) / mu
+            gv = ev[j] + (np.arange(mv) + 0.5) * (ev[j + 1] - ev[j]) / mv
+            keep = bnd.inside(gu, gv)
+            if keep.any():
+                out.append(np.stack(np.meshgrid(gu, gv, indexing="ij"),
+                                    axis=-1).reshape(-1, 2)[keep])
+    return np.vstack(out) if out else np.zeros((0, 2))
+
+
 class NodeSet:
     """Nodes placed on the boundary (and later the volume) of a domain.
 
@@ -43,54 +112,67 @@ class NodeSet:
     the vertex / edge / face in the shape's Vertexes / Edges / Faces; uv (N,2) face
     parameters of face nodes (NaN elsewhere); h (N,) spacing at each node;
     edge_nodes: edge index -> (node ids ordered along the edge, curve parameters).
+
+    The arrays grow by doubling, so adding a face's nodes costs what they are, not what
+    the set holds; the properties are views of the first N rows (read them, do not keep
+    them across an ``add``).
     """
 
+    _FIELDS = (("points", (3,), np.float64, 0.0), ("kind", (), np.int8, 0),
+               ("entity", (), np.int32, 0), ("uv", (2,), np.float64, np.nan),
+               ("h", (), np.float64, 0.0))
+
     def __init__(self):
-        self._pts, self._kind, self._ent, self._uv, self._h = [], [], [], [], []
         self.edge_nodes = {}
         self.n = 0
-        self._cache = {}
+        self._cap = 0
+        self._arrays = {name: np.zeros((0,) + shape, dtype) for name, shape, dtype, _ in
+                        self._FIELDS}
+
+    def _reserve(self, n):
+        if n <= self._cap:
+            return
+        cap = max(n, 2 * self._cap, 1024)
+        for name, shape, dtype, fill in self._FIELDS:
+            new = np.full((cap,) + shape, fill, dtype)
+            new[:self.n] = self._arrays[name][:self.n]
+            self._arrays[name] = new
+        self._cap = cap
 
     def add(self, pts, kind, entity, h, uv=None):
-        self._cache = {}
         pts = np.asarray(pts, dtype=np.float64).reshape(-1, 3)
         k = len(pts)
         ids = np.arange(self.n, self.n + k, dtype=np.int32)
-        self._pts.append(pts)
-        self._kind.append(np.full(k, kind, dtype=np.int8))
-        self._ent.append(np.broadcast_to(np.asarray(entity, dtype=np.int32), (k,)).copy())
-        self._uv.append(np.full((k, 2), np.nan) if uv is None else np.asarray(uv, float).reshape(-1, 2))
-        self._h.append(np.broadcast_to(np.asarray(h, dtype=np.float64), (k,)).copy())
+        self._reserve(self.n + k)
+        sl = slice(self.n, self.n + k)
+        A = self._arrays
+        A["points"][sl] = pts
+        A["kind"][sl] = kind
+        A["entity"][sl] = entity
+        A["uv"][sl] = np.nan if uv is None else np.asarray(uv, float).reshape(-1, 2)
+        A["h"][sl] = h
         self.n += k
         return ids
 
-    def _cat(self, name, parts, empty):
-        """The concatenated parts (cached until the next ``add``; callers must not write
-        into the returned array)."""
-        out = self._cache.get(name)
-        if out is None:
-            out = self._cache[name] = np.concatenate(parts) if parts else empty
-        return out
-
     @property
     def points(self):
-        return self._cat("points", self._pts, np.zeros((0, 3)))
+        return self._arrays["points"][:self.n]
 
     @property
     def kind(self):
-        return self._cat("kind", self._kind, np.zeros(0, np.int8))
+        return self._arrays["kind"][:self.n]
 
     @property
     def entity(self):
-        return self._cat("entity", self._ent, np.zeros(0, np.int32))
+        return self._arrays["entity"][:self.n]
 
     @property
     def uv(self):
-        return self._cat("uv", self._uv, np.zeros((0, 2)))
+        return self._arrays["uv"][:self.n]
 
     @property
     def h(self):
-        return self._cat("h", self._h, np.zeros(0))
+        return self._arrays["h"][:self.n]
 
 
 class Domain:
@@ -176,7 +258,7 @@ class Domain:
             return None
         ce = self.curve(ei)
         length = ce.length
-        hmin = field.min_spacing()
+        hmin = local_min_spacing(field, edge.BoundBox)
         n_poly = int(min(max(64, 8 * length / hmin), 200000))
         t0, t1 = ce.range
         tp = np.linspace(t0, t1, n_poly + 1)
@@ -247,33 +329,23 @@ class Domain:
         face = self.faces[fi]
         bnd = boundaries(self, ns, fi)
         u0, u1, v0, v1 = bnd.range
-        # surface metric on a coarse grid: largest |S_u|, |S_v| and the smallest spacing
+        # the largest |S_u|, |S_v| over the face and the smallest spacing on it set the step
         se = self.surface(fi)
-        k = 9
-        grid = np.stack(np.meshgrid(np.linspace(u0, u1, k), np.linspace(v0, v1, k),
-                                    indexing="ij"), axis=-1).reshape(-1, 2)
-        probe, du, dv = se.derivatives(grid)
-        su = float(np.linalg.norm(du, axis=1).max())
-        sv = float(np.linalg.norm(dv, axis=1).max())
-        hprobe = field.spacing(probe)
+        su, sv = bnd.su_max, bnd.sv_max
+        hprobe = field.spacing(bnd.probe)
         gb = np.unique(bnd.gid)
-        hmin = min(float(hprobe.min()), field.min_spacing() * 4.0)
+        fmin = local_min_spacing(field, face.BoundBox)
+        hmin = min(float(hprobe.min()), fmin * 4.0)
         if len(gb):
             hmin = min(hmin, float(ns.h[gb].min()))
-        hmin = max(hmin, field.min_spacing())
-        step = LATTICE * hmin
-        nu = max(2, int(math.ceil((u1 - u0) * su / step)))
-        nv = max(2, int(math.ceil((v1 - v0) * sv / step)))
-        if nu * nv > 4_000_000:
-            raise InputError("%s would need %d surface candidates at spacing %g: use a coarser "
-                             "spacing or a local pattern instead of a fine base spacing"
-                             % (self.describe_face(fi), nu * nv, hmin))
-        gu = u0 + (np.arange(nu) + 0.5) * (u1 - u0) / nu
-        gv = v0 + (np.arange(nv) + 0.5) * (v1 - v0) / nv
-        keep = bnd.inside(gu, gv)
-        if not keep.any():
+        hmin = max(hmin, fmin)
+        UV = _face_lattice(se.points, bnd, (u0, u1, v0, v1), su, sv, hmin, field)
+        if UV is None:
+            raise InputError("%s would need more than %d surface candidates at spacing %g: use "
+                             "a coarser spacing or a local pattern instead of a fine base spacing"
+                             % (self.describe_face(fi), MAX_FACE_CANDIDATES, hmin))
+        if not len(UV):
             return
-        UV = np.stack(np.meshgrid(gu, gv, indexing="ij"), axis=-1).reshape(-1, 2)[keep]
         P = se.points(UV)
         H = field.spacing(P)
         acc = core_nodes.accept(P, H, ns.points[gb], ns.h[gb], ratio=ACCEPT_RATIO)

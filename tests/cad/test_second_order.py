@@ -53,7 +53,8 @@ def test_folding_mid_nodes_are_straightened_counted_and_reported():
     number of boundary mid-nodes that are not on the shape.  No element folds."""
     from freecad_fuzzymesh.core import quality as cq
     shape = Part.makeTorus(10, 1.5)
-    mesh = fm.mesh_shape(shape, [fm.Uniform(spacing=1.5)], order=2)
+    # (without the geometry's pattern, which would refine the tube and leave nothing to fold)
+    mesh = fm.mesh_shape(shape, [fm.Uniform(spacing=1.5)], order=2, feature_size=False)
     n = mesh.stats["order2_straightened"]
     q = mesh.quality()
     print("torus: %d of %d boundary mid-nodes straightened, min Jacobian ratio %.3f"
@@ -69,7 +70,8 @@ def test_shell_quad8_fold_repair():
     radius 3): every element positive, the straightened mid-nodes counted."""
     from freecad_fuzzymesh.core import quality as cq
     shape = Part.makeSphere(3)
-    mesh = fm.mesh_shape(shape, [fm.Uniform(spacing=1.5)], kind="shell", quads=True, order=2)
+    mesh = fm.mesh_shape(shape, [fm.Uniform(spacing=1.5)], kind="shell", quads=True, order=2,
+                         feature_size=False)
     n = mesh.stats["order2_straightened"]
     assert n > 0 and mesh.quality()["straightened_midnodes"] == n
     assert _off_shape(shape, mesh.nodes, np.unique(mesh.elements[:, 4:])) == n
@@ -81,7 +83,9 @@ def test_inverted_linear_quads_are_refused_at_order_2():
     fault, reported as 'inverted' at order 1); at order 2 the mesher raises instead of
     returning quad8 elements with a negative Jacobian."""
     ring = Part.makeCylinder(10, 2).cut(Part.makeCylinder(9, 2))
-    linear = fm.mesh_shape(ring, [fm.Uniform(3.0)], kind="shell", quads=True, order=1)
+    linear = fm.mesh_shape(ring, [fm.Uniform(3.0)], kind="shell", quads=True, order=1,
+                           feature_size=False)
     assert linear.quality()["inverted"] > 0
     with pytest.raises(fm.MeshingError, match="non-positive Jacobian"):
-        fm.mesh_shape(ring, [fm.Uniform(3.0)], kind="shell", quads=True, order=2)
+        fm.mesh_shape(ring, [fm.Uniform(3.0)], kind="shell", quads=True, order=2,
+                      feature_size=False)

@@ -33,12 +33,13 @@ def doc():
         FreeCAD.closeDocument(name)
 
 
-def symmetric_analysis(doc, shape, spacing, order, pressure="10 MPa"):
+def symmetric_analysis(doc, shape, spacing, order, pressure="10 MPa", feature_size=True):
     """Tension on x = L, symmetry on x = 0, y = 0 and z = 0."""
     part = doc.addObject("Part::Feature", "Part")
     part.Shape = shape
     doc.recompute()
-    mesh = fm.make_mesh(doc, part, [fm.Uniform(spacing)], order=order)
+    mesh = fm.make_mesh(doc, part, [fm.Uniform(spacing)], order=order,
+                        feature_size=feature_size)
     doc.recompute()
     end = an.faces_where(part.Shape, lambda c: abs(c.x - shape.BoundBox.XMax) < 1e-9)
     a = an.static_analysis(doc, part, mesh, fixed=None, pressure=pressure, pressure_faces=end)
@@ -70,13 +71,14 @@ def test_uniform_tension_gives_a_zero_indicator(doc, order):
 @pytest.mark.parametrize("order,sizes,theory", [(1, (1.0, 0.7, 0.5), 1 / 3),
                                                 (2, (2.0, 1.4, 1.0), 2 / 3)])
 def test_estimate_falls_at_the_rate_of_the_element_order(doc, order, sizes, theory):
-    """Uniform refinement of a smooth problem: eta ~ h^p ~ N^(-p/3).  Measured (see
-    docs/adaptive.md): tetra4 -0.25, tetra10 -0.56 over these sizes."""
+    """Uniform refinement of a smooth problem: eta ~ h^p ~ N^(-p/3).  Uniform means without
+    the geometry's pattern, which refines the hole more at the coarse sizes than at the fine
+    ones and so flattens the slope (tetra10: -0.32 with it)."""
     rows = []
     for h in sizes:
         for o in list(doc.Objects):
             doc.removeObject(o.Name)
-        part, mesh, a = symmetric_analysis(doc, plate(), h, order)
+        part, mesh, a = symmetric_analysis(doc, plate(), h, order, feature_size=False)
         an.run_ccx(a)
         est = fm.estimate_error(a)
         rows.append((est.dofs, est.relative))

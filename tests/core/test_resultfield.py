@@ -109,3 +109,32 @@ def test_bad_values_are_refused():
         rf.ResultCore(X, T, np.ones(3))
     with pytest.raises(InputError, match="gradation"):
         rf.graded(X, T, np.ones(len(X)), 1.0)
+
+
+def test_result_pattern_user_pattern_and_geometry_bound_combine():
+    """The three kinds together: the superposition of the user's and the result pattern
+    (rules 1-3), then the geometry's bound as h = min(h_user, h_geo) (rule 4)."""
+    from freecad_fuzzymesh.core import sizefield as sf
+    X, T, h = _field_on_box()
+    res = rf.ResultCore(X, T, h)
+    hole = cp.HoleCore(cp.Circle((10, 10, 5), (0, 0, 1), 2.0, 5.0), 0.2, 2.0, core=0.5,
+                       rings=False)
+    geo = sf.FeatureSizeCore(sf.Sources([[10.0, 0.0, 5.0]], [0.05], 0.0, sf.THICKNESS), 1.3)
+    for grad in (None, 1.3):
+        user = SpacingField([cp.UniformCore(5.0), res, hole], gradation=grad)
+        both = SpacingField([cp.UniformCore(5.0), res, hole, geo], gradation=grad)
+        P = np.random.default_rng(3).uniform(0.2, 9.8, (6000, 3))
+        hu, hg = user.spacing(P), geo.spacing(P, cap=user.spacing(P), gradation=grad)
+        mu, hb, who = both.evaluate(P)
+        assert np.allclose(hb, np.minimum(hu, hg))
+        finer = hg < hu
+        assert finer.any() and (~finer).any()
+        assert (who[finer] == 3).all() and (mu[finer] == 1.0).all()
+        # where the bound is coarser, the user's and the result pattern keep their say
+        _, _, who_u = user.evaluate(P)
+        assert (who[~finer] == who_u[~finer]).all()
+        assert set(np.unique(who[~finer])) >= {1}
+        # a box lower bound over all three (the result pattern has no cone table)
+        lo, hi = np.array([0.5, 0.5, 0.5]), np.array([3.0, 3.0, 3.0])
+        inside = np.all((P >= lo) & (P <= hi), axis=1)
+        assert both.min_spacing(lo, hi) <= hb[inside].min() + 1e-12

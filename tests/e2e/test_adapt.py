@@ -231,3 +231,18 @@ def test_cli_adapt_headless(doc, tmp_path):
     res = subprocess.run([sys.executable, "-m", "freecad_fuzzymesh", "adapt", bare_path],
                          env=env, capture_output=True, text=True, timeout=120)
     assert res.returncode == 3 and "no FEM analysis" in res.stderr, res.stderr
+
+
+def test_the_readme_adapt_example_runs(doc):
+    """The README's adaptive-loop example, on the plate's analysis, as written."""
+    import re
+    root = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+    text = open(os.path.join(root, "README.md"), encoding="utf-8").read()
+    section = text.split("## Adaptive meshing from CalculiX results", 1)[1]
+    code = re.search(r"```python\n(.*?)```", section, re.S).group(1)
+    part, mesh, a = symmetric_analysis(doc, plate(), 2.5, 2)
+    env = {"fm": fm, "analysis": a}
+    exec(compile(code, "README.md", "exec"), env)
+    h = env["history"]
+    assert len(h) >= 1 and h[-1]["error"] <= 0.05 and h.converged, h.table()
+    assert h[-1]["quantity"] > 10.0          # the peak von Mises over the 10 MPa tension

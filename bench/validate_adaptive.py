@@ -233,8 +233,8 @@ def l_shape():
 
 
 def lbracket_analysis(doc, spacing, feature_size=False):
-    """The L: the arm end x = a fixed, 20 kN along -y on the other arm's end y = a: the
-    re-entrant edge at (b, b) opens.  Uniform means uniform: without the geometry's pattern
+    """The L: the arm end x = a fixed, 20 kN along y on the other arm's end y = a: it bends
+    about the re-entrant edge at (b, b).  Uniform means uniform: without the geometry's pattern
     by default."""
     import freecad_fuzzymesh as fm
     from freecad_fuzzymesh.fem import analysis as an

@@ -255,6 +255,19 @@ def _cell_keys(X, origin, size):
     return (g[:, 0] * 73856093) ^ (g[:, 1] * 19349663) ^ (g[:, 2] * 83492791)
 
 
+def _corner_minimum(field, C, lo, size, corners):
+    """The smallest spacing at the 8 corners of each cell (centres *C*, one grid of side
+    *size* from *lo*), each corner asked once however many cells share it."""
+    g = np.rint((C - lo) / size - 0.5).astype(np.int64)
+    K = (g[None, :, :] + ((corners + 1) // 2).astype(np.int64)[:, None, :]).reshape(-1, 3)
+    m = K.max(axis=0) + 1
+    key = (K[:, 0] * m[1] + K[:, 1]) * m[2] + K[:, 2]
+    uk, inv = np.unique(key, return_inverse=True)
+    U = np.column_stack([uk // (m[1] * m[2]), (uk // m[2]) % m[1], uk % m[2]])
+    hc = field.spacing(lo + U * size)
+    return hc[inv.reshape(-1)].reshape(8, len(C)).min(axis=0)
+
+
 def volume_quadrature(field, bbox, inside, refine=0.5, max_cells=3_000_000, seeds=None):
     """Octree cell centres inside the domain and their volumes.  A cell is split in eight
     while its size exceeds ``refine`` x the smallest spacing at its centre and 8 corners, and
@@ -276,8 +289,7 @@ def volume_quadrature(field, bbox, inside, refine=0.5, max_cells=3_000_000, seed
     for _ in range(40):
         if not len(C):
             break
-        Q = np.vstack([C] + [C + 0.5 * size * o for o in corners])
-        h = field.spacing(Q).reshape(9, len(C)).min(axis=0)
+        h = np.minimum(field.spacing(C), _corner_minimum(field, C, lo, size, corners))
         if len(S):
             # the finest seed in each cell (cells of one level lie on one grid from lo)
             ks = _cell_keys(S, lo, size)

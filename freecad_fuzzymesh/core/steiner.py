@@ -11,17 +11,20 @@ tetrahedra joining that centre to the cavity's boundary faces, when every one of
 positive and the worst is better than the worst it replaces.  The optimiser then smooths
 the new nodes like any other interior node.
 
-The work is per bad element (a handful on a mesh of a million); it is done in numpy over a
-vertex-to-element index, not in the optimiser's kernel.
+The work is per bad element (a handful on a mesh of a million), in Python over the
+elements' face neighbours and boundary flags (``conform.components``, built in C once a
+round), not in the optimiser's kernel.
 """
 import numpy as np
 
 from .mesh import TET_FACES
 
+_APEX = [int(np.setdiff1d(np.arange(4), f)[0]) for f in TET_FACES]   # the vertex off each face
+
 WORST_DIHEDRAL = 10.0   # elements whose worst dihedral angle is under this are worked on
 MAX_ELEMENTS = 2000     # at most this many per call (the optimiser has done the bulk)
 MAX_GROWTH = 12         # rounds of adding the element behind a face the new node cannot see
-ROUNDS = 3              # rebuild the index and try the elements left near earlier insertions
+ROUNDS = 3              # rebuild the neighbours and try the elements left near earlier insertions
 
 
 def worst_angles(nodes, tets):
@@ -61,30 +64,21 @@ def _in_sphere(P, t, p):
     return float(np.dot(p - a - x, p - a - x)) < r2 * (1.0 - 1e-12)
 
 
-class _Index:
-    """Vertex -> live elements, for the neighbour across a face."""
+class _Adjacency:
+    """The neighbour across each face of the round's elements (-1: none, or one that an
+    insertion of this round has removed) and whether that face must stay."""
 
-    def __init__(self, tets, dead):
-        flat = tets.ravel()
-        order = np.argsort(flat, kind="stable")
-        self.start = np.searchsorted(flat[order], np.arange(int(flat.max()) + 2))
-        self.elem = (order // 4).astype(np.int64)
+    def __init__(self, tets, boundary_faces, n_points, dead):
+        from .conform import components
+        _, _, self.nb, blocked = components(tets, boundary_faces, n_points=n_points)
+        self.blocked = np.asarray(blocked, bool)
         self.dead = dead
 
-    def around(self, v):
-        if v + 1 >= len(self.start):
-            return np.zeros(0, np.int64)
-        e = self.elem[self.start[v]:self.start[v + 1]]
-        return e[~self.dead[e]]
-
-    def across(self, tets, t, face):
-        a, b, c = face
-        for u in self.around(a):
-            if u != t:
-                s = tets[u]
-                if b in s and c in s:
-                    return int(u)
-        return -1
+    def across(self, t, fi):
+        if self.blocked[t, fi]:
+            return -1
+        u = int(self.nb[t, fi])
+        return -1 if u < 0 or self.dead[u] else u
 
 
 def _quality(P, elems, centre):
@@ -97,18 +91,15 @@ def _quality(P, elems, centre):
     return float(worst_angles(pts, local.reshape(E.shape)).min())
 
 
-def _try_insert(P, tets, labels, index, constrained, t0, touched, centre):
+def _try_insert(P, tets, labels, adj, t0, touched, centre):
     """The new elements around *centre* replacing a cavity around element *t0*, or None."""
     lab = None if labels is None else labels[t0]
     cavity = {t0}
     stack = [t0]
     while stack:
         t = stack.pop()
-        for f in TET_FACES:
-            face = tuple(int(v) for v in tets[t, f])
-            if tuple(sorted(face)) in constrained:
-                continue
-            u = index.across(tets, t, face)
+        for fi in range(4):
+            u = adj.across(t, fi)
             if u < 0 or u in cavity or (lab is not None and labels[u] != lab):
                 continue
             if _in_sphere(P, tets[u], centre):
@@ -117,12 +108,11 @@ def _try_insert(P, tets, labels, index, constrained, t0, touched, centre):
     for _ in range(MAX_GROWTH):
         new, grow = [], None
         for t in cavity:
-            for f in TET_FACES:
-                face = tuple(int(v) for v in tets[t, f])
-                u = -1 if tuple(sorted(face)) in constrained else index.across(tets, t, face)
+            for fi, f in enumerate(TET_FACES):
+                u = adj.across(t, fi)
                 if u >= 0 and u in cavity:
                     continue
-                apex = [i for i in range(4) if i not in f][0]
+                apex = _APEX[fi]
                 if _signed6_face(P, tets[t], apex, centre) <= 0:
                     # the new node does not see this face from the cavity's side
                     if u < 0 or (lab is not None and labels[u] != lab):
@@ -160,7 +150,7 @@ def split_slivers(nodes, tets, boundary_faces, labels=None, worst=WORST_DIHEDRAL
     P = np.array(nodes, dtype=np.float64).reshape(-1, 3)
     T = np.asarray(tets, dtype=np.int64).reshape(-1, 4).copy()
     L = None if labels is None else np.asarray(labels).copy()
-    constrained = set(map(tuple, np.sort(np.asarray(boundary_faces, np.int64)[:, :3], axis=1)))
+    S = np.asarray(boundary_faces, np.int64).reshape(-1, 3)
     added = tried = 0
     for _ in range(ROUNDS):
         w = worst_angles(P, T)
@@ -169,7 +159,7 @@ def split_slivers(nodes, tets, boundary_faces, labels=None, worst=WORST_DIHEDRAL
             break
         bad = bad[np.argsort(w[bad])][:MAX_ELEMENTS]
         dead = np.zeros(len(T), bool)
-        index = _Index(T, dead)
+        adj = _Adjacency(T, S, len(P), dead)
         touched = set()
         new_tets, new_lab, new_pts = [], [], []
         busy = 0
@@ -178,7 +168,7 @@ def split_slivers(nodes, tets, boundary_faces, labels=None, worst=WORST_DIHEDRAL
                 continue
             tried += 1
             cand = P[T[t0]].mean(axis=0)
-            res = _try_insert(P, T, L, index, constrained, int(t0), touched, cand)
+            res = _try_insert(P, T, L, adj, int(t0), touched, cand)
             if res == "busy":
                 busy += 1
                 continue

@@ -1,5 +1,5 @@
 # SPDX-License-Identifier: LGPL-2.1-or-later
-"""Face triangulation: the C path (core/cdt.py) against the Python path of cad/facemesh.py.
+"""Face triangulation: the C path (core/cdt.py) against the same steps in Python.
 
     /usr/bin/python3 bench/bench_cdt.py            # 1e3, 1e4 and 1e5 points a face
     /usr/bin/python3 bench/bench_cdt.py --quick    # 1e3 and 1e4
@@ -7,8 +7,9 @@
 
 Both paths run steps 3-6 of FaceMesher.mesh_face on the same points: Delaunay triangulation
 (the same C kernel in both), segment recovery, the flood fill, the sliver flips and, on
-curved faces, the 3-D quality flips.  The Python path is _triangulate, _Triangulation.recover,
-FaceMesher._classify, _remove_boundary_slivers and _improve, as mesh_face calls them.
+curved faces, the 3-D quality flips.  The Python path is tests/core/cdt_reference.py
+(triangulate, Triangulation.recover, classify, remove_boundary_slivers, improve), the
+version the face mesher ran before the C kernel and the tests' reference for it.
 
 Faces, as the face mesher makes them:
   sphere  a sphere patch's (u, v) rectangle, boundary nodes at spacing h, interior nodes on a
@@ -18,8 +19,8 @@ Faces, as the face mesher makes them:
           apart than the face's, so that every one of their segments is recovered by flips.
 --corpus: every face of every solid (the first 3 of a file) of the STEP files in DIR
 (default ../shared/corpus/step, or FUZZYMESH_CORPUS) at spacing diag/50: the points,
-segments and walls that FaceMesher.mesh_face builds (captured at its calls of _triangulate,
-_Triangulation.recover and _classify), then both paths on them without the quality flips;
+segments and walls that FaceMesher.mesh_face builds (captured at its call of
+cdt.triangulate), then both paths on them without the quality flips;
 totals by face size, the faces the C path refuses and why, and the Delaunay kernel's share.
 
 Wall and CPU time (process_time), each the best of several runs (fewer for the slow Python
@@ -45,6 +46,9 @@ sys.path.insert(0, ROOT)
 from freecad_fuzzymesh.cad import facemesh as fmh  # noqa: E402  (imports no FreeCAD)
 from freecad_fuzzymesh.core import cdt  # noqa: E402
 from freecad_fuzzymesh.core.delaunay import delaunay_2d  # noqa: E402
+
+sys.path.insert(0, os.path.join(ROOT, "tests", "core"))
+import cdt_reference as ref  # noqa: E402  (the Python steps, the tests' reference)
 
 
 def commit():
@@ -129,9 +133,10 @@ def _nearest(q, L):
 
 
 def python_path(xy, segs, xyz, improve, walls=None):
-    """Steps 3-6 of FaceMesher.mesh_face, in Python after the C Delaunay kernel."""
-    tris, nbr = fmh._triangulate(xy)
-    tri = fmh._Triangulation([tuple(q) for q in xy.tolist()], tris.tolist(), nbr.tolist())
+    """The same steps in plain Python (tests/core/cdt_reference.py, the tests' reference for
+    the kernel, which the face mesher used before it), after the same Delaunay kernel."""
+    tris, nbr = ref.triangulate(xy)
+    tri = ref.Triangulation([tuple(q) for q in xy.tolist()], tris.tolist(), nbr.tolist())
     constrained = set()
     for a, b in segs.tolist():
         if not tri.recover(a, b):
@@ -141,11 +146,10 @@ def python_path(xy, segs, xyz, improve, walls=None):
         tri.recover(a, b)
     inner = set() if walls is None else {
         (min(a, b), max(a, b)) for (a, b), w in zip(segs.tolist(), walls) if not w}
-    inside = fmh.FaceMesher._classify(tri, constrained - inner)
-    fmh.FaceMesher._remove_boundary_slivers(tri, constrained, inside)
+    inside = ref.classify(tri, constrained - inner)
+    ref.remove_boundary_slivers(tri, constrained, inside)
     if improve:
-        fmh.FaceMesher._improve(types.SimpleNamespace(points=xyz), tri, constrained, inside,
-                                np.arange(len(xy)))
+        ref.improve(xyz, tri, constrained, inside, np.arange(len(xy)))
     return sum(inside)
 
 
@@ -175,26 +179,18 @@ def capture_corpus(folder, spacing_div=50.0, max_solids=3):
     from freecad_fuzzymesh import Uniform
     from freecad_fuzzymesh.cad.domain import Domain
     from freecad_fuzzymesh.mesher import build_field
-    found = []
-    orig = (fmh._triangulate, fmh._Triangulation.recover, fmh.FaceMesher._classify)
-
-    def tri_(xy):
-        found.append({"xy": np.array(xy), "segs": [], "walls": None})
-        return orig[0](xy)
-
-    def recover_(self, a, b, max_iter=10000):
-        if found:
-            found[-1]["segs"].append((a, b))
-        return orig[1](self, a, b, max_iter)
-
-    def classify_(tri, walls):
-        if found and found[-1]["walls"] is None:
-            found[-1]["walls"] = set(walls)
-        return orig[2](tri, walls)
-
     out = []
-    fmh._triangulate, fmh._Triangulation.recover = tri_, recover_
-    fmh.FaceMesher._classify = staticmethod(classify_)
+    found = []
+    orig = cdt.triangulate
+
+    def triangulate_(xy, segments, walls=None, **kw):
+        # the face's own call (its boundary segments and walls), the first of mesh_face
+        if not found:
+            found.append((np.array(xy), np.array(segments, dtype=np.int64).reshape(-1, 2),
+                          None if walls is None else np.array(walls, dtype=bool)))
+        return orig(xy, segments, walls=walls, **kw)
+
+    fmh.cdt.triangulate = triangulate_
     try:
         for path in sorted(glob.glob(os.path.join(folder, "*.st*p"))):
             try:
@@ -208,23 +204,19 @@ def capture_corpus(folder, spacing_div=50.0, max_solids=3):
                     ns = dom.sample(build_field([Uniform(spacing=h)]))
                 except Exception:
                     continue
-                fm = fmh.FaceMesher(dom, ns, improve=False)
+                faces = fmh.FaceMesher(dom, ns, improve=False)
                 for fi in range(len(dom.faces)):
                     found.clear()
                     try:
-                        fm.mesh_face(fi)
+                        faces.mesh_face(fi)
                     except Exception:
                         pass
-                    c = found[0] if found else None
-                    if c is None or c["walls"] is None or not c["segs"]:
+                    if not found or not len(found[0][1]) or found[0][2] is None:
                         continue
-                    segs = np.array(c["segs"], dtype=np.int64)
-                    walls = np.array([(min(a, b), max(a, b)) in c["walls"]
-                                      for a, b in segs.tolist()])
-                    out.append((os.path.basename(path), fi + 1, c["xy"], segs, walls))
+                    xy, segs, walls = found[0]
+                    out.append((os.path.basename(path), fi + 1, xy, segs, walls))
     finally:
-        fmh._triangulate, fmh._Triangulation.recover = orig[0], orig[1]
-        fmh.FaceMesher._classify = staticmethod(orig[2])
+        fmh.cdt.triangulate = orig
     return out
 
 

@@ -12,7 +12,7 @@ from .errors import (FuzzyMeshError, InputError, GeometryError, NativeError,  # 
 from .patterns import (Pattern, Uniform, Region, Hole, CrackTip, Corner,  # noqa: F401
                        EdgeRefinement, FaceRefinement, FeatureSize, pattern_from_dict,
                        save_patterns, load_patterns)
-from .core.mesh import Mesh  # noqa: F401
+from .fem.femmesh import Mesh  # noqa: F401
 
 __version__ = "0.1.0"
 

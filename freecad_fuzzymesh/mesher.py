@@ -21,18 +21,18 @@ import time
 import numpy as np
 
 from .errors import CancelledError, GeometryError, InputError, MeshingError
-from .core.density import SpacingField
-from .core.mesh import Mesh, TET_EDGES, TET_FACES
+from .core.topology import TET_EDGES, TET_FACES
+from .fem.femmesh import Mesh
 from .core import inout, nodes as core_nodes
 from .core import native
 from . import nodebudget
+from .pipeline import (MAX_NODES_DEFAULT, Run, bind_patterns, build_field,  # noqa: F401
+                       feature_stats, with_feature_size)
 
-MAX_NODES_DEFAULT = 20_000_000
 
 
 def _progress(cb, fraction, text):
-    if cb is not None and cb(float(fraction), text) is False:
-        raise CancelledError("meshing cancelled during: %s" % text)
+    Run(cb).report(fraction, text)
 
 
 def check_solid_shape(shape):
@@ -76,62 +76,6 @@ def _free_edge_count(shape):
     return sum(1 for c in counts.values() if c == 1)
 
 
-def bind_patterns(patterns, shape):
-    """Each pattern completed from the shape it meshes (``Pattern.bind``: a Hole picked by a
-    rim edge takes the whole wall of the hole it bounds)."""
-    if patterns is None:
-        return patterns
-    if not isinstance(patterns, (list, tuple)):
-        patterns = [patterns]
-    return [p.bind(shape) if hasattr(p, "bind") else p for p in patterns]
-
-
-def with_feature_size(patterns, shape, feature_size=True, kind="solid"):
-    """*patterns* with the geometry's pattern added and bound to *shape*.
-
-    ``feature_size``: True adds ``FeatureSize()`` unless the list holds a FeatureSize, a
-    ``FeatureSize(...)`` instance is added (in place of the list's own), False adds none.
-    Every FeatureSize of the list is bound to *shape* (shells: without wall thickness and
-    gaps)."""
-    from .patterns import FeatureSize
-    patterns = list(patterns)
-    have = [p for p in patterns if isinstance(p, FeatureSize)]
-    if isinstance(feature_size, FeatureSize):
-        patterns = [p for p in patterns if not isinstance(p, FeatureSize)] + [feature_size]
-    elif feature_size is True and not have:
-        patterns.append(FeatureSize())
-    elif feature_size not in (True, False, None):
-        raise InputError("feature_size must be True, False or a FeatureSize(...) pattern, "
-                         "got %r" % (feature_size,))
-    out = []
-    for p in patterns:
-        if isinstance(p, FeatureSize):
-            p = (p.for_surfaces() if kind == "shell" else p).bind(shape)
-        out.append(p)
-    return out
-
-
-def build_field(patterns, gradation=None, shape=None, feature_size=False, kind="solid"):
-    """The spacing field of *patterns*.  With *shape*, the geometry's pattern is added and
-    bound to it first (``with_feature_size``; ``feature_size`` True adds the default)."""
-    if patterns is None or (hasattr(patterns, "__len__") and len(patterns) == 0):
-        raise InputError("no node pattern given: pass at least [fm.Uniform(spacing=...)]")
-    if not isinstance(patterns, (list, tuple)):
-        patterns = [patterns]
-    for p in patterns:
-        if not hasattr(p, "to_core"):
-            raise InputError("%r is not a node pattern: use fm.Uniform(spacing=...) and the other "
-                             "pattern classes" % (p,))
-    if shape is not None:
-        patterns = with_feature_size(patterns, shape, feature_size, kind)
-    cores = [p.to_core() for p in patterns]
-    field = SpacingField(cores)
-    if gradation is not None:
-        from .core import gradation as grad
-        field = grad.limit(field, float(gradation))
-    return field
-
-
 def mesh_shape(shape, patterns, kind="solid", order=1, smoothing=5, target_nodes=None,
                quads=False, gradation=None, progress=None, max_nodes=MAX_NODES_DEFAULT,
                feature_size=True):
@@ -167,16 +111,8 @@ def mesh_shape(shape, patterns, kind="solid", order=1, smoothing=5, target_nodes
                         feature_size=feature_size)
     t_field = time.perf_counter() - t0
     mesh = _mesh_solid(shape, field, order, int(smoothing), target_nodes, progress, max_nodes)
-    _feature_stats(mesh.stats, field, t_field)
+    feature_stats(mesh.stats, field, t_field)
     return mesh
-
-
-def _feature_stats(stats, field, t_field):
-    """The geometry pattern's figures in a mesh's stats: its time, its sources by reason."""
-    stats["t_features"] = t_field
-    for b in getattr(field, "bounds", []):
-        stats["feature_sources"] = len(b.sources)
-        stats["feature_reasons"] = b.sources.summary()
 
 
 def _mesh_solid(shape, field, order, smoothing, target_nodes, progress, max_nodes):
@@ -301,10 +237,10 @@ def _match_faces(bf, S, S_face):
     """CAD face ids of the triangles *bf*, looked up among the surface triangles S."""
     from .core import conform
     m = int(max(bf.max(initial=0), S.max(initial=0))) + 2
-    skey = conform._face_keys(S, m)
+    skey = conform.face_keys(S, m)
     order = np.argsort(skey)
     sk = skey[order]
-    bkey = conform._face_keys(bf, m)
+    bkey = conform.face_keys(bf, m)
     pos = np.clip(np.searchsorted(sk, bkey), 0, len(sk) - 1)
     ids = S_face[order][pos].astype(np.int32)
     ids[sk[pos] != bkey] = -1
@@ -392,8 +328,8 @@ def check_solid_mesh(dom, points, tets, bfaces, region, solids, solid_faces, S, 
         for k, fs in enumerate(solid_faces):
             own = boundary_faces(tets[region == k])
             want = S[np.isin(S_face, fs)]
-            if not np.array_equal(np.sort(conform._face_keys(own, m)),
-                                  np.sort(conform._face_keys(want, m))):
+            if not np.array_equal(np.sort(conform.face_keys(own, m)),
+                                  np.sort(conform.face_keys(want, m))):
                 raise MeshingError("solid %d: the boundary of its tetrahedra is not its surface "
                                    "mesh (%d faces for %d triangles; a bug): please report it "
                                    "with the shape" % (k + 1, len(own), len(want)), solid=k + 1)

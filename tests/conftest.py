@@ -1,7 +1,8 @@
 # SPDX-License-Identifier: LGPL-2.1-or-later
 """Shared test set-up: the repository on sys.path, and FreeCAD importable when installed.
 
-Pure-core tests (tests/core) need numpy only; the others import FreeCAD, Part and Fem.
+Pure-core tests (tests/core) need numpy and scipy, no FreeCAD; the others import FreeCAD, Part
+and Fem.
 """
 import os
 import sys

@@ -200,6 +200,16 @@ def make_pattern(doc, mesh_obj, pattern_type, reference=None, spacing=1.0, exten
     return obj
 
 
+def apply_suggestions(doc, mesh_obj, part_obj, suggestions):
+    """Make NodePattern children of *mesh_obj* for the accepted *suggestions*
+    (``cad.suggest.suggest``); return them."""
+    made = []
+    for s in suggestions:
+        made.append(make_pattern(doc, mesh_obj, s.type, (part_obj, s.ref), spacing=s.spacing,
+                                 extent=s.extent, depth=s.depth))
+    return made
+
+
 def add_to_mesh(mesh_obj, pattern_obj):
     group = list(getattr(mesh_obj, "Group", []) or [])
     if pattern_obj not in group:

@@ -17,7 +17,7 @@ import Part
 from ..errors import GeometryError, InputError
 from ..core import nodes as core_nodes
 
-VERTEX, EDGE, FACE, VOLUME = 0, 1, 2, 3
+from ..core.topology import VERTEX, EDGE, FACE, VOLUME  # noqa: F401  (the classification)
 ACCEPT_RATIO = 0.85   # a candidate is kept when no node is closer than ACCEPT_RATIO * h
 LATTICE = 0.35        # face lattice step as a fraction of the local spacing
 TURN_PER_SEGMENT = 0.5 * math.pi   # largest turn of an edge's tangent along one segment

@@ -247,13 +247,3 @@ def _is_concave_torus(face):
     p, n, c, r = _mid_point_radial(face)
     tube_centre = c + r / np.linalg.norm(r) * face.Surface.MajorRadius
     return float(np.dot(n, p - tube_centre)) < 0.0
-
-
-def apply(doc, mesh_obj, part_obj, suggestions):
-    """Make NodePattern children of *mesh_obj* for the accepted *suggestions*; return them."""
-    from ..app.patternobject import make_pattern
-    made = []
-    for s in suggestions:
-        made.append(make_pattern(doc, mesh_obj, s.type, (part_obj, s.ref), spacing=s.spacing,
-                                 extent=s.extent, depth=s.depth))
-    return made

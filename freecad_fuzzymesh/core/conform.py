@@ -27,13 +27,16 @@ import ctypes
 import numpy as np
 
 from . import native
-from .mesh import TET_FACES
+from .topology import TET_FACES
 
 
-def _face_keys(tris, m):
+def face_keys(tris, m):
     s = np.sort(tris, axis=1).astype(np.int64)
     return (s[:, 0] * m + s[:, 1]) * m + s[:, 2]
 
+
+
+_face_keys = face_keys   # the former name
 
 def _member(keys, table_keys):
     """Which of *keys* occur in *table_keys*; only the small *keys* array is sorted."""
@@ -91,7 +94,7 @@ def faces_present(tets, tris, n_points, keys=None):
     m = int(n_points) + 1
     if keys is None:
         keys = tet_face_keys(tets, n_points)
-    return _member(_face_keys(tris, m), keys.ravel())
+    return _member(face_keys(tris, m), keys.ravel())
 
 
 def missing_triangles(tets, tris, n_points, keys=None):
@@ -287,7 +290,7 @@ def components(tets, tris, keys=None, n_points=None):
     """Connected components of tetrahedra joined across faces that are not in *tris*:
     (count, label per tetrahedron, neighbours (M, 4), blocked (M, 4))."""
     nb, key, m = tet_adjacency(tets, keys, n_points)
-    blocked = _in_table(key.ravel(), _face_keys(tris, m)).reshape(key.shape)
+    blocked = _in_table(key.ravel(), face_keys(tris, m)).reshape(key.shape)
     ncomp, label = flood_components(nb, blocked)
     return ncomp, label, nb, blocked
 
@@ -365,11 +368,11 @@ def remove_boundary_caps(points, tets, bfaces, bface_ids, is_fixed=None,
     removed = 0
     for _ in range(rounds):
         m = len(points) + 1
-        bkey = _face_keys(bfaces, m)
+        bkey = face_keys(bfaces, m)
         order = np.argsort(bkey)
         sk = bkey[order]
         tf = tets[:, TET_FACES]                                   # (M, 4, 3)
-        tkey = _face_keys(tf.reshape(-1, 3), m).reshape(-1, 4)
+        tkey = face_keys(tf.reshape(-1, 3), m).reshape(-1, 4)
         pos = np.clip(np.searchsorted(sk, tkey), 0, max(len(sk) - 1, 0))
         on_b = (sk[pos] == tkey) if len(sk) else np.zeros(tkey.shape, bool)
         cand = np.flatnonzero(on_b.sum(axis=1) == 2)

@@ -19,13 +19,8 @@ import numpy as np
 
 from ..errors import InputError
 
-NODES_PER_ELEMENT = {"tetra4": 4, "tetra10": 10, "tria3": 3, "tria6": 6, "quad4": 4, "quad8": 8}
-LINEAR = {"tetra10": "tetra4", "tria6": "tria3", "quad8": "quad4"}
-TET_EDGES = np.array([[0, 1], [1, 2], [0, 2], [0, 3], [1, 3], [2, 3]])
-# faces of an SMESH-oriented tetra, each listed counter-clockwise seen from outside
-TET_FACES = np.array([[0, 1, 2], [0, 3, 1], [1, 3, 2], [0, 2, 3]])
-TRIA_EDGES = np.array([[0, 1], [1, 2], [2, 0]])
-QUAD_EDGES = np.array([[0, 1], [1, 2], [2, 3], [3, 0]])
+from .topology import (LINEAR, NODES_PER_ELEMENT, QUAD_EDGES, TET_EDGES,  # noqa: F401
+                       TET_FACES, TRIA_EDGES)
 
 
 class Mesh:
@@ -141,8 +136,3 @@ class Mesh:
             if name.startswith("Face"):
                 out[idx] = int(name[4:]) - 1
         return out
-
-    def to_femmesh(self):
-        """A Fem.FemMesh (1-based ids) with volumes or faces, and boundary faces for solids."""
-        from ..fem.femmesh import to_femmesh
-        return to_femmesh(self)

@@ -17,7 +17,7 @@ straight has inverted corners, which is an error.
 import numpy as np
 
 from ..errors import MeshingError
-from .mesh import TET_EDGES, TRIA_EDGES, QUAD_EDGES
+from .topology import TET_EDGES, TRIA_EDGES, QUAD_EDGES
 
 # (corner count, corner pairs of the mid-side nodes in node order) per element type
 MID_EDGES = {"tetra10": (4, TET_EDGES), "tria6": (3, TRIA_EDGES), "quad8": (4, QUAD_EDGES)}

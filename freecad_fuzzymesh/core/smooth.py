@@ -23,7 +23,7 @@ import ctypes
 import numpy as np
 
 from . import native
-from .mesh import TET_EDGES, TET_FACES, TRIA_EDGES, QUAD_EDGES
+from .topology import TET_EDGES, TET_FACES, TRIA_EDGES, QUAD_EDGES
 from ..errors import InputError
 
 

@@ -5,13 +5,26 @@ Node ids are 1-based (node i of the Mesh is id i + 1).  Solid meshes get their b
 faces as well (tria3 / tria6), numbered first, as FreeCAD's Gmsh meshes have them, so that
 face-based constraints (force, pressure) find their elements; volumes follow.  A mixed
 shell (quad-dominant) gets its quads, then its triangles (element index i is id i + 1).
-"""
-import Fem
 
+``Mesh`` is the mesh the pipeline returns: ``core.mesh.Mesh`` (numbers only) with the
+conversion as a method.  ``Fem`` is imported when a conversion is asked for, so that
+importing the package does not import FreeCAD.
+"""
+from ..core import mesh as core_mesh
 from ..errors import InputError
 
 
+class Mesh(core_mesh.Mesh):
+    __doc__ = core_mesh.Mesh.__doc__
+
+    def to_femmesh(self):
+        """A Fem.FemMesh (1-based ids) with volumes or faces, and boundary faces for solids."""
+        return to_femmesh(self)
+
+
 def to_femmesh(mesh):
+    """*mesh* (a ``core.mesh.Mesh``) as a new Fem.FemMesh."""
+    import Fem
     fm = Fem.FemMesh()
     nodes = mesh.nodes
     add_node = fm.addNode

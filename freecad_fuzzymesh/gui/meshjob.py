@@ -1,7 +1,7 @@
 # SPDX-License-Identifier: LGPL-2.1-or-later
 """Meshing a mesh object away from the GUI thread, for commands outside the task panel.
 
-The task panel's worker (``taskpanel_mesh.MeshRun``) computes; a QTimer in the GUI thread
+A worker thread (``MeshRun``, the task panel's too) computes; a QTimer in the GUI thread
 polls it and drives a progress dialog whose Cancel stops the run at its next stage.  The
 dialog is application-modal, so FreeCAD keeps drawing and answering while the part meshes
 but no other command changes the document meanwhile; the transaction the caller opened is
@@ -9,6 +9,7 @@ committed when the run ends, so the command stays one undo step.  A finished run
 to the object in the GUI thread; a cancelled or failed one leaves the last good mesh (none,
 for a new object) and says why in ``Status``, as the task panel does.
 """
+import threading
 import time
 
 from PySide import QtCore, QtGui
@@ -20,6 +21,56 @@ from ..app import meshobject as mo
 from ..errors import CancelledError, FuzzyMeshError
 
 translate = FreeCAD.Qt.translate
+
+
+class MeshRun:
+    """One meshing run in a worker thread; poll ``done``, read ``mesh`` or ``error``."""
+
+    def __init__(self, job):
+        self.job = job
+        self.fraction = 0.0
+        self.text = translate("FuzzyMesh", "starting")
+        self.cancel_requested = False
+        self.mesh = None
+        self.quality = None
+        self.error = None
+        self.t0 = time.perf_counter()
+        self.seconds = 0.0
+        self.thread = threading.Thread(target=self._work, name="FuzzyMesh run", daemon=True)
+
+    def start(self):
+        self.thread.start()
+        return self
+
+    def progress(self, fraction, text):
+        self.fraction = float(fraction)
+        self.text = text
+        return not self.cancel_requested
+
+    def cancel(self):
+        self.cancel_requested = True
+
+    @property
+    def done(self):
+        return not self.thread.is_alive()
+
+    def wait(self, timeout=None):
+        self.thread.join(timeout)
+
+    def _work(self):
+        try:
+            mesh = mo.run_prepared(self.job, self.progress)
+            if self.cancel_requested:
+                raise CancelledError("meshing cancelled during: %s" % self.text)
+            self.quality = mesh.quality()
+            self.mesh = mesh
+        except FuzzyMeshError as exc:
+            self.error = exc
+        except Exception as exc:  # an unforeseen bug must reach the panel, not kill the thread
+            self.error = exc
+        finally:
+            self.seconds = time.perf_counter() - self.t0
+
 
 
 def apply_run(obj, run):
@@ -61,14 +112,12 @@ class BackgroundMesh:
     current = None
 
     def __init__(self, obj, commit=True, on_done=None):
-        from .taskpanel_mesh import MeshRun
         self.obj = obj
         self.doc = obj.Document
         self.commit = commit
         self.on_done = on_done
         self.outcome = None
         self.run = None
-        self._MeshRun = MeshRun
         self.dialog = None
         self.timer = QtCore.QTimer()
         self.timer.setInterval(100)
@@ -85,7 +134,7 @@ class BackgroundMesh:
             self._close()
             return self
         BackgroundMesh.current = self
-        self.run = self._MeshRun(job).start()
+        self.run = MeshRun(job).start()
         d = QtGui.QProgressDialog(translate("FuzzyMesh", "Meshing {}...").format(self.obj.Label),
                                   translate("FuzzyMesh", "Cancel"), 0, 100,
                                   FreeCADGui.getMainWindow())

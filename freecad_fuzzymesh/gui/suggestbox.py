@@ -96,10 +96,10 @@ class SuggestBox:
 
     def accept(self):
         """Make patterns for the checked proposals; return them."""
-        from ..cad.suggest import apply
+        from ..app.patternobject import apply_suggestions
         chosen = self.checked()
         obj = self.panel.obj
-        made = apply(obj.Document, obj, obj.Shape, chosen) if chosen else []
+        made = apply_suggestions(obj.Document, obj, obj.Shape, chosen) if chosen else []
         self.drop()
         self.panel.refresh_patterns()
         self.panel.form.l_stage.setText(translate("FuzzyMesh", "{} suggested patterns added.")

@@ -1,7 +1,7 @@
 # SPDX-License-Identifier: LGPL-2.1-or-later
 """Task panel of the FuzzyMesh mesh object: settings, patterns, Mesh with progress and Cancel.
 
-Meshing runs in a worker thread (``MeshRun``): the GUI thread reads everything the run needs
+Meshing runs in a worker thread (``meshjob.MeshRun``): the GUI thread reads everything the run needs
 from the document first (``meshobject.prepare_run``), the worker only computes (the C kernels
 release the GIL), and a QTimer in the GUI thread polls its progress.  The progress callback
 records the fraction and stage and returns False once Cancel was pressed, which stops the
@@ -18,7 +18,6 @@ The panel holds one transaction: OK commits every change made in it (settings, p
 meshes) as one undo step, Cancel aborts it.
 """
 import os
-import threading
 import time
 
 from PySide import QtCore, QtGui
@@ -28,62 +27,14 @@ import FreeCADGui
 
 from ..app import meshobject as mo
 from ..app import patternobject as po
-from ..errors import CancelledError, FuzzyMeshError
+from ..errors import FuzzyMeshError
 from .icons import ROOT, icon
+from .meshjob import MeshRun, apply_run
 
 translate = FreeCAD.Qt.translate
 
 UI = os.path.join(ROOT, "resources", "ui", "MeshPanel.ui")
 GEOMETRY_ROW = "FuzzyMesh:FeatureSize"     # the item data of the geometry pattern's row
-
-
-class MeshRun:
-    """One meshing run in a worker thread; poll ``done``, read ``mesh`` or ``error``."""
-
-    def __init__(self, job):
-        self.job = job
-        self.fraction = 0.0
-        self.text = translate("FuzzyMesh", "starting")
-        self.cancel_requested = False
-        self.mesh = None
-        self.quality = None
-        self.error = None
-        self.t0 = time.perf_counter()
-        self.seconds = 0.0
-        self.thread = threading.Thread(target=self._work, name="FuzzyMesh run", daemon=True)
-
-    def start(self):
-        self.thread.start()
-        return self
-
-    def progress(self, fraction, text):
-        self.fraction = float(fraction)
-        self.text = text
-        return not self.cancel_requested
-
-    def cancel(self):
-        self.cancel_requested = True
-
-    @property
-    def done(self):
-        return not self.thread.is_alive()
-
-    def wait(self, timeout=None):
-        self.thread.join(timeout)
-
-    def _work(self):
-        try:
-            mesh = mo.run_prepared(self.job, self.progress)
-            if self.cancel_requested:
-                raise CancelledError("meshing cancelled during: %s" % self.text)
-            self.quality = mesh.quality()
-            self.mesh = mesh
-        except FuzzyMeshError as exc:
-            self.error = exc
-        except Exception as exc:  # an unforeseen bug must reach the panel, not kill the thread
-            self.error = exc
-        finally:
-            self.seconds = time.perf_counter() - self.t0
 
 
 def result_html(mesh, quality, seconds):
@@ -345,7 +296,6 @@ class MeshTaskPanel:
             return
         self.timer.stop()
         self.run = None
-        from .meshjob import apply_run
         ok, what = apply_run(self.obj, run)
         if ok:
             self.last_mesh, self.last_quality = run.mesh, run.quality

@@ -100,14 +100,14 @@ def test_bad_input():
 def test_accepted_suggestions_become_patterns_of_the_mesh():
     import freecad_fuzzymesh as fm
     from freecad_fuzzymesh.app.meshobject import patterns_of
-    from freecad_fuzzymesh.app.patternobject import is_pattern
+    from freecad_fuzzymesh.app.patternobject import apply_suggestions, is_pattern
     doc = FreeCAD.newDocument("fmsuggest")
     try:
         part = doc.addObject("Part::Feature", "Plate")
         part.Shape = plate_with_hole()
         doc.recompute()
         obj = fm.make_mesh(doc, part, [fm.Uniform(spacing=3.0)], order=1)
-        made = sg.apply(doc, obj, part, sg.suggest(part.Shape, 3.0))
+        made = apply_suggestions(doc, obj, part, sg.suggest(part.Shape, 3.0))
         assert len(made) == 1 and is_pattern(made[0]) and made[0] in obj.Group
         pats = patterns_of(obj)
         assert [type(p).__name__ for p in pats] == ["Uniform", "Hole"]

@@ -1,38 +1,41 @@
 # SPDX-License-Identifier: LGPL-2.1-or-later
-"""The meshing pipeline: Part.Shape + node patterns -> Mesh.
+"""The solid pipeline (kind="solid"), and ``mesh_shape``, the entry point of both.
 
-    shape ──► cad.Domain ──► spacing field (fuzzy superposition of the patterns)
-          ──► nodes on vertices, edges, faces (cad.domain, paper 3.3)
-          ──► surface mesh: every face in its (u, v) domain from the shared edge nodes
-              (cad.facemesh), closed and manifold per solid
-          ──► volume nodes by bucketing inside that surface (core.nodes)
-          ──► Delaunay, boundary recovery, classification by a flood fill that does not
-              cross the surface (the paper's mis-match removal, 3.4, made exact: core.conform)
-          ──► Laplacian smoothing (paper 3.5) and sliver removal (core.smooth, core.optimize)
-          ──► second order on the geometry ──► Mesh
+``mesh_solid`` is the driver; each line of it is one stage, each stage a function with a
+docstring of what it takes and gives, over one ``pipeline.MeshState``:
+
+    field           pipeline.field_stage: fuzzy superposition of the patterns and the
+                    geometry's pattern (core.density)
+    boundary nodes  cad.domain.Domain.sample: vertices, edges, faces (paper 3.3)
+    surface mesh    surface_mesh: every face in its (u, v) domain from the shared edge nodes
+                    (cad.facemesh), closed and manifold per solid
+    volume nodes    fill_volume: layout nodes, then bucketing inside that surface (core.nodes)
+    Delaunay, recovery, classification
+                    conform_solid: tetrahedra of all nodes, missing surface triangles
+                    recovered, elements kept by a flood fill that does not cross the surface
+                    (the paper's mis-match removal, 3.4, made exact: core.conform)
+    smoothing and optimisation
+                    smooth_and_optimise (paper 3.5; core.smooth, core.optimize), remove_caps
+    second order    make_second_order: mid-side nodes on the geometry
+    result          check_solid_mesh, groups, ``fem.femmesh.Mesh``
 
 The boundary of the result is exactly the surface mesh.  A stage that cannot do its job
 raises MeshingError naming the solid and the face or edge; no stage hands its work to
-another method behind the caller's back.
+another method behind the caller's back.  Progress, cancel and the stage timings
+(``stats["t_*"]``) are the driver's (``pipeline.Run``).
 """
-import math
 import time
 
 import numpy as np
 
-from .errors import CancelledError, GeometryError, InputError, MeshingError
-from .core.topology import TET_EDGES, TET_FACES
-from .fem.femmesh import Mesh
-from .core import inout, nodes as core_nodes
-from .core import native
 from . import nodebudget
-from .pipeline import (MAX_NODES_DEFAULT, Run, bind_patterns, build_field,  # noqa: F401
-                       feature_stats, with_feature_size)
-
-
-
-def _progress(cb, fraction, text):
-    Run(cb).report(fraction, text)
+from .core import inout, nodes as core_nodes
+from .core.topology import EDGE, FACE, TET_EDGES, TET_FACES, VERTEX, VOLUME
+from .errors import GeometryError, InputError, MeshingError
+from .fem.femmesh import Mesh
+from .pipeline import (MAX_NODES_DEFAULT, MeshState, Run, bind_patterns,  # noqa: F401
+                       build_field, drop_unused_nodes, feature_stats, field_stage,
+                       with_feature_size)
 
 
 def check_solid_shape(shape):
@@ -105,22 +108,22 @@ def mesh_shape(shape, patterns, kind="solid", order=1, smoothing=5, target_nodes
                                 gradation=gradation, feature_size=feature_size)
     if feature_size is not False and feature_size is not None:
         check_solid_shape(shape)          # say what is wrong with the shape before measuring it
-    _progress(progress, 0.0, "feature sizes of the geometry")
-    t0 = time.perf_counter()
-    field = build_field(bind_patterns(patterns, shape), gradation, shape=shape,
-                        feature_size=feature_size)
-    t_field = time.perf_counter() - t0
-    mesh = _mesh_solid(shape, field, order, int(smoothing), target_nodes, progress, max_nodes)
+    run = Run(progress)
+    field, t_field = field_stage(run, bind_patterns(patterns, shape), shape, gradation,
+                                 feature_size, "solid")
+    mesh = mesh_solid(shape, field, order, int(smoothing), target_nodes, run, max_nodes)
     feature_stats(mesh.stats, field, t_field)
     return mesh
 
 
-def _mesh_solid(shape, field, order, smoothing, target_nodes, progress, max_nodes):
-    """Tetrahedra whose boundary is exactly the surface mesh of the shape's faces, or a
-    MeshingError that names the solid and the face or edge where a stage failed."""
-    from .cad.domain import Domain, VOLUME
+def mesh_solid(shape, field, order, smoothing, target_nodes, run, max_nodes):
+    """The solid driver: tetrahedra whose boundary is exactly the surface mesh of the
+    shape's faces, or a MeshingError that names the solid and the face or edge where a stage
+    failed.  *field* is the spacing field (stage 1, ``pipeline.field_stage``), *run* the
+    ``pipeline.Run`` (progress, cancel, timings into ``run.stats``)."""
+    from .cad.domain import Domain
     t0 = time.perf_counter()
-    stats = {}
+    stats = run.stats
     solids = check_solid_shape(shape)
     dom = Domain(shape)
     fmap = {f.hashCode(): i for i, f in enumerate(dom.faces)}
@@ -128,93 +131,99 @@ def _mesh_solid(shape, field, order, smoothing, target_nodes, progress, max_node
                    for so in solids]
     nodebudget.check(shape, field, max_nodes, target_nodes)
 
-    attempt = 0
-    while True:
-        t1 = time.perf_counter()
-        _progress(progress, 0.05, "nodes on vertices, edges and faces")
-        ns = dom.sample(field)
-        stats["t_surface_nodes"] = time.perf_counter() - t1
-        t1 = time.perf_counter()
-        _progress(progress, 0.15, "surface mesh")
-        S, S_face = surface_mesh(dom, ns, solid_faces)
-        stats["t_surface_mesh"] = time.perf_counter() - t1
-        # the volume is filled and tested against our own (closed) surface mesh: its outer
-        # part, the faces of one solid only
-        outer = _outer_faces(solid_faces, len(dom.faces))
-        fv, ft = ns.points, S[outer[S_face]]
-        t1 = time.perf_counter()
-        _progress(progress, 0.25, "volume nodes")
-        lay = explicit_layout_nodes(field, ns.points, ns.h, fv, ft)
-        fixed = np.vstack([ns.points, lay])
-        vol = volume_nodes(field, fixed, np.concatenate([ns.h, field.spacing(lay)]), fv, ft)
-        vol = np.vstack([lay, vol])
-        stats["nodes_layout"] = len(lay)
-        stats["t_volume_nodes"] = time.perf_counter() - t1
+    for attempt in range(5):             # target_nodes: rescale the field, at most 4 times
+        with run.stage(0.05, "nodes on vertices, edges and faces", "t_surface_nodes"):
+            ns = dom.sample(field)
+        with run.stage(0.15, "surface mesh", "t_surface_mesh"):
+            S, S_face = surface_mesh(dom, ns, solid_faces)
+        with run.stage(0.25, "volume nodes", "t_volume_nodes"):
+            vol = fill_volume(dom, field, ns, S, S_face, solid_faces, stats)
         n_total = ns.n + len(vol)
         if target_nodes is None or attempt >= 4 or abs(n_total / target_nodes - 1) < 0.02:
             break
         field = field.scaled((n_total / float(target_nodes)) ** (1.0 / 3.0))
-        attempt += 1
-    points = np.vstack([ns.points, vol])
-    kind = np.concatenate([ns.kind, np.full(len(vol), VOLUME, np.int8)])
-    entity = np.concatenate([ns.entity, np.full(len(vol), -1, np.int32)])
-    stats.update(nodes_vertex=int((ns.kind == 0).sum()), nodes_edge=int((ns.kind == 1).sum()),
-                 nodes_face=int((ns.kind == 2).sum()), nodes_volume=len(vol))
+    st = MeshState.of_nodes(ns, vol, stats)
+    st.surface, st.surface_face = S, S_face
+    stats.update(nodes_vertex=int((ns.kind == VERTEX).sum()),
+                 nodes_edge=int((ns.kind == EDGE).sum()),
+                 nodes_face=int((ns.kind == FACE).sum()), nodes_volume=len(vol))
 
-    t1 = time.perf_counter()
-    _progress(progress, 0.45, "Delaunay and boundary recovery")
-    points, kind, entity, tets, bfaces, bface_ids, region, S, S_face = conform_solid(
-        dom, field, points, kind, entity, S, S_face, stats, solid_faces)
-    stats["t_delaunay"] = time.perf_counter() - t1
+    with run.stage(0.45, "Delaunay and boundary recovery", "t_delaunay"):
+        conform_solid(dom, st, solid_faces)
     stats["conforming"] = True
-
-    t1 = time.perf_counter()
-    _progress(progress, 0.75, "smoothing and sliver removal")
-    from .core import smooth, optimize
-    fixed_mask = kind != VOLUME
-    if smoothing:
-        points = smooth.smooth_tets(points, tets, fixed_mask=fixed_mask, iterations=smoothing,
-                                    boundary_faces=bfaces)
-    opt = {}
-    points, tets, region = optimize.improve(points, tets, boundary_faces=S,
-                                            fixed_mask=fixed_mask, labels=region, stats=opt)
-    region = np.asarray(region, np.int32)
-    stats["optimize"] = {k: v for k, v in opt.items() if np.isscalar(v)}
-    stats["t_smooth"] = time.perf_counter() - t1
+    with run.stage(0.75, "smoothing and sliver removal", "t_smooth"):
+        smooth_and_optimise(st, smoothing)
     if len(solid_faces) == 1:
         # (several solids: a cap may touch an interface face, which the check below guards)
-        from .core import conform
-        tets, bfaces, bface_ids, ncap = conform.remove_boundary_caps(
-            points, tets, bfaces, bface_ids,
-            lambda a, b: _on_one_edge(dom, kind[a], entity[a], kind[b], entity[b]))
-        region = np.zeros(len(tets), np.int32)
-        S, S_face = bfaces, bface_ids
-        stats["boundary_caps_removed"] = ncap
-    check_solid_mesh(dom, points, tets, bfaces, region, solids, solid_faces, S, S_face)
-    node_groups = {}
+        remove_caps(dom, st)
+    check_solid_mesh(dom, st.points, st.elements, st.boundary, st.region, solids, solid_faces,
+                     st.surface, st.surface_face)
     for fi in range(len(dom.faces)):
-        ids = np.unique(bfaces[bface_ids == fi])
-        node_groups["Face%d" % (fi + 1)] = ids.astype(np.int32)
-    stats["nodes_kind"] = kind
-    stats["nodes_entity"] = entity
-
+        ids = np.unique(st.boundary[st.boundary_face_ids == fi])
+        st.node_groups["Face%d" % (fi + 1)] = ids.astype(np.int32)
+    st.element_groups = {"Solid%d" % (k + 1): np.where(st.region == k)[0].astype(np.int32)
+                         for k in range(len(solids))}
+    stats["nodes_kind"] = st.on
+    stats["nodes_entity"] = st.entity
     etype = "tetra4"
-    elements = tets
-    boundary = bfaces
     if order == 2:
-        _progress(progress, 0.85, "second-order nodes on the geometry")
-        t1 = time.perf_counter()
-        points, elements, boundary = make_second_order(dom, points, tets, bfaces, bface_ids,
-                                                       kind, entity, stats=stats)
+        with run.stage(0.85, "second-order nodes on the geometry", "t_order2"):
+            st.points, st.elements, st.boundary = make_second_order(
+                dom, st.points, st.elements, st.boundary, st.boundary_face_ids, st.on,
+                st.entity, stats=stats)
         etype = "tetra10"
-        stats["t_order2"] = time.perf_counter() - t1
     stats["t_total"] = time.perf_counter() - t0
-    _progress(progress, 1.0, "done")
-    mesh = Mesh(points, elements, etype, boundary=boundary, boundary_face_ids=bface_ids,
-                element_groups={"Solid%d" % (k + 1): np.where(region == k)[0].astype(np.int32)
-                                for k in range(len(solids))},
-                node_groups=node_groups, stats=stats)
-    return mesh
+    run.report(1.0, "done")
+    return Mesh(st.points, st.elements, etype, boundary=st.boundary,
+                boundary_face_ids=st.boundary_face_ids, element_groups=st.element_groups,
+                node_groups=st.node_groups, stats=stats)
+
+
+def fill_volume(dom, field, ns, S, S_face, solid_faces, stats):
+    """Stage: the volume nodes (K, 3) inside the closed surface mesh (S, S_face) of the
+    nodes *ns*: the patterns' layout nodes that win, then the bucketing fill (paper 3.3).
+    The volume is filled and tested against the outer part of the surface mesh, the faces
+    of one solid only."""
+    outer = _outer_faces(solid_faces, len(dom.faces))
+    fv, ft = ns.points, S[outer[S_face]]
+    lay = explicit_layout_nodes(field, ns.points, ns.h, fv, ft)
+    fixed = np.vstack([ns.points, lay])
+    vol = volume_nodes(field, fixed, np.concatenate([ns.h, field.spacing(lay)]), fv, ft)
+    stats["nodes_layout"] = len(lay)
+    return np.vstack([lay, vol])
+
+
+def smooth_and_optimise(st, smoothing):
+    """Stage: Laplacian smoothing of the volume nodes (paper 3.5; nodes on the CAD shape
+    fixed, the boundary faces kept), then sliver removal by flips and smart smoothing
+    (core.optimize) that keeps the surface triangles ``st.surface``; updates *st* (points,
+    elements, region) and ``st.stats["optimize"]``."""
+    from .core import smooth, optimize
+    fixed_mask = st.fixed
+    if smoothing:
+        st.points = smooth.smooth_tets(st.points, st.elements, fixed_mask=fixed_mask,
+                                       iterations=smoothing, boundary_faces=st.boundary)
+    opt = {}
+    st.points, st.elements, region = optimize.improve(
+        st.points, st.elements, boundary_faces=st.surface, fixed_mask=fixed_mask, labels=st.region,
+        stats=opt)
+    st.region = np.asarray(region, np.int32)
+    st.stats["optimize"] = {k: v for k, v in opt.items() if np.isscalar(v)}
+
+
+def remove_caps(dom, st):
+    """Stage (one solid): flat tetrahedra on the boundary with two faces on one CAD face
+    are taken out by the boundary's 2-2 flip (core.conform.remove_boundary_caps), except
+    where the new diagonal would join two nodes of one CAD edge; the boundary faces become
+    ``st.surface``."""
+    from .core import conform
+    on, ent = st.on, st.entity
+    st.elements, st.boundary, st.boundary_face_ids, ncap = conform.remove_boundary_caps(
+        st.points, st.elements, st.boundary, st.boundary_face_ids,
+        lambda a, b: _on_one_edge(dom, on[a], ent[a], on[b], ent[b]))
+    st.region = np.zeros(len(st.elements), np.int32)
+    st.stats["boundary_caps_removed"] = ncap
+    st.surface, st.surface_face = st.boundary, st.boundary_face_ids
 
 
 def _outer_faces(solid_faces, n_faces):
@@ -275,7 +284,6 @@ def surface_mesh(dom, ns, solid_faces=None):
 def check_closed_surface(dom, ns, T, T_face, solid):
     """Raise MeshingError unless the triangles T of one solid form a closed, manifold
     surface: every edge in exactly two triangles."""
-    from .cad.domain import EDGE, VERTEX
     if not len(T):
         raise MeshingError("solid %d: its faces have no triangles: use a smaller spacing"
                            % solid, solid=solid)
@@ -341,18 +349,22 @@ def check_solid_mesh(dom, points, tets, bfaces, region, solids, solid_faces, S, 
                            "(a bug): please report it with the shape" % (filled, enclosed))
 
 
-def conform_solid(dom, field, points, kind, entity, S, S_face, stats, solid_faces, rounds=16):
-    """Tetrahedra whose boundary is exactly the surface mesh S (core.conform).
+def conform_solid(dom, st, solid_faces, rounds=16):
+    """Stages Delaunay, recovery and classification: tetrahedra whose boundary is exactly
+    the surface mesh ``st.surface`` (core.conform).
 
-    Delaunay of all nodes; while surface triangles are missing, volume nodes that encroach
-    on them are removed, or else the longest edge of each missing triangle is split by a node
-    on the CAD face (or edge); then the tetrahedra are classified by a flood fill that does
-    not cross S.  Returns (points, kind, entity, tets, boundary, boundary_face_ids, region,
-    S, S_face); raises MeshingError, naming the solid and face, when the surface cannot be
-    recovered.
+    Takes *st* with its nodes (surface nodes first, then volume nodes) and its surface mesh
+    (``surface``, ``surface_face``).  Delaunay of all nodes; while surface triangles are
+    missing, volume nodes that encroach on them are removed, or else the longest edge of each
+    missing triangle is split by a node on the CAD face (or edge); then the tetrahedra are
+    classified by a flood fill that does not cross the surface.  Gives *st* its nodes (unused
+    ones dropped), ``elements``, ``boundary`` (outward), ``boundary_face_ids``, ``region``
+    and the recovered surface; raises MeshingError, naming the solid and face, when the
+    surface cannot be recovered.
     """
-    from .cad.domain import VOLUME
     from .core import conform
+    points, kind, entity, stats = st.points, st.on, st.entity, st.stats
+    S, S_face = st.surface, st.surface_face
     ns_surf = int((kind != VOLUME).sum())
     surf_P, surf_k, surf_e = points[:ns_surf], kind[:ns_surf], entity[:ns_surf]
     vol_P = points[ns_surf:]
@@ -438,8 +450,7 @@ def conform_solid(dom, field, points, kind, entity, S, S_face, stats, solid_face
     used = np.zeros(len(P), bool)
     used[tets.ravel()] = True
     used[S.ravel()] = True
-    remap = np.cumsum(used) - 1
-    P, kind, entity = P[used], kind[used], entity[used]
+    remap, P, kind, entity = drop_unused_nodes(used, P, kind, entity)
     tets = remap[tets].astype(np.int32)
     S = remap[S].astype(np.int32)
     # the outer surface triangles, oriented outward as boundary faces of the kept tetrahedra
@@ -453,12 +464,13 @@ def conform_solid(dom, field, points, kind, entity, S, S_face, stats, solid_face
             "the boundary of the tetrahedra is not the surface mesh: %d boundary faces for %d "
             "surface triangles, %d not on the surface (the classification left a pocket; a "
             "bug): please report it with the shape" % (len(bf), n_outer, int(stray.sum())))
-    return P, kind, entity, tets, bf, ids, region, S, S_face
+    st.points, st.on, st.entity = P, kind, entity
+    st.elements, st.boundary, st.boundary_face_ids, st.region = tets, bf, ids, region
+    st.surface, st.surface_face = S, S_face
 
 
 def _split_nodes(dom, P, kind, entity, S, S_face, done):
     """New surface nodes at the mid-points of split edges, on the CAD edge or face."""
-    from .cad.domain import EDGE, FACE, VERTEX
     a, b = done[:, 0], done[:, 1]
     mid = 0.5 * (P[a] + P[b])
     new_k = np.full(len(done), FACE, np.int8)
@@ -479,7 +491,6 @@ def _split_nodes(dom, P, kind, entity, S, S_face, done):
 
 
 def _common_edge(dom, ka, ea, kb, eb):
-    from .cad.domain import EDGE, VERTEX
     if ka == EDGE:
         return int(ea)
     if kb == EDGE:
@@ -493,7 +504,6 @@ def _common_edge(dom, ka, ea, kb, eb):
 
 def _on_one_edge(dom, ka, ea, kb, eb):
     """Whether two nodes (kind, entity) lie on one CAD edge (its interior or its ends)."""
-    from .cad.domain import EDGE, VERTEX
     if ka == EDGE and kb == EDGE:
         return int(ea) == int(eb)
     if ka == EDGE and kb == VERTEX:

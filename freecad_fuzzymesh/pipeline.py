@@ -55,6 +55,8 @@ class MeshState:
     boundary   (F, 3) int32 boundary faces (solids), outward; boundary_face_ids (F,) their
                CAD faces
     region     (M,) int32 the solid of each element (solids)
+    surface    (T, 3) int32 the surface mesh the elements must conform to (solids), and
+               surface_face (T,) the CAD face of each of its triangles
     node_groups, element_groups  dict name -> int32 indices
     stats      dict of counts and timings (the run's)
     """
@@ -67,6 +69,8 @@ class MeshState:
         self.boundary = None
         self.boundary_face_ids = None
         self.region = None
+        self.surface = None
+        self.surface_face = None
         self.node_groups = {}
         self.element_groups = {}
         self.stats = {} if stats is None else stats

@@ -1,6 +1,9 @@
 # SPDX-License-Identifier: LGPL-2.1-or-later
 """The shell pipeline (kind="shell"): triangles or quadrilaterals on the faces of a shape.
 
+``mesh_shell`` builds the field (``pipeline.field_stage``) and runs the driver
+``_shell_pass`` once, or a few times to reach ``target_nodes``; its stages:
+
     faces ──► cad.Domain: nodes on vertices, edges, faces (shared edge nodes: conforming)
           ──► cad.facemesh: triangles per face in its (u, v) domain
           ──► Laplacian smoothing on the faces (paper, section 3.5)
@@ -8,7 +11,11 @@
               quad in four and every left-over triangle in three); quad_dominant=True keeps
               the pairs and the left-over triangles instead (a mixed quad4 / tria3 mesh)
           ──► smoothing again (core.smooth), nodes kept on their CAD face by Newton steps
+              (cad.projection)
           ──► order 2: mid-side nodes on the CAD edge or face ──► Mesh
+
+Progress, cancel and the stage timings (``stats["t_*"]``) are the driver's
+(``pipeline.Run``).
 
 Shells are made by picking faces of a solid (the paper's Fig. 1): the input may be a
 Part.Shell, a Part.Face, a list of faces (e.g. some faces of a solid), a Compound of faces,
@@ -26,13 +33,13 @@ import time
 
 import numpy as np
 
-from .errors import GeometryError, InputError
-from .core import quads as cq
-from .fem.femmesh import Mesh
 from .cad.projection import SurfaceNodes
-from .pipeline import Run, feature_stats, field_stage
+from .core import quads as cq
+from .core.topology import EDGE, FACE
+from .errors import GeometryError, InputError
+from .fem.femmesh import Mesh
+from .pipeline import Run, drop_unused_nodes, feature_stats, field_stage
 
-from .core.topology import VERTEX, EDGE, FACE  # noqa: F401
 # Triangle spacing / wanted quad edge length in the all-quad mode, measured on planar and
 # curved faces (/usr/bin/python3 -m freecad_fuzzymesh.shell prints it): mean quad edge = h
 # within 8 % (cap, plate and cylinder at h = 2, 3, 5).
@@ -73,12 +80,12 @@ def _smooth(geo, elements, fixed, iterations):
                           project=lambda ids, pts: geo.project(pts, ids))
 
 
-def _segments(fm):
+def _segments(faces):
     """dict (a, b) sorted node pair -> (edge index, parameter at a, parameter at b) for
-    consecutive nodes along each CAD edge."""
+    consecutive nodes along each CAD edge (*faces*: the cad.facemesh.FaceMesher)."""
     out = {}
-    for ei in fm.ns.edge_nodes:
-        ids, pars = fm.edge_nodes(ei)
+    for ei in faces.ns.edge_nodes:
+        ids, pars = faces.edge_nodes(ei)
         for k in range(len(ids) - 1):
             a, b = int(ids[k]), int(ids[k + 1])
             if a == b:
@@ -202,7 +209,7 @@ def mesh_shell(shape_or_faces, field, order=1, quads=False, quad_dominant=False,
 
     def one_pass(f):
         return _shell_pass(shape, dom, f, order, quads, quad_dominant, all_quad, smoothing,
-                           progress, min_quality, time.perf_counter())
+                           Run(progress), min_quality)
     if target_nodes is None:
         mesh = one_pass(tri_field)[0]
     else:
@@ -280,31 +287,32 @@ def _sampled_to(dom, field, s, wanted, steps=12, tol=0.005):
 
 
 def _shell_pass(shape, dom, tri_field, order, quads, quad_dominant, all_quad, smoothing,
-                progress, min_quality, t0):
-    """One run of the shell pipeline at the spacing field *tri_field* (already scaled for
-    the all-quad splits): (Mesh, number of sampled nodes)."""
+                run, min_quality):
+    """The shell driver, one run at the spacing field *tri_field* (already scaled for the
+    all-quad splits): boundary nodes, surface mesh, smoothing, quads, second order, result.
+    Returns (Mesh, number of sampled nodes)."""
     from .cad import facemesh
-    _progress = lambda cb, f, text: Run(cb).report(f, text)  # noqa: E731
-    _progress(progress, 0.05, "nodes on vertices, edges and faces")
-    ns = dom.sample(tri_field)
-    stats = {"t_nodes": time.perf_counter() - t0}
-    _progress(progress, 0.3, "triangles on the faces")
-    fm = facemesh.FaceMesher(dom, ns)
-    per_face = fm.mesh()
-    tris = np.vstack([per_face[f] for f in sorted(per_face)]).astype(np.int64)
-    labels = np.concatenate([np.full(len(per_face[f]), f, np.int32) for f in sorted(per_face)])
-    segs = _segments(fm)
-    geo = SurfaceNodes(dom, ns)
-    stats["t_triangles"] = time.perf_counter() - t0 - stats["t_nodes"]
+    t0 = time.perf_counter()
+    stats = {}
+    with run.stage(0.05, "nodes on vertices, edges and faces", "t_nodes", stats):
+        ns = dom.sample(tri_field)
+    with run.stage(0.3, "triangles on the faces", "t_triangles", stats):
+        faces = facemesh.FaceMesher(dom, ns)
+        per_face = faces.mesh()
+        tris = np.vstack([per_face[f] for f in sorted(per_face)]).astype(np.int64)
+        labels = np.concatenate([np.full(len(per_face[f]), f, np.int32)
+                                 for f in sorted(per_face)])
+        segs = _segments(faces)
+        geo = SurfaceNodes(dom, ns)
     fixed = np.nonzero(geo.on != FACE)[0]
     if smoothing:
-        _progress(progress, 0.5, "smoothing")
-        geo.sync(_smooth(geo, tris, fixed, int(smoothing)))
+        with run.stage(0.5, "smoothing"):
+            geo.sync(_smooth(geo, tris, fixed, int(smoothing)))
 
     left_tris = np.zeros((0, 3), np.int64)
     left_labels = None
     if quads:
-        _progress(progress, 0.6, "triangles to quadrilaterals")
+        run.report(0.6, "triangles to quadrilaterals")
         pairs, qd, _ = cq.match_triangles(geo.points, tris, labels, min_quality=min_quality)
         left = np.ones(len(tris), bool)
         left[pairs.ravel()] = False
@@ -328,7 +336,7 @@ def _shell_pass(shape, dom, tri_field, order, quads, quad_dominant, all_quad, sm
             labels = qlabels
             left_tris, left_labels = rest, rlabels
         if smoothing:
-            _progress(progress, 0.8, "smoothing the quadrilaterals")
+            run.report(0.8, "smoothing the quadrilaterals")
             fixed = np.nonzero(geo.on != FACE)[0]
             geo.sync(_smooth(geo, elements, fixed, int(smoothing)))
         etype = "quad4"
@@ -336,12 +344,12 @@ def _shell_pass(shape, dom, tri_field, order, quads, quad_dominant, all_quad, sm
         elements = tris
         etype = "tria3"
 
-    _check_topology(elements, left_tris, shape, fm, segs, stats)
+    _check_topology(elements, left_tris, shape, faces, segs, stats)
     if order == 2:
         if len(left_tris):
             raise InputError("second-order quad-dominant meshes are not supported: use "
                              "order=1, or quads=True without quad_dominant (all quads)")
-        _progress(progress, 0.9, "second-order nodes on the geometry")
+        run.report(0.9, "second-order nodes on the geometry")
         elements, segs = _second_order(geo, elements, labels, segs)
         etype = {"quad4": "quad8", "tria3": "tria6"}[etype]
         # a mid-side node on the geometry must not fold its element: back to the chord
@@ -358,8 +366,7 @@ def _shell_pass(shape, dom, tri_field, order, quads, quad_dominant, all_quad, sm
     if len(left_tris):
         used[np.asarray(left_tris).ravel()] = True
     if not used.all():
-        remap = np.cumsum(used) - 1
-        points, kind, entity = points[used], kind[used], entity[used]
+        remap, points, kind, entity = drop_unused_nodes(used, points, kind, entity)
         elements = remap[elements]
         left_tris = remap[left_tris] if len(left_tris) else left_tris
         node_groups = {k: remap[v[used[v]]].astype(np.int32) for k, v in node_groups.items()}
@@ -369,13 +376,13 @@ def _shell_pass(shape, dom, tri_field, order, quads, quad_dominant, all_quad, sm
     stats["nodes_entity"] = entity
     stats["element_faces"] = (np.concatenate([labels, left_labels]) if len(left_tris)
                               else labels).astype(np.int32)
-    _progress(progress, 1.0, "done")
+    run.report(1.0, "done")
     return Mesh(points, elements, etype, element_groups=element_groups,
                 node_groups=node_groups, stats=stats,
                 triangles=left_tris if len(left_tris) else None), ns.n
 
 
-def _check_topology(elements, left_tris, shape, fm, segs, stats):
+def _check_topology(elements, left_tris, shape, faces, segs, stats):
     """Every mesh edge inside a face must join two elements walked in opposite directions;
     an edge on a CAD edge joins as many elements as the CAD edge has face sides (1 on a free
     edge, 2 between two faces or on a seam, 3 at a T-joint of a stiffened shell); faces
@@ -389,8 +396,8 @@ def _check_topology(elements, left_tris, shape, fm, segs, stats):
     key = np.stack([np.minimum(a, b), np.maximum(a, b)], axis=1)
     edges, inv, cnt = np.unique(key, axis=0, return_inverse=True, return_counts=True)
     sides = {}
-    for fi in range(len(fm.dom.faces)):
-        for ei, n in fm.boundary(fi).sides.items():
+    for fi in range(len(faces.dom.faces)):
+        for ei, n in faces.boundary(fi).sides.items():
             sides[ei] = sides.get(ei, 0) + n
     want = np.full(len(edges), 2)
     on_cad = np.zeros(len(edges), bool)

@@ -9,9 +9,10 @@ it import it when called.
 """
 from .errors import (FuzzyMeshError, InputError, GeometryError, NativeError,  # noqa: F401
                      MemoryLimitError, MeshingError, CancelledError)
-from .patterns import (Pattern, Uniform, Region, Hole, CrackTip, Corner,  # noqa: F401
-                       EdgeRefinement, FaceRefinement, FeatureSize, pattern_from_dict,
-                       save_patterns, load_patterns)
+from .registry import Pattern, pattern_from_dict  # noqa: F401
+from .patterns import (Uniform, Region, Hole, CrackTip, Corner,  # noqa: F401
+                       EdgeRefinement, FaceRefinement, save_patterns, load_patterns)
+from .featurepattern import FeatureSize  # noqa: F401
 from .fem.femmesh import Mesh  # noqa: F401
 
 __version__ = "0.1.0"

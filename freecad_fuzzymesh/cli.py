@@ -57,12 +57,29 @@ patterns file (--patterns): a JSON list of pattern dicts, e.g.
   an anchor is a sub-element name of the input shape ("Edge3", "Face2", "Vertex5"), a point,
   a list of points, or the numeric anchor dict that the scripting API's to_dict() writes.
   Patterns anchored on a sub-element also give mesh groups (Hole1, CrackTip1, ...).
+  The types, what they are placed on and their keys:
+%(types)s
 
 groups (--group NAME=Face3,Face5, repeatable): node and face groups NAME_Nodes / NAME_Faces
   in the FEM mesh (as FreeCAD's CalculiX writer looks them up); in an .inp file *NSET NAME
   and, for solids, *SURFACE NAME (element faces) or, for shells, *ELSET NAME.
   'fuzzymesh info part.step' lists the faces, edges and vertices with their numbers.
 """
+
+
+def epilog():
+    """EPILOG with the pattern types of the registry (each declared once)."""
+    import textwrap
+    from . import registry
+    rows = []
+    for t in registry.types():
+        if t.name == "FeatureSize":
+            continue                # the geometry pattern has its own options
+        keys = [p.key + ("" if p.default is registry.REQUIRED else "?") for p in t.parameters]
+        rows.extend(textwrap.wrap("%s (%s): %s" % (
+            t.name, ", ".join(t.placed_on), ", ".join((["anchor"] if t.anchored else []) + keys)),
+            92, initial_indent="    ", subsequent_indent="      "))
+    return EPILOG % {"types": "\n".join(rows) + "\n  (?: optional)"}
 
 
 class CliError(Exception):
@@ -123,13 +140,13 @@ def feature_size_of(args):
 def build_parser():
     p = _Parser(prog="fuzzymesh", description="FuzzyMesh: finite-element meshes of CAD "
                 "shapes by fuzzy node patterns (solid tetrahedra, shell triangles or quads).",
-                epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
+                epilog=epilog(), formatter_class=argparse.RawDescriptionHelpFormatter)
     from . import __version__
     p.add_argument("--version", action="version", version="fuzzymesh %s" % __version__)
     sub = p.add_subparsers(dest="command", metavar="COMMAND")
     sub.required = True
     m = sub.add_parser("mesh", help="mesh a CAD file and write the mesh",
-                       description="Mesh a CAD file and write the mesh.", epilog=EPILOG,
+                       description="Mesh a CAD file and write the mesh.", epilog=epilog(),
                        formatter_class=argparse.RawDescriptionHelpFormatter)
     m.add_argument("input", help="CAD file: .step .stp .iges .igs .brep .brp .FCStd")
     m.add_argument("-o", "--output", required=True,
@@ -353,7 +370,7 @@ def load_patterns(path, shape):
 def pattern_of(d, shape):
     """A pattern from its dict; an anchor that is a sub-element name ("Edge3") is taken from
     *shape* (a selection anchor, so the pattern remembers the name)."""
-    from . import patterns as pat
+    from . import patterns as pat, registry
     from .errors import InputError
     if not isinstance(d, dict):
         raise InputError("expected an object like {\"type\": \"Hole\", ...}")
@@ -363,10 +380,11 @@ def pattern_of(d, shape):
     if d.get("type") == "Uniform" or not isinstance(anchor, (str, list)):
         return pat.pattern_from_dict(d)      # numeric anchor dicts, as to_dict() writes them
     t = d.get("type")
-    cls = pat.PATTERN_TYPES.get(t)
-    if cls is None:
+    decl = registry.get(t) if isinstance(t, str) else None
+    if decl is None:
         raise InputError("unknown pattern type %r; one of %s"
-                         % (t, ", ".join(pat.PATTERN_TYPES)))
+                         % (t, ", ".join(registry.names())))
+    cls = decl.cls
     kw = {k: v for k, v in d.items() if k not in ("type", "anchor", "ref", "ref_object")}
     if isinstance(anchor, str):
         if not hasattr(shape, "getElement"):
@@ -380,8 +398,9 @@ def pattern_of(d, shape):
         a = (shape, anchor)
     else:
         a = anchor
-    if t == "Region" and "extent" in kw:
-        kw["transition"] = kw.pop("extent")
+    for q in decl.parameters:                # JSON keys that are not the keyword
+        if q.key != q.name and q.key in kw:
+            kw[q.name] = kw.pop(q.key)
     try:
         p = cls(a, **kw)
     except TypeError as exc:
@@ -557,7 +576,7 @@ def cmd_mesh(args):
 def suggested_patterns(shape, patterns, args, prog):
     """Patterns from ``cad.suggest`` at the base spacing, except on sub-elements that a given
     pattern already references."""
-    from . import patterns as pat
+    from . import patterns as pat, registry
     from .errors import FuzzyMeshError
     if args.kind != "solid":
         raise CliError(EXIT_USAGE, "fuzzymesh: --suggest works on solids (it tells re-entrant "
@@ -577,7 +596,7 @@ def suggested_patterns(shape, patterns, args, prog):
         if sug.type == "Hole" and sug.depth > 0:
             kw["depth"] = sug.depth
         try:
-            p = pat.PATTERN_TYPES[sug.type]((shape, sug.ref), **kw)
+            p = registry.get(sug.type).cls((shape, sug.ref), **kw)
         except FuzzyMeshError as exc:
             prog.say("suggestion %s on %s left out: %s" % (sug.type, sug.ref, _one_line(exc)))
             continue

@@ -24,6 +24,9 @@ import numpy as np
 
 from .errors import InputError, GeometryError
 from .core import patterns as _core
+from .featurepattern import FeatureSize  # noqa: F401  (the geometry's pattern, own module)
+from .registry import (REQUIRED, Parameter, Pattern, PatternType, declare,  # noqa: F401
+                       pattern_from_dict)
 
 
 # --------------------------------------------------------------------------- anchors
@@ -101,27 +104,6 @@ def _check_anchor(a, allowed, pattern, fix):
 
 
 # --------------------------------------------------------------------------- patterns
-
-class Pattern:
-    """Base class of the node patterns: ``to_core()`` (numeric pattern), ``to_dict()``."""
-
-    kind = None
-
-    def to_core(self):
-        raise NotImplementedError
-
-    def to_dict(self):
-        raise NotImplementedError
-
-    def bind(self, shape):
-        """This pattern completed from the shape being meshed (the same pattern by default;
-        a Hole picked by a rim edge takes the whole hole wall)."""
-        return self
-
-    @classmethod
-    def from_dict(cls, d):
-        return pattern_from_dict(d)
-
 
 class Uniform(Pattern):
     """The base pattern: the same node spacing over the whole domain (membership 0, so every
@@ -334,180 +316,110 @@ class FaceRefinement(_Local):
     core_kind = "face"
 
 
-TOLERANCE = 0.02      # relative tolerance of the geometry field's search in the mesher
-
-
-class FeatureSize(Pattern):
-    """The geometry's own pattern: it bounds the local spacing by what the shape needs.
-
-    ``bind(shape)`` (called by the mesher) measures the shape (``cad.features``): the
-    curvature of faces and edges (``per_radian`` elements per radian of arc: h <= R /
-    per_radian), short edges (h <= the edge's length), narrow faces (h <= the face's width),
-    thin walls (``layers`` elements through the wall: h <= t / layers; solids only) and
-    narrow gaps (``gap_layers`` across: h <= gap / gap_layers; solids only).  The sources
-    make one field graded at ``ratio`` (default ``cad.features.RATIO``, or the mesh's
-    gradation limit when steeper), floored at ``min_spacing`` (default diag / 1000); the
-    curvature bound also keeps the chordal deviation below ``deviation`` times the solid's
-    volume per boundary area (``cad.features``), so the chordal volume loss stays below
-    about 2/3 of ``deviation``.
-
-    In the superposition it is a bound (``core.density``, rule 4): h = min(h_user, h_geo),
-    so it never coarsens a user pattern's zone, and a user pattern finer than the geometry
-    keeps its spacing.  ``mesh_shape`` adds ``FeatureSize()`` to every pattern list that
-    holds none, unless ``feature_size=False``.  Shells: curvature, short edges and narrow
-    faces only."""
-
-    kind = "feature_size"
-    type_name = "FeatureSize"
-    SWITCHES = ("curvature", "thickness", "gaps", "short_edges", "small_faces")
-
-    def __init__(self, layers=None, per_radian=None, curvature=True, thickness=True,
-                 gaps=True, short_edges=True, small_faces=True, gap_layers=None,
-                 min_spacing=None, ratio=None, deviation=None):
-        from .cad import features as _f  # noqa: F401  (constants only: no FreeCAD import)
-        self.layers = _positive_number(_f.LAYERS if layers is None else layers, "layers")
-        self.per_radian = _positive_number(_f.PER_RADIAN if per_radian is None else per_radian,
-                                           "per_radian")
-        self.gap_layers = _positive_number(_f.GAP_LAYERS if gap_layers is None else gap_layers,
-                                           "gap_layers")
-        self.deviation = float(_f.DEVIATION if deviation is None else deviation)
-        if not np.isfinite(self.deviation) or self.deviation < 0:
-            raise InputError("deviation must be a number >= 0 (0: no chordal bound), got %r"
-                             % (deviation,))
-        self.min_spacing = (None if min_spacing is None
-                            else _core.check_spacing(min_spacing, "min_spacing"))
-        if ratio is not None:
-            from .core.gradation import check_ratio
-            ratio = check_ratio(ratio)
-        self.ratio = ratio
-        self.curvature = bool(curvature)
-        self.thickness = bool(thickness)
-        self.gaps = bool(gaps)
-        self.short_edges = bool(short_edges)
-        self.small_faces = bool(small_faces)
-        self._shape = None           # set by bind()
-        self._sources = None         # measured from it when first asked for
-        self.stats = {}
-
-    def settings(self):
-        return dict(layers=self.layers, per_radian=self.per_radian, gap_layers=self.gap_layers,
-                    deviation=self.deviation, min_spacing=self.min_spacing, ratio=self.ratio,
-                    curvature=self.curvature,
-                    thickness=self.thickness, gaps=self.gaps, short_edges=self.short_edges,
-                    small_faces=self.small_faces)
-
-    def for_surfaces(self):
-        """The same pattern for a shell mesh: no wall thickness, no gaps."""
-        d = self.settings()
-        d.update(thickness=False, gaps=False)
-        return FeatureSize(**d)
-
-    def bind(self, shape):
-        """This pattern for *shape* (a new pattern; binding the same shape again returns it
-        unchanged).  The shape is measured when the sources are first asked for (by
-        ``to_core()``), so binding costs nothing until the field is built."""
-        if self._shape is shape:
-            return self
-        p = FeatureSize(**self.settings())
-        p._shape = shape
-        return p
-
-    @property
-    def sources(self):
-        """The size sources (``core.sizefield.Sources``) measured on the bound shape; None
-        before ``bind``."""
-        if self._sources is None and self._shape is not None:
-            from .cad import features
-            st = {}
-            self._sources = features.feature_sources(
-                self._shape, layers=self.layers, per_radian=self.per_radian,
-                gap_layers=self.gap_layers, deviation=self.deviation,
-                min_spacing=self.min_spacing, curvature=self.curvature,
-                thickness=self.thickness, gaps=self.gaps, short_edges=self.short_edges,
-                small_faces=self.small_faces, stats=st)
-            self.stats = st
-        return self._sources
-
-    @property
-    def bound(self):
-        return self._shape is not None
-
-    def to_core(self):
-        if not self.bound:
-            raise InputError("FeatureSize measures the shape it meshes: mesh_shape binds it; "
-                             "to use it alone, call pattern.bind(shape) first")
-        from .core import sizefield
-        from .cad import features
-        return sizefield.FeatureSizeCore(self.sources, self.ratio or features.RATIO,
-                                         tolerance=TOLERANCE)
-
-    def to_dict(self):
-        d = {"type": "FeatureSize"}
-        d.update(self.settings())
-        return d
-
-    def __repr__(self):
-        off = [k for k in self.SWITCHES if not getattr(self, k)]
-        return "FeatureSize(layers=%g, per_radian=%g%s)" % (
-            self.layers, self.per_radian, "".join(", %s=False" % k for k in off))
-
-
-def _positive_number(v, name):
-    try:
-        x = float(v)
-    except (TypeError, ValueError):
-        raise InputError("%s must be a positive number, got %r" % (name, v)) from None
-    if not np.isfinite(x) or x <= 0:
-        raise InputError("%s must be a positive number, got %r" % (name, v))
-    return x
-
-
 def _as_xyz(v):
     if hasattr(v, "x") and hasattr(v, "y") and hasattr(v, "z"):
         return (v.x, v.y, v.z)
     return v
 
 
-PATTERN_TYPES = {c.__name__: c for c in (Uniform, Region, Hole, CrackTip, Corner,
-                                         EdgeRefinement, FaceRefinement, FeatureSize)}
+# ------------------------------------------------------------------ the declarations
+GRADINGS = ["geometric", "linear", "quadratic", "smooth"]
 
 
-def pattern_from_dict(d):
-    """The pattern ``to_dict()`` wrote (plain JSON-able data)."""
-    if not isinstance(d, dict) or d.get("type") not in PATTERN_TYPES:
-        raise InputError("not a pattern description: %r; expected a dict with 'type' one of %s"
-                         % (d if not isinstance(d, dict) else d.get("type"),
-                            ", ".join(PATTERN_TYPES)))
-    t = d["type"]
-    if t == "FeatureSize":
-        allowed = ("layers", "per_radian", "gap_layers", "deviation", "min_spacing", "ratio") + \
-            FeatureSize.SWITCHES
-        unknown = sorted(set(d) - set(allowed) - {"type"})
-        if unknown:
-            raise InputError("FeatureSize pattern description has unknown keys %s; it takes %s"
-                             % (", ".join(unknown), ", ".join(allowed)))
-        return FeatureSize(**{k: d[k] for k in allowed if k in d})
+def _spacing():
+    return Parameter("spacing", "length", REQUIRED, "Spacing", "Node spacing at the anchor",
+                     "mm", prop_default=1.0)
+
+
+def _extent(name="extent", help="Distance from the anchor where the spacing has graded out"):
+    return Parameter(name, "length", REQUIRED if name == "extent" else 0.0, "Extent", help,
+                     "mm", key="extent", prop_default=10.0)
+
+
+def _graded():
+    return (Parameter("grading", "choice", "geometric", "Grading", "Grading law",
+                      choices=GRADINGS),
+            Parameter("outer_spacing", "length", None, "OuterSpacing",
+                      "Spacing reached at the extent (0: the base spacing)", "mm",
+                      zero_is_none=True, prop_default=0.0))
+
+
+def _local(*own):
+    """spacing, extent, core, outer spacing, grading, then the type's own parameters."""
+    grading, outer = _graded()
+    return (_spacing(), _extent(),
+            Parameter("core", "length", 0.0, "CoreSize",
+                      "Distance from the anchor with the fine spacing before grading starts",
+                      "mm"),
+            outer, grading) + own
+
+
+def _layout(name, default=True):
+    return Parameter(name, "bool", default, "Layout",
+                     "Explicit node layout: rings round a hole, rosette round a crack tip")
+
+
+def _part(name):
+    import Part
+    return getattr(Part, name)
+
+
+def _fits_hole(e):
+    if isinstance(e, _part("Edge")):
+        return isinstance(e.Curve, _part("Circle"))
+    if isinstance(e, _part("Face")):
+        return isinstance(e.Surface, _part("Cylinder"))
+    return False
+
+
+def _fits_region(e):
+    if not isinstance(e, _part("Shape")) or not e.Solids:
+        return False
     try:
-        if t == "Uniform":
-            return Uniform(d["spacing"])
-        anchor = _core.anchor_from_dict(d["anchor"])
-        common = dict(spacing=d["spacing"], grading=d.get("grading", "geometric"),
-                      outer_spacing=d.get("outer_spacing"), ref=d.get("ref"))
-        if t == "Region":
-            p = Region(anchor, transition=d.get("extent", 0.0), **common)
-        elif t == "Hole":
-            p = Hole(anchor, extent=d["extent"], core=d.get("core", 0.0),
-                     rings=d.get("rings", True), **common)
-        elif t == "CrackTip":
-            p = CrackTip(anchor, extent=d["extent"], core=d.get("core", 0.0),
-                         rosette=d.get("rosette", True), spokes=d.get("spokes", 8),
-                         normal=d.get("normal"), **common)
-        else:
-            p = PATTERN_TYPES[t](anchor, extent=d["extent"], core=d.get("core", 0.0), **common)
-    except KeyError as e:
-        raise InputError("%s pattern description lacks %s" % (t, e)) from None
-    p.ref_object = d.get("ref_object")
-    return p
+        from .cad.anchors import zone_anchor
+        zone_anchor(e)
+        return True
+    except InputError:
+        return False
+
+
+declare(PatternType("Uniform", Uniform, ("domain",), (_spacing(),),
+                    icon="FuzzyMesh_MeshObject", make=lambda anchor, v: Uniform(v["spacing"])))
+declare(PatternType(
+    "Hole", Hole, ("edge", "face"),
+    _local(_layout("rings"),
+           Parameter("depth", "length", None, "Depth",
+                     "Hole on a rim edge: extend the rim along the axis by this length, both "
+                     "ways (0: the whole wall of the hole)", "mm", stored=False,
+                     zero_is_none=True, on=("edge",), prop_default=0.0)),
+    pick="the hole's circular edge or cylindrical face", fits=_fits_hole))
+declare(PatternType(
+    "CrackTip", CrackTip, ("vertex", "edge", "point"),
+    _local(_layout("rosette"),
+           Parameter("spokes", "count", 8, "Spokes",
+                     "Crack tip: nodes on the first ring of the rosette"),
+           Parameter("normal", "vector", None, None,
+                     "Crack tip: the normal of the plane of its rings (None: spheres)")),
+    pick="the crack-tip vertex or crack-front edge",
+    fits=lambda e: isinstance(e, (_part("Vertex"), _part("Edge")))))
+declare(PatternType("Corner", Corner, ("vertex", "point"), _local(),
+                    pick="the corner vertex", fits=lambda e: isinstance(e, _part("Vertex"))))
+declare(PatternType("EdgeRefinement", EdgeRefinement, ("edge",), _local(), pick="an edge",
+                    fits=lambda e: isinstance(e, _part("Edge"))))
+declare(PatternType("FaceRefinement", FaceRefinement, ("face",), _local(), pick="a face",
+                    fits=lambda e: isinstance(e, _part("Face"))))
+declare(PatternType(
+    "Region", Region, ("box",),
+    (_spacing(), _extent("transition", "Distance from the anchor where the spacing has "
+                         "graded out")) + _graded(),
+    pick="a box, sphere or cylinder solid", fits=_fits_region))
+
+
+def __getattr__(name):
+    if name == "PATTERN_TYPES":            # name -> API class of every declared type
+        from . import registry
+        return {t.name: t.cls for t in registry.types()}
+    raise AttributeError("module %r has no attribute %r" % (__name__, name))
 
 
 def save_patterns(patterns, path):

@@ -115,7 +115,7 @@ def with_feature_size(patterns, shape, feature_size=True, kind="solid"):
     ``FeatureSize(...)`` instance is added (in place of the list's own), False adds none.
     Every FeatureSize of the list is bound to *shape* (shells: without wall thickness and
     gaps)."""
-    from .patterns import FeatureSize
+    from .featurepattern import FeatureSize
     patterns = list(patterns)
     have = [p for p in patterns if isinstance(p, FeatureSize)]
     if isinstance(feature_size, FeatureSize):

@@ -24,47 +24,33 @@ when the Part changes.  No FreeCADGui import here.
 import FreeCAD
 
 from .proxy import ProxyBase, add_property as _add
+from .. import registry
 from ..errors import GeometryError, InputError
 
 TYPE = "App::FeaturePython"
 PROXY_TYPE = "FuzzyMesh::NodePattern"
 
-PATTERN_TYPES = ["Hole", "CrackTip", "Corner", "EdgeRefinement", "FaceRefinement", "Region"]
-GRADINGS = ["geometric", "linear", "quadratic", "smooth"]
-
-# which sub-elements each pattern type can be anchored on ("" is the whole object)
-ACCEPTS = {"Hole": ("Edge", "Face"), "CrackTip": ("Vertex", "Edge"), "Corner": ("Vertex",),
-           "EdgeRefinement": ("Edge",), "FaceRefinement": ("Face",), "Region": ("",)}
+PATTERN_TYPES = registry.names(objects=True)
+GRADINGS = list(registry.get("Hole").parameter("grading").choices)
 
 
 def fits(pattern_type, element):
     """Whether a picked shape *element* (Part.Vertex/Edge/Face, or a whole shape for a Region)
     can anchor a pattern of *pattern_type*; the selection gate of the pattern panel asks this."""
-    import Part
-    if pattern_type == "Hole":
-        if isinstance(element, Part.Edge):
-            return isinstance(element.Curve, Part.Circle)
-        if isinstance(element, Part.Face):
-            return isinstance(element.Surface, Part.Cylinder)
-        return False
-    if pattern_type == "CrackTip":
-        return isinstance(element, (Part.Vertex, Part.Edge))
-    if pattern_type == "Corner":
-        return isinstance(element, Part.Vertex)
-    if pattern_type == "EdgeRefinement":
-        return isinstance(element, Part.Edge)
-    if pattern_type == "FaceRefinement":
-        return isinstance(element, Part.Face)
-    if pattern_type == "Region":
-        if not isinstance(element, Part.Shape) or not element.Solids:
-            return False
-        try:
-            from ..cad.anchors import zone_anchor
-            zone_anchor(element)
-            return True
-        except InputError:
-            return False
-    return False
+    decl = registry.get(pattern_type)
+    return decl is not None and decl.fits(element)
+
+
+def object_parameters():
+    """(property, Parameter) of every NodePattern property the declared types use, each
+    once, in declaration order."""
+    seen = {}
+    for t in registry.types():
+        if t.is_object:
+            for p in t.parameters:
+                if p.prop and p.prop not in seen:
+                    seen[p.prop] = p
+    return list(seen.items())
 
 
 class NodePatternProxy(ProxyBase):
@@ -83,23 +69,11 @@ class NodePatternProxy(ProxyBase):
             obj.PatternType = PATTERN_TYPES
         _add(obj, "App::PropertyLinkSub", "Reference", "Pattern",
              "Vertex, edge or face the pattern is anchored on (Region: a solid)")
-        _add(obj, "App::PropertyLength", "Spacing", "Pattern", "Node spacing at the anchor", 1.0)
-        _add(obj, "App::PropertyLength", "Extent", "Pattern",
-             "Distance from the anchor where the spacing has graded out", 10.0)
-        _add(obj, "App::PropertyLength", "CoreSize", "Pattern",
-             "Distance from the anchor with the fine spacing before grading starts", 0.0)
-        _add(obj, "App::PropertyLength", "OuterSpacing", "Pattern",
-             "Spacing reached at the extent (0: the base spacing)", 0.0)
-        _add(obj, "App::PropertyEnumeration", "Grading", "Pattern", "Grading law")
-        if not obj.getEnumerationsOfProperty("Grading"):
-            obj.Grading = GRADINGS
-        _add(obj, "App::PropertyBool", "Layout", "Pattern",
-             "Explicit node layout: rings round a hole, rosette round a crack tip", True)
-        _add(obj, "App::PropertyLength", "Depth", "Pattern",
-             "Hole on a rim edge: extend the rim along the axis by this length, both ways "
-             "(0: the whole wall of the hole)", 0.0)
-        _add(obj, "App::PropertyInteger", "Spokes", "Pattern",
-             "Crack tip: nodes on the first ring of the rosette", 8)
+        for prop, p in object_parameters():
+            _add(obj, p.property_type, prop, "Pattern", p.help,
+                 None if p.kind == "choice" else p.prop_default)
+            if p.kind == "choice" and not obj.getEnumerationsOfProperty(prop):
+                setattr(obj, prop, list(p.choices))
 
     def execute(self, obj):
         return None
@@ -130,38 +104,30 @@ def reference_element(obj):
 
 
 def what_to_pick(pattern_type):
-    return {"Hole": "the hole's circular edge or cylindrical face",
-            "CrackTip": "the crack-tip vertex or crack-front edge",
-            "Corner": "the corner vertex", "EdgeRefinement": "an edge",
-            "FaceRefinement": "a face", "Region": "a box, sphere or cylinder solid"
-            }.get(pattern_type, "a vertex, edge or face")
+    decl = registry.get(pattern_type)
+    return decl.pick if decl is not None and decl.pick else "a vertex, edge or face"
 
 
 def to_pattern(obj):
-    """The public pattern (``freecad_fuzzymesh.patterns``) that *obj* describes."""
-    from .. import patterns as pat
+    """The public pattern (``freecad_fuzzymesh.patterns``) that *obj* describes, its keywords
+    read from the properties its type declares (``registry``)."""
     part, sub, element = reference_element(obj)
     t = obj.PatternType
-    if not fits(t, element):
+    decl = registry.get(t)
+    if decl is None or not decl.fits(element):
         raise GeometryError("pattern %s: a %s cannot be anchored on %s: pick %s"
                             % (obj.Label, t, sub or part.Label, what_to_pick(t)))
     anchor = (part, sub) if sub else element
-    outer = float(obj.OuterSpacing.getValueAs("mm")) or None
-    common = dict(spacing=float(obj.Spacing.getValueAs("mm")), grading=obj.Grading,
-                  outer_spacing=outer)
-    extent = float(obj.Extent.getValueAs("mm"))
-    core = float(obj.CoreSize.getValueAs("mm"))
-    if t == "Region":
-        p = pat.Region(anchor, transition=extent, **common)
-    elif t == "Hole":
-        depth = float(obj.Depth.getValueAs("mm"))
-        p = pat.Hole(anchor, extent=extent, core=core, rings=bool(obj.Layout),
-                     depth=depth if depth > 0 and sub.startswith("Edge") else None, **common)
-    elif t == "CrackTip":
-        p = pat.CrackTip(anchor, extent=extent, core=core, rosette=bool(obj.Layout),
-                         spokes=int(obj.Spokes), **common)
-    else:
-        p = pat.PATTERN_TYPES[t](anchor, extent=extent, core=core, **common)
+    placed = sub.rstrip("0123456789").lower()
+    values = {}
+    for p in decl.parameters:
+        if p.prop is None:
+            continue
+        v = p.from_property(getattr(obj, p.prop))
+        if p.on is not None and placed not in p.on:
+            v = None
+        values[p.name] = v
+    p = decl.make(anchor, values)
     if sub:
         p.ref = sub
     p.ref_object = part.Name

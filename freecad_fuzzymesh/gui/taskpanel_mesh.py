@@ -28,7 +28,7 @@ import FreeCADGui
 from ..app import meshobject as mo
 from ..app import patternobject as po
 from ..errors import FuzzyMeshError
-from .icons import ROOT, icon
+from .icons import ROOT, icon, pattern_icon
 from .meshjob import MeshRun, apply_run
 
 translate = FreeCAD.Qt.translate
@@ -205,7 +205,7 @@ class MeshTaskPanel:
             if ref is not None and ref[0] is not None:
                 subs = list(ref[1] or [])
                 where = ref[0].Label + ("." + subs[0] if subs else "")
-            item = QtGui.QListWidgetItem(QtGui.QIcon(icon("FuzzyMesh_Pattern%s" % o.PatternType)),
+            item = QtGui.QListWidgetItem(QtGui.QIcon(pattern_icon(o.PatternType)),
                                          "%s  %s  h=%g mm, extent %g mm" % (
                                              o.Label, where, float(o.Spacing.getValueAs("mm")),
                                              float(o.Extent.getValueAs("mm"))))

@@ -13,6 +13,7 @@ from PySide import QtCore, QtGui
 import FreeCAD
 import FreeCADGui
 
+from .. import registry
 from ..app import patternobject as po
 from ..errors import FuzzyMeshError
 from .icons import ROOT
@@ -24,6 +25,8 @@ UI = os.path.join(ROOT, "resources", "ui", "PatternPanel.ui")
 
 LENGTHS = {"qs_spacing": "Spacing", "qs_extent": "Extent", "qs_core": "CoreSize",
            "qs_outer": "OuterSpacing", "qs_depth": "Depth"}
+# the form's fields and the NodePattern properties they edit
+FIELDS = dict(LENGTHS, cb_grading="Grading", ck_layout="Layout", sb_spokes="Spokes")
 
 
 def parent_mesh(pattern_obj):
@@ -106,10 +109,10 @@ class PatternEditor:
             f.l_reference.setText(translate("FuzzyMesh", "(none yet)"))
         f.l_hint.setText(translate("FuzzyMesh", "Pick {} in the 3-D view.").format(
             po.what_to_pick(t)))
-        f.qs_depth.setEnabled(t == "Hole")
-        f.sb_spokes.setEnabled(t == "CrackTip")
-        f.ck_layout.setEnabled(t in ("Hole", "CrackTip"))
-        f.qs_core.setEnabled(t != "Region")
+        # a field is live when the type declares its property (``registry``)
+        props = set(registry.get(t).properties) if registry.get(t) else set()
+        for name, prop in FIELDS.items():
+            getattr(f, name).setEnabled(prop in props)
 
     # ---------------------------------------------------------------- slots
     def type_changed(self, index):

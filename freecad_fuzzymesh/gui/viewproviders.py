@@ -4,7 +4,7 @@
 The mesh object shows its NodePattern children in the tree and opens the mesh task panel on
 double-click; a NodePattern opens the pattern task panel.
 """
-from .icons import icon
+from .icons import icon, pattern_icon
 
 
 class _Base:
@@ -79,7 +79,7 @@ class ViewProviderPattern(_Base):
 
     def getIcon(self):
         t = getattr(getattr(self, "Object", None), "PatternType", "Hole")
-        return icon("FuzzyMesh_Pattern%s" % t)
+        return pattern_icon(t)
 
     def onChanged(self, vobj, prop):
         return None

@@ -174,39 +174,3 @@ def _positive_number(v, name):
     if not np.isfinite(x) or x <= 0:
         raise InputError("%s must be a positive number, got %r" % (name, v))
     return x
-
-
-def _switch(name, what):
-    return Parameter(name, "bool", True, None, "Bound the spacing by %s" % what)
-
-
-# the parameters in the order of the JSON form's keys; the mesh object keeps the first two
-# as properties (FeatureLayers, FeaturePerRadian), the others in FeatureOptions
-TYPE = declare(PatternType(
-    "FeatureSize", FeatureSize, ("shape",),
-    (Parameter("layers", "number", None, "FeatureLayers",
-               "Element layers through a thin wall (default cad.features.LAYERS)"),
-     Parameter("per_radian", "number", None, "FeaturePerRadian",
-               "Elements per radian of arc on curved faces and edges"),
-     Parameter("gap_layers", "number", None, None, "Element layers across a narrow gap"),
-     Parameter("deviation", "number", None, None,
-               "Chordal deviation, as a fraction of volume per boundary area (0: none)"),
-     Parameter("min_spacing", "length", None, None, "Finest spacing (default: diag / 1000)",
-               "mm"),
-     Parameter("ratio", "ratio", None, None, "Growth ratio of the geometry's field"),
-     _switch("curvature", "the curvature of faces and edges"),
-     _switch("thickness", "wall thickness (solids)"),
-     _switch("gaps", "narrow gaps (solids)"),
-     _switch("short_edges", "short edges"),
-     _switch("small_faces", "narrow faces")),
-    icon="FuzzyMesh_SuggestPatterns", pick="nothing: it measures the shape"))
-
-
-def _positive_number(v, name):
-    try:
-        x = float(v)
-    except (TypeError, ValueError):
-        raise InputError("%s must be a positive number, got %r" % (name, v)) from None
-    if not np.isfinite(x) or x <= 0:
-        raise InputError("%s must be a positive number, got %r" % (name, v))
-    return x

@@ -15,7 +15,7 @@ docstring of what it takes and gives, over one ``pipeline.MeshState``:
                     recovered, elements kept by a flood fill that does not cross the surface
                     (the paper's mis-match removal, 3.4, made exact: core.conform)
     smoothing and optimisation
-                    smooth_and_optimise (paper 3.5; core.smooth, core.optimize), remove_caps
+                    smooth_and_optimize (paper 3.5; core.smooth, core.optimize), remove_caps
     second order    make_second_order: mid-side nodes on the geometry
     result          check_solid_mesh, groups, ``fem.femmesh.Mesh``
 
@@ -30,7 +30,7 @@ import numpy as np
 
 from . import nodebudget
 from .core import inout, nodes as core_nodes
-from .core.topology import EDGE, FACE, TET_EDGES, TET_FACES, VERTEX, VOLUME
+from .core.topology import EDGE, FACE, TET_EDGES, VERTEX, VOLUME, unique_edges
 from .errors import GeometryError, InputError, MeshingError
 from .fem.femmesh import Mesh
 from .pipeline import (MAX_NODES_DEFAULT, MeshState, Run, bind_patterns,  # noqa: F401
@@ -48,13 +48,13 @@ def check_solid_shape(shape):
         raise GeometryError("the shape is empty (null): recompute its document object first")
     solids = shape.Solids
     if not solids:
-        kind = shape.ShapeType
+        stype = shape.ShapeType
         if shape.Shells:
             if all(s.isClosed() for s in shape.Shells):
                 raise GeometryError(
                     "the shape is a closed %s but not a solid: make a solid of it "
                     "(Part.Solid(shell), or Part workbench > Convert to solid) and mesh that"
-                    % kind.lower())
+                    % stype.lower())
             raise GeometryError(
                 "the shape is an open shell (%d free edges), which has no inside to fill with "
                 "tetrahedra: mesh it with kind='shell', or close it and make a solid"
@@ -63,7 +63,7 @@ def check_solid_shape(shape):
             raise GeometryError("the shape has faces but no solid: mesh it with kind='shell'")
         raise GeometryError(
             "the shape is a %s with no faces or solids (%d edges): a solid mesh needs a solid, "
-            "e.g. extrude or revolve the wire first" % (kind.lower(), len(shape.Edges)))
+            "e.g. extrude or revolve the wire first" % (stype.lower(), len(shape.Edges)))
     for i, solid in enumerate(solids):
         if any(not sh.isClosed() for sh in solid.Shells):
             raise GeometryError("solid %d is not closed (it is built from an open shell): "
@@ -144,15 +144,15 @@ def mesh_solid(shape, field, order, smoothing, target_nodes, run, max_nodes):
         field = field.scaled((n_total / float(target_nodes)) ** (1.0 / 3.0))
     st = MeshState.of_nodes(ns, vol, stats)
     st.surface, st.surface_face = S, S_face
-    stats.update(nodes_vertex=int((ns.kind == VERTEX).sum()),
-                 nodes_edge=int((ns.kind == EDGE).sum()),
-                 nodes_face=int((ns.kind == FACE).sum()), nodes_volume=len(vol))
+    stats.update(nodes_vertex=int((ns.on == VERTEX).sum()),
+                 nodes_edge=int((ns.on == EDGE).sum()),
+                 nodes_face=int((ns.on == FACE).sum()), nodes_volume=len(vol))
 
     with run.stage(0.45, "Delaunay and boundary recovery", "t_delaunay"):
         conform_solid(dom, st, solid_faces)
     stats["conforming"] = True
     with run.stage(0.75, "smoothing and sliver removal", "t_smooth"):
-        smooth_and_optimise(st, smoothing)
+        smooth_and_optimize(st, smoothing)
     if len(solid_faces) == 1:
         # (several solids: a cap may touch an interface face, which the check below guards)
         remove_caps(dom, st)
@@ -193,7 +193,7 @@ def fill_volume(dom, field, ns, S, S_face, solid_faces, stats):
     return np.vstack([lay, vol])
 
 
-def smooth_and_optimise(st, smoothing):
+def smooth_and_optimize(st, smoothing):
     """Stage: Laplacian smoothing of the volume nodes (paper 3.5; nodes on the CAD shape
     fixed, the boundary faces kept), then sliver removal by flips and smart smoothing
     (core.optimize) that keeps the surface triangles ``st.surface``; updates *st* (points,
@@ -300,9 +300,9 @@ def check_closed_surface(dom, ns, T, T_face, solid):
     where = ", ".join(dom.describe_face(f) for f in faces)
     on_edge = None
     for n in (a, b):
-        if ns.kind[n] == EDGE:
+        if ns.on[n] == EDGE:
             on_edge = int(ns.entity[n])
-    if ns.kind[a] == VERTEX and ns.kind[b] == VERTEX:
+    if ns.on[a] == VERTEX and ns.on[b] == VERTEX:
         on_edge = dom.edge_between(int(ns.entity[a]), int(ns.entity[b]))
     edge_txt = (" along %s" % dom.describe_edge(on_edge)) if on_edge is not None else ""
     if cnt[k] > 2:
@@ -334,7 +334,7 @@ def check_solid_mesh(dom, points, tets, bfaces, region, solids, solid_faces, S, 
     m = len(points) + 1
     if len(solid_faces) > 1:
         for k, fs in enumerate(solid_faces):
-            own = boundary_faces(tets[region == k])
+            own = conform.boundary_faces(tets[region == k])
             want = S[np.isin(S_face, fs)]
             if not np.array_equal(np.sort(conform.face_keys(own, m)),
                                   np.sort(conform.face_keys(want, m))):
@@ -363,10 +363,10 @@ def conform_solid(dom, st, solid_faces, rounds=16):
     surface cannot be recovered.
     """
     from .core import conform
-    points, kind, entity, stats = st.points, st.on, st.entity, st.stats
+    points, on, entity, stats = st.points, st.on, st.entity, st.stats
     S, S_face = st.surface, st.surface_face
-    ns_surf = int((kind != VOLUME).sum())
-    surf_P, surf_k, surf_e = points[:ns_surf], kind[:ns_surf], entity[:ns_surf]
+    ns_surf = int((on != VOLUME).sum())
+    surf_P, surf_k, surf_e = points[:ns_surf], on[:ns_surf], entity[:ns_surf]
     vol_P = points[ns_surf:]
     splits = removed = flips = 0
     history = []
@@ -445,17 +445,17 @@ def conform_solid(dom, st, solid_faces, rounds=16):
     if len(solid_faces) > 1:
         region = conform.regions(P, tets, S, [S[np.isin(S_face, fs)] for fs in solid_faces],
                                  lambda T, X: inout.inside(P, T, X, votes=3))
-    kind = np.concatenate([surf_k, np.full(len(vol_P), VOLUME, np.int8)])
+    on = np.concatenate([surf_k, np.full(len(vol_P), VOLUME, np.int8)])
     entity = np.concatenate([surf_e, np.full(len(vol_P), -1, np.int32)])
     used = np.zeros(len(P), bool)
     used[tets.ravel()] = True
     used[S.ravel()] = True
-    remap, P, kind, entity = drop_unused_nodes(used, P, kind, entity)
+    remap, P, on, entity = drop_unused_nodes(used, P, on, entity)
     tets = remap[tets].astype(np.int32)
     S = remap[S].astype(np.int32)
     # the outer surface triangles, oriented outward as boundary faces of the kept tetrahedra
     # (face keys stay valid: the renumbering keeps the order of the nodes)
-    bf = boundary_faces(tets, tkeys, len(used))
+    bf = conform.boundary_faces(tets, tkeys, len(used))
     ids = _match_faces(bf, S, S_face)
     n_outer = int(outer[S_face].sum())
     if len(bf) != n_outer or (ids < 0).any():
@@ -464,12 +464,12 @@ def conform_solid(dom, st, solid_faces, rounds=16):
             "the boundary of the tetrahedra is not the surface mesh: %d boundary faces for %d "
             "surface triangles, %d not on the surface (the classification left a pocket; a "
             "bug): please report it with the shape" % (len(bf), n_outer, int(stray.sum())))
-    st.points, st.on, st.entity = P, kind, entity
+    st.points, st.on, st.entity = P, on, entity
     st.elements, st.boundary, st.boundary_face_ids, st.region = tets, bf, ids, region
     st.surface, st.surface_face = S, S_face
 
 
-def _split_nodes(dom, P, kind, entity, S, S_face, done):
+def _split_nodes(dom, P, on, entity, S, S_face, done):
     """New surface nodes at the mid-points of split edges, on the CAD edge or face."""
     a, b = done[:, 0], done[:, 1]
     mid = 0.5 * (P[a] + P[b])
@@ -478,7 +478,7 @@ def _split_nodes(dom, P, kind, entity, S, S_face, done):
     m = done[:, 2]
     for j in range(len(done)):
         faces = np.unique(S_face[(S == m[j]).any(axis=1)])
-        ei = _common_edge(dom, kind[a[j]], entity[a[j]], kind[b[j]], entity[b[j]]) \
+        ei = _common_edge(dom, on[a[j]], entity[a[j]], on[b[j]], entity[b[j]]) \
             if len(faces) > 1 else -1
         if ei >= 0:
             mid[j] = dom.project_to_edge(ei, mid[j:j + 1])[0]
@@ -503,7 +503,7 @@ def _common_edge(dom, ka, ea, kb, eb):
 
 
 def _on_one_edge(dom, ka, ea, kb, eb):
-    """Whether two nodes (kind, entity) lie on one CAD edge (its interior or its ends)."""
+    """Whether two nodes (on, entity) lie on one CAD edge (its interior or its ends)."""
     if ka == EDGE and kb == EDGE:
         return int(ea) == int(eb)
     if ka == EDGE and kb == VERTEX:
@@ -548,23 +548,12 @@ def tetrahedralise(points):
     return np.ascontiguousarray(tets[:, [0, 2, 1, 3]], dtype=np.int32)
 
 
-def boundary_faces(tets, keys=None, n_points=None):
-    """Faces used by exactly one tetrahedron, oriented outward (counter-clockwise)."""
-    from .core.conform import tet_adjacency
-    nb, _, _ = tet_adjacency(tets, keys, n_points)
-    return tets[:, TET_FACES][nb < 0].astype(np.int32)
-
-
-def make_second_order(dom, points, tets, bfaces, bface_ids, kind, entity, stats=None):
+def make_second_order(dom, points, tets, bfaces, bface_ids, on, entity, stats=None):
     """tetra10 (and tria6 boundary faces) with mid-side nodes of boundary edges on the CAD
     shape, except where that folds an element: those stay on the straight chord
     (``core.order2.unfold``), counted in ``stats["order2_straightened"]``."""
     import Part
-    e = tets[:, TET_EDGES].reshape(-1, 2)
-    key = np.sort(e, axis=1).astype(np.int64)
-    m = len(points) + 1
-    uk, inv = np.unique(key[:, 0] * m + key[:, 1], return_inverse=True)
-    uniq = np.stack([uk // m, uk % m], axis=1)
+    uniq, inv = unique_edges(tets, TET_EDGES)
     mids = 0.5 * (points[uniq[:, 0]] + points[uniq[:, 1]])
     # boundary edges, with the CAD faces of the two boundary triangles on each
     be = bfaces[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2)
@@ -581,7 +570,7 @@ def make_second_order(dom, points, tets, bfaces, bface_ids, kind, entity, stats=
     edge_of = np.full(len(uniq), -1)
     for j in on_edge:
         a, b = uniq[j]
-        ei = _common_edge(dom, kind[a], entity[a], kind[b], entity[b])
+        ei = _common_edge(dom, on[a], entity[a], on[b], entity[b])
         if ei < 0:
             shared = set(dom.face_edges[f_lo[j]]) & set(dom.face_edges[f_hi[j]])
             ei = min(shared) if len(shared) == 1 else -1

@@ -80,7 +80,7 @@ class MeshState:
         """The nodes of a ``cad.domain.NodeSet`` followed by *volume* nodes (K, 3)."""
         volume = np.zeros((0, 3)) if volume is None else volume
         return cls(np.vstack([ns.points, volume]),
-                   np.concatenate([ns.kind, np.full(len(volume), VOLUME, np.int8)]),
+                   np.concatenate([ns.on, np.full(len(volume), VOLUME, np.int8)]),
                    np.concatenate([ns.entity, np.full(len(volume), -1, np.int32)]), stats)
 
     @property

@@ -35,7 +35,7 @@ import numpy as np
 
 from .cad.projection import SurfaceNodes
 from .core import quads as cq
-from .core.topology import EDGE, FACE
+from .core.topology import EDGE, FACE, unique_edges
 from .errors import GeometryError, InputError
 from .fem.femmesh import Mesh
 from .pipeline import Run, drop_unused_nodes, feature_stats, field_stage
@@ -156,9 +156,7 @@ def _centre_nodes(geo, elements, labels):
 def _second_order(geo, elements, labels, segs):
     """Mid-side nodes (tria6: 01 12 20; quad8: 01 12 23 30) on the CAD edge or face."""
     k = elements.shape[1]
-    table = np.array([[i, (i + 1) % k] for i in range(k)])
-    e = np.sort(elements[:, table].reshape(-1, 2), axis=1)
-    edges, inv = np.unique(e, axis=0, return_inverse=True)
+    edges, inv = unique_edges(elements, [[i, (i + 1) % k] for i in range(k)])
     lab = _edge_label_mixed([(elements, labels)], edges)
     n0 = len(geo.points)
     segs2 = _mid_nodes(geo, edges, lab, segs, n0)

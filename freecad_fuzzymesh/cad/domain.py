@@ -108,7 +108,8 @@ def _face_lattice(points, bnd, box, su, sv, hmin, field):
 class NodeSet:
     """Nodes placed on the boundary (and later the volume) of a domain.
 
-    points (N,3); kind (N,) int8 VERTEX/EDGE/FACE/VOLUME; entity (N,) int32 the index of
+    points (N,3); on (N,) int8 VERTEX/EDGE/FACE/VOLUME (``kind`` is its former name);
+    entity (N,) int32 the index of
     the vertex / edge / face in the shape's Vertexes / Edges / Faces; uv (N,2) face
     parameters of face nodes (NaN elsewhere); h (N,) spacing at each node;
     edge_nodes: edge index -> (node ids ordered along the edge, curve parameters).
@@ -118,7 +119,7 @@ class NodeSet:
     them across an ``add``).
     """
 
-    _FIELDS = (("points", (3,), np.float64, 0.0), ("kind", (), np.int8, 0),
+    _FIELDS = (("points", (3,), np.float64, 0.0), ("on", (), np.int8, 0),
                ("entity", (), np.int32, 0), ("uv", (2,), np.float64, np.nan),
                ("h", (), np.float64, 0.0))
 
@@ -139,7 +140,7 @@ class NodeSet:
             self._arrays[name] = new
         self._cap = cap
 
-    def add(self, pts, kind, entity, h, uv=None):
+    def add(self, pts, on, entity, h, uv=None):
         pts = np.asarray(pts, dtype=np.float64).reshape(-1, 3)
         k = len(pts)
         ids = np.arange(self.n, self.n + k, dtype=np.int32)
@@ -147,7 +148,7 @@ class NodeSet:
         sl = slice(self.n, self.n + k)
         A = self._arrays
         A["points"][sl] = pts
-        A["kind"][sl] = kind
+        A["on"][sl] = on
         A["entity"][sl] = entity
         A["uv"][sl] = np.nan if uv is None else np.asarray(uv, float).reshape(-1, 2)
         A["h"][sl] = h
@@ -159,8 +160,10 @@ class NodeSet:
         return self._arrays["points"][:self.n]
 
     @property
-    def kind(self):
-        return self._arrays["kind"][:self.n]
+    def on(self):
+        return self._arrays["on"][:self.n]
+
+    kind = on            # the former name
 
     @property
     def entity(self):

@@ -45,15 +45,14 @@ For every face:
 The result, over all faces, is a watertight surface mesh: closed and manifold when the
 shape's faces close a volume, which is what the solid pipeline needs as its boundary.
 """
-import math
 
 import numpy as np
 
 from ..core import cdt
+from ..core.topology import FACE
 from ..errors import InputError, MeshingError
 from .faceboundary import boundaries, ordered_edge_nodes
 
-FACE_KIND = 2
 CHORD_DEVIATION = 0.1   # a chord between boundary nodes farther than this x its length
 CHORD_ROUNDS = 8        # rounds of chord nodes per face
 
@@ -123,7 +122,7 @@ class FaceMesher:
         planar = type(face.Surface).__name__ == "Plane"
         fixed = {(min(a, b), max(a, b)) for a, b in bnd.gid[bnd.segments].tolist()}
         for _ in range(CHORD_ROUNDS):
-            interior = np.nonzero((ns.kind == FACE_KIND) & (ns.entity == fi))[0]
+            interior = np.nonzero((ns.on == FACE) & (ns.entity == fi))[0]
             T, gid = self._triangulate_face(face, bnd, interior)
             G = gid[T]
             ok = (G[:, 0] != G[:, 1]) & (G[:, 1] != G[:, 2]) & (G[:, 2] != G[:, 0])
@@ -135,7 +134,7 @@ class FaceMesher:
             new_uv, new_p, new_h = self._chord_nodes(face, bnd, G, fixed)
             if not len(new_uv):
                 break
-            ns.add(new_p, FACE_KIND, fi, new_h, uv=new_uv)
+            ns.add(new_p, FACE, fi, new_h, uv=new_uv)
         if face.Orientation == "Reversed":
             G = G[:, [0, 2, 1]]
         return G.astype(np.int32)

@@ -35,7 +35,7 @@ class SurfaceNodes:
 
     def __init__(self, dom, ns):
         self.dom = dom
-        self.on = ns.kind.astype(np.int8).copy()
+        self.on = ns.on.astype(np.int8).copy()
         self.entity = ns.entity.astype(np.int32).copy()
         self.uv = ns.uv.astype(np.float64).copy()
         self.points = ns.points.copy()

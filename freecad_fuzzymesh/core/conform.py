@@ -257,6 +257,13 @@ def tet_adjacency(tets, keys=None, n_points=None):
     return tet_neighbours(tets, n_points), keys.reshape(-1, 4), m
 
 
+def boundary_faces(tets, keys=None, n_points=None):
+    """Faces used by exactly one tetrahedron, oriented outward (counter-clockwise seen from
+    outside), tetrahedron by tetrahedron in TET_FACES order."""
+    nb, _, _ = tet_adjacency(tets, keys, n_points)
+    return np.asarray(tets)[:, TET_FACES][nb < 0].astype(np.int32)
+
+
 def tet_neighbours(tets, n_points):
     """(M, 4) int64: the tetrahedron across each face of TET_FACES, -1 on the boundary
     (C kernel ``graph.c``: faces bucketed by their smallest node, linear in M)."""

@@ -163,7 +163,7 @@ def doc_figures(outdir):
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
     _save(plt, fig, os.path.join(outdir, "gradation_line.png"), 110)
-    # the plate with a hole of the issue: Hole(0.5, extent 15) on Uniform(4), mid plane
+    # the README's plate with a hole: Hole(0.5, extent 15) on Uniform(4), mid plane
     plate = SpacingField([cp.UniformCore(4.0),
                           cp.HoleCore(cp.Circle((50, 20, 5), (0, 0, 1), 5.0, 5.0), 0.5, 15.0)])
     plot_slice(plate, (50, 20, 5), (1, 0, 0), (0, 1, 0), (100, 40), n=300,

@@ -37,6 +37,7 @@ Everything works on numpy arrays: ``nodes`` (N, 3) float64, triangles (T, 3) and
 import numpy as np
 
 from ..errors import InputError, MeshingError
+from .topology import unique_edges
 
 TRI_EDGES = np.array([[0, 1], [1, 2], [2, 0]])
 # smallest scaled Jacobian of a triangle pair accepted as a quad (see match_triangles)
@@ -96,7 +97,7 @@ def quad_quality(nodes, quads):
 
 
 def quad_report(nodes, quads):
-    """Figures the issue asks for: angle range, scaled Jacobian percentiles."""
+    """The quads' quality figures: angle range, scaled Jacobian percentiles."""
     ang = quad_angles(nodes, quads)
     sj = quad_quality(nodes, quads)
     return {"quads": int(len(quads)),
@@ -108,19 +109,6 @@ def quad_report(nodes, quads):
 
 
 # ----------------------------------------------------------------------------- topology
-def unique_edges(elements, edge_table):
-    """Unique undirected edges of the elements and, per element edge, its index.
-
-    Returns ``edges`` (E, 2) sorted pairs and ``elem_edges`` (M, k) edge index per side.
-    """
-    elements = np.asarray(elements, dtype=np.int64)
-    m, k = len(elements), len(edge_table)
-    e = elements[:, edge_table].reshape(-1, 2)
-    e = np.sort(e, axis=1)
-    edges, inv = np.unique(e, axis=0, return_inverse=True)
-    return edges.astype(np.int32), inv.reshape(m, k).astype(np.int32)
-
-
 def dual_pairs(tris):
     """Pairs of triangles sharing an edge: (P, 2) triangle ids, and the shared edge's
     local index in each, (P, 2).  Edges with more than two triangles are skipped."""

@@ -45,7 +45,7 @@ import math
 
 import numpy as np
 
-from .topology import LINEAR, NODES_PER_ELEMENT, TET_EDGES
+from .topology import LINEAR, TET_EDGES
 
 _SQRT3 = math.sqrt(3.0)
 

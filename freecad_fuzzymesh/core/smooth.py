@@ -23,7 +23,7 @@ import ctypes
 import numpy as np
 
 from . import native
-from .topology import TET_EDGES, TET_FACES, TRIA_EDGES, QUAD_EDGES
+from .topology import TRIA_EDGES, QUAD_EDGES, unique_edges
 from ..errors import InputError
 
 
@@ -59,15 +59,6 @@ def node_element_csr(elems, n):
     return start, items
 
 
-def unique_edges(elems, pairs):
-    """(E, 2) int64 array of the distinct edges (lo, hi) of the elements."""
-    e = np.concatenate([elems[:, list(p)] for p in pairs]).astype(np.int64)
-    lo, hi = np.minimum(e[:, 0], e[:, 1]), np.maximum(e[:, 0], e[:, 1])
-    n = int(hi.max()) + 1 if len(hi) else 1
-    key = np.unique(lo * n + hi)
-    return np.column_stack([key // n, key % n])
-
-
 def _neighbour_mean(x, edges, n):
     """Mean of the edge neighbours of every node (NaN where a node has none)."""
     deg = np.bincount(edges.ravel(), minlength=n).astype(np.float64)
@@ -80,21 +71,10 @@ def _neighbour_mean(x, edges, n):
 
 
 def hull_faces(tets):
-    """Faces of a tet mesh that belong to one tetrahedron only (outward SMESH order)."""
-    f = np.concatenate([tets[:, list(face)] for face in TET_FACES])
-    key = np.sort(f, axis=1).astype(np.int64)
-    n = int(key.max()) + 1 if len(key) else 1
-    if n < (1 << 21):
-        k1 = (key[:, 0] * n + key[:, 1]) * n + key[:, 2]
-        order = np.argsort(k1)
-        ks = k1[order]
-        single = np.ones(len(ks), bool)
-        same = ks[1:] == ks[:-1]
-        single[1:] &= ~same
-        single[:-1] &= ~same
-        return f[np.sort(order[single])]
-    _, inv, cnt = np.unique(key, axis=0, return_inverse=True, return_counts=True)
-    return f[cnt[inv.ravel()] == 1]
+    """Faces of a tet mesh that belong to one tetrahedron only (outward SMESH order):
+    ``conform.boundary_faces``."""
+    from .conform import boundary_faces
+    return boundary_faces(tets)
 
 
 def _project(project, ids, pts):
@@ -174,7 +154,7 @@ def smooth_tets(nodes, tets, fixed_mask=None, iterations=5, project=None, bounda
         native.check(st, "Laplacian smoothing")
         log = [(int(m), 0) for m in moves]
     else:
-        sedges = unique_edges(bf, TRIA_EDGES)
+        sedges = unique_edges(bf, TRIA_EDGES)[0]
         one = np.zeros(1, dtype=np.int64)
         for _ in range(int(iterations)):
             st = lib.fm_laplace_tets(native.ptr(x, ctypes.c_double), n,

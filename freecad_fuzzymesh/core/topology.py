@@ -20,3 +20,17 @@ TET_EDGES = np.array([[0, 1], [1, 2], [0, 2], [0, 3], [1, 3], [2, 3]])
 TET_FACES = np.array([[0, 1, 2], [0, 3, 1], [1, 3, 2], [0, 2, 3]])
 TRIA_EDGES = np.array([[0, 1], [1, 2], [2, 0]])
 QUAD_EDGES = np.array([[0, 1], [1, 2], [2, 3], [3, 0]])
+
+
+def unique_edges(elements, edge_table):
+    """The distinct undirected edges of *elements* ((M, k) node ids) whose local edges are
+    *edge_table* (TET_EDGES, TRIA_EDGES, ...): ``edges`` (E, 2) int32 sorted pairs in
+    lexicographic order, and ``elem_edges`` (M, len(edge_table)) int32, the index in
+    ``edges`` of each element edge."""
+    el = np.asarray(elements, dtype=np.int64).reshape(len(elements), -1)
+    table = np.asarray(edge_table)
+    e = np.sort(el[:, table].reshape(-1, 2), axis=1)
+    n = int(e.max()) + 1 if len(e) else 1
+    key, inv = np.unique(e[:, 0] * n + e[:, 1], return_inverse=True)
+    edges = np.stack([key // n, key % n], axis=1).astype(np.int32)
+    return edges, inv.reshape(len(el), len(table)).astype(np.int32)

@@ -25,28 +25,28 @@ class Mesh(core_mesh.Mesh):
 def to_femmesh(mesh):
     """*mesh* (a ``core.mesh.Mesh``) as a new Fem.FemMesh."""
     import Fem
-    fm = Fem.FemMesh()
+    femmesh = Fem.FemMesh()
     nodes = mesh.nodes
-    add_node = fm.addNode
+    add_node = femmesh.addNode
     for i, (x, y, z) in enumerate(nodes.tolist()):
         add_node(x, y, z, i + 1)
     eid = 1
     el = (mesh.elements + 1).tolist()
     if mesh.is_solid:
         if mesh.boundary is not None:
-            add_face = fm.addFace
+            add_face = femmesh.addFace
             for f in (mesh.boundary + 1).tolist():
                 add_face(f, eid)
                 eid += 1
-        add_vol = fm.addVolume
+        add_vol = femmesh.addVolume
         for e in el:
             add_vol(e, eid)
             eid += 1
     elif mesh.element_type in ("tria3", "tria6", "quad4", "quad8"):
-        add_face = fm.addFace
+        add_face = femmesh.addFace
         for e in el + (mesh.triangles + 1).tolist():
             add_face(e, eid)
             eid += 1
     else:
         raise InputError("cannot make a FemMesh of %s elements" % mesh.element_type)
-    return fm
+    return femmesh

@@ -1,5 +1,5 @@
 # SPDX-License-Identifier: LGPL-2.1-or-later
-"""The workbench GUI in the real FreeCAD under xvfb-run (issue 8, "done when").
+"""The workbench GUI in the real FreeCAD under xvfb-run (what the GUI promises).
 
 One FreeCAD GUI session runs ``gui_scenario.py``: activate the workbench, make a mesh object
 from a Part, open its task panel, add a Hole pattern by selecting the hole's edge through

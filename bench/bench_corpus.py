@@ -165,6 +165,7 @@ def ours_worker(args):
     import Part
     import freecad_fuzzymesh as fm
     from freecad_fuzzymesh.core import quality
+    from freecad_fuzzymesh.pipeline import stage_times
     shape = Part.Shape()
     shape.read(args.step)
     settings = [parse_setting(s) for s in args.settings.split(",")]
@@ -211,8 +212,7 @@ def ours_worker(args):
                        inverted=q["inverted"], volume_error=(vol - ref_vol) / ref_vol,
                        min_dih=q.get("min_dihedral_deg", 0.0), p1_dih=q.get("p1_dihedral_deg", 0.0),
                        nodes=len(m.nodes), elements=len(tets),
-                       stages={k: round(float(v), 3) for k, v in st.items()
-                               if k.startswith("t_") and isinstance(v, (int, float))})
+                       stages={"t_" + k: round(v, 3) for k, v in stage_times(st).items()})
             if order == 2:
                 j = quality.tet10_jacobian_ratios(m.nodes, m.elements)
                 row["tet10_nonpositive"] = int((j.min(axis=1) <= 0).sum())

@@ -28,6 +28,7 @@ from _provenance import table  # noqa: E402
 from freecad_fuzzymesh.core import nodes  # noqa: E402
 from freecad_fuzzymesh.core.density import SpacingField  # noqa: E402
 from freecad_fuzzymesh.core.patterns import UniformCore  # noqa: E402
+from freecad_fuzzymesh.pipeline import stage_times  # noqa: E402
 
 A, B, H, R = 100.0, 40.0, 10.0, 5.0     # plate with a hole through its centre
 
@@ -185,8 +186,7 @@ def pipeline(targets, out_png):
         wall = time.perf_counter() - t
         st = getattr(mesh, "stats", {}) or {}
         total = float(st.get("t_total", wall))
-        stages = " ".join("%s=%.2f" % (k[2:], v) for k, v in st.items()
-                          if k.startswith("t_") and k != "t_total" and isinstance(v, float))
+        stages = " ".join("%s=%.2f" % kv for kv in stage_times(st).items() if kv[0] != "total")
         rows.append((len(mesh.nodes), total, float(st.get("t_volume_nodes", 0.0)),
                      float(st.get("t_surface_nodes", 0.0))))
         print("%9.0e %10d %10.2f %s" % (target, len(mesh.nodes), total, stages))

@@ -19,6 +19,7 @@ FreeCAD = freecad_env.ensure()
 import Part  # noqa: E402
 
 import freecad_fuzzymesh as fm  # noqa: E402
+from freecad_fuzzymesh.pipeline import stage_times  # noqa: E402
 
 
 def main(spacings):
@@ -35,8 +36,8 @@ def main(spacings):
               "min dihedral %.1f  p1 %.1f  min SICN %.3f" % (
                   h, len(m.nodes), len(m.elements), wall, cpu, m.stats["conforming"],
                   q["min_dihedral_deg"], q["p1_dihedral_deg"], q["min_sicn"]), flush=True)
-        print("        stages: " + ", ".join("%s %.2f" % (k[2:], v) for k, v in m.stats.items()
-                                            if k.startswith("t_")), flush=True)
+        print("        stages: " + ", ".join("%s %.2f" % kv
+                                            for kv in stage_times(m.stats).items()), flush=True)
     for (n0, w0, c0), (n1, w1, c1) in zip(rows, rows[1:]):
         print("nodes x%.1f -> wall x%.1f, cpu x%.1f" % (n1 / n0, w1 / w0, c1 / c0))
 

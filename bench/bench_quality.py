@@ -20,7 +20,6 @@ clock; read them as ratios between rows.
 """
 import argparse
 import json
-import math
 import os
 import subprocess
 import sys
@@ -139,28 +138,19 @@ def orient_and_score(x, t):
 def run_ours(shape, h, smoothing):
     sys.path.insert(0, ROOT)
     import freecad_fuzzymesh as fm
-    from freecad_fuzzymesh.core import optimize, smooth
+    from freecad_fuzzymesh.pipeline import stage_times
     t0, c0 = time.perf_counter(), time.process_time()
     m = fm.mesh_shape(shape, [fm.Uniform(spacing=h)], kind="solid", smoothing=smoothing)
     t1, c1 = time.perf_counter(), time.process_time()
     st = m.stats
     x, t = m.nodes, m.elements
-    extra = cextra = 0.0
-    if "optimize" not in st and "t_optimize" not in st:  # pipeline without the optimiser
-        fixed = np.zeros(len(x), bool)
-        k = st.get("nodes_kind")
-        if k is not None:
-            fixed = np.asarray(k) != 3
-        x, t = optimize.improve(x, t, m.boundary, fixed_mask=fixed)
-        extra, cextra = time.perf_counter() - t1, time.process_time() - c1
-    vol_stage = sum(st.get(k, 0.0) for k in ("t_volume_nodes", "t_delaunay", "t_mismatch",
-                                               "t_smooth", "t_optimize")) + extra
+    times = stage_times(st)
+    vol_stage = sum(times.get(k, 0.0) for k in ("volume_nodes", "delaunay", "smooth"))
     opt = st.get("optimize") or {}
-    stages = {k: round(float(v), 3) for k, v in st.items()
-              if k.startswith("t_") and isinstance(v, (int, float))}
+    stages = {"t_" + k: round(v, 3) for k, v in times.items()}
     stages.update({"improve_" + k: v for k, v in opt.items() if k.startswith("cpu_")})
-    return x, t, {"total": t1 - t0 + extra, "volume": vol_stage, "cpu": c1 - c0 + cextra,
-                  "smooth_opt": st.get("t_smooth", 0.0) + extra, "stages": stages}
+    return x, t, {"total": t1 - t0, "volume": vol_stage, "cpu": c1 - c0,
+                  "smooth_opt": times.get("smooth", 0.0), "stages": stages}
 
 
 def run_worker(benchpy, kind, step, size):

@@ -44,6 +44,13 @@ class Run:
             (self.stats if stats is None else stats)[key] = time.perf_counter() - t
 
 
+def stage_times(stats):
+    """The stage timings of a mesh's stats: ``{"surface_nodes": seconds, ...}`` for every
+    ``t_*`` key the drivers wrote, in their order (what every benchmark prints)."""
+    return {k[2:]: float(v) for k, v in stats.items()
+            if k.startswith("t_") and isinstance(v, (int, float))}
+
+
 class MeshState:
     """The mesh as it goes through the stages.
 

@@ -3,7 +3,7 @@
 
 An ``App::FeaturePython`` whose properties describe a pattern of ``freecad_fuzzymesh.patterns``:
 
-    PatternType   Hole | CrackTip | Corner | EdgeRefinement | FaceRefinement | Region
+    PatternType   Hole | CrackTip | Corner | EdgeRefinement | FaceRefinement | Region | ...
     Reference     (Part object, ["Edge3"]): the picked vertex, edge or face; for a Region the
                   whole object (a box, sphere or cylinder solid) with no sub-element
     Spacing       node spacing at the anchor (mm)
@@ -16,6 +16,10 @@ An ``App::FeaturePython`` whose properties describe a pattern of ``freecad_fuzzy
     Depth         Hole on a rim edge: length along the axis, both ways (0: the whole wall of
                   the hole the rim bounds, found when the mesher binds the pattern)
     Spokes        CrackTip: nodes on the first ring
+
+These are the properties the built-in types declare (``registry``); a type declared by
+another module adds its own, and every declared type placed on geometry is a PatternType
+(the list is read from the registry when an object is made or restored).
 
 The mesh object reads its children through ``to_pattern(obj)`` (``meshobject.patterns_of``).
 The geometry is re-read from the referenced object at every call, so a pattern follows its edge
@@ -30,8 +34,13 @@ from ..errors import GeometryError, InputError
 TYPE = "App::FeaturePython"
 PROXY_TYPE = "FuzzyMesh::NodePattern"
 
-PATTERN_TYPES = registry.names(objects=True)
 GRADINGS = list(registry.get("Hole").parameter("grading").choices)
+
+
+def __getattr__(name):
+    if name == "PATTERN_TYPES":            # the declared types a NodePattern describes, now
+        return registry.names(objects=True)
+    raise AttributeError("module %r has no attribute %r" % (__name__, name))
 
 
 def fits(pattern_type, element):
@@ -65,8 +74,13 @@ class NodePatternProxy(ProxyBase):
 
     def add_properties(self, obj):
         _add(obj, "App::PropertyEnumeration", "PatternType", "Pattern", "Kind of node pattern")
-        if not obj.getEnumerationsOfProperty("PatternType"):
-            obj.PatternType = PATTERN_TYPES
+        types = registry.names(objects=True)
+        known = list(obj.getEnumerationsOfProperty("PatternType") or [])
+        if known != types:             # new, or saved when fewer types were declared
+            current = obj.PatternType if known else None
+            obj.PatternType = types
+            if current in types:
+                obj.PatternType = current
         _add(obj, "App::PropertyLinkSub", "Reference", "Pattern",
              "Vertex, edge or face the pattern is anchored on (Region: a solid)")
         for prop, p in object_parameters():
@@ -136,14 +150,24 @@ def to_pattern(obj):
 
 def make_pattern(doc, mesh_obj, pattern_type, reference=None, spacing=1.0, extent=10.0,
                  core=0.0, outer_spacing=0.0, grading="geometric", layout=True, depth=0.0,
-                 spokes=8, name=None):
+                 spokes=8, name=None, **values):
     """Make a NodePattern object of *pattern_type* as a child of *mesh_obj* (may be None).
 
     *reference* is ``(part_object, "Edge3")``, ``(part_object, "")`` for a Region, or None to
-    pick it later in the pattern panel."""
-    if pattern_type not in PATTERN_TYPES:
+    pick it later in the pattern panel.  *values*: other parameters of the type, by their
+    keyword (``registry``), written to the properties it declares for them."""
+    types = registry.names(objects=True)
+    if pattern_type not in types:
         raise InputError("unknown pattern type %r: choose one of %s"
-                         % (pattern_type, ", ".join(PATTERN_TYPES)))
+                         % (pattern_type, ", ".join(types)))
+    decl = registry.get(pattern_type)
+    props = {}
+    for key, value in values.items():
+        par = decl.parameter(key)
+        if par is None or par.prop is None:
+            raise InputError("a %s has no parameter %r; it takes %s" % (
+                pattern_type, key, ", ".join(q.name for q in decl.parameters if q.prop)))
+        props[par.prop] = 0.0 if value is None and par.zero_is_none else value
     obj = doc.addObject(TYPE, name or pattern_type)
     NodePatternProxy(obj)
     obj.PatternType = pattern_type
@@ -158,6 +182,8 @@ def make_pattern(doc, mesh_obj, pattern_type, reference=None, spacing=1.0, exten
     obj.Layout = bool(layout)
     obj.Depth = float(depth or 0.0)
     obj.Spokes = int(spokes)
+    for prop, value in props.items():
+        setattr(obj, prop, value)
     if mesh_obj is not None:
         add_to_mesh(mesh_obj, obj)
     if FreeCAD.GuiUp:

@@ -68,20 +68,45 @@ def test_a_missing_required_key_is_named():
         fm.pattern_from_dict({"type": "NoSuchPattern"})
 
 
-class Shell(fm.Pattern):
-    """A spherical shell of fine spacing: a pattern type added by one module."""
+def _point(anchor):
+    """(core Point, sub-element name) of a point, a core Point or a (shape or document
+    object, "Vertex3") selection."""
+    if isinstance(anchor, (tuple, list)) and len(anchor) == 2 and isinstance(anchor[1], str):
+        obj, sub = anchor
+        v = getattr(obj, "Shape", obj).getElement(sub).Point
+        return cp.Point((v.x, v.y, v.z)), sub
+    if isinstance(anchor, cp.Anchor):
+        return anchor, None
+    return cp.Point(anchor), None
 
-    def __init__(self, anchor, spacing, extent, ref=None):
-        self.anchor = anchor if isinstance(anchor, cp.Anchor) else cp.Point(anchor)
-        self.spacing, self.extent, self.ref = float(spacing), float(extent), ref
+
+class Shell(fm.Pattern):
+    """A ball of fine spacing round a point, graded out beyond it: a pattern type added by
+    one module (this one)."""
+
+    def __init__(self, anchor, spacing, extent, radius=0.0, ref=None):
+        self.anchor, sub = _point(anchor)
+        self.spacing = cp.check_spacing(spacing)
+        self.extent = cp.check_length(extent, "extent")
+        self.radius = cp.check_length(radius, "radius")
+        self.ref = ref if ref is not None else sub
+        self.ref_object = None
 
     def to_core(self):
         return cp.GradedCore(self.anchor, kind="corner", spacing=self.spacing,
-                             extent=self.extent)
+                             extent=self.extent, core=self.radius)
 
     def to_dict(self):
-        return {"type": "Shell", "anchor": self.anchor.to_dict(), "spacing": self.spacing,
-                "extent": self.extent}
+        d = {"type": "Shell", "anchor": self.anchor.to_dict(), "spacing": self.spacing,
+             "extent": self.extent, "radius": self.radius}
+        if self.ref is not None:
+            d["ref"] = self.ref
+        return d
+
+
+def _fits_vertex(element):
+    import Part
+    return isinstance(element, Part.Vertex)
 
 
 @pytest.fixture
@@ -89,22 +114,91 @@ def shell_type(monkeypatch):
     monkeypatch.setattr(registry, "_TYPES", dict(registry._TYPES))
     registry.get("Hole")                     # the built-in modules loaded first
     return registry.declare(registry.PatternType(
-        "Shell", Shell, ("point",),
+        "Shell", Shell, ("vertex", "point"),
         (registry.Parameter("spacing", "length", registry.REQUIRED, "Spacing", "spacing", "mm"),
-         registry.Parameter("extent", "length", registry.REQUIRED, "Extent", "extent", "mm")),
-        pick="a point"))
+         registry.Parameter("extent", "length", registry.REQUIRED, "Extent", "extent", "mm"),
+         registry.Parameter("radius", "length", 0.0, "ShellRadius",
+                            "Radius of the ball kept at the fine spacing", "mm")),
+        pick="a vertex", fits=_fits_vertex))
 
 
 def test_a_new_type_is_one_declaration(shell_type):
-    p = Shell((1.0, 2.0, 3.0), spacing=0.5, extent=4.0)
+    p = Shell((1.0, 2.0, 3.0), spacing=0.5, extent=4.0, radius=1.0)
     back = fm.pattern_from_dict(p.to_dict())             # the JSON reader
     assert isinstance(back, Shell) and back.to_dict() == p.to_dict()
     assert "Shell" in registry.names(objects=True)       # a NodePattern type
-    assert "Shell (point): anchor, spacing, extent" in cli.epilog()    # the CLI's help
+    assert "Shell (vertex, point): anchor, spacing, extent, radius?" in cli.epilog()
     assert shell_type.icon == "FuzzyMesh_PatternShell"
     from freecad_fuzzymesh.core.density import SpacingField
     field = SpacingField([fm.Uniform(5.0).to_core(), back.to_core()])
-    assert field.spacing(np.array([[1.0, 2.0, 3.0]]))[0] == pytest.approx(0.5)
+    h = field.spacing(np.array([[1.0, 2.0, 3.0], [1.9, 2.0, 3.0], [9.0, 2.0, 3.0]]))
+    assert h[0] == pytest.approx(0.5) and h[1] == pytest.approx(0.5)   # inside the radius
+    assert h[2] == pytest.approx(5.0)                                   # beyond the extent
+
+
+def test_a_new_type_reads_the_clis_pattern_dicts(shell_type):
+    Part = pytest.importorskip("Part")
+    box = Part.makeBox(10, 10, 10)
+    v = box.Vertexes[2].Point
+    by_name = cli.pattern_of({"type": "Shell", "anchor": "Vertex3", "spacing": 0.5,
+                              "extent": 4, "radius": 1}, box)
+    assert isinstance(by_name, Shell) and by_name.ref == "Vertex3"
+    assert by_name.anchor.to_dict() == cp.Point((v.x, v.y, v.z)).to_dict()
+    by_point = cli.pattern_of({"type": "Shell", "anchor": [1, 2, 3], "spacing": 0.5,
+                               "extent": 4}, box)
+    assert by_point.radius == 0.0 and by_point.ref is None
+    with pytest.raises(InputError, match="unknown key thickness; a Shell takes "
+                                         "spacing, extent, radius"):
+        cli.pattern_of({"type": "Shell", "anchor": "Vertex3", "spacing": 0.5, "extent": 4,
+                        "thickness": 1}, box)
+
+
+def test_a_new_type_is_a_document_object(shell_type, tmp_path):
+    FreeCAD = pytest.importorskip("FreeCAD")
+    from freecad_fuzzymesh.app import patternobject as po
+    from freecad_fuzzymesh.app.meshobject import patterns_of
+    doc = FreeCAD.newDocument("fmregistry")
+    try:
+        part = doc.addObject("Part::Box", "Block")
+        doc.recompute()
+        mesh = fm.make_mesh(doc, part, [fm.Uniform(spacing=4.0)], order=1)
+        obj = po.make_pattern(doc, mesh, "Shell", (part, "Vertex8"), spacing=0.5, extent=4.0,
+                              radius=1.5)
+        assert "Shell" in obj.getEnumerationsOfProperty("PatternType")
+        assert "ShellRadius" in obj.PropertiesList                # its own property
+        assert obj.ShellRadius.getValueAs("mm") == pytest.approx(1.5)
+        assert po.what_to_pick("Shell") == "a vertex"
+        assert po.fits("Shell", part.Shape.Vertexes[0])
+        assert not po.fits("Shell", part.Shape.Edges[0])
+        n = len(doc.Objects)
+        with pytest.raises(InputError, match="a Shell has no parameter 'rings'; it takes "
+                                             "spacing, extent, radius"):
+            po.make_pattern(doc, None, "Shell", (part, "Vertex8"), rings=False)
+        assert len(doc.Objects) == n                             # refused before making it
+        got = patterns_of(mesh)
+        assert [type(p).__name__ for p in got] == ["Uniform", "Shell"]
+        shell = got[1]
+        corner = part.Shape.Vertexes[7].Point
+        assert shell.anchor.to_dict() == cp.Point((corner.x, corner.y, corner.z)).to_dict()
+        assert (shell.spacing, shell.extent, shell.radius) == (0.5, 4.0, 1.5)
+        assert (shell.ref, shell.ref_object) == ("Vertex8", "Block")
+        name = mesh.Name
+        path = str(tmp_path / "shell.FCStd")
+        doc.saveAs(path)
+        FreeCAD.closeDocument(doc.Name)
+        doc = FreeCAD.openDocument(path)
+        again = patterns_of(doc.getObject(name))
+        assert again[1].to_dict() == shell.to_dict()             # saved with the document
+        block = doc.getObject("Block").Shape
+        fine = fm.mesh_shape(block, again, order=1, feature_size=False)
+        plain = fm.mesh_shape(block, again[:1], order=1, feature_size=False)
+        c = np.array([corner.x, corner.y, corner.z])
+
+        def near(m):
+            return int((np.linalg.norm(m.nodes - c, axis=1) < 2.0).sum())
+        assert near(fine) > 10 * max(1, near(plain))               # meshed fine there
+    finally:
+        FreeCAD.closeDocument(doc.Name)
 
 
 def test_the_declarations_leave_with_the_fixture():

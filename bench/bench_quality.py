@@ -145,12 +145,14 @@ def run_ours(shape, h, smoothing):
     st = m.stats
     x, t = m.nodes, m.elements
     times = stage_times(st)
-    vol_stage = sum(times.get(k, 0.0) for k in ("volume_nodes", "delaunay", "smooth"))
+    vol_stage = sum(times.get(k, 0.0) for k in ("volume_nodes", "delaunay", "smooth",
+                                                  "steiner"))
     opt = st.get("optimize") or {}
     stages = {"t_" + k: round(v, 3) for k, v in times.items()}
     stages.update({"improve_" + k: v for k, v in opt.items() if k.startswith("cpu_")})
     return x, t, {"total": t1 - t0, "volume": vol_stage, "cpu": c1 - c0,
-                  "smooth_opt": times.get("smooth", 0.0), "stages": stages}
+                  "smooth_opt": times.get("smooth", 0.0) + times.get("steiner", 0.0),
+            "stages": stages}
 
 
 def run_worker(benchpy, kind, step, size):

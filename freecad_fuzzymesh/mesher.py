@@ -15,7 +15,8 @@ docstring of what it takes and gives, over one ``pipeline.MeshState``:
                     recovered, elements kept by a flood fill that does not cross the surface
                     (the paper's mis-match removal, 3.4, made exact: core.conform)
     smoothing and optimisation
-                    smooth_and_optimize (paper 3.5; core.smooth, core.optimize), remove_caps
+                    smooth_and_optimize (paper 3.5; core.smooth, core.optimize),
+                    split_slivers (core.steiner, then core.optimize again), remove_caps
     second order    make_second_order: mid-side nodes on the geometry
     result          check_solid_mesh, groups, ``fem.femmesh.Mesh``
 
@@ -153,6 +154,8 @@ def mesh_solid(shape, field, order, smoothing, target_nodes, run, max_nodes):
     stats["conforming"] = True
     with run.stage(0.75, "smoothing and sliver removal", "t_smooth"):
         smooth_and_optimize(st, smoothing)
+    with run.stage(0.8, "slivers split by interior nodes", "t_steiner"):
+        split_slivers(st)
     if len(solid_faces) == 1:
         # (several solids: a cap may touch an interface face, which the check below guards)
         remove_caps(dom, st)
@@ -209,6 +212,27 @@ def smooth_and_optimize(st, smoothing):
         stats=opt)
     st.region = np.asarray(region, np.int32)
     st.stats["optimize"] = {k: v for k, v in opt.items() if np.isscalar(v)}
+
+
+def split_slivers(st):
+    """Stage: the slivers the optimiser leaves (worst dihedral angle under
+    ``core.steiner.WORST_DIHEDRAL``, typically four boundary nodes in one plane across a thin
+    wall) each get a new interior node where its Delaunay cavity allows (core.steiner); the
+    optimiser then runs again, so the new nodes are smoothed like the other volume nodes.
+    Updates *st* (points, on, entity, elements, region) and ``st.stats["steiner_nodes"]``,
+    ``st.stats["steiner_tried"]``."""
+    from .core import optimize, steiner
+    st.points, st.elements, region, added = steiner.split_slivers(
+        st.points, st.elements, st.surface, labels=st.region, stats=st.stats)
+    st.region = np.asarray(region, np.int32)
+    if not added:
+        return
+    st.on = np.concatenate([st.on, np.full(added, VOLUME, np.int8)])
+    st.entity = np.concatenate([st.entity, np.full(added, -1, np.int32)])
+    st.points, st.elements, region = optimize.improve(
+        st.points, st.elements, boundary_faces=st.surface, fixed_mask=st.fixed,
+        labels=st.region)
+    st.region = np.asarray(region, np.int32)
 
 
 def remove_caps(dom, st):
@@ -349,7 +373,13 @@ def check_solid_mesh(dom, points, tets, bfaces, region, solids, solid_faces, S, 
                            "(a bug): please report it with the shape" % (filled, enclosed))
 
 
-def conform_solid(dom, st, solid_faces, rounds=16):
+# the boundary recovery gives up when it has split more surface edges than this fraction of
+# the surface nodes (or this many, on small meshes): the surface mesh is then being remade
+RECOVERY_SPLITS = 0.5
+RECOVERY_SPLITS_MIN = 2000
+
+
+def conform_solid(dom, st, solid_faces, rounds=24):
     """Stages Delaunay, recovery and classification: tetrahedra whose boundary is exactly
     the surface mesh ``st.surface`` (core.conform).
 
@@ -370,16 +400,25 @@ def conform_solid(dom, st, solid_faces, rounds=16):
     vol_P = points[ns_surf:]
     splits = removed = flips = 0
     history = []
+    n_surface = ns_surf
 
     def failure(why, miss):
         fcount = np.bincount(S_face[miss], minlength=len(dom.faces))
         worst = [int(f) for f in np.argsort(-fcount)[:3] if fcount[f]]
         solid = _solid_of_face(solid_faces, worst[0]) if worst else None
+        where = ", ".join(dom.describe_face(f) for f in worst) or "no face"
+        invalid = dom.validity_report()
+        if invalid:
+            return MeshingError(
+                "solid %s: %s; the missing triangles lie on %s. The shape is not a valid "
+                "solid: OpenCASCADE's check (Part > Check geometry, BOP check on) reports %s. "
+                "Repair the CAD model (Part > Check geometry lists the faces and edges) and "
+                "mesh again" % (solid, why, where, invalid),
+                solid=solid, face=worst[0] + 1 if worst else None)
         return MeshingError(
             "solid %s: %s; the missing triangles lie on %s. The surface mesh there is too "
             "coarse or too distorted for the volume: use a smaller spacing near these faces "
-            "(a local pattern), or keep the feature-size pattern on"
-            % (solid, why, ", ".join(dom.describe_face(f) for f in worst) or "no face"),
+            "(a local pattern), or keep the feature-size pattern on" % (solid, why, where),
             solid=solid, face=worst[0] + 1 if worst else None)
 
     for _ in range(rounds):
@@ -389,17 +428,26 @@ def conform_solid(dom, st, solid_faces, rounds=16):
         miss = conform.missing_triangles(tets, S, len(P), tkeys)
         if not miss.any():
             break
-        history.append(int(miss.sum()))
-        if len(history) >= 4 and history[-1] > max(history[-4:-1]):
-            # refinement that makes more triangles go missing than it recovers diverges
-            raise failure("the boundary recovery diverged (%s surface triangles missing in "
-                          "the last rounds)" % ", ".join(map(str, history[-4:])), miss)
         S, nflip = conform.flip_to_match(P, tets, S, S_face, miss, tkeys)
         flips += nflip
         if nflip:
             miss = conform.missing_triangles(tets, S, len(P), tkeys)
             if not miss.any():
                 break
+        Tm = P[S[miss]]
+        area = 0.5 * float(np.linalg.norm(np.cross(Tm[:, 1] - Tm[:, 0], Tm[:, 2] - Tm[:, 0]),
+                                          axis=1).sum())
+        history.append((int(miss.sum()), area))
+        if (len(history) >= 4 and area > min(a for _, a in history[-4:-1])) or \
+                splits > max(RECOVERY_SPLITS_MIN, RECOVERY_SPLITS * n_surface):
+            # splitting halves the missing triangles: while their area shrinks the recovery
+            # converges (to the scale of the thin wall or gap that hides them), even where
+            # their number grows; refinement that does not shrink it, or that would remake
+            # the surface mesh, diverges
+            raise failure("the boundary recovery diverged (%s surface triangles missing in "
+                          "the last rounds, %s mm^2)" % (
+                              ", ".join(str(n) for n, _ in history[-4:]),
+                              ", ".join("%.3g" % a for _, a in history[-4:])), miss)
         movable = np.zeros(len(P), bool)
         movable[ns_surf:] = True
         enc, blocked = conform.encroaching(P, S[miss], movable, per_triangle=True)

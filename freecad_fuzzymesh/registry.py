@@ -11,24 +11,43 @@ A declaration (``PatternType``) says what the rest of the package needs to know 
                 (a box, sphere or cylinder solid), "domain" (the whole domain), "shape" (the
                 geometry itself, measured), "result" (a solved analysis)
     parameters  its ``Parameter``s: keyword, kind, default, document property, help, unit
+    keys        the keys of its JSON form that no parameter holds, all required (a result
+                pattern's estimate, "data")
     icon        the icon's name in resources/icons (without .svg)
     pick        what the user is asked to pick in the 3-D view
     fits        callable(element) -> bool: whether a picked Part element can anchor it
     make        callable(anchor, values) -> pattern, when the keywords are not the class's
-                own (the default: ``cls(anchor, **values)``)
+                own (the default: ``cls(anchor, **values)``); for a type not placed on picked
+                geometry the anchor is what it is made from (its *source*)
+
+A type whose NodePattern object is not placed on picked geometry (``placed_on`` "result":
+no Reference) is made from a source instead and keeps in the object what its parameters do
+not hold:
+
+    source      what it is made from, for messages ("a solved analysis")
+    default_source  callable(mesh_obj) -> source when none is given (the analysis the mesh
+                object is in), or None
+    properties  its further document properties (``Property``: the estimate's file)
+    save        callable(obj, pattern): writes those into the object
+    load        callable(obj, values) -> pattern: the pattern from the object (*values*: the
+                keywords its parameters' properties hold)
+    describe    callable(obj) -> str: its line in the mesh panel's pattern list
 
 The API (``patterns.PATTERN_TYPES``, the package's exports), the NodePattern document
 object (``app.patternobject``), the pattern task panel, the CLI and the JSON reader
 (``patterns.pattern_from_dict``) read these declarations.  A new type is one module that
-defines its class and calls ``declare``, plus its name in ``MODULES``.
+defines its class and calls ``declare``, plus its name in ``MODULES``.  ``featurepattern``
+(the geometry's pattern, placed on the shape) and ``resultpattern`` (a solved analysis's,
+placed on its result) are the examples.
 """
+import collections
 import importlib
 
 from .core import patterns as _core
 from .errors import InputError
 
 # the modules that declare pattern types, in the order the lists show them
-MODULES = ("patterns", "featurepattern")
+MODULES = ("patterns", "featurepattern", "resultpattern")
 
 REQUIRED = object()      # the default of a parameter that must be given
 
@@ -82,15 +101,27 @@ class Parameter:
             return None
         return value
 
+    def to_property(self, value):
+        """The document property's value of a keyword value (None: 0 where 0 means None)."""
+        if value is None and self.zero_is_none:
+            return 0.0
+        return value
+
     def __repr__(self):
         return "Parameter(%r, %r)" % (self.name, self.kind)
+
+
+# a document property of a NodePattern object that no parameter holds; mode is FreeCAD's
+# editor mode (0 editable, 1 read-only, 2 hidden)
+Property = collections.namedtuple("Property", "type name help default mode")
 
 
 class PatternType:
     """The declaration of one pattern type (see the module docstring)."""
 
     def __init__(self, name, cls, placed_on, parameters, icon=None, pick="", fits=None,
-                 make=None, help=""):
+                 make=None, help="", source="", default_source=None, properties=(),
+                 save=None, load=None, describe=None, keys=()):
         self.name = name
         self.cls = cls
         self.placed_on = tuple(placed_on)
@@ -100,6 +131,13 @@ class PatternType:
         self._fits = fits
         self._make = make
         self.help = help or (cls.__doc__ or "").strip().split("\n")[0]
+        self.source = source
+        self.default_source = default_source
+        self.extra_properties = tuple(properties)
+        self.save = save
+        self.load = load
+        self.describe = describe
+        self.keys = tuple(keys)
 
     @property
     def anchored(self):

@@ -18,8 +18,12 @@ An ``App::FeaturePython`` whose properties describe a pattern of ``freecad_fuzzy
     Spokes        CrackTip: nodes on the first ring
 
 These are the properties the built-in types declare (``registry``); a type declared by
-another module adds its own, and every declared type placed on geometry is a PatternType
-(the list is read from the registry when an object is made or restored).
+another module adds its own, and every declared type that a NodePattern describes is a
+PatternType (the list is read from the registry when an object is made or restored).  A
+type not placed on picked geometry has no Reference: a ``ResultRefinement``
+(``resultpattern``) is made from a solved analysis and keeps its parameters (TargetError,
+MaxRatio, GradationRatio, MinSpacing, MaxSpacing) and its error estimate (the included file
+ResultData) in the properties that module declares.
 
 The mesh object reads its children through ``to_pattern(obj)`` (``meshobject.patterns_of``).
 The geometry is re-read from the referenced object at every call, so a pattern follows its edge
@@ -48,6 +52,17 @@ def fits(pattern_type, element):
     can anchor a pattern of *pattern_type*; the selection gate of the pattern panel asks this."""
     decl = registry.get(pattern_type)
     return decl is not None and decl.fits(element)
+
+
+def extra_properties():
+    """The further document properties (``registry.Property``) the declared types keep in a
+    NodePattern, each once (a result pattern's estimate file)."""
+    seen = {}
+    for t in registry.types():
+        if t.is_object:
+            for q in t.extra_properties:
+                seen.setdefault(q.name, q)
+    return list(seen.values())
 
 
 def object_parameters():
@@ -88,6 +103,10 @@ class NodePatternProxy(ProxyBase):
                  None if p.kind == "choice" else p.prop_default)
             if p.kind == "choice" and not obj.getEnumerationsOfProperty(prop):
                 setattr(obj, prop, list(p.choices))
+        for q in extra_properties():
+            _add(obj, q.type, q.name, "Pattern", q.help, q.default)
+            if q.mode:
+                obj.setEditorMode(q.name, q.mode)
 
     def execute(self, obj):
         return None
@@ -125,14 +144,28 @@ def what_to_pick(pattern_type):
 def to_pattern(obj):
     """The public pattern (``freecad_fuzzymesh.patterns``) that *obj* describes, its keywords
     read from the properties its type declares (``registry``)."""
-    part, sub, element = reference_element(obj)
     t = obj.PatternType
     decl = registry.get(t)
-    if decl is None or not decl.fits(element):
+    if decl is None:
+        raise InputError("pattern %s has the unknown type %r: choose one of %s"
+                         % (obj.Label, t, ", ".join(registry.names(objects=True))))
+    if not decl.anchored:
+        return decl.load(obj, _values(obj, decl))
+    part, sub, element = reference_element(obj)
+    if not decl.fits(element):
         raise GeometryError("pattern %s: a %s cannot be anchored on %s: pick %s"
                             % (obj.Label, t, sub or part.Label, what_to_pick(t)))
     anchor = (part, sub) if sub else element
-    placed = sub.rstrip("0123456789").lower()
+    p = decl.make(anchor, _values(obj, decl, sub.rstrip("0123456789").lower()))
+    if sub:
+        p.ref = sub
+    p.ref_object = part.Name
+    return p
+
+
+def _values(obj, decl, placed=None):
+    """The keyword values of the parameters *decl* keeps in properties of *obj* (a
+    parameter that applies only on some placements is None elsewhere)."""
     values = {}
     for p in decl.parameters:
         if p.prop is None:
@@ -141,21 +174,35 @@ def to_pattern(obj):
         if p.on is not None and placed not in p.on:
             v = None
         values[p.name] = v
-    p = decl.make(anchor, values)
-    if sub:
-        p.ref = sub
-    p.ref_object = part.Name
-    return p
+    return values
+
+
+def write_pattern(obj, pattern):
+    """Write *pattern* into the NodePattern object *obj* of its type, when that type is made
+    from a source rather than placed on picked geometry (a result pattern given a new
+    estimate): its parameters' properties, then what the type saves itself."""
+    decl = registry.get(obj.PatternType)
+    if decl is None or decl.anchored or not isinstance(pattern, decl.cls):
+        raise InputError("pattern %s: a %s cannot be written into a %s object"
+                         % (obj.Label, type(pattern).__name__, obj.PatternType))
+    for p in decl.parameters:
+        if p.prop is not None:
+            setattr(obj, p.prop, p.to_property(getattr(pattern, p.name)))
+    if decl.save is not None:
+        decl.save(obj, pattern)
 
 
 def make_pattern(doc, mesh_obj, pattern_type, reference=None, spacing=1.0, extent=10.0,
                  core=0.0, outer_spacing=0.0, grading="geometric", layout=True, depth=0.0,
-                 spokes=8, name=None, **values):
+                 spokes=8, name=None, source=None, **values):
     """Make a NodePattern object of *pattern_type* as a child of *mesh_obj* (may be None).
 
     *reference* is ``(part_object, "Edge3")``, ``(part_object, "")`` for a Region, or None to
     pick it later in the pattern panel.  *values*: other parameters of the type, by their
-    keyword (``registry``), written to the properties it declares for them."""
+    keyword (``registry``), written to the properties it declares for them.  A type not
+    placed on picked geometry takes *source* instead, what it is made from (a
+    ResultRefinement: the ``fm.ResultRefinement`` itself, an error estimate or a solved
+    analysis; by default the analysis *mesh_obj* is in)."""
     types = registry.names(objects=True)
     if pattern_type not in types:
         raise InputError("unknown pattern type %r: choose one of %s"
@@ -167,7 +214,13 @@ def make_pattern(doc, mesh_obj, pattern_type, reference=None, spacing=1.0, exten
         if par is None or par.prop is None:
             raise InputError("a %s has no parameter %r; it takes %s" % (
                 pattern_type, key, ", ".join(q.name for q in decl.parameters if q.prop)))
-        props[par.prop] = 0.0 if value is None and par.zero_is_none else value
+        props[par.prop] = par.to_property(value)
+    pattern = None
+    if not decl.anchored:
+        pattern = _from_source(decl, mesh_obj, source, values)
+    elif source is not None:
+        raise InputError("a %s is placed on picked geometry (reference=...), not made from a "
+                         "source" % pattern_type)
     obj = doc.addObject(TYPE, name or pattern_type)
     NodePatternProxy(obj)
     obj.PatternType = pattern_type
@@ -184,12 +237,29 @@ def make_pattern(doc, mesh_obj, pattern_type, reference=None, spacing=1.0, exten
     obj.Spokes = int(spokes)
     for prop, value in props.items():
         setattr(obj, prop, value)
+    if pattern is not None:
+        write_pattern(obj, pattern)
     if mesh_obj is not None:
         add_to_mesh(mesh_obj, obj)
     if FreeCAD.GuiUp:
         from ..gui import viewproviders
         viewproviders.attach_pattern(obj.ViewObject)
     return obj
+
+
+def _from_source(decl, mesh_obj, source, values):
+    """The pattern of a type made from a source: *source* itself when it is one, else the
+    type made from it with *values* (no source: the type's default for *mesh_obj*)."""
+    if isinstance(source, decl.cls):
+        if values:
+            raise InputError("give the parameters of a %s to the pattern itself, not beside "
+                             "it" % decl.name)
+        return source
+    if source is None and decl.default_source is not None:
+        source = decl.default_source(mesh_obj)
+    if source is None:
+        raise InputError("a %s is made from %s: pass source=..." % (decl.name, decl.source))
+    return decl.make(source, values)
 
 
 def apply_suggestions(doc, mesh_obj, part_obj, suggestions):
@@ -200,6 +270,22 @@ def apply_suggestions(doc, mesh_obj, part_obj, suggestions):
         made.append(make_pattern(doc, mesh_obj, s.type, (part_obj, s.ref), spacing=s.spacing,
                                  extent=s.extent, depth=s.depth))
     return made
+
+
+def describe(obj):
+    """One line for the pattern list of the mesh panel (as the type describes it, else its
+    reference, spacing and extent)."""
+    decl = registry.get(obj.PatternType)
+    if decl is not None and decl.describe is not None:
+        return decl.describe(obj)
+    ref = obj.Reference
+    where = "-"
+    if ref is not None and ref[0] is not None:
+        subs = list(ref[1] or [])
+        where = ref[0].Label + ("." + subs[0] if subs else "")
+    return "%s  %s  h=%g mm, extent %g mm" % (obj.Label, where,
+                                             float(obj.Spacing.getValueAs("mm")),
+                                             float(obj.Extent.getValueAs("mm")))
 
 
 def add_to_mesh(mesh_obj, pattern_obj):

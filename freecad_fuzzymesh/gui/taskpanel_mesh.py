@@ -25,6 +25,7 @@ from PySide import QtCore, QtGui
 import FreeCAD
 import FreeCADGui
 
+from .. import registry
 from ..app import meshobject as mo
 from ..app import patternobject as po
 from ..errors import FuzzyMeshError
@@ -200,15 +201,8 @@ class MeshTaskPanel:
         self.form.sb_layers.setEnabled(bool(self.obj.FeatureSize))
         self.form.ds_per_radian.setEnabled(bool(self.obj.FeatureSize))
         for o in self.patterns():
-            ref = o.Reference
-            where = "-"
-            if ref is not None and ref[0] is not None:
-                subs = list(ref[1] or [])
-                where = ref[0].Label + ("." + subs[0] if subs else "")
             item = QtGui.QListWidgetItem(QtGui.QIcon(pattern_icon(o.PatternType)),
-                                         "%s  %s  h=%g mm, extent %g mm" % (
-                                             o.Label, where, float(o.Spacing.getValueAs("mm")),
-                                             float(o.Extent.getValueAs("mm"))))
+                                         po.describe(o))
             item.setData(QtCore.Qt.UserRole, o.Name)
             lw.addItem(item)
             if current is not None and o.Name == current.Name:
@@ -226,6 +220,17 @@ class MeshTaskPanel:
     def add_pattern(self, pattern_type, reference=None, **numbers):
         """Add a NodePattern child of *pattern_type* and open it in the editor."""
         base = float(self.form.qs_base.property("rawValue") or self.obj.BaseSpacing)
+        if not registry.get(pattern_type).anchored:
+            # made from a source (a result pattern: the solved analysis the mesh is in)
+            try:
+                p = po.make_pattern(self.doc, self.obj, pattern_type,
+                                    source=numbers.get("source"))
+            except FuzzyMeshError as exc:
+                self.form.l_stage.setText('<span style="color:#b00">%s</span>' % exc)
+                return None
+            self.refresh_patterns(keep=p)
+            self.edit_pattern(p)
+            return p
         numbers.setdefault("spacing", round(base / 4.0, 4))
         numbers.setdefault("extent", round(3.0 * base, 4))
         p = po.make_pattern(self.doc, self.obj, pattern_type, reference, **numbers)

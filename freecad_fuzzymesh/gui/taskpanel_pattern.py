@@ -86,7 +86,8 @@ class PatternEditor:
             self._loading = False
         self.update_widgets()
         has_ref = obj.Reference is not None and obj.Reference[0] is not None
-        f.pb_pick.setChecked(not has_ref)
+        decl = registry.get(obj.PatternType)
+        f.pb_pick.setChecked(not has_ref and decl is not None and decl.anchored)
         self.update_zone()
 
     def release(self):
@@ -107,12 +108,19 @@ class PatternEditor:
             f.l_reference.setText("%s%s" % (ref[0].Label, "." + sub if sub else ""))
         else:
             f.l_reference.setText(translate("FuzzyMesh", "(none yet)"))
-        f.l_hint.setText(translate("FuzzyMesh", "Pick {} in the 3-D view.").format(
-            po.what_to_pick(t)))
-        # a field is live when the type declares its property (``registry``)
-        props = set(registry.get(t).properties) if registry.get(t) else set()
+        decl = registry.get(t)
+        if decl is not None and not decl.anchored:
+            f.l_hint.setText(translate("FuzzyMesh", "Nothing to pick: a {} is made from {}.")
+                             .format(t, decl.source))
+        else:
+            f.l_hint.setText(translate("FuzzyMesh", "Pick {} in the 3-D view.").format(
+                po.what_to_pick(t)))
+        # a field is live when the type declares its property (``registry``); the pick
+        # button when the type is placed on picked geometry
+        props = set(decl.properties) if decl is not None else set()
         for name, prop in FIELDS.items():
             getattr(f, name).setEnabled(prop in props)
+        f.pb_pick.setEnabled(decl is not None and decl.anchored)
 
     # ---------------------------------------------------------------- slots
     def type_changed(self, index):
@@ -120,6 +128,16 @@ class PatternEditor:
             return
         t = po.PATTERN_TYPES[index]
         if t == self.obj.PatternType:
+            return
+        decl = registry.get(t)
+        if not decl.anchored:
+            # made from a source (a solved analysis), never from a pattern on geometry
+            self._loading = True
+            self.form.cb_type.setCurrentIndex(po.PATTERN_TYPES.index(self.obj.PatternType))
+            self._loading = False
+            self.form.l_status.setText(translate(
+                "FuzzyMesh", "A {} is made from {}: use Add in the mesh panel.").format(
+                    t, decl.source))
             return
         self.obj.PatternType = t
         ref = self.obj.Reference
@@ -199,6 +217,10 @@ class PatternEditor:
             n = self.zone.show(pattern, mesh.Shape.Shape, base)
         except FuzzyMeshError as exc:
             f.l_status.setText(str(exc))
+            return
+        if hasattr(pattern, "summary"):
+            f.l_status.setText(translate("FuzzyMesh", "{} {} ({} surface points shown)")
+                               .format(self.obj.PatternType, pattern.summary(), n))
             return
         f.l_status.setText(translate(
             "FuzzyMesh", "{}: spacing {:g} mm at the anchor, {:g} mm at {:g} mm from it "

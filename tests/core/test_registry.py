@@ -11,13 +11,13 @@ from freecad_fuzzymesh.core import patterns as cp
 from freecad_fuzzymesh.errors import InputError
 
 BUILT_IN = ["FeatureSize", "Uniform", "Hole", "CrackTip", "Corner", "EdgeRefinement",
-            "FaceRefinement", "Region"]
+            "FaceRefinement", "Region", "ResultRefinement"]
 
 
 def test_the_built_in_types_are_declared_and_exported():
     assert registry.names() == BUILT_IN
     assert registry.names(objects=True) == ["Hole", "CrackTip", "Corner", "EdgeRefinement",
-                                             "FaceRefinement", "Region"]
+                                             "FaceRefinement", "Region", "ResultRefinement"]
     for t in registry.types():
         assert getattr(fm, t.name) is t.cls
         assert issubclass(t.cls, fm.Pattern)

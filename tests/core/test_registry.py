@@ -40,6 +40,16 @@ def test_the_geometry_pattern_declares_its_settings():
     assert t.placed_on == ("shape",) and not t.is_object and not t.anchored
 
 
+def _estimate():
+    """The numbers of an error estimate on a box of 2 x 2 x 2 cubes (no FreeCAD, no solve):
+    the error at one corner."""
+    from tetmesh import box as tet_box
+    X, T = tet_box(2, size=(10.0, 10.0, 10.0))
+    centre = X[T].mean(axis=1)
+    return {"nodes": X, "tets": T, "indicator": 1.0 / (1.0 + np.linalg.norm(centre, axis=1)),
+            "size": np.full(len(T), 5.0), "energy_sq": 1.0, "order": 1}
+
+
 def _examples():
     box = cp.Box((0, 0, 0), (10, 10, 10))
     return [fm.Uniform(3.0), fm.Corner((1, 2, 3), spacing=0.5, extent=4, core=0.5),
@@ -49,7 +59,8 @@ def _examples():
             fm.Hole(cp.Circle((0, 0, 0), (0, 0, 1), 5.0, 2.0), spacing=0.5, extent=6,
                     rings=False, outer_spacing=3.0),
             fm.Region(box, spacing=1.0, transition=2.5),
-            fm.FeatureSize(layers=3, curvature=False)]
+            fm.FeatureSize(layers=3, curvature=False),
+            fm.ResultRefinement(_estimate(), target_error=0.1, min_spacing=0.5)]
 
 
 @pytest.mark.parametrize("pattern", _examples(), ids=lambda p: type(p).__name__)
@@ -57,6 +68,20 @@ def test_the_json_form_is_read_by_the_declaration(pattern):
     d = pattern.to_dict()
     back = fm.pattern_from_dict(d)
     assert type(back) is type(pattern) and back.to_dict() == d
+
+
+def test_the_result_pattern_is_a_declaration():
+    t = registry.get("ResultRefinement")
+    assert t.cls is fm.ResultRefinement and t.placed_on == ("result",)
+    assert t.is_object and not t.anchored and t.icon == "FuzzyMesh_PatternResultRefinement"
+    assert t.properties == ["TargetError", "MaxRatio", "GradationRatio", "MinSpacing",
+                            "MaxSpacing"]
+    assert [q.name for q in t.extra_properties] == ["ResultData", "ResultSource"]
+    assert ("ResultRefinement (result): data, target_error?, max_ratio?, gradation?, "
+            "min_spacing?, max_spacing?") in " ".join(cli.epilog().split())
+    adapt = cli.build_parser().parse_args(["adapt", "x.FCStd"])
+    assert (adapt.target_error, adapt.max_ratio, adapt.gradation) == tuple(
+        t.parameter(k).default for k in ("target_error", "max_ratio", "gradation"))
 
 
 def test_a_missing_required_key_is_named():
@@ -153,53 +178,104 @@ def test_a_new_type_reads_the_clis_pattern_dicts(shell_type):
                         "thickness": 1}, box)
 
 
-def test_a_new_type_is_a_document_object(shell_type, tmp_path):
-    FreeCAD = pytest.importorskip("FreeCAD")
-    from freecad_fuzzymesh.app import patternobject as po
-    from freecad_fuzzymesh.app.meshobject import patterns_of
-    doc = FreeCAD.newDocument("fmregistry")
-    try:
-        part = doc.addObject("Part::Box", "Block")
-        doc.recompute()
-        mesh = fm.make_mesh(doc, part, [fm.Uniform(spacing=4.0)], order=1)
-        obj = po.make_pattern(doc, mesh, "Shell", (part, "Vertex8"), spacing=0.5, extent=4.0,
-                              radius=1.5)
-        assert "Shell" in obj.getEnumerationsOfProperty("PatternType")
-        assert "ShellRadius" in obj.PropertiesList                # its own property
-        assert obj.ShellRadius.getValueAs("mm") == pytest.approx(1.5)
-        assert po.what_to_pick("Shell") == "a vertex"
-        assert po.fits("Shell", part.Shape.Vertexes[0])
-        assert not po.fits("Shell", part.Shape.Edges[0])
-        n = len(doc.Objects)
-        with pytest.raises(InputError, match="a Shell has no parameter 'rings'; it takes "
-                                             "spacing, extent, radius"):
-            po.make_pattern(doc, None, "Shell", (part, "Vertex8"), rings=False)
-        assert len(doc.Objects) == n                             # refused before making it
-        got = patterns_of(mesh)
-        assert [type(p).__name__ for p in got] == ["Uniform", "Shell"]
-        shell = got[1]
-        corner = part.Shape.Vertexes[7].Point
-        assert shell.anchor.to_dict() == cp.Point((corner.x, corner.y, corner.z)).to_dict()
-        assert (shell.spacing, shell.extent, shell.radius) == (0.5, 4.0, 1.5)
-        assert (shell.ref, shell.ref_object) == ("Vertex8", "Block")
-        name = mesh.Name
-        path = str(tmp_path / "shell.FCStd")
-        doc.saveAs(path)
-        FreeCAD.closeDocument(doc.Name)
-        doc = FreeCAD.openDocument(path)
-        again = patterns_of(doc.getObject(name))
-        assert again[1].to_dict() == shell.to_dict()             # saved with the document
-        block = doc.getObject("Block").Shape
-        fine = fm.mesh_shape(block, again, order=1, feature_size=False)
-        plain = fm.mesh_shape(block, again[:1], order=1, feature_size=False)
-        c = np.array([corner.x, corner.y, corner.z])
+class _Block:
+    """A FreeCAD document with a 10 mm box and a FuzzyMesh mesh object of it (base spacing
+    4 mm), saved and opened again by ``reopened()``."""
 
-        def near(m):
-            return int((np.linalg.norm(m.nodes - c, axis=1) < 2.0).sum())
-        assert near(fine) > 10 * max(1, near(plain))               # meshed fine there
-    finally:
-        FreeCAD.closeDocument(doc.Name)
+    def __init__(self, path):
+        import FreeCAD
+        self.FreeCAD, self.path = FreeCAD, path
+        self.doc = FreeCAD.newDocument("fmregistry")
+        self.part = self.doc.addObject("Part::Box", "Block")
+        self.doc.recompute()
+        self.mesh = fm.make_mesh(self.doc, self.part, [fm.Uniform(spacing=4.0)], order=1)
+
+    def patterns(self):
+        from freecad_fuzzymesh.app.meshobject import patterns_of
+        return patterns_of(self.mesh)
+
+    def reopened(self):
+        """The mesh object's patterns read from the document saved and opened again."""
+        name = self.mesh.Name
+        self.doc.saveAs(self.path)
+        self.FreeCAD.closeDocument(self.doc.Name)
+        self.doc = self.FreeCAD.openDocument(self.path)
+        self.part, self.mesh = self.doc.getObject("Block"), self.doc.getObject(name)
+        return self.patterns()
+
+    def close(self):
+        self.FreeCAD.closeDocument(self.doc.Name)
+
+
+@pytest.fixture
+def block(tmp_path):
+    pytest.importorskip("FreeCAD")
+    b = _Block(str(tmp_path / "block.FCStd"))
+    yield b
+    b.close()
+
+
+def test_a_new_type_is_a_document_object(shell_type, block):
+    from freecad_fuzzymesh.app import patternobject as po
+    doc, part = block.doc, block.part
+    obj = po.make_pattern(doc, block.mesh, "Shell", (part, "Vertex8"), spacing=0.5,
+                          extent=4.0, radius=1.5)
+    assert "Shell" in obj.getEnumerationsOfProperty("PatternType")
+    assert "ShellRadius" in obj.PropertiesList                # its own property
+    assert obj.ShellRadius.getValueAs("mm") == pytest.approx(1.5)
+    assert po.what_to_pick("Shell") == "a vertex"
+    assert po.fits("Shell", part.Shape.Vertexes[0])
+    assert not po.fits("Shell", part.Shape.Edges[0])
+    n = len(doc.Objects)
+    with pytest.raises(InputError, match="a Shell has no parameter 'rings'; it takes "
+                                         "spacing, extent, radius"):
+        po.make_pattern(doc, None, "Shell", (part, "Vertex8"), rings=False)
+    assert len(doc.Objects) == n                             # refused before making it
+    got = block.patterns()
+    assert [type(p).__name__ for p in got] == ["Uniform", "Shell"]
+    shell = got[1]
+    corner = part.Shape.Vertexes[7].Point
+    c = np.array([corner.x, corner.y, corner.z])
+    assert shell.anchor.to_dict() == cp.Point(c).to_dict()
+    assert (shell.spacing, shell.extent, shell.radius) == (0.5, 4.0, 1.5)
+    assert (shell.ref, shell.ref_object) == ("Vertex8", "Block")
+    again = block.reopened()
+    assert again[1].to_dict() == shell.to_dict()             # saved with the document
+    fine = fm.mesh_shape(block.part.Shape, again, order=1, feature_size=False)
+    plain = fm.mesh_shape(block.part.Shape, again[:1], order=1, feature_size=False)
+
+    def near(m):
+        return int((np.linalg.norm(m.nodes - c, axis=1) < 2.0).sum())
+    assert near(fine) > 10 * max(1, near(plain))               # meshed fine there
 
 
 def test_the_declarations_leave_with_the_fixture():
     assert "Shell" not in registry.names()
+
+
+def test_the_result_pattern_is_a_document_object(block):
+    from freecad_fuzzymesh.app import patternobject as po
+    doc, mesh = block.doc, block.mesh
+    with pytest.raises(InputError, match="a ResultRefinement is made from a solved "
+                                         "analysis .*: pass source="):
+        po.make_pattern(doc, mesh, "ResultRefinement")        # the mesh is in no analysis
+    assert len(mesh.Group) == 0
+    obj = po.make_pattern(doc, mesh, "ResultRefinement", source=_estimate(),
+                          target_error=0.1, min_spacing=0.5)
+    assert obj.Reference is None or obj.Reference[0] is None
+    assert obj.TargetError == pytest.approx(0.1) and obj.MaxRatio == pytest.approx(3.0)
+    assert obj.MinSpacing.getValueAs("mm") == pytest.approx(0.5)
+    assert obj.MaxSpacing.getValueAs("mm") == 0.0                    # no limit
+    assert obj.getEditorMode("ResultData") == ["Hidden"]
+    assert obj.getEditorMode("ResultSource") == ["ReadOnly"]
+    assert po.describe(obj).startswith("ResultRefinement  target 10 %, step ratio 3")
+    got = block.patterns()[1]
+    assert isinstance(got, fm.ResultRefinement)
+    assert (got.target_error, got.min_spacing, got.max_spacing) == (0.1, 0.5, None)
+    po.write_pattern(obj, got.with_parameters(target_error=0.2))   # a new estimate
+    assert po.to_pattern(obj).target_error == pytest.approx(0.2)
+    with pytest.raises(InputError, match="cannot be written into a ResultRefinement"):
+        po.write_pattern(obj, fm.Uniform(2.0))
+    before = po.to_pattern(obj).to_dict()
+    again = block.reopened()[1]                                      # saved with the document
+    assert again.to_dict() == before and again.target_error == pytest.approx(0.2)

@@ -82,6 +82,23 @@ def main():
                   stage=panel.form.l_stage.text())
     kids = [o for o in mesh.Group if po.is_pattern(o) and o.PatternType == "ResultRefinement"]
     result["pattern"] = len(kids) == 1 and "target" in po.describe(kids[0])
+    # the pattern editor reads the declaration: no geometry fields, nothing to pick, and a
+    # pattern on geometry is not turned into one made from a result
+    from freecad_fuzzymesh.gui.taskpanel_pattern import FIELDS, PatternEditor
+    ed = PatternEditor()
+    ed.form.ck_zone.setChecked(True)
+    ed.edit(kids[0])
+    result["editor"] = dict(fields=[n for n in FIELDS if getattr(ed.form, n).isEnabled()],
+                            pick=ed.form.pb_pick.isEnabled() or ed.form.pb_pick.isChecked(),
+                            hint=ed.form.l_hint.text(), status=ed.form.l_status.text())
+    ed.release()
+    corner = po.make_pattern(doc, None, "Corner", (part, "Vertex1"))
+    ed.edit(corner)
+    ed.type_changed(po.PATTERN_TYPES.index("ResultRefinement"))
+    result["editor"].update(kept=corner.PatternType, refused=ed.form.l_status.text(),
+                            corner_pick=ed.form.pb_pick.isEnabled())
+    ed.release()
+    doc.removeObject(corner.Name)
     from freecad_fuzzymesh.gui.preview import DensityPreview
     dp = DensityPreview()
     n, lo, hi = dp.show(mesh)

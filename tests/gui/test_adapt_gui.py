@@ -23,6 +23,13 @@ def test_adapt_panel_runs_cancels_and_commits(tmp_path):
     assert r["mesh_nodes"] == r["nodes"][-1] != r["first"], r
     assert r["plot"], r
     assert r["pattern"], r
+    ed = r["editor"]
+    assert ed["fields"] == [] and not ed["pick"], ed
+    assert ed["hint"].startswith("Nothing to pick: a ResultRefinement is made from a solved "
+                                 "analysis"), ed
+    assert ed["status"].startswith("ResultRefinement from "), ed      # its summary
+    assert ed["kept"] == "Corner" and "made from a solved analysis" in ed["refused"], ed
+    assert ed["corner_pick"], ed
     assert r["density"][0] > 100 and r["density"][1] < r["density"][2], r
     assert r["gui_ticks"] >= 3 and r["longest_gui_gap_s"] < 3.0, r      # it kept answering
     assert r["cancelled"] and "step 1" in r["cancelled_in"], r

@@ -11,7 +11,7 @@ from PySide import QtCore, QtGui
 import FreeCAD
 import FreeCADGui
 
-from .icons import icon
+from .icons import pattern_icon
 
 translate = FreeCAD.Qt.translate
 
@@ -69,7 +69,7 @@ class SuggestBox:
                             if not any((obj.Shape.Name, r) in taken for r in s.related)]
         for s in self.suggestions:
             item = QtGui.QListWidgetItem(
-                QtGui.QIcon(icon("FuzzyMesh_Pattern%s" % s.type)),
+                QtGui.QIcon(pattern_icon(s.type)),
                 translate("FuzzyMesh", "{} on {}: h={:g} mm, extent {:g} mm ({})").format(
                     s.type, s.ref, s.spacing, s.extent, s.reason))
             item.setFlags(item.flags() | QtCore.Qt.ItemIsUserCheckable)

@@ -1,38 +1,42 @@
 # SPDX-License-Identifier: LGPL-2.1-or-later
-"""The meshing pipeline: Part.Shape + node patterns -> Mesh.
+"""The solid pipeline (kind="solid"), and ``mesh_shape``, the entry point of both.
 
-    shape ──► cad.Domain ──► spacing field (fuzzy superposition of the patterns)
-          ──► nodes on vertices, edges, faces (cad.domain, paper 3.3)
-          ──► surface mesh: every face in its (u, v) domain from the shared edge nodes
-              (cad.facemesh), closed and manifold per solid
-          ──► volume nodes by bucketing inside that surface (core.nodes)
-          ──► Delaunay, boundary recovery, classification by a flood fill that does not
-              cross the surface (the paper's mis-match removal, 3.4, made exact: core.conform)
-          ──► Laplacian smoothing (paper 3.5) and sliver removal (core.smooth, core.optimize)
-          ──► second order on the geometry ──► Mesh
+``mesh_solid`` is the driver; each line of it is one stage, each stage a function with a
+docstring of what it takes and gives, over one ``pipeline.MeshState``:
+
+    field           pipeline.field_stage: fuzzy superposition of the patterns and the
+                    geometry's pattern (core.density)
+    boundary nodes  cad.domain.Domain.sample: vertices, edges, faces (paper 3.3)
+    surface mesh    surface_mesh: every face in its (u, v) domain from the shared edge nodes
+                    (cad.facemesh), closed and manifold per solid
+    volume nodes    fill_volume: layout nodes, then bucketing inside that surface (core.nodes)
+    Delaunay, recovery, classification
+                    conform_solid: tetrahedra of all nodes, missing surface triangles
+                    recovered, elements kept by a flood fill that does not cross the surface
+                    (the paper's mis-match removal, 3.4, made exact: core.conform)
+    smoothing and optimisation
+                    smooth_and_optimize (paper 3.5; core.smooth, core.optimize),
+                    split_slivers (core.steiner, then core.optimize again), remove_caps
+    second order    make_second_order: mid-side nodes on the geometry
+    result          check_solid_mesh, groups, ``fem.femmesh.Mesh``
 
 The boundary of the result is exactly the surface mesh.  A stage that cannot do its job
 raises MeshingError naming the solid and the face or edge; no stage hands its work to
-another method behind the caller's back.
+another method behind the caller's back.  Progress, cancel and the stage timings
+(``stats["t_*"]``) are the driver's (``pipeline.Run``).
 """
-import math
 import time
 
 import numpy as np
 
-from .errors import CancelledError, GeometryError, InputError, MeshingError
-from .core.density import SpacingField
-from .core.mesh import Mesh, TET_EDGES, TET_FACES
-from .core import inout, nodes as core_nodes
-from .core import native
 from . import nodebudget
-
-MAX_NODES_DEFAULT = 20_000_000
-
-
-def _progress(cb, fraction, text):
-    if cb is not None and cb(float(fraction), text) is False:
-        raise CancelledError("meshing cancelled during: %s" % text)
+from .core import inout, nodes as core_nodes
+from .core.topology import EDGE, FACE, TET_EDGES, VERTEX, VOLUME, unique_edges
+from .errors import GeometryError, InputError, MeshingError
+from .fem.femmesh import Mesh
+from .pipeline import (MAX_NODES_DEFAULT, MeshState, Run, bind_patterns,  # noqa: F401
+                       build_field, drop_unused_nodes, feature_stats, field_stage,
+                       with_feature_size)
 
 
 def check_solid_shape(shape):
@@ -45,13 +49,13 @@ def check_solid_shape(shape):
         raise GeometryError("the shape is empty (null): recompute its document object first")
     solids = shape.Solids
     if not solids:
-        kind = shape.ShapeType
+        stype = shape.ShapeType
         if shape.Shells:
             if all(s.isClosed() for s in shape.Shells):
                 raise GeometryError(
                     "the shape is a closed %s but not a solid: make a solid of it "
                     "(Part.Solid(shell), or Part workbench > Convert to solid) and mesh that"
-                    % kind.lower())
+                    % stype.lower())
             raise GeometryError(
                 "the shape is an open shell (%d free edges), which has no inside to fill with "
                 "tetrahedra: mesh it with kind='shell', or close it and make a solid"
@@ -60,7 +64,7 @@ def check_solid_shape(shape):
             raise GeometryError("the shape has faces but no solid: mesh it with kind='shell'")
         raise GeometryError(
             "the shape is a %s with no faces or solids (%d edges): a solid mesh needs a solid, "
-            "e.g. extrude or revolve the wire first" % (kind.lower(), len(shape.Edges)))
+            "e.g. extrude or revolve the wire first" % (stype.lower(), len(shape.Edges)))
     for i, solid in enumerate(solids):
         if any(not sh.isClosed() for sh in solid.Shells):
             raise GeometryError("solid %d is not closed (it is built from an open shell): "
@@ -74,62 +78,6 @@ def _free_edge_count(shape):
         for e in f.Edges:
             counts[e.hashCode()] = counts.get(e.hashCode(), 0) + 1
     return sum(1 for c in counts.values() if c == 1)
-
-
-def bind_patterns(patterns, shape):
-    """Each pattern completed from the shape it meshes (``Pattern.bind``: a Hole picked by a
-    rim edge takes the whole wall of the hole it bounds)."""
-    if patterns is None:
-        return patterns
-    if not isinstance(patterns, (list, tuple)):
-        patterns = [patterns]
-    return [p.bind(shape) if hasattr(p, "bind") else p for p in patterns]
-
-
-def with_feature_size(patterns, shape, feature_size=True, kind="solid"):
-    """*patterns* with the geometry's pattern added and bound to *shape*.
-
-    ``feature_size``: True adds ``FeatureSize()`` unless the list holds a FeatureSize, a
-    ``FeatureSize(...)`` instance is added (in place of the list's own), False adds none.
-    Every FeatureSize of the list is bound to *shape* (shells: without wall thickness and
-    gaps)."""
-    from .patterns import FeatureSize
-    patterns = list(patterns)
-    have = [p for p in patterns if isinstance(p, FeatureSize)]
-    if isinstance(feature_size, FeatureSize):
-        patterns = [p for p in patterns if not isinstance(p, FeatureSize)] + [feature_size]
-    elif feature_size is True and not have:
-        patterns.append(FeatureSize())
-    elif feature_size not in (True, False, None):
-        raise InputError("feature_size must be True, False or a FeatureSize(...) pattern, "
-                         "got %r" % (feature_size,))
-    out = []
-    for p in patterns:
-        if isinstance(p, FeatureSize):
-            p = (p.for_surfaces() if kind == "shell" else p).bind(shape)
-        out.append(p)
-    return out
-
-
-def build_field(patterns, gradation=None, shape=None, feature_size=False, kind="solid"):
-    """The spacing field of *patterns*.  With *shape*, the geometry's pattern is added and
-    bound to it first (``with_feature_size``; ``feature_size`` True adds the default)."""
-    if patterns is None or (hasattr(patterns, "__len__") and len(patterns) == 0):
-        raise InputError("no node pattern given: pass at least [fm.Uniform(spacing=...)]")
-    if not isinstance(patterns, (list, tuple)):
-        patterns = [patterns]
-    for p in patterns:
-        if not hasattr(p, "to_core"):
-            raise InputError("%r is not a node pattern: use fm.Uniform(spacing=...) and the other "
-                             "pattern classes" % (p,))
-    if shape is not None:
-        patterns = with_feature_size(patterns, shape, feature_size, kind)
-    cores = [p.to_core() for p in patterns]
-    field = SpacingField(cores)
-    if gradation is not None:
-        from .core import gradation as grad
-        field = grad.limit(field, float(gradation))
-    return field
 
 
 def mesh_shape(shape, patterns, kind="solid", order=1, smoothing=5, target_nodes=None,
@@ -161,30 +109,22 @@ def mesh_shape(shape, patterns, kind="solid", order=1, smoothing=5, target_nodes
                                 gradation=gradation, feature_size=feature_size)
     if feature_size is not False and feature_size is not None:
         check_solid_shape(shape)          # say what is wrong with the shape before measuring it
-    _progress(progress, 0.0, "feature sizes of the geometry")
-    t0 = time.perf_counter()
-    field = build_field(bind_patterns(patterns, shape), gradation, shape=shape,
-                        feature_size=feature_size)
-    t_field = time.perf_counter() - t0
-    mesh = _mesh_solid(shape, field, order, int(smoothing), target_nodes, progress, max_nodes)
-    _feature_stats(mesh.stats, field, t_field)
+    run = Run(progress)
+    field, t_field = field_stage(run, bind_patterns(patterns, shape), shape, gradation,
+                                 feature_size, "solid")
+    mesh = mesh_solid(shape, field, order, int(smoothing), target_nodes, run, max_nodes)
+    feature_stats(mesh.stats, field, t_field)
     return mesh
 
 
-def _feature_stats(stats, field, t_field):
-    """The geometry pattern's figures in a mesh's stats: its time, its sources by reason."""
-    stats["t_features"] = t_field
-    for b in getattr(field, "bounds", []):
-        stats["feature_sources"] = len(b.sources)
-        stats["feature_reasons"] = b.sources.summary()
-
-
-def _mesh_solid(shape, field, order, smoothing, target_nodes, progress, max_nodes):
-    """Tetrahedra whose boundary is exactly the surface mesh of the shape's faces, or a
-    MeshingError that names the solid and the face or edge where a stage failed."""
-    from .cad.domain import Domain, VOLUME
+def mesh_solid(shape, field, order, smoothing, target_nodes, run, max_nodes):
+    """The solid driver: tetrahedra whose boundary is exactly the surface mesh of the
+    shape's faces, or a MeshingError that names the solid and the face or edge where a stage
+    failed.  *field* is the spacing field (stage 1, ``pipeline.field_stage``), *run* the
+    ``pipeline.Run`` (progress, cancel, timings into ``run.stats``)."""
+    from .cad.domain import Domain
     t0 = time.perf_counter()
-    stats = {}
+    stats = run.stats
     solids = check_solid_shape(shape)
     dom = Domain(shape)
     fmap = {f.hashCode(): i for i, f in enumerate(dom.faces)}
@@ -192,104 +132,122 @@ def _mesh_solid(shape, field, order, smoothing, target_nodes, progress, max_node
                    for so in solids]
     nodebudget.check(shape, field, max_nodes, target_nodes)
 
-    attempt = 0
-    while True:
-        t1 = time.perf_counter()
-        _progress(progress, 0.05, "nodes on vertices, edges and faces")
-        ns = dom.sample(field)
-        stats["t_surface_nodes"] = time.perf_counter() - t1
-        t1 = time.perf_counter()
-        _progress(progress, 0.15, "surface mesh")
-        S, S_face = surface_mesh(dom, ns, solid_faces)
-        stats["t_surface_mesh"] = time.perf_counter() - t1
-        # the volume is filled and tested against our own (closed) surface mesh: its outer
-        # part, the faces of one solid only
-        outer = _outer_faces(solid_faces, len(dom.faces))
-        fv, ft = ns.points, S[outer[S_face]]
-        t1 = time.perf_counter()
-        _progress(progress, 0.25, "volume nodes")
-        lay = explicit_layout_nodes(field, ns.points, ns.h, fv, ft)
-        fixed = np.vstack([ns.points, lay])
-        vol = volume_nodes(field, fixed, np.concatenate([ns.h, field.spacing(lay)]), fv, ft)
-        vol = np.vstack([lay, vol])
-        stats["nodes_layout"] = len(lay)
-        stats["t_volume_nodes"] = time.perf_counter() - t1
+    for attempt in range(5):             # target_nodes: rescale the field, at most 4 times
+        with run.stage(0.05, "nodes on vertices, edges and faces", "t_surface_nodes"):
+            ns = dom.sample(field)
+        with run.stage(0.15, "surface mesh", "t_surface_mesh"):
+            S, S_face = surface_mesh(dom, ns, solid_faces)
+        with run.stage(0.25, "volume nodes", "t_volume_nodes"):
+            vol = fill_volume(dom, field, ns, S, S_face, solid_faces, stats)
         n_total = ns.n + len(vol)
         if target_nodes is None or attempt >= 4 or abs(n_total / target_nodes - 1) < 0.02:
             break
         field = field.scaled((n_total / float(target_nodes)) ** (1.0 / 3.0))
-        attempt += 1
-    points = np.vstack([ns.points, vol])
-    kind = np.concatenate([ns.kind, np.full(len(vol), VOLUME, np.int8)])
-    entity = np.concatenate([ns.entity, np.full(len(vol), -1, np.int32)])
-    stats.update(nodes_vertex=int((ns.kind == 0).sum()), nodes_edge=int((ns.kind == 1).sum()),
-                 nodes_face=int((ns.kind == 2).sum()), nodes_volume=len(vol))
+    st = MeshState.of_nodes(ns, vol, stats)
+    st.surface, st.surface_face = S, S_face
+    stats.update(nodes_vertex=int((ns.on == VERTEX).sum()),
+                 nodes_edge=int((ns.on == EDGE).sum()),
+                 nodes_face=int((ns.on == FACE).sum()), nodes_volume=len(vol))
 
-    t1 = time.perf_counter()
-    _progress(progress, 0.45, "Delaunay and boundary recovery")
-    points, kind, entity, tets, bfaces, bface_ids, region, S, S_face = conform_solid(
-        dom, field, points, kind, entity, S, S_face, stats, solid_faces)
-    stats["t_delaunay"] = time.perf_counter() - t1
+    with run.stage(0.45, "Delaunay and boundary recovery", "t_delaunay"):
+        conform_solid(dom, st, solid_faces)
     stats["conforming"] = True
-
-    t1 = time.perf_counter()
-    _progress(progress, 0.75, "smoothing and sliver removal")
-    from .core import smooth, optimize
-    fixed_mask = kind != VOLUME
-    if smoothing:
-        points = smooth.smooth_tets(points, tets, fixed_mask=fixed_mask, iterations=smoothing,
-                                    boundary_faces=bfaces)
-    opt = {}
-    points, tets, region = optimize.improve(points, tets, boundary_faces=S,
-                                            fixed_mask=fixed_mask, labels=region, stats=opt)
-    region = np.asarray(region, np.int32)
-    from .core import steiner
-    points, tets, region, added = steiner.split_slivers(points, tets, S, labels=region,
-                                                        stats=stats)
-    if added:
-        # the new interior nodes are free: one more optimiser run smooths them
-        kind = np.concatenate([kind, np.full(added, VOLUME, np.int8)])
-        entity = np.concatenate([entity, np.full(added, -1, np.int32)])
-        fixed_mask = kind != VOLUME
-        points, tets, region = optimize.improve(points, tets, boundary_faces=S,
-                                                fixed_mask=fixed_mask, labels=region)
-        region = np.asarray(region, np.int32)
-    stats["optimize"] = {k: v for k, v in opt.items() if np.isscalar(v)}
-    stats["t_smooth"] = time.perf_counter() - t1
+    with run.stage(0.75, "smoothing and sliver removal", "t_smooth"):
+        smooth_and_optimize(st, smoothing)
+    with run.stage(0.8, "slivers split by interior nodes", "t_steiner"):
+        split_slivers(st)
     if len(solid_faces) == 1:
         # (several solids: a cap may touch an interface face, which the check below guards)
-        from .core import conform
-        tets, bfaces, bface_ids, ncap = conform.remove_boundary_caps(
-            points, tets, bfaces, bface_ids,
-            lambda a, b: _on_one_edge(dom, kind[a], entity[a], kind[b], entity[b]))
-        region = np.zeros(len(tets), np.int32)
-        S, S_face = bfaces, bface_ids
-        stats["boundary_caps_removed"] = ncap
-    check_solid_mesh(dom, points, tets, bfaces, region, solids, solid_faces, S, S_face)
-    node_groups = {}
+        remove_caps(dom, st)
+    check_solid_mesh(dom, st.points, st.elements, st.boundary, st.region, solids, solid_faces,
+                     st.surface, st.surface_face)
     for fi in range(len(dom.faces)):
-        ids = np.unique(bfaces[bface_ids == fi])
-        node_groups["Face%d" % (fi + 1)] = ids.astype(np.int32)
-    stats["nodes_kind"] = kind
-    stats["nodes_entity"] = entity
-
+        ids = np.unique(st.boundary[st.boundary_face_ids == fi])
+        st.node_groups["Face%d" % (fi + 1)] = ids.astype(np.int32)
+    st.element_groups = {"Solid%d" % (k + 1): np.where(st.region == k)[0].astype(np.int32)
+                         for k in range(len(solids))}
+    stats["nodes_kind"] = st.on
+    stats["nodes_entity"] = st.entity
     etype = "tetra4"
-    elements = tets
-    boundary = bfaces
     if order == 2:
-        _progress(progress, 0.85, "second-order nodes on the geometry")
-        t1 = time.perf_counter()
-        points, elements, boundary = make_second_order(dom, points, tets, bfaces, bface_ids,
-                                                       kind, entity, stats=stats)
+        with run.stage(0.85, "second-order nodes on the geometry", "t_order2"):
+            st.points, st.elements, st.boundary = make_second_order(
+                dom, st.points, st.elements, st.boundary, st.boundary_face_ids, st.on,
+                st.entity, stats=stats)
         etype = "tetra10"
-        stats["t_order2"] = time.perf_counter() - t1
     stats["t_total"] = time.perf_counter() - t0
-    _progress(progress, 1.0, "done")
-    mesh = Mesh(points, elements, etype, boundary=boundary, boundary_face_ids=bface_ids,
-                element_groups={"Solid%d" % (k + 1): np.where(region == k)[0].astype(np.int32)
-                                for k in range(len(solids))},
-                node_groups=node_groups, stats=stats)
-    return mesh
+    run.report(1.0, "done")
+    return Mesh(st.points, st.elements, etype, boundary=st.boundary,
+                boundary_face_ids=st.boundary_face_ids, element_groups=st.element_groups,
+                node_groups=st.node_groups, stats=stats)
+
+
+def fill_volume(dom, field, ns, S, S_face, solid_faces, stats):
+    """Stage: the volume nodes (K, 3) inside the closed surface mesh (S, S_face) of the
+    nodes *ns*: the patterns' layout nodes that win, then the bucketing fill (paper 3.3).
+    The volume is filled and tested against the outer part of the surface mesh, the faces
+    of one solid only."""
+    outer = _outer_faces(solid_faces, len(dom.faces))
+    fv, ft = ns.points, S[outer[S_face]]
+    lay = explicit_layout_nodes(field, ns.points, ns.h, fv, ft)
+    fixed = np.vstack([ns.points, lay])
+    vol = volume_nodes(field, fixed, np.concatenate([ns.h, field.spacing(lay)]), fv, ft)
+    stats["nodes_layout"] = len(lay)
+    return np.vstack([lay, vol])
+
+
+def smooth_and_optimize(st, smoothing):
+    """Stage: Laplacian smoothing of the volume nodes (paper 3.5; nodes on the CAD shape
+    fixed, the boundary faces kept), then sliver removal by flips and smart smoothing
+    (core.optimize) that keeps the surface triangles ``st.surface``; updates *st* (points,
+    elements, region) and ``st.stats["optimize"]``."""
+    from .core import smooth, optimize
+    fixed_mask = st.fixed
+    if smoothing:
+        st.points = smooth.smooth_tets(st.points, st.elements, fixed_mask=fixed_mask,
+                                       iterations=smoothing, boundary_faces=st.boundary)
+    opt = {}
+    st.points, st.elements, region = optimize.improve(
+        st.points, st.elements, boundary_faces=st.surface, fixed_mask=fixed_mask, labels=st.region,
+        stats=opt)
+    st.region = np.asarray(region, np.int32)
+    st.stats["optimize"] = {k: v for k, v in opt.items() if np.isscalar(v)}
+
+
+def split_slivers(st):
+    """Stage: the slivers the optimiser leaves (worst dihedral angle under
+    ``core.steiner.WORST_DIHEDRAL``, typically four boundary nodes in one plane across a thin
+    wall) each get a new interior node where its Delaunay cavity allows (core.steiner); the
+    optimiser then runs again, so the new nodes are smoothed like the other volume nodes.
+    Updates *st* (points, on, entity, elements, region) and ``st.stats["steiner_nodes"]``,
+    ``st.stats["steiner_tried"]``."""
+    from .core import optimize, steiner
+    st.points, st.elements, region, added = steiner.split_slivers(
+        st.points, st.elements, st.surface, labels=st.region, stats=st.stats)
+    st.region = np.asarray(region, np.int32)
+    if not added:
+        return
+    st.on = np.concatenate([st.on, np.full(added, VOLUME, np.int8)])
+    st.entity = np.concatenate([st.entity, np.full(added, -1, np.int32)])
+    st.points, st.elements, region = optimize.improve(
+        st.points, st.elements, boundary_faces=st.surface, fixed_mask=st.fixed,
+        labels=st.region)
+    st.region = np.asarray(region, np.int32)
+
+
+def remove_caps(dom, st):
+    """Stage (one solid): flat tetrahedra on the boundary with two faces on one CAD face
+    are taken out by the boundary's 2-2 flip (core.conform.remove_boundary_caps), except
+    where the new diagonal would join two nodes of one CAD edge; the boundary faces become
+    ``st.surface``."""
+    from .core import conform
+    on, ent = st.on, st.entity
+    st.elements, st.boundary, st.boundary_face_ids, ncap = conform.remove_boundary_caps(
+        st.points, st.elements, st.boundary, st.boundary_face_ids,
+        lambda a, b: _on_one_edge(dom, on[a], ent[a], on[b], ent[b]))
+    st.region = np.zeros(len(st.elements), np.int32)
+    st.stats["boundary_caps_removed"] = ncap
+    st.surface, st.surface_face = st.boundary, st.boundary_face_ids
 
 
 def _outer_faces(solid_faces, n_faces):
@@ -312,10 +270,10 @@ def _match_faces(bf, S, S_face):
     """CAD face ids of the triangles *bf*, looked up among the surface triangles S."""
     from .core import conform
     m = int(max(bf.max(initial=0), S.max(initial=0))) + 2
-    skey = conform._face_keys(S, m)
+    skey = conform.face_keys(S, m)
     order = np.argsort(skey)
     sk = skey[order]
-    bkey = conform._face_keys(bf, m)
+    bkey = conform.face_keys(bf, m)
     pos = np.clip(np.searchsorted(sk, bkey), 0, len(sk) - 1)
     ids = S_face[order][pos].astype(np.int32)
     ids[sk[pos] != bkey] = -1
@@ -350,7 +308,6 @@ def surface_mesh(dom, ns, solid_faces=None):
 def check_closed_surface(dom, ns, T, T_face, solid):
     """Raise MeshingError unless the triangles T of one solid form a closed, manifold
     surface: every edge in exactly two triangles."""
-    from .cad.domain import EDGE, VERTEX
     if not len(T):
         raise MeshingError("solid %d: its faces have no triangles: use a smaller spacing"
                            % solid, solid=solid)
@@ -367,9 +324,9 @@ def check_closed_surface(dom, ns, T, T_face, solid):
     where = ", ".join(dom.describe_face(f) for f in faces)
     on_edge = None
     for n in (a, b):
-        if ns.kind[n] == EDGE:
+        if ns.on[n] == EDGE:
             on_edge = int(ns.entity[n])
-    if ns.kind[a] == VERTEX and ns.kind[b] == VERTEX:
+    if ns.on[a] == VERTEX and ns.on[b] == VERTEX:
         on_edge = dom.edge_between(int(ns.entity[a]), int(ns.entity[b]))
     edge_txt = (" along %s" % dom.describe_edge(on_edge)) if on_edge is not None else ""
     if cnt[k] > 2:
@@ -401,10 +358,10 @@ def check_solid_mesh(dom, points, tets, bfaces, region, solids, solid_faces, S, 
     m = len(points) + 1
     if len(solid_faces) > 1:
         for k, fs in enumerate(solid_faces):
-            own = boundary_faces(tets[region == k])
+            own = conform.boundary_faces(tets[region == k])
             want = S[np.isin(S_face, fs)]
-            if not np.array_equal(np.sort(conform._face_keys(own, m)),
-                                  np.sort(conform._face_keys(want, m))):
+            if not np.array_equal(np.sort(conform.face_keys(own, m)),
+                                  np.sort(conform.face_keys(want, m))):
                 raise MeshingError("solid %d: the boundary of its tetrahedra is not its surface "
                                    "mesh (%d faces for %d triangles; a bug): please report it "
                                    "with the shape" % (k + 1, len(own), len(want)), solid=k + 1)
@@ -422,20 +379,24 @@ RECOVERY_SPLITS = 0.5
 RECOVERY_SPLITS_MIN = 2000
 
 
-def conform_solid(dom, field, points, kind, entity, S, S_face, stats, solid_faces, rounds=24):
-    """Tetrahedra whose boundary is exactly the surface mesh S (core.conform).
+def conform_solid(dom, st, solid_faces, rounds=24):
+    """Stages Delaunay, recovery and classification: tetrahedra whose boundary is exactly
+    the surface mesh ``st.surface`` (core.conform).
 
-    Delaunay of all nodes; while surface triangles are missing, volume nodes that encroach
-    on them are removed, or else the longest edge of each missing triangle is split by a node
-    on the CAD face (or edge); then the tetrahedra are classified by a flood fill that does
-    not cross S.  Returns (points, kind, entity, tets, boundary, boundary_face_ids, region,
-    S, S_face); raises MeshingError, naming the solid and face, when the surface cannot be
-    recovered.
+    Takes *st* with its nodes (surface nodes first, then volume nodes) and its surface mesh
+    (``surface``, ``surface_face``).  Delaunay of all nodes; while surface triangles are
+    missing, volume nodes that encroach on them are removed, or else the longest edge of each
+    missing triangle is split by a node on the CAD face (or edge); then the tetrahedra are
+    classified by a flood fill that does not cross the surface.  Gives *st* its nodes (unused
+    ones dropped), ``elements``, ``boundary`` (outward), ``boundary_face_ids``, ``region``
+    and the recovered surface; raises MeshingError, naming the solid and face, when the
+    surface cannot be recovered.
     """
-    from .cad.domain import VOLUME
     from .core import conform
-    ns_surf = int((kind != VOLUME).sum())
-    surf_P, surf_k, surf_e = points[:ns_surf], kind[:ns_surf], entity[:ns_surf]
+    points, on, entity, stats = st.points, st.on, st.entity, st.stats
+    S, S_face = st.surface, st.surface_face
+    ns_surf = int((on != VOLUME).sum())
+    surf_P, surf_k, surf_e = points[:ns_surf], on[:ns_surf], entity[:ns_surf]
     vol_P = points[ns_surf:]
     splits = removed = flips = 0
     history = []
@@ -532,18 +493,17 @@ def conform_solid(dom, field, points, kind, entity, S, S_face, stats, solid_face
     if len(solid_faces) > 1:
         region = conform.regions(P, tets, S, [S[np.isin(S_face, fs)] for fs in solid_faces],
                                  lambda T, X: inout.inside(P, T, X, votes=3))
-    kind = np.concatenate([surf_k, np.full(len(vol_P), VOLUME, np.int8)])
+    on = np.concatenate([surf_k, np.full(len(vol_P), VOLUME, np.int8)])
     entity = np.concatenate([surf_e, np.full(len(vol_P), -1, np.int32)])
     used = np.zeros(len(P), bool)
     used[tets.ravel()] = True
     used[S.ravel()] = True
-    remap = np.cumsum(used) - 1
-    P, kind, entity = P[used], kind[used], entity[used]
+    remap, P, on, entity = drop_unused_nodes(used, P, on, entity)
     tets = remap[tets].astype(np.int32)
     S = remap[S].astype(np.int32)
     # the outer surface triangles, oriented outward as boundary faces of the kept tetrahedra
     # (face keys stay valid: the renumbering keeps the order of the nodes)
-    bf = boundary_faces(tets, tkeys, len(used))
+    bf = conform.boundary_faces(tets, tkeys, len(used))
     ids = _match_faces(bf, S, S_face)
     n_outer = int(outer[S_face].sum())
     if len(bf) != n_outer or (ids < 0).any():
@@ -552,12 +512,13 @@ def conform_solid(dom, field, points, kind, entity, S, S_face, stats, solid_face
             "the boundary of the tetrahedra is not the surface mesh: %d boundary faces for %d "
             "surface triangles, %d not on the surface (the classification left a pocket; a "
             "bug): please report it with the shape" % (len(bf), n_outer, int(stray.sum())))
-    return P, kind, entity, tets, bf, ids, region, S, S_face
+    st.points, st.on, st.entity = P, on, entity
+    st.elements, st.boundary, st.boundary_face_ids, st.region = tets, bf, ids, region
+    st.surface, st.surface_face = S, S_face
 
 
-def _split_nodes(dom, P, kind, entity, S, S_face, done):
+def _split_nodes(dom, P, on, entity, S, S_face, done):
     """New surface nodes at the mid-points of split edges, on the CAD edge or face."""
-    from .cad.domain import EDGE, FACE, VERTEX
     a, b = done[:, 0], done[:, 1]
     mid = 0.5 * (P[a] + P[b])
     new_k = np.full(len(done), FACE, np.int8)
@@ -565,7 +526,7 @@ def _split_nodes(dom, P, kind, entity, S, S_face, done):
     m = done[:, 2]
     for j in range(len(done)):
         faces = np.unique(S_face[(S == m[j]).any(axis=1)])
-        ei = _common_edge(dom, kind[a[j]], entity[a[j]], kind[b[j]], entity[b[j]]) \
+        ei = _common_edge(dom, on[a[j]], entity[a[j]], on[b[j]], entity[b[j]]) \
             if len(faces) > 1 else -1
         if ei >= 0:
             mid[j] = dom.project_to_edge(ei, mid[j:j + 1])[0]
@@ -578,7 +539,6 @@ def _split_nodes(dom, P, kind, entity, S, S_face, done):
 
 
 def _common_edge(dom, ka, ea, kb, eb):
-    from .cad.domain import EDGE, VERTEX
     if ka == EDGE:
         return int(ea)
     if kb == EDGE:
@@ -591,8 +551,7 @@ def _common_edge(dom, ka, ea, kb, eb):
 
 
 def _on_one_edge(dom, ka, ea, kb, eb):
-    """Whether two nodes (kind, entity) lie on one CAD edge (its interior or its ends)."""
-    from .cad.domain import EDGE, VERTEX
+    """Whether two nodes (on, entity) lie on one CAD edge (its interior or its ends)."""
     if ka == EDGE and kb == EDGE:
         return int(ea) == int(eb)
     if ka == EDGE and kb == VERTEX:
@@ -637,23 +596,12 @@ def tetrahedralise(points):
     return np.ascontiguousarray(tets[:, [0, 2, 1, 3]], dtype=np.int32)
 
 
-def boundary_faces(tets, keys=None, n_points=None):
-    """Faces used by exactly one tetrahedron, oriented outward (counter-clockwise)."""
-    from .core.conform import tet_adjacency
-    nb, _, _ = tet_adjacency(tets, keys, n_points)
-    return tets[:, TET_FACES][nb < 0].astype(np.int32)
-
-
-def make_second_order(dom, points, tets, bfaces, bface_ids, kind, entity, stats=None):
+def make_second_order(dom, points, tets, bfaces, bface_ids, on, entity, stats=None):
     """tetra10 (and tria6 boundary faces) with mid-side nodes of boundary edges on the CAD
     shape, except where that folds an element: those stay on the straight chord
     (``core.order2.unfold``), counted in ``stats["order2_straightened"]``."""
     import Part
-    e = tets[:, TET_EDGES].reshape(-1, 2)
-    key = np.sort(e, axis=1).astype(np.int64)
-    m = len(points) + 1
-    uk, inv = np.unique(key[:, 0] * m + key[:, 1], return_inverse=True)
-    uniq = np.stack([uk // m, uk % m], axis=1)
+    uniq, inv = unique_edges(tets, TET_EDGES)
     mids = 0.5 * (points[uniq[:, 0]] + points[uniq[:, 1]])
     # boundary edges, with the CAD faces of the two boundary triangles on each
     be = bfaces[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2)
@@ -670,7 +618,7 @@ def make_second_order(dom, points, tets, bfaces, bface_ids, kind, entity, stats=
     edge_of = np.full(len(uniq), -1)
     for j in on_edge:
         a, b = uniq[j]
-        ei = _common_edge(dom, kind[a], entity[a], kind[b], entity[b])
+        ei = _common_edge(dom, on[a], entity[a], on[b], entity[b])
         if ei < 0:
             shared = set(dom.face_edges[f_lo[j]]) & set(dom.face_edges[f_hi[j]])
             ei = min(shared) if len(shared) == 1 else -1

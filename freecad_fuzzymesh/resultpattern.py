@@ -1,18 +1,17 @@
 # SPDX-License-Identifier: LGPL-2.1-or-later
-"""The result pattern, declared in one place: a node pattern whose spacing comes from the
-error estimate of a solved analysis (``fm.ResultRefinement``).
+"""The result pattern, ``ResultRefinement``: a node pattern whose spacing comes from the
+error estimate of a solved analysis.
 
-The declaration (what a pattern registry reads):
-
-    NAME          "ResultRefinement"
-    PLACED_ON     "result": a static CalculiX result on a FuzzyMesh mesh, through its error
-                  estimate (``fem.estimate.estimate_error``); no vertex, edge or face is picked
-    PARAMETERS    target_error, max_ratio, gradation, min_spacing, max_spacing: name, kind,
-                  unit, default, document property and help text of each
-    ICON          resources/icons/FuzzyMesh_PatternResultRefinement.svg
-    to_core()     the numeric pattern, ``core.resultfield.ResultCore``: the new spacing from
-                  the indicator by the a-priori rate of the element order, clipped to
-                  max_ratio, graded to gradation, sampled on the old mesh by point location
+One module and its declaration (``registry.declare``, at the end): the class of the
+scripting API, its parameters (target_error, max_ratio, gradation, min_spacing,
+max_spacing: keyword, kind, unit, default, document property, help), what it is placed on
+("result": a static CalculiX result on a FuzzyMesh mesh, through its error estimate,
+``fem.estimate.estimate_error``; no vertex, edge or face is picked), its icon
+(resources/icons/FuzzyMesh_PatternResultRefinement.svg) and how its NodePattern object keeps
+it.  ``to_core()`` is the numeric pattern, ``core.resultfield.ResultCore``: the new spacing
+from the indicator by the a-priori rate of the element order, clipped to max_ratio, graded
+to gradation, sampled on the old mesh by point location.  It is the example of a type that
+is made from something other than picked geometry.
 
 The estimate's numbers (the old mesh's corner nodes and tetrahedra, the indicator and size
 of every element, the energy norm, the element order) travel with the pattern: in its dict
@@ -29,25 +28,9 @@ import tempfile
 import numpy as np
 
 from .errors import InputError
-from .patterns import Pattern
+from .registry import Parameter, Pattern, PatternType, Property, declare
 
 NAME = "ResultRefinement"
-PLACED_ON = "result"
-ICON = "FuzzyMesh_PatternResultRefinement"
-
-
-class Parameter:
-    """One parameter of the pattern: keyword, kind ("ratio", "fraction" or "length"), unit,
-    default (None: off), document property, help text."""
-
-    def __init__(self, name, kind, default, prop, help, unit=""):
-        self.name, self.kind, self.default, self.prop, self.help, self.unit = (
-            name, kind, default, prop, help, unit)
-
-    @property
-    def property_type(self):
-        return "App::PropertyLength" if self.kind == "length" else "App::PropertyFloat"
-
 
 PARAMETERS = (
     Parameter("target_error", "fraction", 0.05, "TargetError",
@@ -57,9 +40,11 @@ PARAMETERS = (
     Parameter("gradation", "ratio", 1.3, "GradationRatio",
               "Largest growth of the spacing from one node to the next"),
     Parameter("min_spacing", "length", None, "MinSpacing",
-              "Finest spacing the pattern asks for (0: no limit)", "mm"),
+              "Finest spacing the pattern asks for (0: no limit)", "mm", zero_is_none=True,
+              prop_default=0.0),
     Parameter("max_spacing", "length", None, "MaxSpacing",
-              "Coarsest spacing the pattern asks for (0: no limit)", "mm"),
+              "Coarsest spacing the pattern asks for (0: no limit)", "mm", zero_is_none=True,
+              prop_default=0.0),
 )
 ARRAYS = ("nodes", "tets", "indicator", "size")
 
@@ -87,7 +72,7 @@ def _check_params(target_error, max_ratio, gradation, min_spacing, max_spacing):
 
 
 class ResultRefinement(Pattern):
-    """Node spacing from the error estimate of a solved analysis (see the module docstring).
+    """Node spacing from the error estimate of a solved analysis (see ``resultpattern``).
 
     ``source``: an error estimate (``fm.estimate_error(analysis)``), or a FEM analysis with a
     static CalculiX result on a FuzzyMesh mesh (its estimate is made here)."""
@@ -235,27 +220,15 @@ def _decode(e):
 
 # --------------------------------------------------------------------- document object
 # The NodePattern object (app.patternobject) of PatternType "ResultRefinement" keeps the
-# parameters as properties and the estimate in an included .npz file.
+# parameters in the properties they declare and the estimate in an included .npz file.
 
 DATA_PROPERTY = "ResultData"
 SOURCE_PROPERTY = "ResultSource"
 
 
-def object_properties():
-    """(type, name, help, default) of the document properties this pattern adds."""
-    props = [(p.property_type, p.prop, p.help, p.default or 0.0) for p in PARAMETERS]
-    props.append(("App::PropertyFileIncluded", DATA_PROPERTY,
-                  "Result refinement: the error estimate it was made from (.npz)", None))
-    props.append(("App::PropertyString", SOURCE_PROPERTY,
-                  "Result refinement: the result and mesh its estimate comes from", ""))
-    return props
-
-
-def store(obj, pattern):
-    """Write *pattern* into the NodePattern object *obj* (parameters and data file)."""
-    for p in PARAMETERS:
-        v = getattr(pattern, p.name)
-        setattr(obj, p.prop, float(v or 0.0))
+def save_estimate(obj, pattern):
+    """Write the estimate of *pattern* into the NodePattern object *obj* (the data file and
+    where it comes from); its parameters are in their properties."""
     buf = io.BytesIO()
     d = pattern.data
     np.savez_compressed(buf, **{k: d[k] for k in ARRAYS},
@@ -273,8 +246,9 @@ def store(obj, pattern):
     setattr(obj, SOURCE_PROPERTY, pattern.source)
 
 
-def load(obj):
-    """The pattern a NodePattern object of this type describes."""
+def load(obj, values):
+    """The pattern a NodePattern object of this type describes: the estimate from its data
+    file, the parameters *values* read from their properties (0 or none: the default)."""
     path = getattr(obj, DATA_PROPERTY, "")
     if not path or not os.path.exists(path):
         raise InputError("result pattern %s has no estimate: make it again from a solved "
@@ -287,16 +261,36 @@ def load(obj):
     except (OSError, ValueError, KeyError) as exc:
         raise InputError("result pattern %s: its estimate file cannot be read (%s): make it "
                          "again from a solved analysis" % (obj.Label, exc)) from None
-    kw = {p.name: float(getattr(obj, p.prop).getValueAs("mm") if p.kind == "length"
-                        else getattr(obj, p.prop)) or None for p in PARAMETERS}
-    for p in PARAMETERS:
-        if kw[p.name] is None and p.default is not None:
-            kw[p.name] = p.default
+    kw = {p.name: values.get(p.name) or p.default for p in PARAMETERS}
     return ResultRefinement(data, **kw)
 
 
 def describe_object(obj):
     """The NodePattern object's line in the mesh panel's pattern list."""
-    return "target %g %%, step ratio %g, from %s" % (
-        100 * float(getattr(obj, "TargetError", 0.0)), float(getattr(obj, "MaxRatio", 0.0)),
-        getattr(obj, SOURCE_PROPERTY, "") or "an estimate")
+    return "%s  target %g %%, step ratio %g, from %s" % (
+        obj.Label, 100 * float(getattr(obj, "TargetError", 0.0)),
+        float(getattr(obj, "MaxRatio", 0.0)), getattr(obj, SOURCE_PROPERTY, "") or "an estimate")
+
+
+def analysis_of_mesh(mesh_obj):
+    """The solved analysis a new result pattern of *mesh_obj* is made from: the analysis the
+    mesh object is in (None: it is in none)."""
+    if mesh_obj is None:
+        return None
+    from .fem.shellgroups import analysis_of
+    return analysis_of(mesh_obj)
+
+
+TYPE = declare(PatternType(
+    NAME, ResultRefinement, ("result",), PARAMETERS,
+    pick="nothing: it is made from a solved analysis (FuzzyMesh > Adapt)",
+    make=lambda source, values: ResultRefinement(source, **values),
+    source="a solved analysis (with a static CalculiX result) or its error estimate",
+    default_source=analysis_of_mesh,
+    properties=(Property("App::PropertyFileIncluded", DATA_PROPERTY,
+                         "Result refinement: the error estimate it was made from (.npz)",
+                         None, 2),
+                Property("App::PropertyString", SOURCE_PROPERTY,
+                         "Result refinement: the result and mesh its estimate comes from", "",
+                         1)),
+    save=save_estimate, load=load, describe=describe_object, keys=("data",)))

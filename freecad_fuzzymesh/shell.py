@@ -1,6 +1,9 @@
 # SPDX-License-Identifier: LGPL-2.1-or-later
 """The shell pipeline (kind="shell"): triangles or quadrilaterals on the faces of a shape.
 
+``mesh_shell`` builds the field (``pipeline.field_stage``) and runs the driver
+``_shell_pass`` once, or a few times to reach ``target_nodes``; its stages:
+
     faces ──► cad.Domain: nodes on vertices, edges, faces (shared edge nodes: conforming)
           ──► cad.facemesh: triangles per face in its (u, v) domain
           ──► Laplacian smoothing on the faces (paper, section 3.5)
@@ -8,7 +11,11 @@
               quad in four and every left-over triangle in three); quad_dominant=True keeps
               the pairs and the left-over triangles instead (a mixed quad4 / tria3 mesh)
           ──► smoothing again (core.smooth), nodes kept on their CAD face by Newton steps
+              (cad.projection)
           ──► order 2: mid-side nodes on the CAD edge or face ──► Mesh
+
+Progress, cancel and the stage timings (``stats["t_*"]``) are the driver's
+(``pipeline.Run``).
 
 Shells are made by picking faces of a solid (the paper's Fig. 1): the input may be a
 Part.Shell, a Part.Face, a list of faces (e.g. some faces of a solid), a Compound of faces,
@@ -26,11 +33,13 @@ import time
 
 import numpy as np
 
-from .errors import GeometryError, InputError
+from .cad.projection import SurfaceNodes
 from .core import quads as cq
-from .core.mesh import Mesh
+from .core.topology import EDGE, FACE, unique_edges
+from .errors import GeometryError, InputError
+from .fem.femmesh import Mesh
+from .pipeline import Run, drop_unused_nodes, feature_stats, field_stage
 
-VERTEX, EDGE, FACE = 0, 1, 2
 # Triangle spacing / wanted quad edge length in the all-quad mode, measured on planar and
 # curved faces (/usr/bin/python3 -m freecad_fuzzymesh.shell prints it): mean quad edge = h
 # within 8 % (cap, plate and cylinder at h = 2, 3, 5).
@@ -61,199 +70,6 @@ def shell_shape(shape_or_faces):
     return shape_or_faces
 
 
-def _max_metric(face, k=7):
-    """Largest |S_u| and |S_v| over a k x k grid of the face's parameter box."""
-    u0, u1, v0, v1 = face.ParameterRange
-    mu = mv = 0.0
-    for u in np.linspace(u0, u1, k):
-        for v in np.linspace(v0, v1, k):
-            du, dv = face.derivative1At(float(u), float(v))
-            mu, mv = max(mu, du.Length), max(mv, dv.Length)
-    return mu, mv
-
-
-class _Geometry:
-    """Where each node lies on the CAD shape, and how new nodes are put on it.
-
-    kind / entity per node (VERTEX, EDGE, FACE and the index of that vertex, edge or face);
-    uv (N, 2): the face parameters of face nodes (NaN for the others).  Face points are
-    found by Newton's method on the surface from a nearby (u, v), a few microseconds each,
-    where ``Surface.parameter`` (a global projection) costs a millisecond on B-spline and
-    revolved surfaces; periodic parameters are unwrapped so that a mid-point next to a seam
-    is taken on the right side of it, and next to a pole the 3-D mean is projected.
-    """
-
-    def __init__(self, dom, ns):
-        self.dom = dom
-        self.kind = ns.kind.astype(np.int8).copy()
-        self.entity = ns.entity.astype(np.int32).copy()
-        self.uv = ns.uv.astype(np.float64).copy()
-        self.points = ns.points.copy()
-        self.periods = []
-        self.bounds = []
-        self.metric = []
-        self.planes = {}
-        for fi, f in enumerate(dom.faces):
-            s = f.Surface
-            pu = s.UPeriod() if s.isUPeriodic() else None
-            pv = s.VPeriod() if s.isVPeriodic() else None
-            self.periods.append((pu, pv))
-            self.metric.append(_max_metric(f))
-            try:
-                b = s.bounds()
-            except Exception:           # some surfaces have none: no clamping then
-                b = (-np.inf, np.inf, -np.inf, np.inf)
-            self.bounds.append((-np.inf if pu else b[0], np.inf if pu else b[1],
-                                -np.inf if pv else b[2], np.inf if pv else b[3]))
-            if type(s).__name__ == "Plane":
-                o = f.valueAt(0.0, 0.0)
-                du, dv = f.derivative1At(0.0, 0.0)
-                J = np.array([[du.x, du.y, du.z], [dv.x, dv.y, dv.z]])
-                self.planes[fi] = (np.array([o.x, o.y, o.z]), J, np.linalg.inv(J @ J.T))
-
-    def extend(self, points, kind, entity, uv):
-        self.points = np.vstack([self.points, points])
-        self.kind = np.concatenate([self.kind, np.asarray(kind, np.int8)])
-        self.entity = np.concatenate([self.entity, np.asarray(entity, np.int32)])
-        self.uv = np.vstack([self.uv, uv])
-
-    # ------------------------------------------------------------------ surface points
-    def plane_uv(self, fi, P):
-        """Exact (u, v) of the projections of points P (M, 3) onto planar face fi."""
-        o, J, G = self.planes[fi]
-        return ((np.asarray(P, dtype=np.float64).reshape(-1, 3) - o) @ J.T) @ G
-
-    def plane_point(self, fi, uv):
-        o, J, _ = self.planes[fi]
-        return o + np.asarray(uv).reshape(-1, 2) @ J
-
-    def newton(self, fi, p, guess, iters=8):
-        """(u, v) of the point of face fi's surface nearest to p, starting from guess."""
-        if fi in self.planes:
-            return tuple(self.plane_uv(fi, p)[0])
-        face = self.dom.faces[fi]
-        lo_u, hi_u, lo_v, hi_v = self.bounds[fi]
-        u = min(max(float(guess[0]), lo_u), hi_u)
-        v = min(max(float(guess[1]), lo_v), hi_v)
-        for _ in range(iters):
-            q = face.valueAt(u, v)
-            du, dv = face.derivative1At(u, v)
-            r = (p[0] - q.x, p[1] - q.y, p[2] - q.z)
-            a = du.x * du.x + du.y * du.y + du.z * du.z
-            b = du.x * dv.x + du.y * dv.y + du.z * dv.z
-            c = dv.x * dv.x + dv.y * dv.y + dv.z * dv.z
-            ru = du.x * r[0] + du.y * r[1] + du.z * r[2]
-            rv = dv.x * r[0] + dv.y * r[1] + dv.z * r[2]
-            if a < 1e-10 * (a + c) or c < 1e-10 * (a + c):
-                # at a pole one parameter does not move the point: step in the other only,
-                # keep the first one where the guess put it
-                if a >= c:
-                    su, sv = ru / a, 0.0
-                else:
-                    su, sv = 0.0, rv / (c + 1e-300)
-            else:
-                det = a * c - b * b
-                if det <= 0:
-                    break
-                su = (c * ru - b * rv) / det
-                sv = (a * rv - b * ru) / det
-            u = min(max(u + su, lo_u), hi_u)   # never past the edge of a non-periodic
-            v = min(max(v + sv, lo_v), hi_v)   # parameter (past a pole lies a fold)
-            if su * su * a + sv * sv * c < 1e-24 * (1.0 + a + c):
-                break
-        return u, v
-
-    def _unwrap(self, fi, uv, ref):
-        pu, pv = self.periods[fi]
-        uv = np.array(uv, dtype=np.float64)
-        if pu:
-            uv[0] += pu * np.round((ref[0] - uv[0]) / pu)
-        if pv:
-            uv[1] += pv * np.round((ref[1] - uv[1]) / pv)
-        return uv
-
-    def _guess(self, fi, ids):
-        for n in ids:
-            if self.kind[n] == FACE and self.entity[n] == fi and not np.isnan(self.uv[n, 0]):
-                return self.uv[n]
-        q = self.points[ids[0]]
-        import FreeCAD
-        u, v = self.dom.faces[fi].Surface.parameter(FreeCAD.Vector(*q))
-        return np.array([u, v])
-
-    def face_point(self, fi, ids, positions=None):
-        """Point and (u, v) on face fi for a new node among nodes *ids* (an edge's mid-point,
-        an element's centre).
-
-        Normally the surface point at the mean of their (u, v) (periodic parameters taken
-        next to the first one): it stays on the surface between them even where the face
-        bends sharply.  Next to a pole nodes a few millimetres apart can differ in u by
-        anything up to the period; where the parameter spread is much longer than the
-        nodes' 3-D spread the new node is the projection of their 3-D mean instead."""
-        P = self.points if positions is None else positions
-        ids = list(ids)
-        ref = self._guess(fi, ids)
-        uvs = []
-        for n in ids:
-            if self.kind[n] == FACE and self.entity[n] == fi and not np.isnan(self.uv[n, 0]):
-                uv = self.uv[n]
-            else:
-                uv = self.newton(fi, P[n], ref)
-            uvs.append(self._unwrap(fi, uv, ref))
-        uvs = np.array(uvs)
-        c = P[ids].mean(axis=0)
-        spread = 2.0 * max(float(np.linalg.norm(P[n] - c)) for n in ids)
-        mu, mv = self.metric[fi]
-        if (np.ptp(uvs[:, 0]) * mu > 4.0 * spread or np.ptp(uvs[:, 1]) * mv > 4.0 * spread):
-            near = min(range(len(ids)), key=lambda k: float(np.sum((P[ids[k]] - c) ** 2)))
-            m = np.array(self.newton(fi, c, uvs[near]))
-        else:
-            m = uvs.mean(axis=0)
-        q = self.dom.faces[fi].valueAt(float(m[0]), float(m[1]))
-        return (q.x, q.y, q.z), m
-
-    def edge_point(self, ei, t):
-        q = self.dom.edges[ei].valueAt(float(t))
-        return (q.x, q.y, q.z)
-
-    def project(self, points, ids):
-        """Smoothing callback: the moved face nodes back onto their face (Newton from their
-        last (u, v); planes exactly); edge nodes onto their edge."""
-        out = np.array(points, dtype=np.float64).reshape(-1, 3)
-        ids = np.asarray(ids, dtype=np.int64)
-        kind, ent = self.kind[ids], self.entity[ids]
-        for fi in np.unique(ent[kind == FACE]).tolist():
-            sel = np.nonzero((kind == FACE) & (ent == fi))[0]
-            if fi in self.planes:
-                uv = self.plane_uv(fi, out[sel])
-                out[sel] = self.plane_point(fi, uv)
-                self.uv[ids[sel]] = uv
-                continue
-            face = self.dom.faces[fi]
-            for k in sel.tolist():
-                n = int(ids[k])
-                g = self.uv[n] if not np.isnan(self.uv[n, 0]) else self._guess(fi, [n])
-                u, v = self.newton(fi, out[k], g, iters=4)
-                q = face.valueAt(u, v)
-                out[k] = (q.x, q.y, q.z)
-                self.uv[n] = (u, v)
-        for k in np.nonzero(kind == EDGE)[0].tolist():
-            out[k] = self.dom.project_to_edge(int(ent[k]), out[k:k + 1])[0]
-        return out
-
-    def sync(self, points):
-        """Take *points* (after smoothing) as the node positions; refresh face parameters."""
-        self.points = np.array(points, dtype=np.float64)
-        face_nodes = np.nonzero(self.kind == FACE)[0]
-        for fi in np.unique(self.entity[face_nodes]).tolist():
-            sel = face_nodes[self.entity[face_nodes] == fi]
-            if fi in self.planes:
-                self.uv[sel] = self.plane_uv(fi, self.points[sel])
-                continue
-            for n in sel.tolist():
-                self.uv[n] = self.newton(fi, self.points[n], self.uv[n], iters=3)
-
-
 def _smooth(geo, elements, fixed, iterations):
     """Laplacian smoothing on the faces (paper, section 3.5; core.smooth's guarded moves),
     each moved node put back on its face by Newton steps from its last (u, v)."""
@@ -264,12 +80,12 @@ def _smooth(geo, elements, fixed, iterations):
                           project=lambda ids, pts: geo.project(pts, ids))
 
 
-def _segments(fm):
+def _segments(faces):
     """dict (a, b) sorted node pair -> (edge index, parameter at a, parameter at b) for
-    consecutive nodes along each CAD edge."""
+    consecutive nodes along each CAD edge (*faces*: the cad.facemesh.FaceMesher)."""
     out = {}
-    for ei in fm.ns.edge_nodes:
-        ids, pars = fm.edge_nodes(ei)
+    for ei in faces.ns.edge_nodes:
+        ids, pars = faces.edge_nodes(ei)
         for k in range(len(ids) - 1):
             a, b = int(ids[k]), int(ids[k + 1])
             if a == b:
@@ -340,9 +156,7 @@ def _centre_nodes(geo, elements, labels):
 def _second_order(geo, elements, labels, segs):
     """Mid-side nodes (tria6: 01 12 20; quad8: 01 12 23 30) on the CAD edge or face."""
     k = elements.shape[1]
-    table = np.array([[i, (i + 1) % k] for i in range(k)])
-    e = np.sort(elements[:, table].reshape(-1, 2), axis=1)
-    edges, inv = np.unique(e, axis=0, return_inverse=True)
+    edges, inv = unique_edges(elements, [[i, (i + 1) % k] for i in range(k)])
     lab = _edge_label_mixed([(elements, labels)], edges)
     n0 = len(geo.points)
     segs2 = _mid_nodes(geo, edges, lab, segs, n0)
@@ -379,12 +193,8 @@ def mesh_shell(shape_or_faces, field, order=1, quads=False, quad_dominant=False,
     shape = shell_shape(shape_or_faces)
     t_field = None
     if not hasattr(field, "spacing"):
-        from .mesher import build_field, _progress
-        t0 = time.perf_counter()
-        _progress(progress, 0.0, "feature sizes of the geometry")
-        field = build_field(field, gradation, shape=shape, feature_size=feature_size,
-                            kind="shell")
-        t_field = time.perf_counter() - t0
+        field, t_field = field_stage(Run(progress), field, shape, gradation, feature_size,
+                                     "shell")
     if isinstance(quads, str):
         if quads != "dominant":
             raise InputError("quads must be True, False or 'dominant', got %r" % (quads,))
@@ -397,15 +207,14 @@ def mesh_shell(shape_or_faces, field, order=1, quads=False, quad_dominant=False,
 
     def one_pass(f):
         return _shell_pass(shape, dom, f, order, quads, quad_dominant, all_quad, smoothing,
-                           progress, min_quality, time.perf_counter())
+                           Run(progress), min_quality)
     if target_nodes is None:
         mesh = one_pass(tri_field)[0]
     else:
         kind = ("quad" if all_quad else "tria") + str(order)
         mesh = _to_target(dom, tri_field, int(target_nodes), one_pass, NODES_PER_SAMPLED[kind])
     if t_field is not None:
-        from .mesher import _feature_stats
-        _feature_stats(mesh.stats, field, t_field)
+        feature_stats(mesh.stats, field, t_field)
     return mesh
 
 
@@ -476,31 +285,32 @@ def _sampled_to(dom, field, s, wanted, steps=12, tol=0.005):
 
 
 def _shell_pass(shape, dom, tri_field, order, quads, quad_dominant, all_quad, smoothing,
-                progress, min_quality, t0):
-    """One run of the shell pipeline at the spacing field *tri_field* (already scaled for
-    the all-quad splits): (Mesh, number of sampled nodes)."""
+                run, min_quality):
+    """The shell driver, one run at the spacing field *tri_field* (already scaled for the
+    all-quad splits): boundary nodes, surface mesh, smoothing, quads, second order, result.
+    Returns (Mesh, number of sampled nodes)."""
     from .cad import facemesh
-    from .mesher import _progress
-    _progress(progress, 0.05, "nodes on vertices, edges and faces")
-    ns = dom.sample(tri_field)
-    stats = {"t_nodes": time.perf_counter() - t0}
-    _progress(progress, 0.3, "triangles on the faces")
-    fm = facemesh.FaceMesher(dom, ns)
-    per_face = fm.mesh()
-    tris = np.vstack([per_face[f] for f in sorted(per_face)]).astype(np.int64)
-    labels = np.concatenate([np.full(len(per_face[f]), f, np.int32) for f in sorted(per_face)])
-    segs = _segments(fm)
-    geo = _Geometry(dom, ns)
-    stats["t_triangles"] = time.perf_counter() - t0 - stats["t_nodes"]
-    fixed = np.nonzero(geo.kind != FACE)[0]
+    t0 = time.perf_counter()
+    stats = {}
+    with run.stage(0.05, "nodes on vertices, edges and faces", "t_nodes", stats):
+        ns = dom.sample(tri_field)
+    with run.stage(0.3, "triangles on the faces", "t_triangles", stats):
+        faces = facemesh.FaceMesher(dom, ns)
+        per_face = faces.mesh()
+        tris = np.vstack([per_face[f] for f in sorted(per_face)]).astype(np.int64)
+        labels = np.concatenate([np.full(len(per_face[f]), f, np.int32)
+                                 for f in sorted(per_face)])
+        segs = _segments(faces)
+        geo = SurfaceNodes(dom, ns)
+    fixed = np.nonzero(geo.on != FACE)[0]
     if smoothing:
-        _progress(progress, 0.5, "smoothing")
-        geo.sync(_smooth(geo, tris, fixed, int(smoothing)))
+        with run.stage(0.5, "smoothing"):
+            geo.sync(_smooth(geo, tris, fixed, int(smoothing)))
 
     left_tris = np.zeros((0, 3), np.int64)
     left_labels = None
     if quads:
-        _progress(progress, 0.6, "triangles to quadrilaterals")
+        run.report(0.6, "triangles to quadrilaterals")
         pairs, qd, _ = cq.match_triangles(geo.points, tris, labels, min_quality=min_quality)
         left = np.ones(len(tris), bool)
         left[pairs.ravel()] = False
@@ -524,27 +334,27 @@ def _shell_pass(shape, dom, tri_field, order, quads, quad_dominant, all_quad, sm
             labels = qlabels
             left_tris, left_labels = rest, rlabels
         if smoothing:
-            _progress(progress, 0.8, "smoothing the quadrilaterals")
-            fixed = np.nonzero(geo.kind != FACE)[0]
+            run.report(0.8, "smoothing the quadrilaterals")
+            fixed = np.nonzero(geo.on != FACE)[0]
             geo.sync(_smooth(geo, elements, fixed, int(smoothing)))
         etype = "quad4"
     else:
         elements = tris
         etype = "tria3"
 
-    _check_topology(elements, left_tris, shape, fm, segs, stats)
+    _check_topology(elements, left_tris, shape, faces, segs, stats)
     if order == 2:
         if len(left_tris):
             raise InputError("second-order quad-dominant meshes are not supported: use "
                              "order=1, or quads=True without quad_dominant (all quads)")
-        _progress(progress, 0.9, "second-order nodes on the geometry")
+        run.report(0.9, "second-order nodes on the geometry")
         elements, segs = _second_order(geo, elements, labels, segs)
         etype = {"quad4": "quad8", "tria3": "tria6"}[etype]
         # a mid-side node on the geometry must not fold its element: back to the chord
         from .core import order2
         geo.points, moved = order2.unfold(geo.points, elements, etype)
         stats["order2_straightened"] = int(len(moved))
-    points, kind, entity = geo.points, geo.kind, geo.entity
+    points, kind, entity = geo.points, geo.on, geo.entity
 
     node_groups, element_groups = _groups(dom, elements, labels, segs, kind, entity,
                                           left_tris, left_labels)
@@ -554,8 +364,7 @@ def _shell_pass(shape, dom, tri_field, order, quads, quad_dominant, all_quad, sm
     if len(left_tris):
         used[np.asarray(left_tris).ravel()] = True
     if not used.all():
-        remap = np.cumsum(used) - 1
-        points, kind, entity = points[used], kind[used], entity[used]
+        remap, points, kind, entity = drop_unused_nodes(used, points, kind, entity)
         elements = remap[elements]
         left_tris = remap[left_tris] if len(left_tris) else left_tris
         node_groups = {k: remap[v[used[v]]].astype(np.int32) for k, v in node_groups.items()}
@@ -565,13 +374,13 @@ def _shell_pass(shape, dom, tri_field, order, quads, quad_dominant, all_quad, sm
     stats["nodes_entity"] = entity
     stats["element_faces"] = (np.concatenate([labels, left_labels]) if len(left_tris)
                               else labels).astype(np.int32)
-    _progress(progress, 1.0, "done")
+    run.report(1.0, "done")
     return Mesh(points, elements, etype, element_groups=element_groups,
                 node_groups=node_groups, stats=stats,
                 triangles=left_tris if len(left_tris) else None), ns.n
 
 
-def _check_topology(elements, left_tris, shape, fm, segs, stats):
+def _check_topology(elements, left_tris, shape, faces, segs, stats):
     """Every mesh edge inside a face must join two elements walked in opposite directions;
     an edge on a CAD edge joins as many elements as the CAD edge has face sides (1 on a free
     edge, 2 between two faces or on a seam, 3 at a T-joint of a stiffened shell); faces
@@ -585,8 +394,8 @@ def _check_topology(elements, left_tris, shape, fm, segs, stats):
     key = np.stack([np.minimum(a, b), np.maximum(a, b)], axis=1)
     edges, inv, cnt = np.unique(key, axis=0, return_inverse=True, return_counts=True)
     sides = {}
-    for fi in range(len(fm.dom.faces)):
-        for ei, n in fm.boundary(fi).sides.items():
+    for fi in range(len(faces.dom.faces)):
+        for ei, n in faces.boundary(fi).sides.items():
             sides[ei] = sides.get(ei, 0) + n
     want = np.full(len(edges), 2)
     on_cad = np.zeros(len(edges), bool)

@@ -3,7 +3,7 @@
 
 An ``App::FeaturePython`` whose properties describe a pattern of ``freecad_fuzzymesh.patterns``:
 
-    PatternType   Hole | CrackTip | Corner | EdgeRefinement | FaceRefinement | Region
+    PatternType   Hole | CrackTip | Corner | EdgeRefinement | FaceRefinement | Region | ...
     Reference     (Part object, ["Edge3"]): the picked vertex, edge or face; for a Region the
                   whole object (a box, sphere or cylinder solid) with no sub-element
     Spacing       node spacing at the anchor (mm)
@@ -17,8 +17,11 @@ An ``App::FeaturePython`` whose properties describe a pattern of ``freecad_fuzzy
                   the hole the rim bounds, found when the mesher binds the pattern)
     Spokes        CrackTip: nodes on the first ring
 
-A ``ResultRefinement`` (``freecad_fuzzymesh.resultpattern``) is placed on a solved analysis,
-not on picked geometry: it has no Reference, and keeps its parameters (TargetError,
+These are the properties the built-in types declare (``registry``); a type declared by
+another module adds its own, and every declared type that a NodePattern describes is a
+PatternType (the list is read from the registry when an object is made or restored).  A
+type not placed on picked geometry has no Reference: a ``ResultRefinement``
+(``resultpattern``) is made from a solved analysis and keeps its parameters (TargetError,
 MaxRatio, GradationRatio, MinSpacing, MaxSpacing) and its error estimate (the included file
 ResultData) in the properties that module declares.
 
@@ -29,50 +32,49 @@ when the Part changes.  No FreeCADGui import here.
 import FreeCAD
 
 from .proxy import ProxyBase, add_property as _add
-from .. import resultpattern as rp
+from .. import registry
 from ..errors import GeometryError, InputError
 
 TYPE = "App::FeaturePython"
 PROXY_TYPE = "FuzzyMesh::NodePattern"
 
-PATTERN_TYPES = ["Hole", "CrackTip", "Corner", "EdgeRefinement", "FaceRefinement", "Region",
-                 rp.NAME]
-GRADINGS = ["geometric", "linear", "quadratic", "smooth"]
+GRADINGS = list(registry.get("Hole").parameter("grading").choices)
 
-# which sub-elements each pattern type can be anchored on ("" is the whole object)
-ACCEPTS = {"Hole": ("Edge", "Face"), "CrackTip": ("Vertex", "Edge"), "Corner": ("Vertex",),
-           "EdgeRefinement": ("Edge",), "FaceRefinement": ("Face",), "Region": ("",),
-           rp.NAME: ()}
+
+def __getattr__(name):
+    if name == "PATTERN_TYPES":            # the declared types a NodePattern describes, now
+        return registry.names(objects=True)
+    raise AttributeError("module %r has no attribute %r" % (__name__, name))
 
 
 def fits(pattern_type, element):
     """Whether a picked shape *element* (Part.Vertex/Edge/Face, or a whole shape for a Region)
     can anchor a pattern of *pattern_type*; the selection gate of the pattern panel asks this."""
-    import Part
-    if pattern_type == "Hole":
-        if isinstance(element, Part.Edge):
-            return isinstance(element.Curve, Part.Circle)
-        if isinstance(element, Part.Face):
-            return isinstance(element.Surface, Part.Cylinder)
-        return False
-    if pattern_type == "CrackTip":
-        return isinstance(element, (Part.Vertex, Part.Edge))
-    if pattern_type == "Corner":
-        return isinstance(element, Part.Vertex)
-    if pattern_type == "EdgeRefinement":
-        return isinstance(element, Part.Edge)
-    if pattern_type == "FaceRefinement":
-        return isinstance(element, Part.Face)
-    if pattern_type == "Region":
-        if not isinstance(element, Part.Shape) or not element.Solids:
-            return False
-        try:
-            from ..cad.anchors import zone_anchor
-            zone_anchor(element)
-            return True
-        except InputError:
-            return False
-    return False
+    decl = registry.get(pattern_type)
+    return decl is not None and decl.fits(element)
+
+
+def extra_properties():
+    """The further document properties (``registry.Property``) the declared types keep in a
+    NodePattern, each once (a result pattern's estimate file)."""
+    seen = {}
+    for t in registry.types():
+        if t.is_object:
+            for q in t.extra_properties:
+                seen.setdefault(q.name, q)
+    return list(seen.values())
+
+
+def object_parameters():
+    """(property, Parameter) of every NodePattern property the declared types use, each
+    once, in declaration order."""
+    seen = {}
+    for t in registry.types():
+        if t.is_object:
+            for p in t.parameters:
+                if p.prop and p.prop not in seen:
+                    seen[p.prop] = p
+    return list(seen.items())
 
 
 class NodePatternProxy(ProxyBase):
@@ -87,31 +89,24 @@ class NodePatternProxy(ProxyBase):
 
     def add_properties(self, obj):
         _add(obj, "App::PropertyEnumeration", "PatternType", "Pattern", "Kind of node pattern")
-        if not obj.getEnumerationsOfProperty("PatternType"):
-            obj.PatternType = PATTERN_TYPES
+        types = registry.names(objects=True)
+        known = list(obj.getEnumerationsOfProperty("PatternType") or [])
+        if known != types:             # new, or saved when fewer types were declared
+            current = obj.PatternType if known else None
+            obj.PatternType = types
+            if current in types:
+                obj.PatternType = current
         _add(obj, "App::PropertyLinkSub", "Reference", "Pattern",
              "Vertex, edge or face the pattern is anchored on (Region: a solid)")
-        _add(obj, "App::PropertyLength", "Spacing", "Pattern", "Node spacing at the anchor", 1.0)
-        _add(obj, "App::PropertyLength", "Extent", "Pattern",
-             "Distance from the anchor where the spacing has graded out", 10.0)
-        _add(obj, "App::PropertyLength", "CoreSize", "Pattern",
-             "Distance from the anchor with the fine spacing before grading starts", 0.0)
-        _add(obj, "App::PropertyLength", "OuterSpacing", "Pattern",
-             "Spacing reached at the extent (0: the base spacing)", 0.0)
-        _add(obj, "App::PropertyEnumeration", "Grading", "Pattern", "Grading law")
-        if not obj.getEnumerationsOfProperty("Grading"):
-            obj.Grading = GRADINGS
-        _add(obj, "App::PropertyBool", "Layout", "Pattern",
-             "Explicit node layout: rings round a hole, rosette round a crack tip", True)
-        _add(obj, "App::PropertyLength", "Depth", "Pattern",
-             "Hole on a rim edge: extend the rim along the axis by this length, both ways "
-             "(0: the whole wall of the hole)", 0.0)
-        _add(obj, "App::PropertyInteger", "Spokes", "Pattern",
-             "Crack tip: nodes on the first ring of the rosette", 8)
-        for typ, name, doc, value in rp.object_properties():
-            _add(obj, typ, name, "Pattern", doc, value)
-        obj.setEditorMode(rp.DATA_PROPERTY, 2)
-        obj.setEditorMode(rp.SOURCE_PROPERTY, 1)
+        for prop, p in object_parameters():
+            _add(obj, p.property_type, prop, "Pattern", p.help,
+                 None if p.kind == "choice" else p.prop_default)
+            if p.kind == "choice" and not obj.getEnumerationsOfProperty(prop):
+                setattr(obj, prop, list(p.choices))
+        for q in extra_properties():
+            _add(obj, q.type, q.name, "Pattern", q.help, q.default)
+            if q.mode:
+                obj.setEditorMode(q.name, q.mode)
 
     def execute(self, obj):
         return None
@@ -142,70 +137,93 @@ def reference_element(obj):
 
 
 def what_to_pick(pattern_type):
-    if pattern_type == rp.NAME:
-        return "nothing: it is made from a solved analysis (FuzzyMesh > Adapt)"
-    return {"Hole": "the hole's circular edge or cylindrical face",
-            "CrackTip": "the crack-tip vertex or crack-front edge",
-            "Corner": "the corner vertex", "EdgeRefinement": "an edge",
-            "FaceRefinement": "a face", "Region": "a box, sphere or cylinder solid"
-            }.get(pattern_type, "a vertex, edge or face")
+    decl = registry.get(pattern_type)
+    return decl.pick if decl is not None and decl.pick else "a vertex, edge or face"
 
 
 def to_pattern(obj):
-    """The public pattern (``freecad_fuzzymesh.patterns``) that *obj* describes."""
-    from .. import patterns as pat
-    if obj.PatternType == rp.NAME:
-        return rp.load(obj)
-    part, sub, element = reference_element(obj)
+    """The public pattern (``freecad_fuzzymesh.patterns``) that *obj* describes, its keywords
+    read from the properties its type declares (``registry``)."""
     t = obj.PatternType
-    if not fits(t, element):
+    decl = registry.get(t)
+    if decl is None:
+        raise InputError("pattern %s has the unknown type %r: choose one of %s"
+                         % (obj.Label, t, ", ".join(registry.names(objects=True))))
+    if not decl.anchored:
+        return decl.load(obj, _values(obj, decl))
+    part, sub, element = reference_element(obj)
+    if not decl.fits(element):
         raise GeometryError("pattern %s: a %s cannot be anchored on %s: pick %s"
                             % (obj.Label, t, sub or part.Label, what_to_pick(t)))
     anchor = (part, sub) if sub else element
-    outer = float(obj.OuterSpacing.getValueAs("mm")) or None
-    common = dict(spacing=float(obj.Spacing.getValueAs("mm")), grading=obj.Grading,
-                  outer_spacing=outer)
-    extent = float(obj.Extent.getValueAs("mm"))
-    core = float(obj.CoreSize.getValueAs("mm"))
-    if t == "Region":
-        p = pat.Region(anchor, transition=extent, **common)
-    elif t == "Hole":
-        depth = float(obj.Depth.getValueAs("mm"))
-        p = pat.Hole(anchor, extent=extent, core=core, rings=bool(obj.Layout),
-                     depth=depth if depth > 0 and sub.startswith("Edge") else None, **common)
-    elif t == "CrackTip":
-        p = pat.CrackTip(anchor, extent=extent, core=core, rosette=bool(obj.Layout),
-                         spokes=int(obj.Spokes), **common)
-    else:
-        p = pat.PATTERN_TYPES[t](anchor, extent=extent, core=core, **common)
+    p = decl.make(anchor, _values(obj, decl, sub.rstrip("0123456789").lower()))
     if sub:
         p.ref = sub
     p.ref_object = part.Name
     return p
 
 
+def _values(obj, decl, placed=None):
+    """The keyword values of the parameters *decl* keeps in properties of *obj* (a
+    parameter that applies only on some placements is None elsewhere)."""
+    values = {}
+    for p in decl.parameters:
+        if p.prop is None:
+            continue
+        v = p.from_property(getattr(obj, p.prop))
+        if p.on is not None and placed not in p.on:
+            v = None
+        values[p.name] = v
+    return values
+
+
+def write_pattern(obj, pattern):
+    """Write *pattern* into the NodePattern object *obj* of its type, when that type is made
+    from a source rather than placed on picked geometry (a result pattern given a new
+    estimate): its parameters' properties, then what the type saves itself."""
+    decl = registry.get(obj.PatternType)
+    if decl is None or decl.anchored or not isinstance(pattern, decl.cls):
+        raise InputError("pattern %s: a %s cannot be written into a %s object"
+                         % (obj.Label, type(pattern).__name__, obj.PatternType))
+    for p in decl.parameters:
+        if p.prop is not None:
+            setattr(obj, p.prop, p.to_property(getattr(pattern, p.name)))
+    if decl.save is not None:
+        decl.save(obj, pattern)
+
+
 def make_pattern(doc, mesh_obj, pattern_type, reference=None, spacing=1.0, extent=10.0,
                  core=0.0, outer_spacing=0.0, grading="geometric", layout=True, depth=0.0,
-                 spokes=8, name=None, source=None):
+                 spokes=8, name=None, source=None, **values):
     """Make a NodePattern object of *pattern_type* as a child of *mesh_obj* (may be None).
 
     *reference* is ``(part_object, "Edge3")``, ``(part_object, "")`` for a Region, or None to
-    pick it later in the pattern panel.  A ResultRefinement takes *source* instead: the
-    ``fm.ResultRefinement`` itself, an error estimate or a solved analysis."""
-    if pattern_type not in PATTERN_TYPES:
+    pick it later in the pattern panel.  *values*: other parameters of the type, by their
+    keyword (``registry``), written to the properties it declares for them.  A type not
+    placed on picked geometry takes *source* instead, what it is made from (a
+    ResultRefinement: the ``fm.ResultRefinement`` itself, an error estimate or a solved
+    analysis; by default the analysis *mesh_obj* is in)."""
+    types = registry.names(objects=True)
+    if pattern_type not in types:
         raise InputError("unknown pattern type %r: choose one of %s"
-                         % (pattern_type, ", ".join(PATTERN_TYPES)))
-    if pattern_type == rp.NAME:
-        if source is None:
-            raise InputError("a ResultRefinement is made from a solved analysis: pass "
-                             "source=analysis (or its error estimate)")
-        pattern = source if isinstance(source, rp.ResultRefinement) else \
-            rp.ResultRefinement(source)
+                         % (pattern_type, ", ".join(types)))
+    decl = registry.get(pattern_type)
+    props = {}
+    for key, value in values.items():
+        par = decl.parameter(key)
+        if par is None or par.prop is None:
+            raise InputError("a %s has no parameter %r; it takes %s" % (
+                pattern_type, key, ", ".join(q.name for q in decl.parameters if q.prop)))
+        props[par.prop] = par.to_property(value)
+    pattern = None
+    if not decl.anchored:
+        pattern = _from_source(decl, mesh_obj, source, values)
+    elif source is not None:
+        raise InputError("a %s is placed on picked geometry (reference=...), not made from a "
+                         "source" % pattern_type)
     obj = doc.addObject(TYPE, name or pattern_type)
     NodePatternProxy(obj)
     obj.PatternType = pattern_type
-    if pattern_type == rp.NAME:
-        rp.store(obj, pattern)
     if reference is not None:
         part, sub = reference
         obj.Reference = (part, [sub] if sub else [])
@@ -217,6 +235,10 @@ def make_pattern(doc, mesh_obj, pattern_type, reference=None, spacing=1.0, exten
     obj.Layout = bool(layout)
     obj.Depth = float(depth or 0.0)
     obj.Spokes = int(spokes)
+    for prop, value in props.items():
+        setattr(obj, prop, value)
+    if pattern is not None:
+        write_pattern(obj, pattern)
     if mesh_obj is not None:
         add_to_mesh(mesh_obj, obj)
     if FreeCAD.GuiUp:
@@ -225,10 +247,37 @@ def make_pattern(doc, mesh_obj, pattern_type, reference=None, spacing=1.0, exten
     return obj
 
 
+def _from_source(decl, mesh_obj, source, values):
+    """The pattern of a type made from a source: *source* itself when it is one, else the
+    type made from it with *values* (no source: the type's default for *mesh_obj*)."""
+    if isinstance(source, decl.cls):
+        if values:
+            raise InputError("give the parameters of a %s to the pattern itself, not beside "
+                             "it" % decl.name)
+        return source
+    if source is None and decl.default_source is not None:
+        source = decl.default_source(mesh_obj)
+    if source is None:
+        raise InputError("a %s is made from %s: pass source=..." % (decl.name, decl.source))
+    return decl.make(source, values)
+
+
+def apply_suggestions(doc, mesh_obj, part_obj, suggestions):
+    """Make NodePattern children of *mesh_obj* for the accepted *suggestions*
+    (``cad.suggest.suggest``); return them."""
+    made = []
+    for s in suggestions:
+        made.append(make_pattern(doc, mesh_obj, s.type, (part_obj, s.ref), spacing=s.spacing,
+                                 extent=s.extent, depth=s.depth))
+    return made
+
+
 def describe(obj):
-    """One line for the pattern list of the mesh panel."""
-    if obj.PatternType == rp.NAME:
-        return "%s  %s" % (obj.Label, rp.describe_object(obj))
+    """One line for the pattern list of the mesh panel (as the type describes it, else its
+    reference, spacing and extent)."""
+    decl = registry.get(obj.PatternType)
+    if decl is not None and decl.describe is not None:
+        return decl.describe(obj)
     ref = obj.Reference
     where = "-"
     if ref is not None and ref[0] is not None:

@@ -17,7 +17,7 @@ round), not in the optimiser's kernel.
 """
 import numpy as np
 
-from .mesh import TET_FACES
+from .topology import TET_FACES
 
 _APEX = [int(np.setdiff1d(np.arange(4), f)[0]) for f in TET_FACES]   # the vertex off each face
 

@@ -183,8 +183,8 @@ class AdaptiveLoop:
         from ..app import patternobject as po
         kids = self._result_children()
         if kids:
-            old = rp.load(kids[0])
-            rp.store(kids[0], pattern)
+            old = po.to_pattern(kids[0])
+            po.write_pattern(kids[0], pattern)
             undo = ("restore", kids[0], old)
         else:
             obj = po.make_pattern(self.obj.Document, self.obj, rp.NAME, source=pattern,
@@ -198,7 +198,8 @@ class AdaptiveLoop:
             return
         how, obj, old = undo
         if how == "restore":
-            rp.store(obj, old)
+            from ..app import patternobject as po
+            po.write_pattern(obj, old)
         else:
             self.obj.Group = [o for o in self.obj.Group if o != obj]
             obj.Document.removeObject(obj.Name)

@@ -13,6 +13,7 @@ from PySide import QtCore, QtGui
 import FreeCAD
 import FreeCADGui
 
+from .. import registry
 from ..app import patternobject as po
 from ..errors import FuzzyMeshError
 from .icons import ROOT
@@ -24,6 +25,8 @@ UI = os.path.join(ROOT, "resources", "ui", "PatternPanel.ui")
 
 LENGTHS = {"qs_spacing": "Spacing", "qs_extent": "Extent", "qs_core": "CoreSize",
            "qs_outer": "OuterSpacing", "qs_depth": "Depth"}
+# the form's fields and the NodePattern properties they edit
+FIELDS = dict(LENGTHS, cb_grading="Grading", ck_layout="Layout", sb_spokes="Spokes")
 
 
 def parent_mesh(pattern_obj):
@@ -83,7 +86,8 @@ class PatternEditor:
             self._loading = False
         self.update_widgets()
         has_ref = obj.Reference is not None and obj.Reference[0] is not None
-        f.pb_pick.setChecked(not has_ref and po.ACCEPTS.get(obj.PatternType) != ())
+        decl = registry.get(obj.PatternType)
+        f.pb_pick.setChecked(not has_ref and decl is not None and decl.anchored)
         self.update_zone()
 
     def release(self):
@@ -104,17 +108,19 @@ class PatternEditor:
             f.l_reference.setText("%s%s" % (ref[0].Label, "." + sub if sub else ""))
         else:
             f.l_reference.setText(translate("FuzzyMesh", "(none yet)"))
-        f.l_hint.setText(translate("FuzzyMesh", "Pick {} in the 3-D view.").format(
-            po.what_to_pick(t)))
-        f.qs_depth.setEnabled(t == "Hole")
-        f.sb_spokes.setEnabled(t == "CrackTip")
-        f.ck_layout.setEnabled(t in ("Hole", "CrackTip"))
-        f.qs_core.setEnabled(t != "Region")
-        placed = po.ACCEPTS.get(t) != ()          # picked geometry (not a solved analysis)
-        for w in (f.qs_spacing, f.qs_extent, f.qs_outer, f.cb_grading, f.pb_pick):
-            w.setEnabled(placed)
-        if not placed:
-            f.qs_core.setEnabled(False)
+        decl = registry.get(t)
+        if decl is not None and not decl.anchored:
+            f.l_hint.setText(translate("FuzzyMesh", "Nothing to pick: a {} is made from {}.")
+                             .format(t, decl.source))
+        else:
+            f.l_hint.setText(translate("FuzzyMesh", "Pick {} in the 3-D view.").format(
+                po.what_to_pick(t)))
+        # a field is live when the type declares its property (``registry``); the pick
+        # button when the type is placed on picked geometry
+        props = set(decl.properties) if decl is not None else set()
+        for name, prop in FIELDS.items():
+            getattr(f, name).setEnabled(prop in props)
+        f.pb_pick.setEnabled(decl is not None and decl.anchored)
 
     # ---------------------------------------------------------------- slots
     def type_changed(self, index):
@@ -123,14 +129,15 @@ class PatternEditor:
         t = po.PATTERN_TYPES[index]
         if t == self.obj.PatternType:
             return
-        if po.ACCEPTS.get(t) == ():
-            # made from a solved analysis, never from a geometry pattern: keep the type
+        decl = registry.get(t)
+        if not decl.anchored:
+            # made from a source (a solved analysis), never from a pattern on geometry
             self._loading = True
             self.form.cb_type.setCurrentIndex(po.PATTERN_TYPES.index(self.obj.PatternType))
             self._loading = False
             self.form.l_status.setText(translate(
-                "FuzzyMesh", "A {} is made from a solved analysis: use Add in the mesh "
-                "panel or FuzzyMesh > Adapt.").format(t))
+                "FuzzyMesh", "A {} is made from {}: use Add in the mesh panel.").format(
+                    t, decl.source))
             return
         self.obj.PatternType = t
         ref = self.obj.Reference

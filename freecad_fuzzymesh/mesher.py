@@ -438,12 +438,13 @@ def conform_solid(dom, st, solid_faces, rounds=24):
         area = 0.5 * float(np.linalg.norm(np.cross(Tm[:, 1] - Tm[:, 0], Tm[:, 2] - Tm[:, 0]),
                                           axis=1).sum())
         history.append((int(miss.sum()), area))
-        if (len(history) >= 4 and area > min(a for _, a in history[-4:-1])) or \
+        if (len(history) >= 4 and area > max(a for _, a in history[-4:-1])) or \
                 splits > max(RECOVERY_SPLITS_MIN, RECOVERY_SPLITS * n_surface):
             # splitting halves the missing triangles: while their area shrinks the recovery
             # converges (to the scale of the thin wall or gap that hides them), even where
-            # their number grows; refinement that does not shrink it, or that would remake
-            # the surface mesh, diverges
+            # their number grows, and one round may undo part of the last; refinement that
+            # leaves more missing area than any of the three rounds before, or that would
+            # remake the surface mesh, diverges
             raise failure("the boundary recovery diverged (%s surface triangles missing in "
                           "the last rounds, %s mm^2)" % (
                               ", ".join(str(n) for n, _ in history[-4:]),

@@ -19,6 +19,7 @@ import FreeCADGui
 from ..errors import FuzzyMeshError
 from ..fem import adapt as fa
 from .icons import ROOT, icon
+from .panelbase import TransactionPanel
 
 translate = FreeCAD.Qt.translate
 
@@ -29,7 +30,7 @@ QUANTITIES = [("", "none (the error alone)"), ("max_von_mises", "maximum von Mis
 COLUMNS = ["step", "nodes", "DOFs", "error %", "quantity", "mesh s", "solve s", "estimate s"]
 
 
-class AdaptTaskPanel:
+class AdaptTaskPanel(TransactionPanel):
     """Task panel of the adaptive loop for a FuzzyMesh mesh in an analysis."""
 
     current = None          # the open panel, for macros and tests
@@ -59,9 +60,6 @@ class AdaptTaskPanel:
         self.timer.timeout.connect(self.poll)
         self.doc.openTransaction(translate("FuzzyMesh", "Adapt FuzzyMesh mesh"))
         self.update_widgets()
-
-    def getStandardButtons(self):
-        return int(QtGui.QDialogButtonBox.Ok | QtGui.QDialogButtonBox.Cancel)
 
     def update_widgets(self, *args):
         f = self.form
@@ -207,13 +205,3 @@ class AdaptTaskPanel:
             os.remove(self.plot_path)
         FreeCADGui.Control.closeDialog()
         AdaptTaskPanel.current = None
-
-    def accept(self):
-        self._close()
-        self.doc.commitTransaction()
-        return True
-
-    def reject(self):
-        self._close()
-        self.doc.abortTransaction()
-        return True

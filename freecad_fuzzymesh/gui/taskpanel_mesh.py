@@ -31,6 +31,7 @@ from ..app import patternobject as po
 from ..errors import FuzzyMeshError
 from .icons import ROOT, icon, pattern_icon
 from .meshjob import MeshRun, apply_run
+from .panelbase import TransactionPanel
 
 translate = FreeCAD.Qt.translate
 
@@ -57,7 +58,7 @@ def result_html(mesh, quality, seconds):
                                for r in rows) + "</table>"
 
 
-class MeshTaskPanel:
+class MeshTaskPanel(TransactionPanel):
     """Task panel of a FuzzyMesh mesh object (double-click in the tree)."""
 
     current = None          # the open panel, for macros and tests
@@ -110,9 +111,6 @@ class MeshTaskPanel:
         f.ds_per_radian.valueChanged.connect(self._geometry_numbers_changed)
         f.l_result.setText(obj.Status or translate("FuzzyMesh", "Not meshed yet."))
         self.update_buttons()
-
-    def getStandardButtons(self):
-        return int(QtGui.QDialogButtonBox.Ok | QtGui.QDialogButtonBox.Cancel)
 
     # ---------------------------------------------------------------- settings
     def load_settings(self):
@@ -397,14 +395,6 @@ class MeshTaskPanel:
         FreeCADGui.Control.closeDialog()
         MeshTaskPanel.current = None
 
-    def accept(self):
+    def before_commit(self):
         self.store_settings()    # settings changed after the last run leave the object touched
-        self._close()
-        self.doc.commitTransaction()
-        return True
-
-    def reject(self):
-        self._close()
-        self.doc.abortTransaction()
-        return True
 

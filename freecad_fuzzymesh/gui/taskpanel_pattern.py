@@ -17,6 +17,7 @@ from .. import registry
 from ..app import patternobject as po
 from ..errors import FuzzyMeshError
 from .icons import ROOT
+from .panelbase import TransactionPanel
 from .selection import Picker
 
 translate = FreeCAD.Qt.translate
@@ -229,7 +230,7 @@ class PatternEditor:
                 pattern.spacing, pattern.outer_spacing or base, pattern.extent, n))
 
 
-class PatternTaskPanel:
+class PatternTaskPanel(TransactionPanel):
     """Task panel of one NodePattern object (double-click in the tree)."""
 
     current = None          # the open panel, for macros and tests
@@ -244,9 +245,6 @@ class PatternTaskPanel:
             self.doc.openTransaction(translate("FuzzyMesh", "Edit node pattern"))
         self.editor.edit(obj)
 
-    def getStandardButtons(self):
-        return int(QtGui.QDialogButtonBox.Ok | QtGui.QDialogButtonBox.Cancel)
-
     def _close(self):
         self.editor.release()
         FreeCADGui.Selection.clearSelection()
@@ -255,13 +253,5 @@ class PatternTaskPanel:
         FreeCADGui.Control.closeDialog()
         PatternTaskPanel.current = None
 
-    def accept(self):
+    def before_commit(self):
         self.obj.purgeTouched()
-        self._close()
-        self.doc.commitTransaction()
-        return True
-
-    def reject(self):
-        self._close()
-        self.doc.abortTransaction()
-        return True

@@ -9,9 +9,8 @@ adaptation (meshes, the result pattern, results) as one undo step, Cancel aborts
 """
 import os
 import tempfile
-import time
 
-from PySide import QtCore, QtGui
+from PySide import QtGui
 
 import FreeCAD
 import FreeCADGui
@@ -19,7 +18,7 @@ import FreeCADGui
 from ..errors import FuzzyMeshError
 from ..fem import adapt as fa
 from .icons import ROOT, icon
-from .panelbase import TransactionPanel
+from .panelbase import BackgroundRunPanel, TransactionPanel
 
 translate = FreeCAD.Qt.translate
 
@@ -30,10 +29,11 @@ QUANTITIES = [("", "none (the error alone)"), ("max_von_mises", "maximum von Mis
 COLUMNS = ["step", "nodes", "DOFs", "error %", "quantity", "mesh s", "solve s", "estimate s"]
 
 
-class AdaptTaskPanel(TransactionPanel):
+class AdaptTaskPanel(BackgroundRunPanel, TransactionPanel):
     """Task panel of the adaptive loop for a FuzzyMesh mesh in an analysis."""
 
     current = None          # the open panel, for macros and tests
+    wait_timeout = 600.0
 
     def __init__(self, analysis, mesh_obj):
         AdaptTaskPanel.current = self
@@ -41,7 +41,7 @@ class AdaptTaskPanel(TransactionPanel):
         self.doc = analysis.Document
         self.form = FreeCADGui.PySideUic.loadUi(UI)
         self.form.setWindowIcon(QtGui.QIcon(icon("FuzzyMesh_Adapt")))
-        self.run = None
+        self.init_run()
         self.history = None
         self.plot_path = None
         f = self.form
@@ -54,10 +54,6 @@ class AdaptTaskPanel(TransactionPanel):
         f.tw_history.setHorizontalHeaderLabels(COLUMNS)
         f.tw_history.verticalHeader().setVisible(False)
         f.pb_run.clicked.connect(self.start)
-        f.pb_cancel.clicked.connect(self.cancel)
-        self.timer = QtCore.QTimer()
-        self.timer.setInterval(100)
-        self.timer.timeout.connect(self.poll)
         self.doc.openTransaction(translate("FuzzyMesh", "Adapt FuzzyMesh mesh"))
         self.update_widgets()
 
@@ -100,65 +96,44 @@ class AdaptTaskPanel(TransactionPanel):
 
     # ---------------------------------------------------------------- the loop
     def start(self):
-        if self.run is not None:
+        if not self.start_run(self._new_run, translate("FuzzyMesh", "adapting...")):
             return False
-        f = self.form
-        try:
-            loop = fa.AdaptiveLoop(self.analysis, self.obj,
-                                   target_error=f.ds_target.value() / 100.0,
-                                   max_steps=f.sb_steps.value(), quantity=self.quantity(),
-                                   quantity_tol=f.ds_qtol.value() / 100.0,
-                                   max_ratio=f.ds_ratio.value(),
-                                   gradation=f.ds_gradation.value())
-        except FuzzyMeshError as exc:
-            f.l_stage.setText('<span style="color:#b00">%s</span>' % exc)
-            return False
-        from .adaptjob import AdaptRun
-        self.history = loop.history
-        self.run = AdaptRun(loop).start()
-        f.pr_progress.setValue(0)
-        f.l_stage.setText(translate("FuzzyMesh", "adapting..."))
-        self.update_widgets()
-        self.timer.start()
-        self.poll()
+        self.poll()             # the loop's first stage at once
         return True
 
-    def cancel(self):
-        if self.run is not None:
-            self.run.cancel()
-            self.form.l_stage.setText(translate("FuzzyMesh", "cancelling..."))
+    def _new_run(self):
+        from .adaptjob import AdaptRun
+        f = self.form
+        loop = fa.AdaptiveLoop(self.analysis, self.obj,
+                               target_error=f.ds_target.value() / 100.0,
+                               max_steps=f.sb_steps.value(), quantity=self.quantity(),
+                               quantity_tol=f.ds_qtol.value() / 100.0,
+                               max_ratio=f.ds_ratio.value(),
+                               gradation=f.ds_gradation.value())
+        self.history = loop.history
+        return AdaptRun(loop)
 
-    @property
-    def running(self):
-        return self.run is not None
-
-    def poll(self):
-        run, f = self.run, self.form
-        if run is None:
-            self.timer.stop()
-            return
+    def show_progress(self, run):
         run.poll()
         loop = run.loop
-        f.pr_progress.setValue(int(round(100 * loop.fraction)))
+        text = None             # "cancelling..." stays until the loop has stopped
         if not run.cancel_requested:
             extra = (": " + run.inner) if run.inner and "meshing" in loop.stage else ""
-            f.l_stage.setText("%s%s (%.1f s)" % (loop.stage, extra,
-                                                 time.perf_counter() - run.t0))
-        if f.tw_history.rowCount() != len(loop.history):
+            text = loop.stage + extra
+        self.show_stage(loop.fraction, text, run.t0)
+        if self.form.tw_history.rowCount() != len(loop.history):
             self.show_history(loop.history)
-        if not run.done:
-            return
-        self.timer.stop()
-        self.run = None
+
+    def show_outcome(self, run):
+        f, history = self.form, run.loop.history
         f.l_mesh.setText("%s (%d nodes)" % (self.obj.Label, self.obj.FemMesh.NodeCount))
         if run.error is not None:
-            f.l_stage.setText('<span style="color:#b00">%s</span>' % run.error)
+            self.show_error(run.error)
             FreeCAD.Console.PrintError("FuzzyMesh adapt: %s\n" % run.error)
         else:
-            f.pr_progress.setValue(100 if loop.history.converged else f.pr_progress.value())
-            f.l_stage.setText(loop.history.reason)
-        self.show_history(loop.history)
-        self.update_widgets()
+            f.pr_progress.setValue(100 if history.converged else f.pr_progress.value())
+            f.l_stage.setText(history.reason)
+        self.show_history(history)
 
     def show_history(self, history):
         tw = self.form.tw_history
@@ -185,15 +160,6 @@ class AdaptTaskPanel(TransactionPanel):
         pix = QtGui.QPixmap(self.plot_path)
         self.form.l_plot.setPixmap(pix)
         self.pixmap = pix
-
-    def wait(self, timeout=600.0):
-        """Process events until the run has ended (for scripts and tests)."""
-        t = time.perf_counter()
-        while self.run is not None and time.perf_counter() - t < timeout:
-            QtGui.QApplication.processEvents()
-            time.sleep(0.02)
-            self.poll()
-        return self.run is None
 
     # ---------------------------------------------------------------- closing
     def _close(self):

@@ -18,7 +18,6 @@ The panel holds one transaction: OK commits every change made in it (settings, p
 meshes) as one undo step, Cancel aborts it.
 """
 import os
-import time
 
 from PySide import QtCore, QtGui
 
@@ -31,7 +30,7 @@ from ..app import patternobject as po
 from ..errors import FuzzyMeshError
 from .icons import ROOT, icon, pattern_icon
 from .meshjob import MeshRun, apply_run
-from .panelbase import TransactionPanel
+from .panelbase import BackgroundRunPanel, TransactionPanel
 
 translate = FreeCAD.Qt.translate
 
@@ -58,7 +57,7 @@ def result_html(mesh, quality, seconds):
                                for r in rows) + "</table>"
 
 
-class MeshTaskPanel(TransactionPanel):
+class MeshTaskPanel(BackgroundRunPanel, TransactionPanel):
     """Task panel of a FuzzyMesh mesh object (double-click in the tree)."""
 
     current = None          # the open panel, for macros and tests
@@ -69,7 +68,7 @@ class MeshTaskPanel(TransactionPanel):
         self.doc = obj.Document
         self.form = FreeCADGui.PySideUic.loadUi(UI)
         self.form.setWindowIcon(QtGui.QIcon(icon("FuzzyMesh_MeshObject")))
-        self.run = None
+        self.init_run()
         self.last_mesh = None
         self.last_quality = None
         self.density = None
@@ -97,20 +96,16 @@ class MeshTaskPanel(TransactionPanel):
         f.lw_patterns.itemDoubleClicked.connect(lambda item: self.edit_selected())
         f.lw_patterns.itemChanged.connect(self._item_changed)
         f.pb_mesh.clicked.connect(self.start_mesh)
-        f.pb_cancel.clicked.connect(self.cancel_mesh)
         f.pb_quality.toggled.connect(self.toggle_quality)
         f.pb_histogram.clicked.connect(self.open_histogram)
         f.pb_density.toggled.connect(self.toggle_density)
         f.pb_suggest.clicked.connect(self.suggest)
-        self.timer = QtCore.QTimer()
-        self.timer.setInterval(100)
-        self.timer.timeout.connect(self.poll)
         self.load_settings()
         self.refresh_patterns()
         f.sb_layers.valueChanged.connect(self._geometry_numbers_changed)
         f.ds_per_radian.valueChanged.connect(self._geometry_numbers_changed)
         f.l_result.setText(obj.Status or translate("FuzzyMesh", "Not meshed yet."))
-        self.update_buttons()
+        self.update_widgets()
 
     # ---------------------------------------------------------------- settings
     def load_settings(self):
@@ -224,7 +219,7 @@ class MeshTaskPanel(TransactionPanel):
                 p = po.make_pattern(self.doc, self.obj, pattern_type,
                                     source=numbers.get("source"))
             except FuzzyMeshError as exc:
-                self.form.l_stage.setText('<span style="color:#b00">%s</span>' % exc)
+                self.show_error(exc)
                 return None
             self.refresh_patterns(keep=p)
             self.edit_pattern(p)
@@ -263,42 +258,19 @@ class MeshTaskPanel(TransactionPanel):
 
     # ---------------------------------------------------------------- meshing
     def start_mesh(self):
-        if self.run is not None:
-            return False
+        return self.start_run(self._new_run, translate("FuzzyMesh", "meshing..."))
+
+    cancel_mesh = BackgroundRunPanel.cancel
+
+    def _new_run(self):
         self.store_settings()
+        return MeshRun(mo.prepare_run(self.obj))
+
+    def show_progress(self, run):
+        self.show_stage(run.fraction, run.text, run.t0)
+
+    def show_outcome(self, run):
         f = self.form
-        try:
-            job = mo.prepare_run(self.obj)
-        except FuzzyMeshError as exc:
-            f.l_stage.setText('<span style="color:#b00">%s</span>' % exc)
-            return False
-        self.run = MeshRun(job).start()
-        f.pr_progress.setValue(0)
-        f.l_stage.setText(translate("FuzzyMesh", "meshing..."))
-        self.timer.start()
-        self.update_buttons()
-        return True
-
-    def cancel_mesh(self):
-        if self.run is not None:
-            self.run.cancel()
-            self.form.l_stage.setText(translate("FuzzyMesh", "cancelling..."))
-
-    @property
-    def running(self):
-        return self.run is not None
-
-    def poll(self):
-        run, f = self.run, self.form
-        if run is None:
-            self.timer.stop()
-            return
-        f.pr_progress.setValue(int(round(100 * run.fraction)))
-        f.l_stage.setText("%s (%.1f s)" % (run.text, time.perf_counter() - run.t0))
-        if not run.done:
-            return
-        self.timer.stop()
-        self.run = None
         ok, what = apply_run(self.obj, run)
         if ok:
             self.last_mesh, self.last_quality = run.mesh, run.quality
@@ -309,19 +281,9 @@ class MeshTaskPanel(TransactionPanel):
                 self.toggle_quality(True)
         else:
             f.pr_progress.setValue(0)
-            f.l_stage.setText('<span style="color:#b00">%s</span>' % what)
-        self.update_buttons()
+            self.show_error(what)
 
-    def wait(self, timeout=120.0):
-        """Process events until the current run has ended (for scripts and tests)."""
-        t = time.perf_counter()
-        while self.run is not None and time.perf_counter() - t < timeout:
-            QtGui.QApplication.processEvents()
-            time.sleep(0.02)
-            self.poll()
-        return self.run is None
-
-    def update_buttons(self):
+    def update_widgets(self):
         f = self.form
         busy = self.run is not None
         f.pb_mesh.setEnabled(not busy)
@@ -365,7 +327,7 @@ class MeshTaskPanel(TransactionPanel):
         try:
             n, lo, hi = self.density.show(self.obj)
         except FuzzyMeshError as exc:
-            self.form.l_stage.setText('<span style="color:#b00">%s</span>' % exc)
+            self.show_error(exc)
             return None
         self.form.l_stage.setText(translate(
             "FuzzyMesh", "density preview: spacing {:.3g} mm (red) to {:.3g} mm (blue) on {} "

@@ -79,6 +79,7 @@ def main():
                   else False, reason=h.reason, errors=[r["error"] for r in h],
                   nodes=[r["nodes"] for r in h], mesh_nodes=mesh.FemMesh.NodeCount,
                   first=first, gui_ticks=ticks, longest_gui_gap_s=longest,
+                  loop_s=time.perf_counter() - t0,
                   stage=panel.form.l_stage.text())
     kids = [o for o in mesh.Group if po.is_pattern(o) and o.PatternType == "ResultRefinement"]
     result["pattern"] = len(kids) == 1 and "target" in po.describe(kids[0])

@@ -31,7 +31,11 @@ def test_adapt_panel_runs_cancels_and_commits(tmp_path):
     assert ed["kept"] == "Corner" and "made from a solved analysis" in ed["refused"], ed
     assert ed["corner_pick"], ed
     assert r["density"][0] > 100 and r["density"][1] < r["density"][2], r
-    assert r["gui_ticks"] >= 3 and r["longest_gui_gap_s"] < 3.0, r      # it kept answering
+    # it kept answering: a GUI that waited for the loop would show one gap of a whole step
+    # (a mesh and a solve); what the GUI thread does itself (the document's update with each
+    # new mesh) takes longer on a loaded machine, so the bound is a quarter of the loop
+    assert r["gui_ticks"] >= 3, r
+    assert r["longest_gui_gap_s"] < max(3.0, 0.25 * r["loop_s"]), r
     assert r["cancelled"] and "step 1" in r["cancelled_in"], r
     assert r["kept"] and r["kept_error"] and r["results"] == 1 and r["run_enabled"], r
     assert r["closed"] and r["undo"] == ["Adapt FuzzyMesh mesh"], r

@@ -156,6 +156,17 @@ static double clamp_dist(const fm_loc *h, int32_t t, const double *p, double *la
     return dx * dx + dy * dy + dz * dz;
 }
 
+/* the bounding box [lo, hi] of the tetrahedron with vertices v[0..3] */
+static inline void tet_box(const double *xyz, const int32_t *v, double *lo, double *hi) {
+    for (int k = 0; k < 3; k++) lo[k] = hi[k] = xyz[3 * (int64_t)v[0] + k];
+    for (int c = 1; c < 4; c++)
+        for (int k = 0; k < 3; k++) {
+            double x = xyz[3 * (int64_t)v[c] + k];
+            if (x < lo[k]) lo[k] = x;
+            if (x > hi[k]) hi[k] = x;
+        }
+}
+
 int fm_loc_new(const double *xyz, int64_t nn, const int32_t *tet, int64_t nt, int64_t cap_bytes,
                void **out) {
     if (!out) return FM_ERR_ARG;
@@ -230,15 +241,8 @@ int fm_loc_new(const double *xyz, int64_t nn, const int32_t *tet, int64_t nt, in
     if (!lev) { fm_loc_free(h); return FM_ERR_NOMEM; }
     for (int64_t t = 0; t < nt; t++) {
         if (!h->ok[t]) { lev[t] = -1; continue; }
-        const int32_t *v = h->tet + 4 * t;
         double blo[3], bhi[3];
-        for (int k = 0; k < 3; k++) blo[k] = bhi[k] = xyz[3 * (int64_t)v[0] + k];
-        for (int c = 1; c < 4; c++)
-            for (int k = 0; k < 3; k++) {
-                double x = xyz[3 * (int64_t)v[c] + k];
-                if (x < blo[k]) blo[k] = x;
-                if (x > bhi[k]) bhi[k] = x;
-            }
+        tet_box(xyz, h->tet + 4 * t, blo, bhi);
         double ext = fmax(bhi[0] - blo[0], fmax(bhi[1] - blo[1], bhi[2] - blo[2]));
         int l = 0;
         while (l < LEVELS - 1 && 2.0 * c0 * ldexp(1.0, l) < ext) l++;
@@ -255,15 +259,8 @@ int fm_loc_new(const double *xyz, int64_t nn, const int32_t *tet, int64_t nt, in
     int64_t f = 0;
     for (int64_t t = 0; t < nt; t++) {
         if (lev[t] < 0) continue;
-        const int32_t *v = h->tet + 4 * t;
         double blo[3], bhi[3];
-        for (int k = 0; k < 3; k++) blo[k] = bhi[k] = xyz[3 * (int64_t)v[0] + k];
-        for (int c = 1; c < 4; c++)
-            for (int k = 0; k < 3; k++) {
-                double x = xyz[3 * (int64_t)v[c] + k];
-                if (x < blo[k]) blo[k] = x;
-                if (x > bhi[k]) bhi[k] = x;
-            }
+        tet_box(xyz, h->tet + 4 * t, blo, bhi);
         double cl = c0 * ldexp(1.0, lev[t]);
         int64_t a0[3], a1[3];
         for (int k = 0; k < 3; k++) {

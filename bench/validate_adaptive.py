@@ -95,15 +95,16 @@ def kt(result, mesh):
     return mean / (vp.SIGMA * vp.W / (vp.W - vp.D))
 
 
-def solve_family(label, patterns):
-    """Mesh, solve, estimate one fixed mesh: a history-like row."""
+def fixed_mesh_row(label, build, quantity):
+    """Mesh (``build(doc)`` -> part, mesh, analysis), solve and estimate one fixed mesh: a
+    history-like row; ``quantity(result, estimate)`` its quantity of interest."""
     FreeCAD = freecad()
     import freecad_fuzzymesh as fm
     from freecad_fuzzymesh.fem import analysis as an
-    doc = FreeCAD.newDocument("family")
+    doc = FreeCAD.newDocument("fixed")
     try:
         t = time.perf_counter()
-        part, mesh, a = plate_analysis(doc, patterns)
+        part, mesh, a = build(doc)
         t_mesh = time.perf_counter() - t
         with quiet():
             job = an.CcxJob(a)
@@ -112,10 +113,16 @@ def solve_family(label, patterns):
         est = fm.estimate_error(a)
         t_est = time.perf_counter() - t
         return dict(label=label, nodes=len(est.nodes), dofs=est.dofs, error=est.relative,
-                    quantity=kt(res, est.mesh), t_mesh=t_mesh, t_solve=job.seconds,
+                    quantity=quantity(res, est), t_mesh=t_mesh, t_solve=job.seconds,
                     t_estimate=t_est)
     finally:
         FreeCAD.closeDocument(doc.Name)
+
+
+def solve_family(label, patterns):
+    """One fixed plate mesh with *patterns*: its row, the quantity Kt."""
+    return fixed_mesh_row(label, lambda doc: plate_analysis(doc, patterns),
+                          lambda res, est: kt(res, est.mesh))
 
 
 def plate(args):
@@ -273,21 +280,8 @@ def lbracket(args):
     print("|---|---|---:|---:|---:|---:|---:|---:|---:|")
     uniform = []
     for h in ((10.0, 7.0) if args.quick else (10.0, 7.0, 5.0, 3.5, 2.5)):
-        doc = FreeCAD.newDocument("lb")
-        try:
-            t = time.perf_counter()
-            part, mesh, a = lbracket_analysis(doc, h)
-            t_mesh = time.perf_counter() - t
-            with quiet():
-                job = an.CcxJob(a)
-                res = job.run()
-            t = time.perf_counter()
-            est = fm.estimate_error(a)
-            r = dict(label="h = %g" % h, nodes=len(est.nodes), dofs=est.dofs,
-                     error=est.relative, quantity=max(res.vonMises), t_mesh=t_mesh,
-                     t_solve=job.seconds, t_estimate=time.perf_counter() - t)
-        finally:
-            FreeCAD.closeDocument(doc.Name)
+        r = fixed_mesh_row("h = %g" % h, lambda doc: lbracket_analysis(doc, h),
+                           lambda res, est: max(res.vonMises))
         uniform.append(r)
         print("| uniform | %s | %d | %d | %.3f %% | %.1f | %.2f | %.1f | %.2f |"
               % (r["label"], r["nodes"], r["dofs"], 100 * r["error"], r["quantity"],

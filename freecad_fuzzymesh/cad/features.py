@@ -675,8 +675,8 @@ def _adjacent_faces(faces):
     n = len(faces)
     owners = {}
     for fi, face in enumerate(faces):
-        for e in face.Vertexes:
-            owners.setdefault(e.hashCode(), set()).add(fi)
+        for v in face.Vertexes:
+            owners.setdefault(v.hashCode(), set()).add(fi)
     codes = {fi * n + fi for fi in range(n)}
     for fs in owners.values():
         fs = sorted(fs)

@@ -29,6 +29,9 @@ class AdaptRun:
         self.error = None
         self.inner = ""
         self.t0 = time.perf_counter()
+        # the GUI thread's longest share of the run (seconds, the stage it ended): the
+        # document's updates, FreeCAD's CalculiX writer and result import
+        self.longest_resume = (0.0, "")
 
     # ---- the worker's progress: False once Cancel was pressed
     def _progress(self, fraction, text):
@@ -43,6 +46,14 @@ class AdaptRun:
         self.cancel_requested = True
 
     def _resume(self, value, exc=None):
+        t, stage = time.perf_counter(), self.loop.stage
+        try:
+            self._advance(value, exc)
+        finally:
+            self.longest_resume = max(self.longest_resume,
+                                      (time.perf_counter() - t, stage))
+
+    def _advance(self, value, exc):
         try:
             task = self.gen.throw(exc) if exc is not None else self.gen.send(value)
         except StopIteration:

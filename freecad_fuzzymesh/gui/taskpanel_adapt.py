@@ -9,8 +9,9 @@ adaptation (meshes, the result pattern, results) as one undo step, Cancel aborts
 """
 import os
 import tempfile
+import threading
 
-from PySide import QtGui
+from PySide import QtCore, QtGui
 
 import FreeCAD
 import FreeCADGui
@@ -43,7 +44,11 @@ class AdaptTaskPanel(BackgroundRunPanel, TransactionPanel):
         self.form.setWindowIcon(QtGui.QIcon(icon("FuzzyMesh_Adapt")))
         self.init_run()
         self.history = None
-        self.plot_path = None
+        self._plot_thread = self._plot_wanted = self._plot_path_drawing = None
+        self._plot_error = None
+        self.plot_timer = QtCore.QTimer()
+        self.plot_timer.setInterval(100)
+        self.plot_timer.timeout.connect(self.poll_plot)
         f = self.form
         f.l_analysis.setText(analysis.Label)
         f.l_mesh.setText("%s (%d nodes)" % (mesh_obj.Label, mesh_obj.FemMesh.NodeCount))
@@ -150,16 +155,60 @@ class AdaptTaskPanel(BackgroundRunPanel, TransactionPanel):
             self.show_plot(history)
 
     def show_plot(self, history):
-        from ..core.plots import plot_convergence
-        if self.plot_path is None:
-            fd, self.plot_path = tempfile.mkstemp(prefix="fuzzymesh_adapt_", suffix=".png")
-            os.close(fd)
+        """Draw the convergence plot of *history* in a worker thread (matplotlib takes about
+        a second a plot, which the GUI thread would stand still for); the picture is shown
+        when it is ready, the newest history winning over one asked for while drawing."""
         q = self.form.cb_quantity.currentText() if self.form.cb_quantity.currentData() else None
-        plot_convergence(history, path=self.plot_path, quantity_label=q or "quantity",
-                         size=(4.6, 4.2), dpi=90)
-        pix = QtGui.QPixmap(self.plot_path)
-        self.form.l_plot.setPixmap(pix)
-        self.pixmap = pix
+        self._plot_wanted = ([dict(r) for r in history], q or "quantity")
+        if self._plot_thread is None:
+            self._start_plot()
+        if not self.plot_timer.isActive():
+            self.plot_timer.start()
+
+    def _start_plot(self):
+        rows, label = self._plot_wanted
+        self._plot_wanted = None
+        fd, path = tempfile.mkstemp(prefix="fuzzymesh_adapt_", suffix=".png")
+        os.close(fd)
+
+        def draw():
+            from ..core.plots import plot_convergence
+            try:
+                plot_convergence(rows, path=path, quantity_label=label, size=(4.6, 4.2),
+                                 dpi=90)
+            except Exception as exc:            # shown in the report view by the GUI thread
+                self._plot_error = exc
+        self._plot_path_drawing = path
+        self._plot_thread = threading.Thread(target=draw, daemon=True,
+                                             name="FuzzyMesh convergence plot")
+        self._plot_thread.start()
+
+    def poll_plot(self):
+        """The plot timer's tick: show a finished picture, start the next one."""
+        t = self._plot_thread
+        if t is None or t.is_alive():
+            return
+        self._plot_thread = None
+        path, self._plot_path_drawing = self._plot_path_drawing, None
+        if self._plot_error is not None:
+            FreeCAD.Console.PrintWarning("FuzzyMesh adapt: the convergence plot failed: %s\n"
+                                         % self._plot_error)
+            self._plot_error = None
+        else:
+            pix = QtGui.QPixmap(path)
+            self.form.l_plot.setPixmap(pix)
+            self.pixmap = pix
+        if os.path.exists(path):
+            os.remove(path)
+        if self._plot_wanted is not None:
+            self._start_plot()
+        else:
+            self.plot_timer.stop()
+
+    @property
+    def plot_pending(self):
+        """True while a convergence plot is being drawn or waits to be."""
+        return self._plot_thread is not None or self._plot_wanted is not None
 
     # ---------------------------------------------------------------- closing
     def _close(self):
@@ -167,7 +216,10 @@ class AdaptTaskPanel(BackgroundRunPanel, TransactionPanel):
             self.run.cancel()
             self.wait(120)
         self.timer.stop()
-        if self.plot_path and os.path.exists(self.plot_path):
-            os.remove(self.plot_path)
+        self.plot_timer.stop()
+        self._plot_wanted = None
+        if self._plot_thread is not None:
+            self._plot_thread.join(30)
+            self.poll_plot()
         FreeCADGui.Control.closeDialog()
         AdaptTaskPanel.current = None

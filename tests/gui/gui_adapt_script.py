@@ -66,20 +66,26 @@ def main():
     panel.set_quantity("max_von_mises")
     panel.form.pb_run.click()
     ticks, longest, last, t0 = 0, 0.0, time.perf_counter(), time.perf_counter()
+    run = panel.run
     while panel.running and time.perf_counter() - t0 < 300:
         QtGui.QApplication.processEvents()
         now = time.perf_counter()
         longest, last = max(longest, now - last), now
         ticks += 1
         time.sleep(0.01)
+        run = panel.run or run
         panel.poll()
+    loop_s = time.perf_counter() - t0
+    while panel.plot_pending and time.perf_counter() - t0 < 330:    # drawn in a thread
+        pump(0.05)
     h = panel.history
     result.update(rows=len(h), table=panel.form.tw_history.rowCount(),
                   plot=not panel.form.l_plot.pixmap().isNull() if panel.form.l_plot.pixmap()
                   else False, reason=h.reason, errors=[r["error"] for r in h],
                   nodes=[r["nodes"] for r in h], mesh_nodes=mesh.FemMesh.NodeCount,
                   first=first, gui_ticks=ticks, longest_gui_gap_s=longest,
-                  loop_s=time.perf_counter() - t0,
+                  longest_resume=list(run.longest_resume),
+                  loop_s=loop_s,
                   stage=panel.form.l_stage.text())
     kids = [o for o in mesh.Group if po.is_pattern(o) and o.PatternType == "ResultRefinement"]
     result["pattern"] = len(kids) == 1 and "target" in po.describe(kids[0])

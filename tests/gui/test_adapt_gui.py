@@ -32,10 +32,13 @@ def test_adapt_panel_runs_cancels_and_commits(tmp_path):
     assert ed["corner_pick"], ed
     assert r["density"][0] > 100 and r["density"][1] < r["density"][2], r
     # it kept answering: a GUI that waited for the loop would show one gap of a whole step
-    # (a mesh and a solve); what the GUI thread does itself (the document's update with each
-    # new mesh) takes longer on a loaded machine, so the bound is a quarter of the loop
+    # (a mesh and a solve).  What the GUI thread does itself is the document's update with
+    # each new mesh and FreeCAD's CalculiX writer and result import (the convergence plot is
+    # drawn in a thread); on a loaded machine that takes longer, so the bound is a quarter
+    # of the loop, 3 s at the least
     assert r["gui_ticks"] >= 3, r
     assert r["longest_gui_gap_s"] < max(3.0, 0.25 * r["loop_s"]), r
+    assert r["longest_resume"][0] <= r["longest_gui_gap_s"] + 0.5, r
     assert r["cancelled"] and "step 1" in r["cancelled_in"], r
     assert r["kept"] and r["kept_error"] and r["results"] == 1 and r["run_enabled"], r
     assert r["closed"] and r["undo"] == ["Adapt FuzzyMesh mesh"], r

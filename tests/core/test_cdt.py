@@ -29,7 +29,7 @@ from freecad_fuzzymesh.core.delaunay import Delaunay2D
 from freecad_fuzzymesh.errors import InputError, MemoryLimitError
 
 hypothesis = pytest.importorskip("hypothesis")
-from hypothesis import HealthCheck, given, settings, strategies as st  # noqa: E402
+from hypothesis import HealthCheck, example, given, settings, strategies as st  # noqa: E402
 
 pytest.importorskip("scipy.spatial")   # the oracle's convex hull
 
@@ -615,18 +615,48 @@ def _segments_meet(a, b, c, d):
     return any(_on_segment(p, x, y) for p, x, y in ((c, a, b), (d, a, b), (a, c, d), (b, c, d)))
 
 
+def as_read(xy, *more):
+    """*xy* (and the arrays *more*) as the kernel reads them, by the module docstring of
+    ``cdt``: a coordinate under 2^-150 of the largest magnitude, rounded up to a power of two
+    (the scale that brings it into [0.5, 1)), is zero.  The triangulation is exact for
+    these points."""
+    m = float(np.abs(xy).max())
+    if m == 0.0:
+        return (xy,) + more
+    tiny = 2.0 ** (math.frexp(m)[1] - 150)
+    return tuple(np.where(np.abs(a) < tiny, 0.0, a) for a in (xy,) + more)
+
+
+# a point 2e-44 from another, whose x of 3.5e-46 is under the kernel's zero (point 8 is
+# inside the circle of 5, 6, 7 by 1e-46 as given, outside once x is zero)
+_NEAR_TWIN = ([np.array([[0.4119105658787508, 0.9112242784942943],
+                         [-0.3393337189610588, 0.9406660550780267],
+                         [-0.8987747791640891, 0.4384106480670182],
+                         [-0.9501970624719626, -0.3116497111656824],
+                         [-0.28491176987658395, -0.9585537456949362],
+                         [0.9228926359241315, -0.3850573756688845],
+                         [0.9303286669859279, 0.3667268348296679]])],
+              np.array([[0.0, 0.0], [3.503246160812043e-46, 2.2420775429197073e-44]]))
+
+
 @settings(max_examples=150, deadline=None,
           suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much])
 @given(dom=star_domains(), split=st.booleans())
+@example(dom=_NEAR_TWIN, split=False)
 def test_random_polygons_property(dom, split, dl_oracle):
     """Either a valid constrained Delaunay triangulation of the polygon with holes, or an
     error whose claim holds exactly (equal points, segments that meet, a point on a
-    segment)."""
+    segment), both for the points as the kernel reads them."""
     loops, q = dom
     xy = np.vstack(loops + [q])
+    if len(q) == 2 and np.array_equal(q, _NEAR_TWIN[1]):     # the example is what it says
+        assert incircle_signs(xy, *(np.array([v]) for v in (5, 6, 7, 8)))[0] > 0
+        assert incircle_signs(as_read(xy)[0], *(np.array([v]) for v in (5, 6, 7, 8)))[0] < 0
+    given_xy = xy
+    xy, *loops = as_read(xy, *loops)        # what the checks below read
     segs = loop_segments(loops)
     try:
-        tris, info = cdt.triangulate(xy, segs, on_point="split" if split else "raise")
+        tris, info = cdt.triangulate(given_xy, segs, on_point="split" if split else "raise")
     except cdt.CDTInputError as e:
         if e.kind == "duplicate":
             # equal, or equal once components below 2^-150 of the largest are zero

@@ -6,8 +6,9 @@ The estimate integrates the graded field over the shape (``core.nodecount``: the
 generator's packing constants times the integrals of dV/h^3, dA/h^2 and ds/h), so a large
 part with one small fine zone is estimated at what it will get, not as if its smallest
 spacing filled the whole volume.  A bound from the smallest spacing comes first and costs
-nothing; only a field that fails it is integrated (on a bounded quadrature, a fraction of
-a second).
+nothing; then a bound from the field's smallest spacing over boxes (an octree of the
+bounding box, a few thousand box queries); only a field that fails both is integrated (on
+a bounded quadrature, seconds on a part with many feature sources).
 """
 import numpy as np
 
@@ -18,12 +19,57 @@ from .errors import MemoryLimitError
 # undercounts only far past any limit that fits a machine
 REFINE = 2.0
 MAX_CELLS = 200_000
+BOX_BOUND_BOXES = 4096     # boxes of the box bound at the most
 
 
 def upper_bound(shape, field):
     """The node count if the smallest spacing held everywhere (an upper bound)."""
     h = field.min_spacing()
     return 1.45 * shape.Volume / h ** 3 + 2.0 * shape.Area / h ** 2
+
+
+def box_bound(shape, field, limit, max_boxes=BOX_BOUND_BOXES):
+    """An upper bound of the node count from the field's lower bounds over boxes: the
+    volume term 1.45 V / h^3 on an octree of the bounding box (each box at the smallest
+    spacing over it, the whole box counted), the boxes that hold most of it split until the
+    bound is under *limit* or *max_boxes* are used; the surface term 2 A / h^2 per face, at
+    the smallest spacing over the face's bounding box.  Costs a box query per box, no
+    tessellation: it passes a field whose fine zones are small at a glance."""
+    bb = shape.BoundBox
+    lo0 = np.array([bb.XMin, bb.YMin, bb.ZMin], dtype=np.float64)
+    hi0 = np.array([bb.XMax, bb.YMax, bb.ZMax], dtype=np.float64)
+    surface = 0.0
+    for f in shape.Faces:
+        fb = f.BoundBox
+        h = float(field.min_spacing((fb.XMin, fb.YMin, fb.ZMin), (fb.XMax, fb.YMax, fb.ZMax)))
+        surface += 2.0 * f.Area / h ** 2
+    if surface > limit:
+        return surface
+    lo, hi = lo0[None], np.maximum(hi0, lo0 + 1e-9 * max(bb.DiagonalLength, 1e-9))[None]
+
+    def terms(lo, hi):
+        h = np.array([field.min_spacing(a, b) for a, b in zip(lo, hi)], dtype=np.float64)
+        return 1.45 * np.prod(hi - lo, axis=1) / h ** 3
+
+    t = terms(lo, hi)
+    while surface + t.sum() > limit:
+        # split the largest terms, which hold 90 % of the bound, in eight
+        order = np.argsort(-t)
+        k = int(np.searchsorted(np.cumsum(t[order]), 0.9 * t.sum())) + 1
+        k = min(k, (max_boxes - len(t)) // 7)
+        if k <= 0:
+            break
+        big, rest = order[:k], order[k:]
+        mid = 0.5 * (lo[big] + hi[big])
+        nlo, nhi = [], []
+        for c in range(8):
+            pick = np.array([(c >> a) & 1 for a in range(3)], dtype=bool)
+            nlo.append(np.where(pick, mid, lo[big]))
+            nhi.append(np.where(pick, hi[big], mid))
+        nlo, nhi = np.vstack(nlo), np.vstack(nhi)
+        lo, hi = np.vstack([lo[rest], nlo]), np.vstack([hi[rest], nhi])
+        t = np.concatenate([t[rest], terms(nlo, nhi)])
+    return float(surface + t.sum())
 
 
 def estimate(shape, field, refine=REFINE, max_cells=MAX_CELLS):
@@ -59,6 +105,9 @@ def check(shape, field, max_nodes, target_nodes=None):
     if box <= 0.5 * max_nodes:
         return box
     bound = upper_bound(shape, field)
+    if bound <= max_nodes:
+        return bound
+    bound = box_bound(shape, field, max_nodes)
     if bound <= max_nodes:
         return bound
     est = estimate(shape, field)

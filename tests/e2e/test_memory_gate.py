@@ -34,9 +34,13 @@ def test_large_part_with_one_small_fine_zone_is_meshed():
     bound = nodebudget.upper_bound(shape, field)
     assert bound > mesher.MAX_NODES_DEFAULT            # the smallest-spacing bound refuses
     est = nodebudget.estimate(shape, field)
+    box = nodebudget.box_bound(shape, field, mesher.MAX_NODES_DEFAULT)
     mesh = fm.mesh_shape(shape, fine_zone())
     n = len(mesh.nodes)
-    print("bound %.3g, estimate %.0f, meshed %d nodes" % (bound, est, n))
+    print("bound %.3g, box bound %.3g, estimate %.0f, meshed %d nodes" % (bound, box, est, n))
+    # the box bound is an upper bound, and under the limit here: the gate passes the field
+    # without integrating it
+    assert n <= box <= mesher.MAX_NODES_DEFAULT
     # the estimate is the node-count prediction of core.nodecount (fit residuals within
     # 8 %), on a coarse quadrature (cells of two spacings): within 25 % is its claim here
     assert est == pytest.approx(n, rel=0.25)
@@ -52,6 +56,8 @@ def test_large_part_with_one_small_fine_zone_is_meshed():
 def test_fine_fields_over_the_whole_part_are_refused():
     shape = big_part()
     # a fine base spacing: the advice is local patterns
+    assert nodebudget.box_bound(shape, mesher.build_field([fm.Uniform(2.0)]),
+                                mesher.MAX_NODES_DEFAULT) > mesher.MAX_NODES_DEFAULT
     with pytest.raises(fm.MemoryLimitError, match="local patterns") as err:
         fm.mesh_shape(shape, [fm.Uniform(2.0)])
     assert "limit 20000000" in str(err.value)

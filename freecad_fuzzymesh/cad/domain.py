@@ -49,6 +49,9 @@ def local_min_spacing(field, bound_box):
 
 MAX_FACE_CANDIDATES = 4_000_000
 TILE_CANDIDATES = 40_000   # a face lattice larger than this is made of tiles, each with its step
+SPLIT_CANDIDATES = 256   # a tile with more candidates is cut in four where its bound is loose
+TILE_LOOSE = 0.5          # loose: the tile's lower bound under this x the largest spacing on it
+TILE_DEPTH = 10            # cuts of a tile at the most
 
 
 def _face_lattice(points, bnd, box, su, sv, hmin, field):
@@ -60,7 +63,10 @@ def _face_lattice(points, bnd, box, su, sv, hmin, field):
     (a big face with one fine spot, a small hole or a narrow strip next to it, would be
     fine all over): past TILE_CANDIDATES the (u, v) range is cut into tiles, and each tile
     takes the step of the field's smallest spacing over its region in space (a lower bound
-    from ``field.min_spacing(lo, hi)``), never finer than ``hmin``."""
+    from ``field.min_spacing(lo, hi)``), never finer than ``hmin``.  A tile whose lattice
+    would still be large is cut in four while its lower bound is well under the largest
+    spacing sampled on it (the fine spot is in part of it): the candidates follow the field,
+    a few per node, however fine the face's finest spot."""
     u0, u1, v0, v1 = box
     step = LATTICE * hmin
     nu = max(2, int(math.ceil((u1 - u0) * su / step)))
@@ -75,33 +81,50 @@ def _face_lattice(points, bnd, box, su, sv, hmin, field):
     tv = min(tiles, nv)
     eu = np.linspace(u0, u1, tu + 1)
     ev = np.linspace(v0, v1, tv + 1)
-    # each tile's region in space: 3 x 3 surface points, grown by half its metric size
-    cu = np.array([np.linspace(eu[i], eu[i + 1], 3) for i in range(tu)])
-    cv = np.array([np.linspace(ev[j], ev[j + 1], 3) for j in range(tv)])
+    # tiles as rows (u_a, u_b, v_a, v_b)
+    T = np.array([(eu[i], eu[i + 1], ev[j], ev[j + 1]) for i in range(tu) for j in range(tv)])
+    f3 = np.linspace(0.0, 1.0, 3)
     out = []
     total = 0
-    for i in range(tu):
-        for j in range(tv):
-            uv = np.stack(np.meshgrid(cu[i], cv[j], indexing="ij"), axis=-1).reshape(-1, 2)
-            X = points(uv)
-            pad = 0.5 * math.hypot((eu[i + 1] - eu[i]) * su, (ev[j + 1] - ev[j]) * sv)
-            lo, hi = X.min(axis=0) - pad, X.max(axis=0) + pad
+    for depth in range(TILE_DEPTH + 1):
+        if not len(T):
+            break
+        # each tile's region in space: 3 x 3 surface points, grown by half its metric size
+        du, dv = T[:, 1] - T[:, 0], T[:, 3] - T[:, 2]
+        U = T[:, 0, None, None] + du[:, None, None] * f3[None, :, None] + 0 * f3[None, None, :]
+        V = T[:, 2, None, None] + dv[:, None, None] * f3[None, None, :] + 0 * f3[None, :, None]
+        X = points(np.column_stack([U.reshape(-1), V.reshape(-1)])).reshape(len(T), 9, 3)
+        hs = field.spacing(X.reshape(-1, 3)).reshape(len(T), 9).max(axis=1)
+        pad = 0.5 * np.hypot(du * su, dv * sv)
+        lo, hi = X.min(axis=1) - pad[:, None], X.max(axis=1) + pad[:, None]
+        split = []
+        for k in range(len(T)):
             try:
-                ht = float(field.min_spacing(lo, hi))
+                ht = float(field.min_spacing(lo[k], hi[k]))
             except TypeError:
                 ht = hmin
             st = LATTICE * max(hmin, ht)
-            mu = max(1, int(math.ceil((eu[i + 1] - eu[i]) * su / st)))
-            mv = max(1, int(math.ceil((ev[j + 1] - ev[j]) * sv / st)))
+            mu = max(1, int(math.ceil(du[k] * su / st)))
+            mv = max(1, int(math.ceil(dv[k] * sv / st)))
+            if (mu * mv > SPLIT_CANDIDATES and depth < TILE_DEPTH
+                    and max(hmin, ht) < TILE_LOOSE * hs[k]):
+                split.append(k)
+                continue
             total += mu * mv
             if total > MAX_FACE_CANDIDATES:
                 return None
-            gu = eu[i] + (np.arange(mu) + 0.5) * (eu[i + 1] - eu[i]) / mu
-            gv = ev[j] + (np.arange(mv) + 0.5) * (ev[j + 1] - ev[j]) / mv
+            gu = T[k, 0] + (np.arange(mu) + 0.5) * du[k] / mu
+            gv = T[k, 2] + (np.arange(mv) + 0.5) * dv[k] / mv
             keep = bnd.inside(gu, gv)
             if keep.any():
                 out.append(np.stack(np.meshgrid(gu, gv, indexing="ij"),
                                     axis=-1).reshape(-1, 2)[keep])
+        S = T[split]
+        um, vm = 0.5 * (S[:, 0] + S[:, 1]), 0.5 * (S[:, 2] + S[:, 3])
+        T = np.vstack([np.column_stack([S[:, 0], um, S[:, 2], vm]),
+                       np.column_stack([um, S[:, 1], S[:, 2], vm]),
+                       np.column_stack([S[:, 0], um, vm, S[:, 3]]),
+                       np.column_stack([um, S[:, 1], vm, S[:, 3]])])
     return np.vstack(out) if out else np.zeros((0, 2))
 
 

@@ -146,6 +146,7 @@ class SpacingField:
         self._base_index = next((k for k, p in enumerate(self.patterns)
                                  if getattr(p, "is_global", False) and p.h == self.base), -1)
         self._tables = None
+        self._suffix = None
 
     # ------------------------------------------------------------------ evaluation
     def __call__(self, points):
@@ -159,6 +160,15 @@ class SpacingField:
                             cone_table(p, self.gradation, self.scale, hmax)
                             for _, p in self._local]
         return self._tables
+
+    def _suffix_min(self, j):
+        """min(psi[i:]) of pattern j's cone table, for every i (cached)."""
+        if self._suffix is None:
+            self._suffix = {}
+        if j not in self._suffix:
+            psi = self._graded_tables()[j][3]
+            self._suffix[j] = np.minimum.accumulate(psi[::-1])[::-1]
+        return self._suffix[j]
 
     def _graded_reach(self):
         """Largest anchor distance at which each pattern's cone still matters."""
@@ -264,16 +274,32 @@ class SpacingField:
             return min(p.min_spacing() for p in self.patterns) * self.scale
         lo = np.asarray(lo, dtype=np.float64).reshape(3)
         hi = np.asarray(hi, dtype=np.float64).reshape(3)
-        out = self.base
+        # the superposition takes the base or a pattern's law where it is in force, and the
+        # graded field the smaller of that and the cones: each is bounded over the box from
+        # the box's distance to the anchor's bounding box (a lower bound of the anchor
+        # distance), the laws and cones growing with the distance
+        out = self.base * self.scale
         graded = self.gradation is not None
         tables = self._graded_tables() if graded else None
         for j, (k, pat) in enumerate(self._local):
-            plo, phi = ((tables[j][0], tables[j][1]) if graded and tables[j] is not None
-                        else (pat.lo, pat.hi))
+            table = tables[j] if graded else None
+            plo, phi = (table[0], table[1]) if table is not None else (pat.lo, pat.hi)
             if np.any(plo > hi) or np.any(phi < lo):
                 continue
-            out = min(out, pat.min_spacing())
-        out *= self.scale
+            if not hasattr(pat, "law_of_distance"):
+                out = min(out, pat.min_spacing() * self.scale)
+                continue
+            alo, ahi = pat.anchor.bbox()
+            d0 = float(np.linalg.norm(np.maximum(0.0, np.maximum(alo - hi, lo - ahi))))
+            if table is not None:
+                step, psi = table[2], table[3]
+                i = int(d0 // step)
+                if i < len(psi):
+                    out = min(out, float(self._suffix_min(j)[i]))
+                continue
+            if pat.in_force(np.array([d0]))[0]:
+                h0 = float(pat.law_of_distance(np.array([d0]))[1][0])
+                out = min(out, min(h0, pat.ho if pat.ho is not None else h0) * self.scale)
         for k, bound in self._bounds:
             out = min(out, float(bound.box_min(lo, hi, self.scale, self.gradation)[0]))
         return out

@@ -93,3 +93,36 @@ def test_face_with_an_inner_edge():
     ns = dom.sample(SpacingField([fm.Uniform(4.0).to_core()]))
     big = [i for i, f in enumerate(dom.faces) if abs(f.Area - 1600) < 1e-6][0]
     assert (ns.entity[ns.kind == FACE] == big).sum() > 50
+
+
+def test_face_candidates_follow_a_small_fine_spot():
+    """A large face with one small fine zone: the lattice tiles are cut where their spacing
+    bound is loose, so the candidates stay a small multiple of the nodes instead of filling
+    the tiles around the spot at the spot's spacing."""
+    from freecad_fuzzymesh.cad import domain
+    plate = Part.makeBox(400, 400, 10)
+    top = [i for i, f in enumerate(plate.Faces) if abs(f.CenterOfMass.z - 10) < 1e-9][0]
+    spot = fm.Region(FreeCAD.BoundBox(198, 198, 8, 202, 202, 10), spacing=0.5, transition=20.0)
+    field = SpacingField([fm.Uniform(20.0).to_core(), spot.to_core()])
+    counted = []
+    accept = domain.core_nodes.accept
+
+    def counting(P, *args, **kw):           # the real acceptance, its candidates counted
+        counted.append(len(P))
+        return accept(P, *args, **kw)
+    domain.core_nodes.accept = counting
+    try:
+        ns = Domain(plate).sample(field)
+    finally:
+        domain.core_nodes.accept = accept
+    on_top = (ns.kind == FACE) & (ns.entity == top)
+    P = ns.points[on_top]
+    near = np.all(np.abs(P[:, :2] - 200) < 1.5, axis=1)
+    from scipy.spatial import cKDTree
+    d = cKDTree(P).query(P, k=2)[0][:, 1]
+    assert near.sum() > 20 and 0.4 < np.median(d[near]) < 0.65          # fine at the spot
+    far = (np.abs(P[:, :2] - 200).max(axis=1) > 100) & (np.abs(P[:, :2] - 200).max(axis=1) < 150)
+    assert np.median(d[far]) > 15.0                                       # coarse far off
+    print("face candidates", sum(counted), "face nodes", int((ns.kind == FACE).sum()))
+    # (a lattice at the tiles' smallest spacing gave about 600 a node here)
+    assert sum(counted) < 40 * int((ns.kind == FACE).sum())

@@ -75,6 +75,26 @@ def test_uniform_base_and_ties_to_finer():
     assert f.min_spacing() == 0.5 and f.max_spacing() == 4.0
 
 
+@pytest.mark.parametrize("gradation", [None, 1.3])
+def test_box_lower_bound_holds_and_follows_the_distance(gradation):
+    """min_spacing(lo, hi) bounds the field from below over the box (random boxes, the
+    field sampled densely in each), and far from a pattern's anchor it is the pattern's
+    graded-out spacing there, not its finest."""
+    f = SpacingField(several(), gradation=gradation)
+    rng = np.random.default_rng(5)
+    for _ in range(60):
+        lo = rng.uniform([-10, -10, -5], [110, 50, 15])
+        hi = lo + rng.uniform(0.5, 30, 3)
+        P = rng.uniform(lo, hi, (4000, 3))
+        bound = f.min_spacing(lo, hi)
+        assert bound <= f.spacing(P).min() * (1 + 1e-12), (lo, hi)
+    # 8 to 12 mm below the crack tip (extent 8) on the edge's segment: the bound is the
+    # graded-out spacing there (about 3.4, or 2.2 graded), not the tip's 0.3
+    lo, hi = np.array([40.0, -2.0, 4.0]), np.array([41.0, 2.0, 6.0])
+    sampled = f.spacing(np.random.default_rng(1).uniform(lo, hi, (2000, 3))).min()
+    assert 0.9 * sampled <= f.min_spacing(lo, hi) <= sampled
+
+
 def test_no_base_pattern():
     with pytest.raises(InputError, match="Uniform"):
         SpacingField([cp.GradedCore(cp.Point((0, 0, 0)), 1.0, 5.0)])

@@ -76,7 +76,10 @@ tar -C "$here" --exclude=./.git --exclude=./out --exclude='./freecad_fuzzymesh/c
   | tar -C "$dest" -xf -
 # the STEP corpus, where this machine has one (CI has it beside the repository), so that the
 # tests that read it find it inside the chroot too
+# (found as the tests find it: $FUZZYMESH_CORPUS, ../shared/corpus/step beside the
+# repository, /work/shared/corpus/step)
 corpus=${FUZZYMESH_CORPUS:-$here/../shared/corpus/step}
+if [ -z "${FUZZYMESH_CORPUS:-}" ] && [ ! -d "$corpus" ]; then corpus=/work/shared/corpus/step; fi
 rm -rf "$root/work/corpus"
 if [ -d "$corpus" ]; then
   mkdir -p "$root/work/corpus"

@@ -54,6 +54,22 @@ TILE_LOOSE = 0.5          # loose: the tile's lower bound under this x the large
 TILE_DEPTH = 10            # cuts of a tile at the most
 
 
+def _box_bounds(field, lo, hi, default):
+    """Lower bounds of the field's spacing over the boxes [lo_j, hi_j]: in one call where
+    the field can (SpacingField.min_spacing_boxes), box by box where it bounds a box,
+    *default* where it cannot."""
+    many = getattr(field, "min_spacing_boxes", None)
+    if many is not None:
+        return np.asarray(many(lo, hi), dtype=np.float64)
+    out = np.full(len(lo), float(default))
+    for k in range(len(lo)):
+        try:
+            out[k] = float(field.min_spacing(lo[k], hi[k]))
+        except TypeError:
+            break
+    return out
+
+
 def _face_lattice(points, bnd, box, su, sv, hmin, field):
     """(K, 2) face parameters inside the face, on a lattice of step LATTICE * h in the
     surface metric, or None when that would be more than MAX_FACE_CANDIDATES (``points``
@@ -97,12 +113,10 @@ def _face_lattice(points, bnd, box, su, sv, hmin, field):
         hs = field.spacing(X.reshape(-1, 3)).reshape(len(T), 9).max(axis=1)
         pad = 0.5 * np.hypot(du * su, dv * sv)
         lo, hi = X.min(axis=1) - pad[:, None], X.max(axis=1) + pad[:, None]
+        HT = _box_bounds(field, lo, hi, hmin)
         split = []
         for k in range(len(T)):
-            try:
-                ht = float(field.min_spacing(lo[k], hi[k]))
-            except TypeError:
-                ht = hmin
+            ht = float(HT[k])
             st = LATTICE * max(hmin, ht)
             mu = max(1, int(math.ceil(du[k] * su / st)))
             mv = max(1, int(math.ceil(dv[k] * sv / st)))
@@ -113,19 +127,17 @@ def _face_lattice(points, bnd, box, su, sv, hmin, field):
             total += mu * mv
             if total > MAX_FACE_CANDIDATES:
                 return None
-            gu = T[k, 0] + (np.arange(mu) + 0.5) * du[k] / mu
-            gv = T[k, 2] + (np.arange(mv) + 0.5) * dv[k] / mv
-            keep = bnd.inside(gu, gv)
-            if keep.any():
-                out.append(np.stack(np.meshgrid(gu, gv, indexing="ij"),
-                                    axis=-1).reshape(-1, 2)[keep])
+            out.append((T[k, 0], T[k, 1], T[k, 2], T[k, 3], mu, mv))
         S = T[split]
         um, vm = 0.5 * (S[:, 0] + S[:, 1]), 0.5 * (S[:, 2] + S[:, 3])
         T = np.vstack([np.column_stack([S[:, 0], um, S[:, 2], vm]),
                        np.column_stack([um, S[:, 1], S[:, 2], vm]),
                        np.column_stack([S[:, 0], um, vm, S[:, 3]]),
                        np.column_stack([um, S[:, 1], vm, S[:, 3]])])
-    return np.vstack(out) if out else np.zeros((0, 2))
+    if not out:
+        return np.zeros((0, 2))
+    UV, keep = bnd.inside_tiles(out)       # every tile's lattice tested in one pass
+    return UV[keep]
 
 
 class NodeSet:

@@ -196,6 +196,90 @@ class FaceBoundary:
         uv = np.asarray(uv, dtype=np.float64).reshape(-1, 2)
         return np.column_stack([(uv[:, 0] - u0) * self.su, (uv[:, 1] - v0) * self.sv])
 
+    def _walls_by_v(self):
+        """The wall segments' ends a, b and their v-spans, sorted by the span's low end
+        (cached: the boundary does not change once built)."""
+        if getattr(self, "_walls_v", None) is None:
+            S = self.segments[self.walls]
+            a, b = self.uv[S[:, 0]], self.uv[S[:, 1]]
+            vlo = np.minimum(a[:, 1], b[:, 1])
+            vhi = np.maximum(a[:, 1], b[:, 1])
+            order = np.argsort(vlo, kind="stable")
+            self._walls_v = (a[order], b[order], vlo[order], vhi[order])
+        return self._walls_v
+
+    def inside_tiles(self, tiles):
+        """Which points of many lattices lie inside the wall loops, in one pass: *tiles* is
+        (K, 6) rows (u_a, u_b, v_a, v_b, mu, mv), each the lattice of mu x mv cell centres of
+        its (u, v) rectangle; returns (UV, mask) with UV the lattices' points, tile after
+        tile, each in ``meshgrid(gu, gv, indexing="ij")`` order, and mask (len(UV),) bool.
+        The even-odd rule by scanlines, as ``inside``, on every lattice row at once."""
+        tiles = np.asarray(tiles, dtype=np.float64).reshape(-1, 6)
+        ua, ub, va, vb = tiles[:, 0], tiles[:, 1], tiles[:, 2], tiles[:, 3]
+        mu = tiles[:, 4].astype(np.int64)
+        mv = tiles[:, 5].astype(np.int64)
+        du, dv = (ub - ua) / mu, (vb - va) / mv
+        # rows: (tile, j) with v = va + (j + 0.5) dv
+        nrow = int(mv.sum())
+        row_tile = np.repeat(np.arange(len(tiles)), mv)
+        row_j = np.arange(nrow) - np.repeat(np.cumsum(mv) - mv, mv)
+        V = va[row_tile] + (row_j + 0.5) * dv[row_tile]
+        # each row's cells: mu + 1 marks (a crossing at column i flips columns i..)
+        width = mu[row_tile] + 1
+        rowoff = np.cumsum(width) - width
+        mark = np.zeros(int(width.sum()) + 1, np.int64)
+        a, b, vlo, vhi = self._walls_by_v()
+        if len(a) and nrow:
+            order = np.argsort(V, kind="stable")
+            Vs = V[order]
+            j0 = np.searchsorted(Vs, vlo, side="left")
+            j1 = np.searchsorted(Vs, vhi, side="left")      # rows with vlo <= V < vhi
+            cnt = np.maximum(j1 - j0, 0)
+            total = int(cnt.sum())
+            if total:
+                seg = np.repeat(np.arange(len(a)), cnt)
+                start = np.repeat(np.cumsum(cnt) - cnt, cnt)
+                r = order[np.repeat(j0, cnt) + (np.arange(total) - start)]
+                av, bv = a[seg], b[seg]
+                t = (V[r] - av[:, 1]) / (bv[:, 1] - av[:, 1])
+                u = av[:, 0] + t * (bv[:, 0] - av[:, 0])
+                o = np.lexsort((u, r))
+                r, u = r[o], u[o]
+                first = np.r_[True, r[1:] != r[:-1]]
+                rank = np.arange(total) - np.maximum.accumulate(
+                    np.where(first, np.arange(total), 0))
+                opening = (rank % 2) == 0
+                nxt = np.r_[np.arange(1, total), total - 1]
+                pair = opening & (r[nxt] == r) & (np.arange(total) != nxt)
+                tt = row_tile[r]
+                # columns below u: the cell centres ua + (i + 0.5) du under it
+                col = np.clip(np.ceil((u - ua[tt]) / du[tt] - 0.5), 0, mu[tt]).astype(np.int64)
+                c0 = rowoff[r[pair]] + col[pair]
+                c1 = rowoff[r[pair]] + col[nxt[pair]]
+                mark += np.bincount(c0, minlength=len(mark))
+                mark -= np.bincount(c1, minlength=len(mark))
+        run = np.cumsum(mark[:-1])
+        # the running count within each row: subtract what the rows before left
+        base = np.concatenate([[0], run])[rowoff]
+        within = run - np.repeat(base, width)
+        # the row's first mu cells, laid out row by row (row = (tile, j), columns i)
+        keep_cell = np.ones(len(run), bool)
+        keep_cell[rowoff + width - 1] = False
+        ins_rows = within[keep_cell] > 0                   # per row, its mu columns
+        # per tile, ij order: index (i, j) -> i * mv + j; rows hold (j, i) -> reorder
+        npt = mu * mv
+        toff = np.cumsum(npt) - npt
+        pt_tile = np.repeat(np.arange(len(tiles)), npt)
+        loc = np.arange(int(npt.sum())) - toff[pt_tile]
+        i = loc // mv[pt_tile]
+        j = loc % mv[pt_tile]
+        rowstart = (np.cumsum(mv) - mv)[pt_tile] + j           # the row (tile, j)
+        cellstart = np.cumsum(mu[row_tile]) - mu[row_tile]     # its first column in ins_rows
+        mask = ins_rows[cellstart[rowstart] + i]
+        U = ua[pt_tile] + (i + 0.5) * du[pt_tile]
+        Vp = va[pt_tile] + (j + 0.5) * dv[pt_tile]
+        return np.column_stack([U, Vp]), mask
+
     def inside(self, gu, gv):
         """(len(gu) * len(gv),) bool, in ``meshgrid(gu, gv, indexing="ij")`` order: which
         lattice parameters lie inside the wall loops (even-odd rule by scanlines on the
@@ -203,12 +287,16 @@ class FaceBoundary:
         gu = np.asarray(gu, dtype=np.float64)
         gv = np.asarray(gv, dtype=np.float64)
         nu, nv = len(gu), len(gv)
-        S = self.segments[self.walls]
-        if not len(S) or not nu or not nv:
+        if not nu or not nv:
             return np.zeros(nu * nv, bool)
-        a, b = self.uv[S[:, 0]], self.uv[S[:, 1]]
-        vlo = np.minimum(a[:, 1], b[:, 1])
-        vhi = np.maximum(a[:, 1], b[:, 1])
+        a, b, vlo, vhi = self._walls_by_v()
+        # only the walls whose v-span meets the rows (a tile of the face asks for a few)
+        m = int(np.searchsorted(vlo, gv[-1], side="right"))
+        keep = np.flatnonzero(vhi[:m] > gv[0])
+        if not len(keep):
+            return np.zeros(nu * nv, bool)
+        a, b, vlo, vhi = a[keep], b[keep], vlo[keep], vhi[keep]
+        S = keep
         j0 = np.searchsorted(gv, vlo, side="left")
         j1 = np.searchsorted(gv, vhi, side="left")      # rows with vlo <= gv < vhi
         cnt = np.maximum(j1 - j0, 0)

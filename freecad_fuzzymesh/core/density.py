@@ -272,36 +272,48 @@ class SpacingField:
         """A lower bound of the spacing: everywhere, or (with ``lo``, ``hi``) over that box."""
         if lo is None:
             return min(p.min_spacing() for p in self.patterns) * self.scale
-        lo = np.asarray(lo, dtype=np.float64).reshape(3)
-        hi = np.asarray(hi, dtype=np.float64).reshape(3)
-        # the superposition takes the base or a pattern's law where it is in force, and the
-        # graded field the smaller of that and the cones: each is bounded over the box from
-        # the box's distance to the anchor's bounding box (a lower bound of the anchor
-        # distance), the laws and cones growing with the distance
-        out = self.base * self.scale
+        return float(self.min_spacing_boxes(lo, hi)[0])
+
+    def min_spacing_boxes(self, lo, hi):
+        """(B,) lower bounds of the spacing over the boxes [lo_j, hi_j] ((B, 3) each).
+
+        The superposition takes the base or a pattern's law where it is in force, and the
+        graded field the smaller of that and the cones: each is bounded over a box from the
+        box's distance to the anchor's bounding box (a lower bound of the anchor distance),
+        the laws and cones growing with the distance; the bounds (the geometry's sources)
+        by their own box query."""
+        lo = np.asarray(lo, dtype=np.float64).reshape(-1, 3)
+        hi = np.asarray(hi, dtype=np.float64).reshape(-1, 3)
+        out = np.full(len(lo), self.base * self.scale)
         graded = self.gradation is not None
         tables = self._graded_tables() if graded else None
         for j, (k, pat) in enumerate(self._local):
             table = tables[j] if graded else None
             plo, phi = (table[0], table[1]) if table is not None else (pat.lo, pat.hi)
-            if np.any(plo > hi) or np.any(phi < lo):
+            meets = np.all((plo <= hi) & (phi >= lo), axis=1)
+            if not meets.any():
                 continue
             if not hasattr(pat, "law_of_distance"):
-                out = min(out, pat.min_spacing() * self.scale)
+                out[meets] = np.minimum(out[meets], pat.min_spacing() * self.scale)
                 continue
             alo, ahi = pat.anchor.bbox()
-            d0 = float(np.linalg.norm(np.maximum(0.0, np.maximum(alo - hi, lo - ahi))))
+            d0 = np.linalg.norm(np.maximum(0.0, np.maximum(alo - hi[meets], lo[meets] - ahi)),
+                                axis=1)
             if table is not None:
                 step, psi = table[2], table[3]
-                i = int(d0 // step)
-                if i < len(psi):
-                    out = min(out, float(self._suffix_min(j)[i]))
-                continue
-            if pat.in_force(np.array([d0]))[0]:
-                h0 = float(pat.law_of_distance(np.array([d0]))[1][0])
-                out = min(out, min(h0, pat.ho if pat.ho is not None else h0) * self.scale)
+                i = (d0 // step).astype(np.int64)
+                ok = i < len(psi)
+                b = np.full(len(d0), np.inf)
+                b[ok] = self._suffix_min(j)[i[ok]]
+            else:
+                f = pat.in_force(d0)
+                h0 = pat.law_of_distance(d0)[1]
+                if pat.ho is not None:
+                    h0 = np.minimum(h0, pat.ho)
+                b = np.where(f, h0 * self.scale, np.inf)
+            out[meets] = np.minimum(out[meets], b)
         for k, bound in self._bounds:
-            out = min(out, float(bound.box_min(lo, hi, self.scale, self.gradation)[0]))
+            out = np.minimum(out, bound.box_min(lo, hi, self.scale, self.gradation))
         return out
 
     def max_spacing(self):

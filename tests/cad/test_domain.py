@@ -126,3 +126,36 @@ def test_face_candidates_follow_a_small_fine_spot():
     print("face candidates", sum(counted), "face nodes", int((ns.kind == FACE).sum()))
     # (a lattice at the tiles' smallest spacing gave about 600 a node here)
     assert sum(counted) < 40 * int((ns.kind == FACE).sum())
+
+
+def test_many_lattices_in_one_pass_match_one_by_one():
+    """FaceBoundary.inside_tiles (every tile of a face's lattice in one scanline pass) gives
+    the points and the inside mask of FaceBoundary.inside on each lattice alone, on trimmed
+    faces, a periodic one among them."""
+    from freecad_fuzzymesh.cad.faceboundary import boundaries
+    body = Part.makeCylinder(10, 40).cut(Part.makeCylinder(3, 30, V(-15, 0, 20), V(1, 0, 0)))
+    plate = Part.makeBox(100, 40, 10).cut(Part.makeCylinder(5, 10, V(50, 20, 0)))
+    rng = np.random.default_rng(3)
+    trimmed = 0
+    for shape in (body, plate):
+        dom = Domain(shape)
+        ns = dom.sample(SpacingField([fm.Uniform(2.0).to_core()]))
+        for fi in range(len(dom.faces)):
+            bnd = boundaries(dom, ns, fi)
+            u0, u1, v0, v1 = bnd.range
+            tiles = []
+            for _ in range(20):
+                a, b = np.sort(rng.uniform(u0, u1, 2))
+                c, d = np.sort(rng.uniform(v0, v1, 2))
+                tiles.append((a, b, c, d, rng.integers(1, 30), rng.integers(1, 30)))
+            UV, mask = bnd.inside_tiles(tiles)
+            ref_uv, ref_mask = [], []
+            for a, b, c, d, mu, mv in tiles:
+                gu = a + (np.arange(mu) + 0.5) * (b - a) / mu
+                gv = c + (np.arange(mv) + 0.5) * (d - c) / mv
+                ref_mask.append(bnd.inside(gu, gv))
+                ref_uv.append(np.stack(np.meshgrid(gu, gv, indexing="ij"), -1).reshape(-1, 2))
+            assert np.abs(UV - np.vstack(ref_uv)).max() < 1e-12
+            assert np.array_equal(mask, np.concatenate(ref_mask))
+            trimmed += int((~mask).sum() > 0)
+    assert trimmed >= 4         # the holes and the radial cut really cut lattices

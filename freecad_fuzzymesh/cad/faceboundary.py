@@ -208,6 +208,37 @@ class FaceBoundary:
             self._walls_v = (a[order], b[order], vlo[order], vhi[order])
         return self._walls_v
 
+    def _crossings(self, V):
+        """The wall crossings of the scanlines v = V[r] (V in any order), paired by the
+        even-odd rule: (r, u_in, u_out) with the row of each pair and the u where the inside
+        starts and ends along it."""
+        a, b, vlo, vhi = self._walls_by_v()
+        empty = np.zeros(0, np.int64), np.zeros(0), np.zeros(0)
+        if not len(a) or not len(V):
+            return empty
+        order = np.argsort(V, kind="stable")
+        Vs = V[order]
+        j0 = np.searchsorted(Vs, vlo, side="left")
+        j1 = np.searchsorted(Vs, vhi, side="left")      # rows with vlo <= V < vhi
+        cnt = np.maximum(j1 - j0, 0)
+        total = int(cnt.sum())
+        if not total:
+            return empty
+        seg = np.repeat(np.arange(len(a)), cnt)
+        start = np.repeat(np.cumsum(cnt) - cnt, cnt)
+        r = order[np.repeat(j0, cnt) + (np.arange(total) - start)]
+        av, bv = a[seg], b[seg]
+        t = (V[r] - av[:, 1]) / (bv[:, 1] - av[:, 1])
+        u = av[:, 0] + t * (bv[:, 0] - av[:, 0])
+        o = np.lexsort((u, r))
+        r, u = r[o], u[o]
+        # crossings per row come in pairs; between a pair the row is inside
+        first = np.r_[True, r[1:] != r[:-1]]
+        rank = np.arange(total) - np.maximum.accumulate(np.where(first, np.arange(total), 0))
+        nxt = np.r_[np.arange(1, total), total - 1]
+        pair = ((rank % 2) == 0) & (r[nxt] == r) & (np.arange(total) != nxt)
+        return r[pair], u[pair], u[nxt[pair]]
+
     def inside_tiles(self, tiles):
         """Which points of many lattices lie inside the wall loops, in one pass: *tiles* is
         (K, 6) rows (u_a, u_b, v_a, v_b, mu, mv), each the lattice of mu x mv cell centres of
@@ -228,36 +259,16 @@ class FaceBoundary:
         width = mu[row_tile] + 1
         rowoff = np.cumsum(width) - width
         mark = np.zeros(int(width.sum()) + 1, np.int64)
-        a, b, vlo, vhi = self._walls_by_v()
-        if len(a) and nrow:
-            order = np.argsort(V, kind="stable")
-            Vs = V[order]
-            j0 = np.searchsorted(Vs, vlo, side="left")
-            j1 = np.searchsorted(Vs, vhi, side="left")      # rows with vlo <= V < vhi
-            cnt = np.maximum(j1 - j0, 0)
-            total = int(cnt.sum())
-            if total:
-                seg = np.repeat(np.arange(len(a)), cnt)
-                start = np.repeat(np.cumsum(cnt) - cnt, cnt)
-                r = order[np.repeat(j0, cnt) + (np.arange(total) - start)]
-                av, bv = a[seg], b[seg]
-                t = (V[r] - av[:, 1]) / (bv[:, 1] - av[:, 1])
-                u = av[:, 0] + t * (bv[:, 0] - av[:, 0])
-                o = np.lexsort((u, r))
-                r, u = r[o], u[o]
-                first = np.r_[True, r[1:] != r[:-1]]
-                rank = np.arange(total) - np.maximum.accumulate(
-                    np.where(first, np.arange(total), 0))
-                opening = (rank % 2) == 0
-                nxt = np.r_[np.arange(1, total), total - 1]
-                pair = opening & (r[nxt] == r) & (np.arange(total) != nxt)
-                tt = row_tile[r]
-                # columns below u: the cell centres ua + (i + 0.5) du under it
-                col = np.clip(np.ceil((u - ua[tt]) / du[tt] - 0.5), 0, mu[tt]).astype(np.int64)
-                c0 = rowoff[r[pair]] + col[pair]
-                c1 = rowoff[r[pair]] + col[nxt[pair]]
-                mark += np.bincount(c0, minlength=len(mark))
-                mark -= np.bincount(c1, minlength=len(mark))
+        r, u0, u1 = self._crossings(V)
+        if len(r):
+            tt = row_tile[r]
+
+            def below(u):       # how many cell centres ua + (i + 0.5) du lie under u
+                return np.clip(np.ceil((u - ua[tt]) / du[tt] - 0.5), 0, mu[tt]).astype(np.int64)
+            c0 = rowoff[r] + below(u0)
+            c1 = rowoff[r] + below(u1)
+            mark += np.bincount(c0, minlength=len(mark))
+            mark -= np.bincount(c1, minlength=len(mark))
         run = np.cumsum(mark[:-1])
         # the running count within each row: subtract what the rows before left
         base = np.concatenate([[0], run])[rowoff]
@@ -289,38 +300,11 @@ class FaceBoundary:
         nu, nv = len(gu), len(gv)
         if not nu or not nv:
             return np.zeros(nu * nv, bool)
-        a, b, vlo, vhi = self._walls_by_v()
-        # only the walls whose v-span meets the rows (a tile of the face asks for a few)
-        m = int(np.searchsorted(vlo, gv[-1], side="right"))
-        keep = np.flatnonzero(vhi[:m] > gv[0])
-        if not len(keep):
-            return np.zeros(nu * nv, bool)
-        a, b, vlo, vhi = a[keep], b[keep], vlo[keep], vhi[keep]
-        S = keep
-        j0 = np.searchsorted(gv, vlo, side="left")
-        j1 = np.searchsorted(gv, vhi, side="left")      # rows with vlo <= gv < vhi
-        cnt = np.maximum(j1 - j0, 0)
-        total = int(cnt.sum())
         mark = np.zeros((nv, nu + 1), np.int32)
-        if total:
-            seg = np.repeat(np.arange(len(S)), cnt)
-            start = np.repeat(np.cumsum(cnt) - cnt, cnt)
-            j = np.repeat(j0, cnt) + (np.arange(total) - start)
-            av, bv = a[seg], b[seg]
-            t = (gv[j] - av[:, 1]) / (bv[:, 1] - av[:, 1])
-            u = av[:, 0] + t * (bv[:, 0] - av[:, 0])
-            order = np.lexsort((u, j))
-            j, u = j[order], u[order]
-            # crossings per row come in pairs; the lattice columns between a pair are inside
-            first = np.r_[True, j[1:] != j[:-1]]
-            rank = np.arange(total) - np.maximum.accumulate(np.where(first, np.arange(total), 0))
-            opening = (rank % 2) == 0
-            nxt = np.r_[np.arange(1, total), total - 1]
-            pair = opening & (nxt < total) & (j[nxt] == j) & (np.arange(total) != nxt)
-            i0 = np.searchsorted(gu, u[pair], side="left")
-            i1 = np.searchsorted(gu, u[nxt[pair]], side="left")
-            np.add.at(mark, (j[pair], i0), 1)
-            np.add.at(mark, (j[pair], i1), -1)
+        j, u0, u1 = self._crossings(gv)
+        if len(j):
+            np.add.at(mark, (j, np.searchsorted(gu, u0, side="left")), 1)
+            np.add.at(mark, (j, np.searchsorted(gu, u1, side="left")), -1)
         inside = np.cumsum(mark[:, :nu], axis=1) > 0          # (nv, nu)
         return inside.T.ravel()
 

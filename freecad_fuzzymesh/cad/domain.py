@@ -49,7 +49,7 @@ def local_min_spacing(field, bound_box):
 
 MAX_FACE_CANDIDATES = 4_000_000
 TILE_CANDIDATES = 40_000   # a face lattice larger than this is made of tiles, each with its step
-SPLIT_CANDIDATES = 256   # a tile with more candidates is cut in four where its bound is loose
+SPLIT_CANDIDATES = 1_024   # a tile with more candidates is cut in four where its bound is loose
 TILE_LOOSE = 0.5          # loose: the tile's lower bound under this x the largest spacing on it
 TILE_DEPTH = 10            # cuts of a tile at the most
 

@@ -36,6 +36,9 @@ def test_adapt_panel_runs_cancels_and_commits(tmp_path):
     # each new mesh and FreeCAD's CalculiX writer and result import (the convergence plot is
     # drawn in a thread); on a loaded machine that takes longer, so the bound is a quarter
     # of the loop, 3 s at the least
+    print("longest GUI pause %.2f s in a loop of %.1f s; the GUI thread's longest share "
+          "%.2f s (%s)" % (r["longest_gui_gap_s"], r["loop_s"], r["longest_resume"][0],
+                           r["longest_resume"][1]))
     assert r["gui_ticks"] >= 3, r
     assert r["longest_gui_gap_s"] < max(3.0, 0.25 * r["loop_s"]), r
     assert r["longest_resume"][0] <= r["longest_gui_gap_s"] + 0.5, r

@@ -12,6 +12,7 @@ a bounded quadrature, seconds on a part with many feature sources).
 """
 import numpy as np
 
+from .core.density import min_spacing_over
 from .errors import MemoryLimitError
 
 # quadrature cells per integral: the estimate is for the gate (is it above the limit?), so
@@ -38,18 +39,17 @@ def box_bound(shape, field, limit, max_boxes=BOX_BOUND_BOXES):
     bb = shape.BoundBox
     lo0 = np.array([bb.XMin, bb.YMin, bb.ZMin], dtype=np.float64)
     hi0 = np.array([bb.XMax, bb.YMax, bb.ZMax], dtype=np.float64)
-    surface = 0.0
-    for f in shape.Faces:
-        fb = f.BoundBox
-        h = float(field.min_spacing((fb.XMin, fb.YMin, fb.ZMin), (fb.XMax, fb.YMax, fb.ZMax)))
-        surface += 2.0 * f.Area / h ** 2
+    faces = shape.Faces
+    fb = [f.BoundBox for f in faces]
+    h = min_spacing_over(field, [(b.XMin, b.YMin, b.ZMin) for b in fb],
+                         [(b.XMax, b.YMax, b.ZMax) for b in fb])
+    surface = float(np.sum(2.0 * np.array([f.Area for f in faces]) / h ** 2))
     if surface > limit:
         return surface
     lo, hi = lo0[None], np.maximum(hi0, lo0 + 1e-9 * max(bb.DiagonalLength, 1e-9))[None]
 
     def terms(lo, hi):
-        h = np.array([field.min_spacing(a, b) for a, b in zip(lo, hi)], dtype=np.float64)
-        return 1.45 * np.prod(hi - lo, axis=1) / h ** 3
+        return 1.45 * np.prod(hi - lo, axis=1) / min_spacing_over(field, lo, hi) ** 3
 
     t = terms(lo, hi)
     while surface + t.sum() > limit:

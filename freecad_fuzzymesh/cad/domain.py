@@ -16,6 +16,7 @@ import Part
 
 from ..errors import GeometryError, InputError
 from ..core import nodes as core_nodes
+from ..core.density import min_spacing_over
 
 from ..core.topology import VERTEX, EDGE, FACE, VOLUME  # noqa: F401  (the classification)
 ACCEPT_RATIO = 0.85   # a candidate is kept when no node is closer than ACCEPT_RATIO * h
@@ -39,12 +40,9 @@ def surface_points(face, UV):
 def local_min_spacing(field, bound_box):
     """A lower bound of the field's spacing over a FreeCAD BoundBox (the field's global
     one for fields that cannot bound a region)."""
-    try:
-        lo = (bound_box.XMin, bound_box.YMin, bound_box.ZMin)
-        hi = (bound_box.XMax, bound_box.YMax, bound_box.ZMax)
-        return float(field.min_spacing(lo, hi))
-    except TypeError:
-        return float(field.min_spacing())
+    lo = (bound_box.XMin, bound_box.YMin, bound_box.ZMin)
+    hi = (bound_box.XMax, bound_box.YMax, bound_box.ZMax)
+    return float(min_spacing_over(field, lo, hi)[0])
 
 
 MAX_FACE_CANDIDATES = 4_000_000
@@ -52,22 +50,6 @@ TILE_CANDIDATES = 40_000   # a face lattice larger than this is made of tiles, e
 SPLIT_CANDIDATES = 1_024   # a tile with more candidates is cut in four where its bound is loose
 TILE_LOOSE = 0.5          # loose: the tile's lower bound under this x the largest spacing on it
 TILE_DEPTH = 10            # cuts of a tile at the most
-
-
-def _box_bounds(field, lo, hi, default):
-    """Lower bounds of the field's spacing over the boxes [lo_j, hi_j]: in one call where
-    the field can (SpacingField.min_spacing_boxes), box by box where it bounds a box,
-    *default* where it cannot."""
-    many = getattr(field, "min_spacing_boxes", None)
-    if many is not None:
-        return np.asarray(many(lo, hi), dtype=np.float64)
-    out = np.full(len(lo), float(default))
-    for k in range(len(lo)):
-        try:
-            out[k] = float(field.min_spacing(lo[k], hi[k]))
-        except TypeError:
-            break
-    return out
 
 
 def _face_lattice(points, bnd, box, su, sv, hmin, field):
@@ -107,36 +89,32 @@ def _face_lattice(points, bnd, box, su, sv, hmin, field):
             break
         # each tile's region in space: 3 x 3 surface points, grown by half its metric size
         du, dv = T[:, 1] - T[:, 0], T[:, 3] - T[:, 2]
-        U = T[:, 0, None, None] + du[:, None, None] * f3[None, :, None] + 0 * f3[None, None, :]
-        V = T[:, 2, None, None] + dv[:, None, None] * f3[None, None, :] + 0 * f3[None, :, None]
-        X = points(np.column_stack([U.reshape(-1), V.reshape(-1)])).reshape(len(T), 9, 3)
+        gu = T[:, 0, None] + du[:, None] * f3
+        gv = T[:, 2, None] + dv[:, None] * f3
+        uv = np.stack(np.broadcast_arrays(gu[:, :, None], gv[:, None, :]), axis=-1)
+        X = points(uv.reshape(-1, 2)).reshape(len(T), 9, 3)
         hs = field.spacing(X.reshape(-1, 3)).reshape(len(T), 9).max(axis=1)
         pad = 0.5 * np.hypot(du * su, dv * sv)
-        lo, hi = X.min(axis=1) - pad[:, None], X.max(axis=1) + pad[:, None]
-        HT = _box_bounds(field, lo, hi, hmin)
-        split = []
-        for k in range(len(T)):
-            ht = float(HT[k])
-            st = LATTICE * max(hmin, ht)
-            mu = max(1, int(math.ceil(du[k] * su / st)))
-            mv = max(1, int(math.ceil(dv[k] * sv / st)))
-            if (mu * mv > SPLIT_CANDIDATES and depth < TILE_DEPTH
-                    and max(hmin, ht) < TILE_LOOSE * hs[k]):
-                split.append(k)
-                continue
-            total += mu * mv
-            if total > MAX_FACE_CANDIDATES:
-                return None
-            out.append((T[k, 0], T[k, 1], T[k, 2], T[k, 3], mu, mv))
+        ht = np.maximum(hmin, min_spacing_over(field, X.min(axis=1) - pad[:, None],
+                                               X.max(axis=1) + pad[:, None], hmin))
+        st = LATTICE * ht
+        mu = np.maximum(1, np.ceil(du * su / st)).astype(np.int64)
+        mv = np.maximum(1, np.ceil(dv * sv / st)).astype(np.int64)
+        split = (mu * mv > SPLIT_CANDIDATES) & (ht < TILE_LOOSE * hs)
+        if depth == TILE_DEPTH:
+            split[:] = False
+        done = ~split
+        total += int((mu[done] * mv[done]).sum())
+        if total > MAX_FACE_CANDIDATES:
+            return None
+        out.append(np.column_stack([T[done], mu[done], mv[done]]))
         S = T[split]
         um, vm = 0.5 * (S[:, 0] + S[:, 1]), 0.5 * (S[:, 2] + S[:, 3])
         T = np.vstack([np.column_stack([S[:, 0], um, S[:, 2], vm]),
                        np.column_stack([um, S[:, 1], S[:, 2], vm]),
                        np.column_stack([S[:, 0], um, vm, S[:, 3]]),
                        np.column_stack([um, S[:, 1], vm, S[:, 3]])])
-    if not out:
-        return np.zeros((0, 2))
-    UV, keep = bnd.inside_tiles(out)       # every tile's lattice tested in one pass
+    UV, keep = bnd.inside_tiles(np.vstack(out))    # every tile's lattice tested in one pass
     return UV[keep]
 
 

@@ -252,8 +252,9 @@ class FaceBoundary:
         du, dv = (ub - ua) / mu, (vb - va) / mv
         # rows: (tile, j) with v = va + (j + 0.5) dv
         nrow = int(mv.sum())
+        row0 = np.cumsum(mv) - mv                      # each tile's first row
         row_tile = np.repeat(np.arange(len(tiles)), mv)
-        row_j = np.arange(nrow) - np.repeat(np.cumsum(mv) - mv, mv)
+        row_j = np.arange(nrow) - row0[row_tile]
         V = va[row_tile] + (row_j + 0.5) * dv[row_tile]
         # each row's cells: mu + 1 marks (a crossing at column i flips columns i..)
         width = mu[row_tile] + 1
@@ -284,9 +285,9 @@ class FaceBoundary:
         loc = np.arange(int(npt.sum())) - toff[pt_tile]
         i = loc // mv[pt_tile]
         j = loc % mv[pt_tile]
-        rowstart = (np.cumsum(mv) - mv)[pt_tile] + j           # the row (tile, j)
+        row = row0[pt_tile] + j                                # the row (tile, j)
         cellstart = np.cumsum(mu[row_tile]) - mu[row_tile]     # its first column in ins_rows
-        mask = ins_rows[cellstart[rowstart] + i]
+        mask = ins_rows[cellstart[row] + i]
         U = ua[pt_tile] + (i + 0.5) * du[pt_tile]
         Vp = va[pt_tile] + (j + 0.5) * dv[pt_tile]
         return np.column_stack([U, Vp]), mask

@@ -90,6 +90,26 @@ def _cull(P, lo, hi):
     return idx[m]
 
 
+def min_spacing_over(field, lo, hi, default=None):
+    """(B,) lower bounds of *field*'s spacing over the boxes [lo_j, hi_j] ((B, 3) each): in
+    one call where the field can (``SpacingField.min_spacing_boxes``), box by box where it
+    bounds one box (``min_spacing(lo, hi)``), *default* where it cannot (None: the field's
+    global ``min_spacing()``)."""
+    lo = np.asarray(lo, dtype=np.float64).reshape(-1, 3)
+    hi = np.asarray(hi, dtype=np.float64).reshape(-1, 3)
+    many = getattr(field, "min_spacing_boxes", None)
+    if many is not None:
+        return np.asarray(many(lo, hi), dtype=np.float64)
+    out = np.empty(len(lo))
+    for k in range(len(lo)):
+        try:
+            out[k] = float(field.min_spacing(lo[k], hi[k]))
+        except TypeError:
+            out[k:] = float(field.min_spacing() if default is None else default)
+            break
+    return out
+
+
 class SpacingField:
     """The combined node spacing of a list of numeric patterns (rule in the module docstring).
 
@@ -146,7 +166,7 @@ class SpacingField:
         self._base_index = next((k for k, p in enumerate(self.patterns)
                                  if getattr(p, "is_global", False) and p.h == self.base), -1)
         self._tables = None
-        self._suffix = None
+        self._suffix = {}
 
     # ------------------------------------------------------------------ evaluation
     def __call__(self, points):
@@ -163,8 +183,6 @@ class SpacingField:
 
     def _suffix_min(self, j):
         """min(psi[i:]) of pattern j's cone table, for every i (cached)."""
-        if self._suffix is None:
-            self._suffix = {}
         if j not in self._suffix:
             psi = self._graded_tables()[j][3]
             self._suffix[j] = np.minimum.accumulate(psi[::-1])[::-1]

@@ -73,7 +73,6 @@ def main():
         longest, last = max(longest, now - last), now
         ticks += 1
         time.sleep(0.01)
-        run = panel.run or run
         panel.poll()
     loop_s = time.perf_counter() - t0
     while panel.plot_pending and time.perf_counter() - t0 < 330:    # drawn in a thread

@@ -131,6 +131,21 @@ def test_tet_neighbours_match_sorted_face_keys():
     assert conform.tet_neighbours(np.zeros((0, 4), np.int32), 0).shape == (0, 4)
 
 
+def test_tet_neighbours_of_a_node_of_high_valence():
+    # the centre of points on a sphere is a node of every tetrahedron: its bucket holds
+    # three faces of each (thousands), the path a sort takes instead of the small buckets'
+    rng = np.random.default_rng(5)
+    d = rng.normal(size=(1500, 3))
+    pts = np.vstack([[0.0, 0.0, 0.0], d / np.linalg.norm(d, axis=1)[:, None]])
+    tets = delaunay_3d(pts)
+    assert (tets == 0).any(axis=1).mean() > 0.9
+    nb = conform.tet_neighbours(tets, len(pts))
+    assert np.array_equal(nb, _neighbours_by_sort(tets, len(pts)))
+    # a face met three times in the big bucket: joined as the stable sort joins it
+    odd = np.vstack([tets, tets[:1], tets[:1]])
+    assert np.array_equal(conform.tet_neighbours(odd, len(pts)), _neighbours_by_sort(odd, len(pts)))
+
+
 def test_tet_neighbours_rejects_bad_node():
     from freecad_fuzzymesh.errors import NativeError
     with pytest.raises(NativeError, match="invalid arguments"):

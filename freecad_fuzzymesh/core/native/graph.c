@@ -45,11 +45,19 @@ int fm_components(const int64_t *nb, const uint8_t *blocked, int64_t m, int k, i
     return st;
 }
 
+typedef struct { int64_t key, face; } face_key;
+
+static int face_key_cmp(const void *pa, const void *pb) {
+    const face_key *a = pa, *b = pb;
+    if (a->key != b->key) return a->key < b->key ? -1 : 1;
+    return (a->face > b->face) - (a->face < b->face);
+}
+
 /* fm_tet_adjacency(tets, m, npts, faces, cap, nb): for tetrahedra 0..m-1 (4 node indices
  * each, in 0..npts-1), nb[4*t + f] = the tetrahedron sharing face f of t, whose nodes are
  * tets[4*t + faces[3*f + 0..2]] (-1 when none).  The faces are bucketed by their smallest
- * node (a counting sort, linear in m), and each bucket -- some 27 faces -- is sorted by its
- * two other nodes; equal neighbours in that order are joined, as a stable sort of all the
+ * node (a counting sort, linear in m), and each bucket -- some 27 faces, thousands at a
+ * node of high valence -- is sorted by its two other nodes (and the face index); equal neighbours in that order are joined, as a stable sort of all the
  * face keys would join them (of three equal faces, in an invalid mesh, the middle one is
  * joined to the one before it).  Memory: 16 bytes a face and 8 a node, counted against cap
  * bytes. */
@@ -65,9 +73,8 @@ int fm_tet_adjacency(const int32_t *tets, int64_t m, int64_t npts, const int32_t
         if (tets[i] < 0 || tets[i] >= npts) return FM_ERR_ARG;
     size_t ucap = cap > 0 ? (size_t)cap : 0;
     int64_t *start = fm_alloc((size_t)npts + 1, sizeof(int64_t), ucap);
-    int64_t *byv = start ? fm_alloc((size_t)nf, sizeof(int64_t), ucap) : NULL;
-    int64_t *kv = byv ? fm_alloc((size_t)nf, sizeof(int64_t), ucap) : NULL;
-    if (!kv) { free(start); free(byv); return FM_ERR_LIMIT; }
+    face_key *fk = start ? fm_alloc((size_t)nf, sizeof(face_key), ucap) : NULL;
+    if (!fk) { free(start); return FM_ERR_LIMIT; }
     /* nodes of face i = 4 t + f, sorted: a < b < c */
 #define FACE_NODES(i, a, b, c)                                                             \
     do {                                                                                   \
@@ -86,39 +93,41 @@ int fm_tet_adjacency(const int32_t *tets, int64_t m, int64_t npts, const int32_t
         start[a + 1]++;
     }
     for (int64_t v = 0; v < npts; v++) start[v + 1] += start[v];
-    for (int64_t i = 0; i < nf; i++) {          /* stable: faces in index order per bucket */
+    for (int64_t i = 0; i < nf; i++) {          /* faces in index order per bucket */
         int32_t a, b, c;
         FACE_NODES(i, a, b, c);
         int64_t pos = start[a]++;
-        byv[pos] = i;
-        kv[pos] = (int64_t)b * npts + c;        /* the face's two other nodes */
+        fk[pos].face = i;
+        fk[pos].key = (int64_t)b * npts + c;    /* the face's two other nodes */
     }
     /* start[v] is now the end of bucket v, the start of bucket v + 1 */
     int64_t lo = 0;
     for (int64_t v = 0; v < npts; v++) {
         int64_t hi = start[v];
-        /* insertion sort of the bucket by its keys, stable */
-        for (int64_t p = lo + 1; p < hi; p++) {
-            int64_t fi = byv[p], key = kv[p], q = p - 1;
-            while (q >= lo && kv[q] > key) {
-                byv[q + 1] = byv[q];
-                kv[q + 1] = kv[q];
-                q--;
+        /* sorted by (key, face): the order a stable sort by key gives.  A bucket holds a
+         * node's faces; one node of high valence (a vertex of a cone of many faces, a
+         * point of the hull) holds thousands, which an insertion sort would pay for
+         * quadratically */
+        if (hi - lo > 32) {
+            qsort(fk + lo, (size_t)(hi - lo), sizeof(face_key), face_key_cmp);
+        } else {
+            for (int64_t p = lo + 1; p < hi; p++) {
+                face_key x = fk[p];
+                int64_t q = p - 1;
+                while (q >= lo && fk[q].key > x.key) { fk[q + 1] = fk[q]; q--; }
+                fk[q + 1] = x;
             }
-            byv[q + 1] = fi;
-            kv[q + 1] = key;
         }
         /* each face to the next equal one, then each to the one before it (which wins) */
         for (int64_t p = lo + 1; p < hi; p++)
-            if (kv[p] == kv[p - 1]) nb[byv[p - 1]] = byv[p] >> 2;
+            if (fk[p].key == fk[p - 1].key) nb[fk[p - 1].face] = fk[p].face >> 2;
         for (int64_t p = lo + 1; p < hi; p++)
-            if (kv[p] == kv[p - 1]) nb[byv[p]] = byv[p - 1] >> 2;
+            if (fk[p].key == fk[p - 1].key) nb[fk[p].face] = fk[p - 1].face >> 2;
         lo = hi;
     }
 #undef FACE_NODES
     free(start);
-    free(byv);
-    free(kv);
+    free(fk);
     return FM_OK;
 }
 

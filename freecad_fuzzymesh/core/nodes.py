@@ -19,11 +19,15 @@ How the volume fill follows a graded field
 ------------------------------------------
 The spacing field is a Python object, so it is sampled here, once, on a background grid
 and the C kernel interpolates it.  The super box is a grid of root cubes of side
-``S0 = 2 h_max`` (h_max capped at half the box); a cube is split into 8 while half its side
-is larger than the smallest spacing sampled on it, so buckets (the leaves) have a side of one to two local spacings,
-small where the field is fine and large where it is coarse (an octree per root cube).  Each
-bucket carries 27 samples, on the corners of its 8 half-cells, and the kernel interpolates
-trilinearly in a half-cell, a background cell no larger than the local spacing.  A uniform
+``S0 = 2 h_max`` (h_max capped at half the box); a cube is split into 8 while its side is
+larger than ``BUCKET_SIDE`` (3) times the smallest spacing sampled on it, so buckets (the
+leaves) have a side of one and a half to three local spacings, small where the field is fine
+and large where it is coarse (an octree per root cube).  Each bucket carries 27 samples, on
+the corners of its 8 half-cells, and the kernel interpolates trilinearly in a half-cell, a
+background cell of at most one and a half local spacings.  (Buckets of one to two spacings
+gave node counts within 1 % of these on real parts and 5 % on the graded plate of
+``bench/bench_nodes.py``, with twice the buckets, and the time went into sampling the field
+for them and classifying them against the surface.)  A uniform
 field (``min_spacing() == max_spacing()``) needs no samples and no splitting.
 
 In the kernel, buckets are classified once: those that the surface (grown by the margin)
@@ -75,6 +79,7 @@ JITTER = 0.0       # candidate displacement as a fraction of the lattice step (0
 DENSITY = 1.42
 _BYTES_PER_NODE = 96       # kernel node store + output + share of buckets
 _BYTES_PER_CELL = 1400     # one bucket while it is built (samples and temporaries)
+BUCKET_SIDE = 3.0  # a cube of the octree is split while its side is over this x its spacing
 _MAX_DEPTH = 40
 _CHUNK = 8192             # cubes sampled at once (bounded temporaries)
 
@@ -262,10 +267,10 @@ def _buckets(field, lo_bb, hi_bb, vol, hmin, hmax, margin, lattice, cap):
                 _, first, inv = np.unique(q0, axis=0, return_index=True, return_inverse=True)
             P = lo + q[first] * (0.5 * s)
             h[k:k + _CHUNK] = _spacing(field, P, hcap)[inv.ravel()].reshape(-1, 27)
-        # split where the half-cell is larger than the spacing, but never a cube that lies
+        # split where the side is over BUCKET_SIDE spacings, but never a cube that lies
         # wholly outside the surface's bounding box (it holds no node)
         c_lo = lo + cells * s
-        split = ((0.5 * s > h.min(axis=1)) & np.all(c_lo < hi_bb, axis=1)
+        split = ((s > BUCKET_SIDE * h.min(axis=1)) & np.all(c_lo < hi_bb, axis=1)
                  & np.all(c_lo + s > lo_bb, axis=1))
         if level == _MAX_DEPTH:
             split[:] = False

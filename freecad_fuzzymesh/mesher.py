@@ -425,13 +425,13 @@ def conform_solid(dom, st, solid_faces, rounds=24):
         P = np.vstack([surf_P, vol_P])
         tets = tetrahedralise(P)
         tkeys = conform.tet_face_keys(tets, len(P))
-        miss = conform.missing_triangles(tets, S, len(P), tkeys)
+        miss = conform.missing_triangles(tets, S, len(P))
         if not miss.any():
             break
-        S, nflip = conform.flip_to_match(P, tets, S, S_face, miss, tkeys)
+        S, nflip = conform.flip_to_match(P, tets, S, S_face, miss)
         flips += nflip
         if nflip:
-            miss = conform.missing_triangles(tets, S, len(P), tkeys)
+            miss = conform.missing_triangles(tets, S, len(P))
             if not miss.any():
                 break
         Tm = P[S[miss]]

@@ -38,21 +38,6 @@ def face_keys(tris, m):
 
 _face_keys = face_keys   # the former name
 
-def _member(keys, table_keys):
-    """Which of *keys* occur in *table_keys*; only the small *keys* array is sorted."""
-    order = np.argsort(keys, kind="stable")
-    sk = keys[order]
-    found = np.zeros(len(keys), bool)
-    if not len(sk) or not len(table_keys):
-        return found
-    pos = np.clip(np.searchsorted(sk, table_keys), 0, len(sk) - 1)
-    hit = sk[pos] == table_keys
-    found_sorted = np.zeros(len(sk), bool)
-    found_sorted[pos[hit]] = True            # marks the first copy of each key found
-    found[order] = found_sorted[np.searchsorted(sk, sk)]   # every copy as its first
-    return found
-
-
 _FACES_I32 = np.ascontiguousarray(TET_FACES, dtype=np.int32)
 
 
@@ -66,6 +51,10 @@ def _graph():
         lib.fm_tet_adjacency.restype = ctypes.c_int
         lib.fm_tet_adjacency.argtypes = [i32p, ctypes.c_int64, ctypes.c_int64, i32p,
                                          ctypes.c_int64, i64p]
+        lib.fm_faces_present.restype = ctypes.c_int
+        lib.fm_faces_present.argtypes = [i32p, ctypes.c_int64, ctypes.c_int64, i32p, i32p,
+                                         ctypes.c_int64, ctypes.c_int64,
+                                         ctypes.POINTER(ctypes.c_uint8)]
         lib.fm_components.restype = ctypes.c_int
         lib.fm_components.argtypes = [i64p, ctypes.POINTER(ctypes.c_uint8), ctypes.c_int64,
                                       ctypes.c_int, ctypes.c_int64, i32p, i64p]
@@ -89,17 +78,23 @@ def tet_face_keys(tets, n_points):
     return keys
 
 
-def faces_present(tets, tris, n_points, keys=None):
-    """Boolean mask: which triangles are faces of the tetrahedra."""
-    m = int(n_points) + 1
-    if keys is None:
-        keys = tet_face_keys(tets, n_points)
-    return _member(face_keys(tris, m), keys.ravel())
+def faces_present(tets, tris, n_points):
+    """Boolean mask: which triangles are faces of the tetrahedra (C kernel ``graph.c``:
+    the triangles bucketed by their smallest node, linear in the tetrahedra)."""
+    t = _tets_i32(tets)
+    tr = np.ascontiguousarray(tris, dtype=np.int32).reshape(-1, 3)
+    found = np.zeros(len(tr), np.uint8)
+    native.check(_graph().fm_faces_present(
+        native.ptr(t, ctypes.c_int32), len(t), int(n_points),
+        native.ptr(_FACES_I32, ctypes.c_int32), native.ptr(tr, ctypes.c_int32), len(tr),
+        native.memory_cap_bytes(), native.ptr(found, ctypes.c_uint8)),
+        "faces of %d tetrahedra among %d triangles" % (len(t), len(tr)))
+    return found.astype(bool)
 
 
-def missing_triangles(tets, tris, n_points, keys=None):
+def missing_triangles(tets, tris, n_points):
     """Boolean mask: which surface triangles are not faces of the tetrahedra."""
-    return ~faces_present(tets, tris, n_points, keys)
+    return ~faces_present(tets, tris, n_points)
 
 
 def circumspheres(points, tris):
@@ -174,7 +169,7 @@ def split_edges(tris, tri_face, edges, n0):
     return tris.astype(np.int32), faces, np.array(done, np.int64).reshape(-1, 3)
 
 
-def flip_to_match(points, tets, tris, tri_face, missing, keys=None):
+def flip_to_match(points, tets, tris, tri_face, missing):
     r"""Flip surface diagonals so that missing triangles become faces of the tetrahedra.
 
     Co-circular surface nodes (planar faces sampled on a lattice) let the Delaunay
@@ -225,7 +220,7 @@ def flip_to_match(points, tets, tris, tri_face, missing, keys=None):
     cands = list(zip(t1.tolist(), t2.tolist(), new[0], new[1]))
     # phase 2: one membership test for all candidate triangles, then the disjoint flips
     new_tris = np.array([c[2] for c in cands] + [c[3] for c in cands], dtype=np.int64)
-    ok = faces_present(tets, new_tris, len(points), keys)
+    ok = faces_present(tets, new_tris, len(points))
     ok = ok[:len(cands)] & ok[len(cands):]
     used = np.zeros(len(tris), bool)
     flips = 0

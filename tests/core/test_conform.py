@@ -5,6 +5,7 @@ import pytest
 
 from freecad_fuzzymesh.core import conform
 from freecad_fuzzymesh.core.delaunay import delaunay_3d
+from freecad_fuzzymesh.core.mesh import TET_FACES
 
 CUBE_V = np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0],
                    [0, 0, 1], [1, 0, 1], [1, 1, 1], [0, 1, 1]], float)
@@ -144,6 +145,27 @@ def test_tet_neighbours_of_a_node_of_high_valence():
     # a face met three times in the big bucket: joined as the stable sort joins it
     odd = np.vstack([tets, tets[:1], tets[:1]])
     assert np.array_equal(conform.tet_neighbours(odd, len(pts)), _neighbours_by_sort(odd, len(pts)))
+
+
+def test_faces_present_matches_face_keys():
+    rng = np.random.default_rng(3)
+    pts = rng.random((2000, 3))
+    tets = delaunay_3d(pts)
+    faces = tets[:, TET_FACES].reshape(-1, 3)
+    some = faces[rng.choice(len(faces), 400, replace=False)]
+    tris = np.vstack([some[:, rng.permutation(3)],                   # faces, nodes in any order
+                      rng.integers(0, len(pts), (400, 3)),           # mostly not faces
+                      some[:50]])                                    # a triangle twice
+    m = len(pts) + 1
+    ref = np.isin(conform.face_keys(tris, m), conform.face_keys(faces, m))
+    got = conform.faces_present(tets, tris, len(pts))
+    assert ref[:400].all() and not ref[400:800].all()
+    assert np.array_equal(got, ref)
+    assert np.array_equal(conform.missing_triangles(tets, tris, len(pts)), ~ref)
+    assert conform.faces_present(tets, np.zeros((0, 3), np.int32), len(pts)).shape == (0,)
+    from freecad_fuzzymesh.errors import NativeError
+    with pytest.raises(NativeError, match="invalid arguments"):
+        conform.faces_present(tets, [[0, 1, len(pts)]], len(pts))
 
 
 def test_tet_neighbours_rejects_bad_node():

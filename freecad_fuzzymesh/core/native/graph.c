@@ -154,3 +154,66 @@ int fm_tet_face_keys(const int32_t *tets, int64_t m, int64_t base, const int32_t
     }
     return FM_OK;
 }
+
+/* fm_faces_present(tets, m, npts, faces, tris, nt, cap, found): found[i] = 1 where triangle
+ * i (3 node indices in 0..npts-1, any order) is a face of one of the tetrahedra 0..m-1 (faces
+ * as in fm_tet_adjacency), else 0.  The triangles are bucketed by their smallest node (a
+ * counting sort), and each tetrahedron face looks in the bucket of its own smallest node:
+ * linear in m + nt, every copy of a repeated triangle found.  Memory: 16 bytes a triangle and
+ * 8 a node, counted against cap bytes. */
+int fm_faces_present(const int32_t *tets, int64_t m, int64_t npts, const int32_t *faces,
+                     const int32_t *tris, int64_t nt, int64_t cap, uint8_t *found) {
+    if ((m && !tets) || (nt && (!tris || !found)) || !faces || m < 0 || nt < 0 || npts < 0 ||
+        m > (INT64_MAX / 8))
+        return FM_ERR_ARG;
+    for (int f = 0; f < 12; f++)
+        if (faces[f] < 0 || faces[f] > 3) return FM_ERR_ARG;
+    for (int64_t i = 0; i < nt; i++) found[i] = 0;
+    if (nt == 0 || m == 0) return FM_OK;
+    for (int64_t i = 0; i < 4 * m; i++)
+        if (tets[i] < 0 || tets[i] >= npts) return FM_ERR_ARG;
+    for (int64_t i = 0; i < 3 * nt; i++)
+        if (tris[i] < 0 || tris[i] >= npts) return FM_ERR_ARG;
+    size_t ucap = cap > 0 ? (size_t)cap : 0;
+    int64_t *start = fm_alloc((size_t)npts + 1, sizeof(int64_t), ucap);
+    face_key *tk = start ? fm_alloc((size_t)nt, sizeof(face_key), ucap) : NULL;
+    if (!tk) { free(start); return FM_ERR_LIMIT; }
+#define SORT3(x, y, z)                                                                     \
+    do {                                                                                   \
+        int32_t s_;                                                                        \
+        if ((x) > (y)) { s_ = (x); (x) = (y); (y) = s_; }                                  \
+        if ((y) > (z)) { s_ = (y); (y) = (z); (z) = s_; }                                  \
+        if ((x) > (y)) { s_ = (x); (x) = (y); (y) = s_; }                                  \
+    } while (0)
+    for (int64_t i = 0; i < nt; i++) {
+        int32_t a = tris[3 * i], b = tris[3 * i + 1], c = tris[3 * i + 2];
+        SORT3(a, b, c);
+        (void)b; (void)c;
+        start[a + 1]++;
+    }
+    for (int64_t v = 0; v < npts; v++) start[v + 1] += start[v];
+    for (int64_t i = 0; i < nt; i++) {
+        int32_t a = tris[3 * i], b = tris[3 * i + 1], c = tris[3 * i + 2];
+        SORT3(a, b, c);
+        int64_t pos = start[a]++;
+        tk[pos].face = i;
+        tk[pos].key = (int64_t)b * npts + c;
+    }
+    /* start[v] is now the end of bucket v: bucket v is start[v-1] .. start[v] */
+    for (int64_t t = 0; t < m; t++) {
+        const int32_t *q = tets + 4 * t;
+        for (int f = 0; f < 4; f++) {
+            int32_t a = q[faces[3 * f]], b = q[faces[3 * f + 1]], c = q[faces[3 * f + 2]];
+            SORT3(a, b, c);
+            int64_t lo = a > 0 ? start[a - 1] : 0, hi = start[a];
+            if (lo == hi) continue;
+            int64_t key = (int64_t)b * npts + c;
+            for (int64_t p = lo; p < hi; p++)
+                if (tk[p].key == key) found[tk[p].face] = 1;
+        }
+    }
+#undef SORT3
+    free(start);
+    free(tk);
+    return FM_OK;
+}

@@ -17,7 +17,10 @@ disagrees with it by more than 0.2 %, marked ``T``), the smallest and the 1st-pe
 dihedral angle, nodes, elements and the wall time of ``mesh_shape``; where it raised, the
 error.  The solid's smallest CAD wedge (the interior angle of two faces at a convex edge)
 is printed where it is under 10 degrees: a mesh cannot have a dihedral angle larger than
-the geometry's own there.
+the geometry's own there.  So is the smallest corner of a face (two edges of one face
+meeting at a vertex, ``corner``): a cusp of a face, such as a step of a face that runs out
+to nothing at a vertex, where elements next to it are as thin as the step; it is named, not
+counted as the geometry's limit.
 
 With Gmsh importable from the benchmark-only environment (``--benchpy``), each solid is
 also meshed by Gmsh HXT (Mesh.Algorithm3D = 10), one thread, optimiser on, at mesh size
@@ -128,6 +131,32 @@ def smallest_wedge(solid, samples=5):
     return best
 
 
+def smallest_corner(solid):
+    """Smallest angle (degrees) between two edges of one face of *solid* where they meet at
+    a vertex (a cusp of the face where it is near 0), from the edges' tangents there."""
+    best = 180.0
+    for face in solid.Faces:
+        ends, seen = {}, set()
+        for e in face.Edges:
+            if e.Degenerated or e.Length <= 0 or e.hashCode() in seen:
+                continue    # a seam is listed twice, once each way: one end direction each
+            seen.add(e.hashCode())
+            for par, sign in ((e.FirstParameter, 1.0), (e.LastParameter, -1.0)):
+                p = e.valueAt(par)      # the vertex at this end (Vertexes is not in order)
+                vx = min(e.Vertexes, key=lambda v: (v.Point - p).Length)
+                try:
+                    t = e.tangentAt(par) * sign     # pointing away from the vertex
+                except Exception:   # no tangent there (a singular point): skip that end
+                    continue
+                if t.Length > 0:
+                    ends.setdefault(vx.hashCode(), []).append(t)
+        for ts in ends.values():
+            for i in range(len(ts)):
+                for j in range(i + 1, len(ts)):
+                    best = min(best, math.degrees(ts[i].getAngle(ts[j])))
+    return best
+
+
 # ------------------------------------------------------------------ our worker (FreeCAD)
 
 def closed_manifold(tris):
@@ -180,6 +209,7 @@ def ours_worker(args):
         use_tess = abs(cad_vol - tess_vol) > 2e-3 * abs(tess_vol)
         ref_vol = tess_vol if use_tess else cad_vol
         wedge = smallest_wedge(solid)
+        corner = smallest_corner(solid)
         brep = os.path.join(WORK, "%s_solid%d.brep" % (base, si + 1))
         solid.exportBrep(brep)
         for div, order in settings:
@@ -187,7 +217,8 @@ def ours_worker(args):
             row = {"file": os.path.basename(args.step), "solid": si + 1,
                    "faces": len(solid.Faces), "setting": "%g%s" % (div, "q" if order == 2 else ""),
                    "h": h, "order": order, "brep": brep, "ref_volume": ref_vol,
-                   "volume_ref": "T" if use_tess else "C", "wedge_deg": wedge}
+                   "volume_ref": "T" if use_tess else "C", "wedge_deg": wedge,
+                   "corner_deg": corner}
             t0 = time.perf_counter()
             try:
                 m = fm.mesh_shape(solid, [fm.Uniform(spacing=h)], kind="solid", order=order,
@@ -330,6 +361,8 @@ def fmt_row(r):
         s += " jac<=0:%d" % r["tet10_nonpositive"]
     if r.get("wedge_deg", 180) < 10:
         s += " wedge=%.1f" % r["wedge_deg"]
+    if r.get("corner_deg", 180) < 10:
+        s += " corner=%.2f" % r["corner_deg"]
     g = r.get("gmsh")
     if g:
         if g.get("ok"):
@@ -348,11 +381,14 @@ def summary(rows, setting):
     vol1 = [r for r in good if abs(r["volume_error"]) <= 0.01]
     dih5 = [r for r in good if r["min_dih"] >= 5.0]
     dih5_or_cad = [r for r in good if r["min_dih"] >= 5.0 or r["min_dih"] >= 0.9 * r["wedge_deg"]]
+    cusp = [r for r in good if r["min_dih"] < 5.0 and r not in dih5_or_cad
+            and r.get("corner_deg", 180) < 1.0]
     p125 = [r for r in good if r["p1_dih"] >= 25.0]
     line = ("setting %-4s: %d solids, %d meshed, %d conforming+closed+valid, vol<=1%%: %d, "
-            "min dih>=5: %d (or the CAD's wedge: %d), p1>=25: %d, elements %d, time %.1f s"
-            % (setting, n, len(ok), len(good), len(vol1), len(dih5), len(dih5_or_cad), len(p125),
-               sum(r["elements"] for r in ok), sum(r["time"] for r in ok)))
+            "min dih>=5: %d (or the CAD's wedge: %d; under 5 with a face corner under 1 "
+            "degree: %d), p1>=25: %d, elements %d, time %.1f s"
+            % (setting, n, len(ok), len(good), len(vol1), len(dih5), len(dih5_or_cad), len(cusp),
+               len(p125), sum(r["elements"] for r in ok), sum(r["time"] for r in ok)))
     both = [r for r in ok if r.get("gmsh", {}).get("ok")]
     if both:
         ours_t = sum(r["time"] for r in both)

@@ -15,6 +15,8 @@ The work is per bad element (a handful on a mesh of a million), in Python over t
 elements' face neighbours and boundary flags (``conform.components``, built in C once a
 round), not in the optimiser's kernel.
 """
+import math
+
 import numpy as np
 
 from .topology import TET_FACES
@@ -50,18 +52,29 @@ def worst_angles(nodes, tets):
 
 
 def _in_sphere(P, t, p):
-    """True where point *p* is strictly inside the circumsphere of element *t*."""
-    a, b, c, d = P[t[0]], P[t[1]], P[t[2]], P[t[3]]
-    M = np.array([b - a, c - a, d - a])
-    rhs = 0.5 * np.array([np.dot(b - a, b - a), np.dot(c - a, c - a), np.dot(d - a, d - a)])
-    try:
-        x = np.linalg.solve(M, rhs)
-    except np.linalg.LinAlgError:
+    """True where point *p* is strictly inside the circumsphere of element *t* (Python
+    floats: a call per element of a cavity, where numpy's per-call cost would dominate)."""
+    (ax, ay, az), (bx, by, bz), (cx, cy, cz), (dx, dy, dz) = P[t[:4]].tolist()
+    px, py, pz = float(p[0]), float(p[1]), float(p[2])
+    u = (bx - ax, by - ay, bz - az)
+    v = (cx - ax, cy - ay, cz - az)
+    w = (dx - ax, dy - ay, dz - az)
+    r = (0.5 * (u[0] * u[0] + u[1] * u[1] + u[2] * u[2]),
+         0.5 * (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]),
+         0.5 * (w[0] * w[0] + w[1] * w[1] + w[2] * w[2]))
+    # the centre x solves [u; v; w] x = r (Cramer's rule on the cofactors)
+    vw = (v[1] * w[2] - v[2] * w[1], v[2] * w[0] - v[0] * w[2], v[0] * w[1] - v[1] * w[0])
+    wu = (w[1] * u[2] - w[2] * u[1], w[2] * u[0] - w[0] * u[2], w[0] * u[1] - w[1] * u[0])
+    uv = (u[1] * v[2] - u[2] * v[1], u[2] * v[0] - u[0] * v[2], u[0] * v[1] - u[1] * v[0])
+    det = u[0] * vw[0] + u[1] * vw[1] + u[2] * vw[2]
+    if det == 0.0:
         return True          # flat: the sphere is unbounded on the side of p (or a plane)
-    if not np.all(np.isfinite(x)):
+    x = [(r[0] * vw[k] + r[1] * wu[k] + r[2] * uv[k]) / det for k in range(3)]
+    if not all(math.isfinite(c) for c in x):
         return True
-    r2 = float(np.dot(x, x))
-    return float(np.dot(p - a - x, p - a - x)) < r2 * (1.0 - 1e-12)
+    r2 = x[0] * x[0] + x[1] * x[1] + x[2] * x[2]
+    qx, qy, qz = px - ax - x[0], py - ay - x[1], pz - az - x[2]
+    return qx * qx + qy * qy + qz * qz < r2 * (1.0 - 1e-12)
 
 
 class _Adjacency:
@@ -133,9 +146,13 @@ def _try_insert(P, tets, labels, adj, t0, touched, centre):
 
 def _signed6_face(P, tet, apex, p):
     """Six times the signed volume of *tet* with its vertex *apex* moved to point *p*."""
-    q = [P[v] for v in tet]
-    q[apex] = p
-    return -np.dot(np.cross(q[1] - q[0], q[2] - q[0]), q[3] - q[0])
+    q = P[tet[:4]].tolist()
+    q[apex] = (float(p[0]), float(p[1]), float(p[2]))
+    (ax, ay, az), (bx, by, bz), (cx, cy, cz), (dx, dy, dz) = q
+    ux, uy, uz = bx - ax, by - ay, bz - az
+    vx, vy, vz = cx - ax, cy - ay, cz - az
+    wx, wy, wz = dx - ax, dy - ay, dz - az
+    return -((uy * vz - uz * vy) * wx + (uz * vx - ux * vz) * wy + (ux * vy - uy * vx) * wz)
 
 
 def split_slivers(nodes, tets, boundary_faces, labels=None, worst=WORST_DIHEDRAL, stats=None):

@@ -69,3 +69,21 @@ def test_good_mesh_is_returned_as_it_is():
     t = t[1:]   # without the flat element: a hole in the middle, but every element is good
     x2, t2, lab, added = steiner.split_slivers(x, t, hull_faces(t.astype(np.int32)))
     assert added == 0 and lab is None and np.array_equal(t2, t)
+
+
+def test_cavity_predicates_match_their_linear_algebra():
+    rng = np.random.default_rng(4)
+    t = np.arange(4)
+    for i in range(2000):
+        P = rng.random((4, 3))
+        p = rng.random(3)
+        a, b, c, d = P
+        x = np.linalg.solve(np.array([b - a, c - a, d - a]),
+                            0.5 * np.array([(b - a) @ (b - a), (c - a) @ (c - a), (d - a) @ (d - a)]))
+        assert steiner._in_sphere(P, t, p) == ((p - a - x) @ (p - a - x) < (x @ x) * (1 - 1e-12))
+        q = list(P)
+        q[i % 4] = p
+        ref = -np.dot(np.cross(q[1] - q[0], q[2] - q[0]), q[3] - q[0])
+        assert abs(steiner._signed6_face(P, t, i % 4, p) - ref) <= 1e-12 * max(1.0, abs(ref))
+    flat = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [1, 1, 0]], float)
+    assert steiner._in_sphere(flat, t, np.array([0.5, 0.5, 3.0]))

@@ -947,6 +947,21 @@ int fm_fill_volume(const double *verts, int64_t nv, const int32_t *tris, int64_t
                             double mg = margin * h, mg2 = mg * mg;
                             int bad = 0;
                             for (int64_t j = nstart[t]; j < nstart[t + 1] && !bad; j++) {
+                                /* the triangle's box and plane bound its distance from
+                                 * below: most of a bucket's list is farther than the margin
+                                 * from a given candidate */
+                                const double *tm = tmeta + 11 * nitems[j];
+                                double b2 = 0;
+                                for (int d = 0; d < 3; d++) {
+                                    double v = p[d] < tm[d] ? tm[d] - p[d]
+                                             : p[d] > tm[3 + d] ? p[d] - tm[3 + d] : 0.0;
+                                    b2 += v * v;
+                                }
+                                if (b2 >= mg2 && b2 > 0) continue;
+                                if (tm[10] > 0) {
+                                    double pd = fabs(dot3(tm + 6, p) - tm[9]);
+                                    if (pd >= mg * tm[10] && pd > 0) continue;
+                                }
                                 const double *A, *B, *C;
                                 tri_pts(verts, tris, nitems[j], &A, &B, &C);
                                 double d2 = tri_dist2(p, A, B, C);

@@ -169,8 +169,8 @@ def split_slivers(nodes, tets, boundary_faces, labels=None, worst=WORST_DIHEDRAL
     L = None if labels is None else np.asarray(labels).copy()
     S = np.asarray(boundary_faces, np.int64).reshape(-1, 3)
     added = tried = 0
+    w = worst_angles(P, T)
     for _ in range(ROUNDS):
-        w = worst_angles(P, T)
         bad = np.where(w < worst)[0]
         if not len(bad):
             break
@@ -209,6 +209,7 @@ def split_slivers(nodes, tets, boundary_faces, labels=None, worst=WORST_DIHEDRAL
             break
         P = np.vstack([P] + new_pts)
         T = np.vstack([T[~dead]] + new_tets)
+        w = np.concatenate([w[~dead], worst_angles(P, np.vstack(new_tets))])  # only the new
         if L is not None:
             L = np.concatenate([L[~dead]] + new_lab)
         if not busy:

@@ -424,7 +424,6 @@ def conform_solid(dom, st, solid_faces, rounds=24):
     for _ in range(rounds):
         P = np.vstack([surf_P, vol_P])
         tets = tetrahedralise(P)
-        tkeys = conform.tet_face_keys(tets, len(P))
         miss = conform.missing_triangles(tets, S, len(P))
         if not miss.any():
             break
@@ -484,6 +483,7 @@ def conform_solid(dom, st, solid_faces, rounds=24):
     outer = _outer_faces(solid_faces, len(dom.faces))
     S_outer = S[outer[S_face]]
     inside = lambda X: inout.inside(P, S_outer, X)  # noqa: E731  (S is watertight: one ray)
+    tkeys = conform.tet_face_keys(tets, len(P))     # of the final tetrahedra only
     keep = conform.classify(P, tets, S, inside, tkeys)
     tets = tets[keep]
     tkeys = tkeys[keep]

@@ -47,6 +47,14 @@ int fm_components(const int64_t *nb, const uint8_t *blocked, int64_t m, int k, i
 
 typedef struct { int64_t key, face; } face_key;
 
+/* the three node indices of a face in increasing order */
+static inline void sort3(int32_t *x, int32_t *y, int32_t *z) {
+    int32_t s;
+    if (*x > *y) { s = *x; *x = *y; *y = s; }
+    if (*y > *z) { s = *y; *y = *z; *z = s; }
+    if (*x > *y) { s = *x; *x = *y; *y = s; }
+}
+
 static int face_key_cmp(const void *pa, const void *pb) {
     const face_key *a = pa, *b = pb;
     if (a->key != b->key) return a->key < b->key ? -1 : 1;
@@ -57,10 +65,10 @@ static int face_key_cmp(const void *pa, const void *pb) {
  * each, in 0..npts-1), nb[4*t + f] = the tetrahedron sharing face f of t, whose nodes are
  * tets[4*t + faces[3*f + 0..2]] (-1 when none).  The faces are bucketed by their smallest
  * node (a counting sort, linear in m), and each bucket -- some 27 faces, thousands at a
- * node of high valence -- is sorted by its two other nodes (and the face index); equal neighbours in that order are joined, as a stable sort of all the
- * face keys would join them (of three equal faces, in an invalid mesh, the middle one is
- * joined to the one before it).  Memory: 16 bytes a face and 8 a node, counted against cap
- * bytes. */
+ * node of high valence -- is sorted by its two other nodes (and the face index); equal
+ * neighbours in that order are joined, as a stable sort of all the face keys would join
+ * them (of three equal faces, in an invalid mesh, the middle one is joined to the one
+ * before it).  Memory: 16 bytes a face and 8 a node, counted against cap bytes. */
 int fm_tet_adjacency(const int32_t *tets, int64_t m, int64_t npts, const int32_t *faces,
                      int64_t cap, int64_t *nb) {
     if (!tets || !faces || !nb || m < 0 || npts < 0 || m > (INT64_MAX / 8)) return FM_ERR_ARG;
@@ -80,11 +88,8 @@ int fm_tet_adjacency(const int32_t *tets, int64_t m, int64_t npts, const int32_t
     do {                                                                                   \
         const int32_t *t_ = tets + 4 * ((i) >> 2);                                         \
         const int32_t *f_ = faces + 3 * ((i) & 3);                                         \
-        int32_t x_ = t_[f_[0]], y_ = t_[f_[1]], z_ = t_[f_[2]], s_;                        \
-        if (x_ > y_) { s_ = x_; x_ = y_; y_ = s_; }                                        \
-        if (y_ > z_) { s_ = y_; y_ = z_; z_ = s_; }                                        \
-        if (x_ > y_) { s_ = x_; x_ = y_; y_ = s_; }                                        \
-        (a) = x_; (b) = y_; (c) = z_;                                                      \
+        (a) = t_[f_[0]]; (b) = t_[f_[1]]; (c) = t_[f_[2]];                                 \
+        sort3(&(a), &(b), &(c));                                                           \
     } while (0)
     for (int64_t i = 0; i < nf; i++) {
         int32_t a, b, c;
@@ -144,10 +149,8 @@ int fm_tet_face_keys(const int32_t *tets, int64_t m, int64_t base, const int32_t
     for (int64_t t = 0; t < m; t++) {
         const int32_t *c = tets + 4 * t;
         for (int f = 0; f < 4; f++) {
-            int32_t x = c[faces[3 * f]], y = c[faces[3 * f + 1]], z = c[faces[3 * f + 2]], s;
-            if (x > y) { s = x; x = y; y = s; }
-            if (y > z) { s = y; y = z; z = s; }
-            if (x > y) { s = x; x = y; y = s; }
+            int32_t x = c[faces[3 * f]], y = c[faces[3 * f + 1]], z = c[faces[3 * f + 2]];
+            sort3(&x, &y, &z);
             uint64_t k = ((uint64_t)(int64_t)x * B + (uint64_t)(int64_t)y) * B + (uint64_t)(int64_t)z;
             keys[4 * t + f] = (int64_t)k;
         }
@@ -178,23 +181,16 @@ int fm_faces_present(const int32_t *tets, int64_t m, int64_t npts, const int32_t
     int64_t *start = fm_alloc((size_t)npts + 1, sizeof(int64_t), ucap);
     face_key *tk = start ? fm_alloc((size_t)nt, sizeof(face_key), ucap) : NULL;
     if (!tk) { free(start); return FM_ERR_LIMIT; }
-#define SORT3(x, y, z)                                                                     \
-    do {                                                                                   \
-        int32_t s_;                                                                        \
-        if ((x) > (y)) { s_ = (x); (x) = (y); (y) = s_; }                                  \
-        if ((y) > (z)) { s_ = (y); (y) = (z); (z) = s_; }                                  \
-        if ((x) > (y)) { s_ = (x); (x) = (y); (y) = s_; }                                  \
-    } while (0)
     for (int64_t i = 0; i < nt; i++) {
         int32_t a = tris[3 * i], b = tris[3 * i + 1], c = tris[3 * i + 2];
-        SORT3(a, b, c);
+        sort3(&a, &b, &c);
         (void)b; (void)c;
         start[a + 1]++;
     }
     for (int64_t v = 0; v < npts; v++) start[v + 1] += start[v];
     for (int64_t i = 0; i < nt; i++) {
         int32_t a = tris[3 * i], b = tris[3 * i + 1], c = tris[3 * i + 2];
-        SORT3(a, b, c);
+        sort3(&a, &b, &c);
         int64_t pos = start[a]++;
         tk[pos].face = i;
         tk[pos].key = (int64_t)b * npts + c;
@@ -204,7 +200,7 @@ int fm_faces_present(const int32_t *tets, int64_t m, int64_t npts, const int32_t
         const int32_t *q = tets + 4 * t;
         for (int f = 0; f < 4; f++) {
             int32_t a = q[faces[3 * f]], b = q[faces[3 * f + 1]], c = q[faces[3 * f + 2]];
-            SORT3(a, b, c);
+            sort3(&a, &b, &c);
             int64_t lo = a > 0 ? start[a - 1] : 0, hi = start[a];
             if (lo == hi) continue;
             int64_t key = (int64_t)b * npts + c;
@@ -212,7 +208,6 @@ int fm_faces_present(const int32_t *tets, int64_t m, int64_t npts, const int32_t
                 if (tk[p].key == key) found[tk[p].face] = 1;
         }
     }
-#undef SORT3
     free(start);
     free(tk);
     return FM_OK;

@@ -141,8 +141,9 @@ int fm_accept(const double *fixed, const double *hf, int64_t nf,
  * into 8 children where the spacing is small (an octree per root cube, buckets = leaves, side
  * one and a half to three local spacings).  Tree node t has its first child at child[t]
  * (children are child[t] .. child[t]+7, child index 4*cx + 2*cy + cz, always after their
- * parent), or -1 for a bucket.  A bucket carries 27 samples of h on the 3x3x3 points of its half-cells (the
- * background grid, trilinear inside each half-cell), or the field is the constant h_const.
+ * parent), or -1 for a bucket.  A bucket carries 27 samples of h on the 3x3x3 points of its
+ * half-cells (the background grid, trilinear inside each half-cell), or the field is the
+ * constant h_const.
  *
  *      root cube           buckets (leaves)         samples of one bucket
  *   +-------+-------+    +---+---+-------+          o---o---o

@@ -90,6 +90,20 @@ def in_loops(q, loops):
     return inside
 
 
+def in_loops_exact(q, loops):
+    """``in_loops`` for points q given as (x, y) Fractions, in exact arithmetic."""
+    out = []
+    for qx, qy in q:
+        inside = False
+        for L in loops:
+            P = [(_F(x), _F(y)) for x, y in L.tolist()]
+            for (x0, y0), (x1, y1) in zip(P, P[1:] + P[:1]):
+                if y0 != y1 and (y0 > qy) != (y1 > qy):
+                    inside ^= qx < x0 + (qy - y0) * (x1 - x0) / (y1 - y0)
+        out.append(inside)
+    return np.array(out, dtype=bool)
+
+
 def loops_area(loops):
     """Area of the outer loop minus the holes' (each loop's shoelace sum with fsum)."""
     out = []
@@ -149,7 +163,14 @@ def check(xy, tris, segs, dl_oracle, loops=None, area=None, delaunay=True, piece
         assert dl_oracle.measure_sum(xy, tris) == pytest.approx(area, rel=1e-11, abs=0)
     if loops is not None:
         cen = xy[tris].mean(axis=1)
-        assert in_loops(cen, loops).all()
+        ins = in_loops(cen, loops)
+        # the centroid of a sliver along the boundary may round across it: those the
+        # floating-point test puts outside are decided on the exact centroid
+        X = [(_F(x), _F(y)) for x, y in xy.tolist()]
+        out = np.flatnonzero(~ins)
+        exact = [tuple(sum((X[v][k] for v in tris[t]), Fraction(0)) / 3 for k in range(2))
+                 for t in out.tolist()]
+        assert in_loops_exact(exact, loops).all()
     if delaunay:
         # interior edges that are no segment are locally Delaunay
         tri_of = {}
@@ -639,10 +660,24 @@ _NEAR_TWIN = ([np.array([[0.4119105658787508, 0.9112242784942943],
               np.array([[0.0, 0.0], [3.503246160812043e-46, 2.2420775429197073e-44]]))
 
 
+# a point 1.2e-16 above the reflex vertex of a notch: the triangle between them and the
+# notch's next vertex is a sliver whose rounded centroid falls outside the polygon
+_NOTCH = ([np.array([[9.21476212e-01, 3.88434796e-01], [6.98236818e-01, 7.15866849e-01],
+                     [3.65341024e-01, 9.30873749e-01], [-2.49306917e-02, 9.99689182e-01],
+                     [-4.11287103e-01, 9.11505852e-01], [-7.33051872e-01, 6.80172738e-01],
+                     [-9.39692621e-01, 3.42020143e-01], [-9.98756921e-01, -4.98458857e-02],
+                     [-9.00968868e-01, -4.33883739e-01], [-6.61685838e-01, -7.49781203e-01],
+                     [-3.18486650e-01, -9.47927346e-01], [7.47300936e-02, -9.97203797e-01],
+                     [4.56210657e-01, -8.89871809e-01], [7.66044443e-01, -6.42787610e-01],
+                     [5.00000000e-01, -1.22464680e-16]])],
+          np.array([[0.0, 0.0], [0.5, 0.0]]))
+
+
 @settings(max_examples=150, deadline=None,
           suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much])
 @given(dom=star_domains(), split=st.booleans())
 @example(dom=_NEAR_TWIN, split=False)
+@example(dom=_NOTCH, split=False)
 def test_random_polygons_property(dom, split, dl_oracle):
     """Either a valid constrained Delaunay triangulation of the polygon with holes, or an
     error whose claim holds exactly (equal points, segments that meet, a point on a
@@ -685,6 +720,12 @@ def test_random_polygons_property(dom, split, dl_oracle):
                 assert _on_segment(xy[p], xy[a], xy[b])
             out += list(zip(chain[:-1], chain[1:]))
         pieces = np.array(out)
+    if len(q) == 2 and np.array_equal(q, _NOTCH[1]) and np.array_equal(loops[0], _NOTCH[0][0]):
+        # the example is what it says: a centroid that rounds outside, exactly inside
+        out = ~in_loops(xy[tris].mean(axis=1), loops)
+        assert out.any()
+        assert not in_loops_exact([(_F(0.0), _F(0.0))], [np.array([[1.0, 1.0], [2.0, 1.0],
+                                                                   [2.0, 2.0]])])[0]
     check(xy, tris, segs, dl_oracle, loops=loops, pieces=pieces)
     assert info["parity_conflicts"] == 0
 

@@ -483,10 +483,10 @@ def conform_solid(dom, st, solid_faces, rounds=24):
     outer = _outer_faces(solid_faces, len(dom.faces))
     S_outer = S[outer[S_face]]
     inside = lambda X: inout.inside(P, S_outer, X)  # noqa: E731  (S is watertight: one ray)
-    tkeys = conform.tet_face_keys(tets, len(P))     # of the final tetrahedra only
-    keep = conform.classify(P, tets, S, inside, tkeys)
+    keep, nb = conform.classify(P, tets, S, inside, neighbours=True)
+    # the outer surface triangles, oriented outward as boundary faces of the kept tetrahedra
+    bf = conform.kept_boundary(tets, keep, nb)
     tets = tets[keep]
-    tkeys = tkeys[keep]
     if not len(tets):
         raise MeshingError("no tetrahedron is inside the surface mesh (a bug): please report "
                            "it with the shape")
@@ -502,9 +502,7 @@ def conform_solid(dom, st, solid_faces, rounds=24):
     remap, P, on, entity = drop_unused_nodes(used, P, on, entity)
     tets = remap[tets].astype(np.int32)
     S = remap[S].astype(np.int32)
-    # the outer surface triangles, oriented outward as boundary faces of the kept tetrahedra
-    # (face keys stay valid: the renumbering keeps the order of the nodes)
-    bf = conform.boundary_faces(tets, tkeys, len(used))
+    bf = remap[bf].astype(np.int32)
     ids = _match_faces(bf, S, S_face)
     n_outer = int(outer[S_face].sum())
     if len(bf) != n_outer or (ids < 0).any():

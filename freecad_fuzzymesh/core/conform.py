@@ -46,14 +46,13 @@ def _graph():
     lib = native.load("graph")
     if not getattr(lib, "_fm_bound", False):
         i32p, i64p = ctypes.POINTER(ctypes.c_int32), ctypes.POINTER(ctypes.c_int64)
-        lib.fm_tet_face_keys.restype = ctypes.c_int
-        lib.fm_tet_face_keys.argtypes = [i32p, ctypes.c_int64, ctypes.c_int64, i32p, i64p]
         lib.fm_tet_adjacency.restype = ctypes.c_int
         lib.fm_tet_adjacency.argtypes = [i32p, ctypes.c_int64, ctypes.c_int64, i32p,
                                          ctypes.c_int64, i64p]
         lib.fm_faces_present.restype = ctypes.c_int
         lib.fm_faces_present.argtypes = [i32p, ctypes.c_int64, ctypes.c_int64, i32p, i32p,
                                          ctypes.c_int64, ctypes.c_int64,
+                                         ctypes.POINTER(ctypes.c_uint8),
                                          ctypes.POINTER(ctypes.c_uint8)]
         lib.fm_components.restype = ctypes.c_int
         lib.fm_components.argtypes = [i64p, ctypes.POINTER(ctypes.c_uint8), ctypes.c_int64,
@@ -66,29 +65,23 @@ def _tets_i32(tets):
     return np.ascontiguousarray(tets, dtype=np.int32).reshape(-1, 4)
 
 
-def tet_face_keys(tets, n_points):
-    """(M, 4) integer keys of the faces of TET_FACES, for a mesh of *n_points* nodes; build
-    them once per triangulation and pass them as ``keys`` to the functions below."""
-    t = _tets_i32(tets)
-    keys = np.empty((len(t), 4), np.int64)
-    native.check(_graph().fm_tet_face_keys(
-        native.ptr(t, ctypes.c_int32), len(t), int(n_points) + 1,
-        native.ptr(_FACES_I32, ctypes.c_int32), native.ptr(keys, ctypes.c_int64)),
-        "face keys of %d tetrahedra" % len(t))
-    return keys
-
-
-def faces_present(tets, tris, n_points):
+def faces_present(tets, tris, n_points, per_tet=False):
     """Boolean mask: which triangles are faces of the tetrahedra (C kernel ``graph.c``:
-    the triangles bucketed by their smallest node, linear in the tetrahedra)."""
+    the triangles bucketed by their smallest node, linear in the tetrahedra); with
+    ``per_tet`` also the (M, 4) mask of the tetrahedra's faces (TET_FACES order) that are
+    among the triangles."""
     t = _tets_i32(tets)
     tr = np.ascontiguousarray(tris, dtype=np.int32).reshape(-1, 3)
     found = np.zeros(len(tr), np.uint8)
+    tf = np.zeros((len(t), 4), np.uint8) if per_tet else None
     native.check(_graph().fm_faces_present(
         native.ptr(t, ctypes.c_int32), len(t), int(n_points),
         native.ptr(_FACES_I32, ctypes.c_int32), native.ptr(tr, ctypes.c_int32), len(tr),
-        native.memory_cap_bytes(), native.ptr(found, ctypes.c_uint8)),
+        native.memory_cap_bytes(), native.ptr(found, ctypes.c_uint8),
+        None if tf is None else native.ptr(tf, ctypes.c_uint8)),
         "faces of %d tetrahedra among %d triangles" % (len(t), len(tr)))
+    if per_tet:
+        return found.astype(bool), tf.astype(bool)
     return found.astype(bool)
 
 
@@ -232,30 +225,12 @@ def flip_to_match(points, tets, tris, tri_face, missing):
     return tris.astype(np.int32), flips
 
 
-def _in_table(keys, table):
-    """Which of the (many) *keys* occur in the (small) *table*: sorts the table only."""
-    st = np.sort(table)
-    if not len(st):
-        return np.zeros(len(keys), bool)
-    pos = np.clip(np.searchsorted(st, keys), 0, len(st) - 1)
-    return st[pos] == keys
-
-
-def tet_adjacency(tets, keys=None, n_points=None):
-    """(M, 4) neighbour across each face of TET_FACES (-1 on the hull), the face keys and
-    their base m (keys from ``tet_face_keys(tets, n_points)`` may be passed in)."""
-    if n_points is None:
-        n_points = int(tets.max()) + 1 if len(tets) else 0
-    if keys is None:
-        keys = tet_face_keys(tets, n_points)
-    m = int(n_points) + 1
-    return tet_neighbours(tets, n_points), keys.reshape(-1, 4), m
-
-
-def boundary_faces(tets, keys=None, n_points=None):
+def boundary_faces(tets, n_points=None):
     """Faces used by exactly one tetrahedron, oriented outward (counter-clockwise seen from
     outside), tetrahedron by tetrahedron in TET_FACES order."""
-    nb, _, _ = tet_adjacency(tets, keys, n_points)
+    if n_points is None:
+        n_points = int(np.max(tets)) + 1 if len(tets) else 0
+    nb = tet_neighbours(tets, n_points)
     return np.asarray(tets)[:, TET_FACES][nb < 0].astype(np.int32)
 
 
@@ -288,20 +263,23 @@ def flood_components(nb, blocked):
     return int(count.value), label
 
 
-def components(tets, tris, keys=None, n_points=None):
+def components(tets, tris, n_points=None):
     """Connected components of tetrahedra joined across faces that are not in *tris*:
     (count, label per tetrahedron, neighbours (M, 4), blocked (M, 4))."""
-    nb, key, m = tet_adjacency(tets, keys, n_points)
-    blocked = _in_table(key.ravel(), face_keys(tris, m)).reshape(key.shape)
+    if n_points is None:
+        n_points = int(np.max(tets)) + 1 if len(tets) else 0
+    nb = tet_neighbours(tets, n_points)
+    blocked = faces_present(tets, tris, n_points, per_tet=True)[1]
     ncomp, label = flood_components(nb, blocked)
     return ncomp, label, nb, blocked
 
 
-def classify(points, tets, tris, inside_fn, keys=None):
+def classify(points, tets, tris, inside_fn, neighbours=False):
     """Boolean mask of the tetrahedra inside the surface *tris* (see module docstring);
-    *keys*: ``tet_face_keys(tets, len(points))`` when already built."""
+    with ``neighbours`` also the (M, 4) neighbours of all the tetrahedra (for
+    :func:`kept_boundary`)."""
     from .quality import tet_volumes
-    ncomp, label, nb, blocked = components(tets, tris, keys, len(points))
+    ncomp, label, nb, blocked = components(tets, tris, len(points))
     hull_open = ((nb < 0) & ~blocked).any(axis=1)
     outside = np.zeros(ncomp, bool)
     outside[np.unique(label[hull_open])] = True
@@ -312,7 +290,19 @@ def classify(points, tets, tris, inside_fn, keys=None):
     w_in = np.bincount(label[todo], weights=vol * ins, minlength=ncomp)
     w_all = np.bincount(label[todo], weights=vol, minlength=ncomp)
     comp_inside = ~outside & (w_in > 0.5 * w_all)
-    return comp_inside[label]
+    keep = comp_inside[label]
+    return (keep, nb) if neighbours else keep
+
+
+def kept_boundary(tets, keep, nb):
+    """The boundary faces of ``tets[keep]`` (as :func:`boundary_faces` gives them, outward,
+    tetrahedron by tetrahedron in TET_FACES order) from the neighbours *nb* of all of
+    *tets*: a kept element's face is on the boundary where no element, or one not kept, is
+    across it."""
+    keep = np.asarray(keep, bool)
+    nk = nb[keep]
+    out = (nk < 0) | ~keep[np.maximum(nk, 0)]
+    return np.asarray(tets)[keep][:, TET_FACES][out].astype(np.int32)
 
 
 def sample_per_component(label, ncomp, wanted, per=64):
@@ -369,19 +359,22 @@ def remove_boundary_caps(points, tets, bfaces, bface_ids, is_fixed=None,
     bface_ids = np.asarray(bface_ids)
     removed = 0
     for _ in range(rounds):
-        m = len(points) + 1
-        bkey = face_keys(bfaces, m)
-        order = np.argsort(bkey)
-        sk = bkey[order]
-        tf = tets[:, TET_FACES]                                   # (M, 4, 3)
-        tkey = face_keys(tf.reshape(-1, 3), m).reshape(-1, 4)
-        pos = np.clip(np.searchsorted(sk, tkey), 0, max(len(sk) - 1, 0))
-        on_b = (sk[pos] == tkey) if len(sk) else np.zeros(tkey.shape, bool)
+        on_b = faces_present(tets, bfaces, len(points), per_tet=True)[1]
         cand = np.flatnonzero(on_b.sum(axis=1) == 2)
         if not len(cand):
             break
         dmin = tet_dihedral_angles(points, tets[cand]).min(axis=1)
         cand = cand[dmin < min_dihedral]
+        # the boundary faces of the candidates, looked up among the sorted face keys
+        m = len(points) + 1
+        bkey = face_keys(bfaces, m)
+        order = np.argsort(bkey)
+        sk = bkey[order]
+        tf = tets[:, TET_FACES]                                   # (M, 4, 3)
+        pos = np.zeros(on_b.shape, np.int64)
+        if len(cand):
+            ck = face_keys(tf[cand].reshape(-1, 3), m)
+            pos[cand] = np.clip(np.searchsorted(sk, ck), 0, len(sk) - 1).reshape(-1, 4)
         drop, add_f, add_id, gone = [], [], [], set()
         for t in cand.tolist():
             faces = np.flatnonzero(on_b[t])

@@ -42,12 +42,29 @@ def _lib():
                   ctypes.c_int64, P(ctypes.c_int32), P(ctypes.c_int32), ctypes.c_int64,
                   P(ctypes.c_int8), ctypes.c_double, ctypes.c_int32, ctypes.c_int32, P(ctypes.c_int64),
                   ctypes.c_int64]
+    q = lib.fm_tet_qualities
+    q.restype = ctypes.c_int
+    q.argtypes = [P(ctypes.c_double), ctypes.c_int64, P(ctypes.c_int32), ctypes.c_int64,
+                  P(ctypes.c_double)]
     return lib
 
 
 def quality_limit(angle_deg):
     """The scaled dihedral sine of an element whose worst dihedral angle is *angle_deg*."""
     return math.sin(math.radians(angle_deg)) / SIN_REGULAR
+
+
+def qualities(nodes, tets):
+    """(M,) the driving quality of each element (module doc): its smallest dihedral sine
+    over the regular tetrahedron's, 0 for a flat element, -1 for an inverted one."""
+    x = native.as_f64(np.asarray(nodes, dtype=np.float64).reshape(-1, 3), 3)
+    t = native.as_i32(np.asarray(tets)[:, :4])
+    out = np.empty(len(t))
+    native.check(_lib().fm_tet_qualities(native.ptr(x, ctypes.c_double), len(x),
+                                         native.ptr(t, ctypes.c_int32), len(t),
+                                         native.ptr(out, ctypes.c_double)),
+                 "qualities of %d tetrahedra" % len(t))
+    return out
 
 
 def improve(nodes, tets, boundary_faces=None, fixed_mask=None, target_min_dihedral=18.0,

@@ -12,8 +12,8 @@ positive and the worst is better than the worst it replaces.  The optimiser then
 the new nodes like any other interior node.
 
 The work is per bad element (a handful on a mesh of a million), in Python over the
-elements' face neighbours and boundary flags (``conform.components``, built in C once a
-round), not in the optimiser's kernel.
+elements' face neighbours and boundary flags (``conform.tet_neighbours`` and
+``conform.faces_present``, built in C once a round), not in the optimiser's kernel.
 """
 import math
 
@@ -31,24 +31,12 @@ ROUNDS = 3              # rebuild the neighbours and try the elements left near 
 
 def worst_angles(nodes, tets):
     """Per element, the smaller of its smallest dihedral angle and 180 - its largest, in
-    degrees: the arcsine of its smallest dihedral sine, sin = 3 V |e| / (2 A1 A2) at the
-    edge e between faces of areas A1 and A2."""
-    p = nodes[tets[:, :4]]
-    vol = np.abs(np.einsum("ij,ij->i", np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]),
-                           p[:, 3] - p[:, 0])) / 6.0
-    area = np.empty((len(tets), 4))   # area[:, k]: the face opposite vertex k
-    for k in range(4):
-        a, b, c = [m for m in range(4) if m != k]
-        area[:, k] = 0.5 * np.linalg.norm(np.cross(p[:, b] - p[:, a], p[:, c] - p[:, a]), axis=1)
-    smin = np.full(len(tets), np.inf)
-    for i in range(4):
-        for j in range(i + 1, 4):
-            k, l = [m for m in range(4) if m not in (i, j)]
-            e = np.linalg.norm(p[:, j] - p[:, i], axis=1)
-            with np.errstate(divide="ignore", invalid="ignore"):
-                s = 1.5 * vol * e / (area[:, k] * area[:, l])
-            smin = np.minimum(smin, np.nan_to_num(s, nan=0.0, posinf=0.0))
-    return np.degrees(np.arcsin(np.clip(smin, 0.0, 1.0)))
+    degrees (0 for a flat or inverted element): the arcsine of its smallest dihedral sine,
+    sin = 3 V |e| / (2 A1 A2) at the edge e between faces of areas A1 and A2 (C kernel
+    ``optimize.c``, the optimiser's own quality)."""
+    from .optimize import SIN_REGULAR, qualities
+    q = qualities(nodes, tets)
+    return np.degrees(np.arcsin(np.clip(q * SIN_REGULAR, 0.0, 1.0)))
 
 
 def _in_sphere(P, t, p):
@@ -82,9 +70,9 @@ class _Adjacency:
     insertion of this round has removed) and whether that face must stay."""
 
     def __init__(self, tets, boundary_faces, n_points, dead):
-        from .conform import components
-        _, _, self.nb, blocked = components(tets, boundary_faces, n_points=n_points)
-        self.blocked = np.asarray(blocked, bool)
+        from .conform import faces_present, tet_neighbours
+        self.nb = tet_neighbours(tets, n_points)
+        self.blocked = faces_present(tets, boundary_faces, n_points, per_tet=True)[1]
         self.dead = dead
 
     def across(self, t, fi):

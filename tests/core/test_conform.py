@@ -162,6 +162,11 @@ def test_faces_present_matches_face_keys():
     assert ref[:400].all() and not ref[400:800].all()
     assert np.array_equal(got, ref)
     assert np.array_equal(conform.missing_triangles(tets, tris, len(pts)), ~ref)
+    # the other way round: which faces of each tetrahedron are among the triangles
+    got2, per_tet = conform.faces_present(tets, tris, len(pts), per_tet=True)
+    assert np.array_equal(got2, ref) and per_tet.shape == (len(tets), 4)
+    ref_t = np.isin(conform.face_keys(faces, m), conform.face_keys(tris, m)).reshape(-1, 4)
+    assert ref_t.sum() >= 400 and np.array_equal(per_tet, ref_t)
     assert conform.faces_present(tets, np.zeros((0, 3), np.int32), len(pts)).shape == (0,)
     from freecad_fuzzymesh.errors import NativeError
     with pytest.raises(NativeError, match="invalid arguments"):
@@ -174,15 +179,17 @@ def test_tet_neighbours_rejects_bad_node():
         conform.tet_neighbours(np.array([[0, 1, 2, 9]]), 4)
 
 
-def test_tet_face_keys_equal_numpy_keys():
-    """The C face keys equal the ones numpy builds for triangles (they are compared with
-    each other), for a mesh and for node numbers large enough to wrap 64 bits."""
-    from freecad_fuzzymesh.core.mesh import TET_FACES
-    rng = np.random.default_rng(2)
-    tets = delaunay_3d(rng.random((2000, 3)))
-    ref = conform._face_keys(tets[:, TET_FACES].reshape(-1, 3), 2001).reshape(-1, 4)
-    assert np.array_equal(conform.tet_face_keys(tets, 2000), ref)
-    big = rng.integers(0, 2 ** 31 - 1, size=(50, 4)).astype(np.int32)
-    with np.errstate(over="ignore"):
-        ref = conform._face_keys(big[:, TET_FACES].reshape(-1, 3), 2 ** 31).reshape(-1, 4)
-    assert np.array_equal(conform.tet_face_keys(big, 2 ** 31 - 1), ref)
+def test_kept_boundary_is_the_boundary_of_the_kept_tetrahedra():
+    """From the neighbours of the whole mesh, the boundary of a subset equals the one
+    computed on the subset alone (same faces, same order, outward)."""
+    rng = np.random.default_rng(5)
+    pts = rng.random((1500, 3))
+    tets = delaunay_3d(pts)
+    nb = conform.tet_neighbours(tets, len(pts))
+    keep = np.linalg.norm(pts[tets].mean(axis=1) - 0.5, axis=1) < 0.35
+    assert 0 < keep.sum() < len(tets)
+    got = conform.kept_boundary(tets, keep, nb)
+    ref = conform.boundary_faces(tets[keep])
+    assert len(got) > 100 and np.array_equal(got, ref)
+    assert np.array_equal(conform.kept_boundary(tets, np.ones(len(tets), bool), nb),
+                          conform.boundary_faces(tets))

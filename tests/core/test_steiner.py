@@ -62,6 +62,8 @@ def test_worst_angles_match_the_dihedral_angles():
     A = q.tet_dihedral_angles(x, t)
     assert np.allclose(steiner.worst_angles(x, t), np.minimum(A.min(1), 180 - A.max(1)),
                        atol=1e-7)
+    # an inverted element (two nodes swapped) counts as flat: 0 degrees
+    assert (steiner.worst_angles(x, t[:, [1, 0, 2, 3]]) == 0.0).all()
 
 
 def test_good_mesh_is_returned_as_it_is():

@@ -136,42 +136,25 @@ int fm_tet_adjacency(const int32_t *tets, int64_t m, int64_t npts, const int32_t
     return FM_OK;
 }
 
-/* fm_tet_face_keys(tets, m, base, faces, keys): keys[4*t + f] = (a * base + b) * base + c
- * for the nodes a <= b <= c of face f of tetrahedron t (nodes tets[4*t + faces[3*f + i]]),
- * in 64-bit arithmetic that wraps as numpy's does, so that the keys equal the ones numpy
- * builds for the surface triangles. */
-int fm_tet_face_keys(const int32_t *tets, int64_t m, int64_t base, const int32_t *faces,
-                     int64_t *keys) {
-    if (!tets || !faces || !keys || m < 0 || base < 1) return FM_ERR_ARG;
-    for (int f = 0; f < 12; f++)
-        if (faces[f] < 0 || faces[f] > 3) return FM_ERR_ARG;
-    const uint64_t B = (uint64_t)base;
-    for (int64_t t = 0; t < m; t++) {
-        const int32_t *c = tets + 4 * t;
-        for (int f = 0; f < 4; f++) {
-            int32_t x = c[faces[3 * f]], y = c[faces[3 * f + 1]], z = c[faces[3 * f + 2]];
-            sort3(&x, &y, &z);
-            uint64_t k = ((uint64_t)(int64_t)x * B + (uint64_t)(int64_t)y) * B + (uint64_t)(int64_t)z;
-            keys[4 * t + f] = (int64_t)k;
-        }
-    }
-    return FM_OK;
-}
-
-/* fm_faces_present(tets, m, npts, faces, tris, nt, cap, found): found[i] = 1 where triangle
- * i (3 node indices in 0..npts-1, any order) is a face of one of the tetrahedra 0..m-1 (faces
- * as in fm_tet_adjacency), else 0.  The triangles are bucketed by their smallest node (a
- * counting sort), and each tetrahedron face looks in the bucket of its own smallest node:
- * linear in m + nt, every copy of a repeated triangle found.  Memory: 16 bytes a triangle and
- * 8 a node, counted against cap bytes. */
+/* fm_faces_present(tets, m, npts, faces, tris, nt, cap, found, tet_found): found[i] = 1
+ * where triangle i (3 node indices in 0..npts-1, any order) is a face of one of the
+ * tetrahedra 0..m-1 (faces as in fm_tet_adjacency), else 0; tet_found (may be NULL) the
+ * other way round: tet_found[4*t + f] = 1 where face f of tetrahedron t is one of the
+ * triangles.  The triangles are bucketed by their smallest node (a counting sort), and each
+ * tetrahedron face looks in the bucket of its own smallest node: linear in m + nt, every
+ * copy of a repeated triangle found.  Memory: 16 bytes a triangle and 8 a node, counted
+ * against cap bytes. */
 int fm_faces_present(const int32_t *tets, int64_t m, int64_t npts, const int32_t *faces,
-                     const int32_t *tris, int64_t nt, int64_t cap, uint8_t *found) {
+                     const int32_t *tris, int64_t nt, int64_t cap, uint8_t *found,
+                     uint8_t *tet_found) {
     if ((m && !tets) || (nt && (!tris || !found)) || !faces || m < 0 || nt < 0 || npts < 0 ||
         m > (INT64_MAX / 8))
         return FM_ERR_ARG;
     for (int f = 0; f < 12; f++)
         if (faces[f] < 0 || faces[f] > 3) return FM_ERR_ARG;
     for (int64_t i = 0; i < nt; i++) found[i] = 0;
+    if (tet_found)
+        for (int64_t i = 0; i < 4 * m; i++) tet_found[i] = 0;
     if (nt == 0 || m == 0) return FM_OK;
     for (int64_t i = 0; i < 4 * m; i++)
         if (tets[i] < 0 || tets[i] >= npts) return FM_ERR_ARG;
@@ -205,7 +188,10 @@ int fm_faces_present(const int32_t *tets, int64_t m, int64_t npts, const int32_t
             if (lo == hi) continue;
             int64_t key = (int64_t)b * npts + c;
             for (int64_t p = lo; p < hi; p++)
-                if (tk[p].key == key) found[tk[p].face] = 1;
+                if (tk[p].key == key) {
+                    found[tk[p].face] = 1;
+                    if (tet_found) tet_found[4 * t + f] = 1;
+                }
         }
     }
     free(start);

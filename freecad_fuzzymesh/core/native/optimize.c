@@ -664,3 +664,13 @@ done:
     free(m.frozen); free(m.vseen); free(m.vchg); free(m.vfail); free(m.ttry); free(bad); free(m.cons.slot);
     return status;
 }
+
+/* fm_tet_qualities(nodes, nn, tets, nt, out): out[t] = the scaled smallest dihedral sine
+ * of tetrahedron t (fm_tetgeom.h: 1 for the regular one, 0 flat, -1 inverted) */
+int fm_tet_qualities(const double *nodes, int64_t nn, const int32_t *tets, int64_t nt,
+                     double *out) {
+    if ((nt && (!nodes || !tets || !out)) || nn < 0 || nt < 0) return FM_ERR_ARG;
+    for (int64_t k = 0; k < 4 * nt; k++) if (tets[k] < 0 || tets[k] >= nn) return FM_ERR_ARG;
+    for (int64_t t = 0; t < nt; t++) out[t] = fm_tet_quality_idx(nodes, tets + 4 * t);
+    return FM_OK;
+}

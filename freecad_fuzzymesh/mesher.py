@@ -421,9 +421,10 @@ def conform_solid(dom, st, solid_faces, rounds=24):
             "(a local pattern), or keep the feature-size pattern on" % (solid, why, where),
             solid=solid, face=worst[0] + 1 if worst else None)
 
+    live = _RecoveryTets()
     for _ in range(rounds):
         P = np.vstack([surf_P, vol_P])
-        tets = tetrahedralise(P)
+        tets = live.tetrahedra(surf_P, vol_P)
         miss = conform.missing_triangles(tets, S, len(P))
         if not miss.any():
             break
@@ -456,6 +457,7 @@ def conform_solid(dom, st, solid_faces, rounds=24):
             keep[enc - len(surf_P)] = False
             vol_P = vol_P[keep]
             removed += len(enc)
+            live.reset()
         # triangles that no volume node stops: surface nodes do, so refine the surface
         T = S[miss][~blocked]
         if not len(T):
@@ -587,12 +589,39 @@ def explicit_layout_nodes(field, fixed, hfixed, bverts, btris):
     return X[keep]
 
 
-def tetrahedralise(points):
-    """Delaunay tetrahedra (native Bowyer-Watson kernel, core.delaunay), SMESH-oriented."""
-    from .core import delaunay
-    tets = delaunay.delaunay_3d(points)
-    # the kernel orients det[b-a, c-a, d-a] > 0; SMESH stores the opposite orientation
-    return np.ascontiguousarray(tets[:, [0, 2, 1, 3]], dtype=np.int32)
+class _RecoveryTets:
+    """The Delaunay tetrahedra of the nodes [surface nodes, volume nodes] through the rounds
+    of boundary recovery, SMESH-oriented.  A round that only adds surface nodes (edge
+    splits, appended to the surface nodes) inserts them into the live triangulation of the
+    round before instead of triangulating every node again; a round that removes volume
+    nodes starts over (``reset``).  The triangulation holds the nodes in the order it got
+    them, [first surface nodes, volume nodes, added surface nodes]: its tetrahedra are
+    renumbered to the caller's order."""
+
+    def __init__(self):
+        self.tri = None
+
+    def reset(self):
+        self.tri = None
+
+    def tetrahedra(self, surf_P, vol_P):
+        from .core import delaunay
+        ns, nv = len(surf_P), len(vol_P)
+        if self.tri is None or nv != self.nv or ns < self.ns:
+            self.tri = delaunay.Delaunay3D(np.vstack([surf_P, vol_P]))
+            self.ns0 = self.ns = ns
+            self.nv = nv
+        elif ns > self.ns:
+            self.tri.insert(surf_P[self.ns:])
+            self.ns = ns
+        t = self.tri.tetrahedra()
+        if ns > self.ns0:
+            n0 = self.ns0
+            remap = np.concatenate([np.arange(n0), ns + np.arange(nv),
+                                    n0 + np.arange(ns - n0)]).astype(np.int32)
+            t = remap[t]
+        # the kernel orients det[b-a, c-a, d-a] > 0; SMESH stores the opposite orientation
+        return np.ascontiguousarray(t[:, [0, 2, 1, 3]], dtype=np.int32)
 
 
 def make_second_order(dom, points, tets, bfaces, bface_ids, on, entity, stats=None):

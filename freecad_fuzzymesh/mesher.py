@@ -313,11 +313,15 @@ def check_closed_surface(dom, ns, T, T_face, solid):
                            % solid, solid=solid)
     e = np.sort(np.concatenate([T[:, [0, 1]], T[:, [1, 2]], T[:, [2, 0]]]), axis=1)
     ef = np.concatenate([T_face, T_face, T_face])
-    uniq, inv, cnt = np.unique(e, axis=0, return_inverse=True, return_counts=True)
+    # each edge as one integer key (a 1-D sort, far cheaper than unique rows)
+    e64 = e.astype(np.int64)
+    key = e64[:, 0] * (int(e64.max()) + 1) + e64[:, 1]
+    uk, inv, cnt = np.unique(key, return_inverse=True, return_counts=True)
     bad = np.flatnonzero(cnt != 2)
     if not len(bad):
         return
     inv = inv.ravel()
+    uniq = e[np.unique(inv, return_index=True)[1]]
     k = bad[0]
     a, b = (int(x) for x in uniq[k])
     faces = sorted({int(f) for f in ef[inv == k]})

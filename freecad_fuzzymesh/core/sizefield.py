@@ -109,25 +109,24 @@ class Sources:
         lev = np.floor(np.log(self.h) / math.log(level)).astype(np.int64)
         side = cell * level ** lev.astype(np.float64)
         q = np.floor(self.points / side[:, None]).astype(np.int64)
-        key = np.column_stack([lev, q])
-        _, inv, cnt = np.unique(key, axis=0, return_inverse=True, return_counts=True)
-        inv = inv.ravel()
+        # the group of each source: its level and grid cell ranked into one integer, a
+        # column at a time (1-D sorts, far cheaper than unique rows)
+        inv = np.zeros(k, np.int64)
+        for col in (lev, q[:, 0], q[:, 1], q[:, 2]):
+            _, r = np.unique(col, return_inverse=True)
+            _, inv = np.unique(inv * (int(r.max()) + 1) + r.ravel(), return_inverse=True)
+            inv = inv.ravel()
+        cnt = np.bincount(inv)
         if len(cnt) == k:
             return self
-        g = len(cnt)
-        c = np.zeros((g, 3))
-        np.add.at(c, inv, self.points)
+        c = np.column_stack([np.bincount(inv, weights=self.points[:, d]) for d in range(3)])
         c /= cnt[:, None]
         reach = np.linalg.norm(self.points - c[inv], axis=1) + self.radius
-        r = np.zeros(g)
-        np.maximum.at(r, inv, reach)
-        h = np.full(g, np.inf)
-        np.minimum.at(h, inv, self.h)
         order = np.lexsort((self.h, inv))        # per group, its finest member first
-        first = order[np.r_[0, np.flatnonzero(np.diff(inv[order])) + 1]]
-        reason = np.empty(g, np.int8)
-        reason[inv[first]] = self.reason[first]
-        return Sources(c, h, r, reason)
+        starts = np.r_[0, np.flatnonzero(np.diff(inv[order])) + 1]
+        first = order[starts]
+        r = np.maximum.reduceat(reach[order], starts)
+        return Sources(c, self.h[first], r, self.reason[first])
 
     def summary(self):
         """{reason name: (count, smallest h)}."""

@@ -62,3 +62,30 @@ def test_freecad_keeps_running_after_errors():
         fm.mesh_shape(open_shell(), [fm.Uniform(spacing=2.0)])
     mesh = fm.mesh_shape(Part.makeBox(10, 10, 10), [fm.Uniform(spacing=2.5)])
     assert len(mesh.elements) > 0
+
+
+def test_surface_mesh_that_is_not_closed_names_the_face_and_edge():
+    """A surface mesh with a free edge, or with an edge in three triangles, is refused with
+    the solid, the faces and the CAD edge named (mesher.check_closed_surface)."""
+    import numpy as np
+    from freecad_fuzzymesh import mesher
+    from freecad_fuzzymesh.cad.domain import Domain
+    from freecad_fuzzymesh.core.density import SpacingField
+    dom = Domain(Part.makeBox(10, 10, 10))
+    ns = dom.sample(SpacingField([fm.Uniform(spacing=3.0).to_core()]))
+    S, S_face = mesher.surface_mesh(dom, ns)
+    mesher.check_closed_surface(dom, ns, S, S_face, 1)          # closed: no error
+    with pytest.raises(fm.MeshingError) as err:
+        mesher.check_closed_surface(dom, ns, S[1:], S_face[1:], 1)
+    msg = str(err.value)
+    # the free edges are those of the removed triangle: the face named holds a triangle
+    # on one of them
+    t0 = set(S[0].tolist())
+    near = {int(f) + 1 for t, f in zip(S[1:], S_face[1:]) if len(t0 & set(t.tolist())) == 2}
+    assert "solid 1" in msg and "free edge" in msg
+    assert any("face %d (Plane" % f in msg for f in near)
+    assert "at 3 edge(s)" in msg and "smaller spacing" in msg
+    with pytest.raises(fm.MeshingError) as err:
+        mesher.check_closed_surface(dom, ns, np.vstack([S, S[:1]]),
+                                    np.concatenate([S_face, S_face[:1]]), 1)
+    assert "3 triangles" in str(err.value) and "share one mesh edge" in str(err.value)

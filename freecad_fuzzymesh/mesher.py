@@ -432,10 +432,11 @@ def conform_solid(dom, st, solid_faces, rounds=24):
         miss = conform.missing_triangles(tets, S, len(P))
         if not miss.any():
             break
-        S, nflip = conform.flip_to_match(P, tets, S, S_face, miss)
+        S, nflip, flipped = conform.flip_to_match(P, tets, S, S_face, miss,
+                                                  return_flipped=True)
         flips += nflip
         if nflip:
-            miss = conform.missing_triangles(tets, S, len(P))
+            miss = miss & ~flipped       # a flipped pair is two faces of the tetrahedra
             if not miss.any():
                 break
         Tm = P[S[miss]]

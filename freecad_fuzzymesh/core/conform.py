@@ -162,7 +162,7 @@ def split_edges(tris, tri_face, edges, n0):
     return tris.astype(np.int32), faces, np.array(done, np.int64).reshape(-1, 3)
 
 
-def flip_to_match(points, tets, tris, tri_face, missing):
+def flip_to_match(points, tets, tris, tri_face, missing, return_flipped=False):
     r"""Flip surface diagonals so that missing triangles become faces of the tetrahedra.
 
     Co-circular surface nodes (planar faces sampled on a lattice) let the Delaunay
@@ -174,7 +174,9 @@ def flip_to_match(points, tets, tris, tri_face, missing):
         | / |   ->   | \ |
         a---d        a---d
 
-    Returns (tris, number of flips); orientation follows the original triangles' normals.
+    Returns (tris, number of flips), with ``return_flipped`` also the (T,) mask of the
+    triangles replaced (each now a face of the tetrahedra); orientation follows the original
+    triangles' normals.
     """
     tris = np.array(tris, dtype=np.int64)
     m = int(max(tris.max(), tets.max())) + 2
@@ -200,7 +202,8 @@ def flip_to_match(points, tets, tris, tri_face, missing):
         parts.append((M[sel], t2[sel], a[sel], b[sel], c[sel], d[sel]))
     t1, t2, a, b, c, d = (np.concatenate(x) for x in zip(*parts))
     if not len(t1):
-        return tris.astype(np.int32), 0
+        out = tris.astype(np.int32), 0
+        return out + (np.zeros(len(tris), bool),) if return_flipped else out
     P = points
     n_ref = (np.cross(P[b] - P[a], P[c] - P[a]) +
              np.cross(P[tris[t2, 1]] - P[tris[t2, 0]], P[tris[t2, 2]] - P[tris[t2, 0]]))
@@ -222,7 +225,7 @@ def flip_to_match(points, tets, tris, tri_face, missing):
             tris[t1], tris[t2] = n1, n2
             used[t1] = used[t2] = True
             flips += 1
-    return tris.astype(np.int32), flips
+    return (tris.astype(np.int32), flips) + ((used,) if return_flipped else ())
 
 
 def boundary_faces(tets, n_points=None):

@@ -193,3 +193,29 @@ def test_kept_boundary_is_the_boundary_of_the_kept_tetrahedra():
     assert len(got) > 100 and np.array_equal(got, ref)
     assert np.array_equal(conform.kept_boundary(tets, np.ones(len(tets), bool), nb),
                           conform.boundary_faces(tets))
+
+
+def test_flip_to_match_takes_the_diagonal_the_tetrahedra_have():
+    """Four co-circular nodes of a planar face: whichever diagonal the Delaunay tetrahedra
+    chose, a surface quadrilateral split along the other one is flipped to it, and the mask
+    of flipped triangles says which (all of them then faces of the tetrahedra)."""
+    P = np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0], [0.5, 0.5, 0.8],
+                  [0.5, 0.5, -0.8]], float)
+    tets = delaunay_3d(P)
+    flips = []
+    for quad in ([[0, 1, 2], [0, 2, 3]], [[0, 1, 3], [1, 2, 3]]):
+        tris = np.array(quad, np.int32)
+        miss = conform.missing_triangles(tets, tris, len(P))
+        new, nflip, flipped = conform.flip_to_match(P, tets, tris, np.zeros(2, np.int32), miss,
+                                                    return_flipped=True)
+        assert not conform.missing_triangles(tets, new, len(P)).any()
+        if miss.any():
+            assert nflip == 1 and flipped.all()
+            assert {tuple(sorted(t)) for t in new.tolist()} != {tuple(sorted(t)) for t in quad}
+        else:
+            assert nflip == 0 and not flipped.any() and np.array_equal(new, tris)
+        # the normals keep the side of the original triangles (+z for both quads here)
+        n = np.cross(P[new[:, 1]] - P[new[:, 0]], P[new[:, 2]] - P[new[:, 0]])
+        assert (n[:, 2] > 0).all()
+        flips.append(nflip)
+    assert sorted(flips) == [0, 1]     # the tetrahedra have exactly one of the diagonals

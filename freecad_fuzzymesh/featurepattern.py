@@ -24,7 +24,7 @@ class FeatureSize(Pattern):
     thin walls (``layers`` elements through the wall: h <= t / layers; solids only) and
     narrow gaps (``gap_layers`` across: h <= gap / gap_layers; solids only).  The sources
     make one field graded at ``ratio`` (default ``cad.features.RATIO``, or the mesh's
-    gradation limit when steeper), floored at ``min_spacing`` (default diag / 1000); the
+    gradation limit when steeper), floored at ``min_spacing`` (default diag / 2000); the
     curvature bound also keeps the chordal deviation below ``deviation`` times the solid's
     volume per boundary area (``cad.features``), so the chordal volume loss stays below
     about 2/3 of ``deviation``.
@@ -155,7 +155,7 @@ TYPE = declare(PatternType(
      Parameter("gap_layers", "number", None, None, "Element layers across a narrow gap"),
      Parameter("deviation", "number", None, None,
                "Chordal deviation, as a fraction of volume per boundary area (0: none)"),
-     Parameter("min_spacing", "length", None, None, "Finest spacing (default: diag / 1000)",
+     Parameter("min_spacing", "length", None, None, "Finest spacing (default: diag / 2000)",
                "mm"),
      Parameter("ratio", "ratio", None, None, "Growth ratio of the geometry's field"),
      _switch("curvature", "the curvature of faces and edges"),

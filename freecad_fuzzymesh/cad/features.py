@@ -47,8 +47,10 @@ facet cut into cells no larger than its curvature asks for and each cell quarter
 it is larger than the wall or gap its ray measured, so the sampling density is set by the
 geometry, never by the mesh spacing; FreeCAD is called per face and per edge, never per sample (rays, widths and
 curvature estimates are numpy and C).  Every spacing is floored at ``min_spacing`` (default
-diag / 1000), so an edge or face of the file's tolerance size does not ask for a mesh of
-that size.
+diag / 2000): a step or chamfer a thousandth of the part's size (a 0.1 mm shoulder on a
+200 mm shaft) is meshed at its own width, while an edge or face of a STEP file's tolerance
+size (gaps up to about diag / 1000 between edges that should meet) asks for no finer mesh
+than that.
 
 The result is independent of the user's patterns; where a source asks for more than the
 user's spacing there, it has no effect (the field is min(h_user, h_geo)).
@@ -66,7 +68,7 @@ DEVIATION = 0.0125         # chordal deviation allowed on curved faces, times th
 RATIO = sf.DEFAULT_RATIO    # growth ratio of the geometry's field
 LAYERS = 2                 # element layers through a thin wall
 GAP_LAYERS = 1             # elements across a narrow gap
-MIN_RELATIVE = 1e-3        # default floor of the spacing, times the bounding-box diagonal
+MIN_RELATIVE = 5e-4        # default floor of the spacing, times the bounding-box diagonal
 DEFLECTION = 2e-3          # linear deflection of the sampling triangulation, times the diagonal
 ANGULAR = 0.35             # its angular deflection (rad)
 FACING = math.cos(math.radians(45.0))   # a ray's hit counts when the face is turned within 45 deg

@@ -14,8 +14,7 @@ bounding-box diagonal), one also at order 2, and must meet the targets of real p
   ``Shape.Volume`` disagrees with it by more than 0.2 %);
 * the smallest dihedral angle at least 5 degrees, or at least 90 % of the smallest angle
   two faces of the solid make at a convex edge (the geometry's own), and the
-  1st-percentile dihedral angle at least 25 degrees (20 where faces are narrower than the
-  geometry pattern's floor, see P1_BELOW_FLOOR).
+  1st-percentile dihedral angle at least 25 degrees.
 A solid that OpenCASCADE's own check finds invalid (the lever of the CAx-IF round bm2) may
 fail, but loudly: a MeshingError that names the solid, the faces and what the check found.
 """
@@ -123,18 +122,11 @@ def test_volume_within_one_percent(meshed):
     assert abs(mesh.volume() / ref - 1.0) <= 0.01, (case, mesh.volume(), ref)
 
 
-# The 1st-percentile target where a solid has faces narrower than the geometry pattern's
-# floor (diag / 1000, the scale of STEP tolerances): occ2368's 0.1 mm steps are 4.8e-4 of its
-# diagonal, so the elements across them keep both faces' nodes (1.3 % of the elements under
-# 25 degrees, p1 22.4); FeatureSize(min_spacing=4e-4 * diag) gives 27.9 at 1.4x the elements.
-P1_BELOW_FLOOR = {("occt_occ2368.step", 1, 1): 20.0}
-
-
 def test_no_slivers(meshed):
     case, solid, mesh = meshed
     q = quality.tet_summary(mesh.nodes, mesh.corner_elements())
     assert q["min_dihedral_deg"] >= min(5.0, 0.9 * _smallest_wedge(solid)), (case, q)
-    assert q["p1_dihedral_deg"] >= P1_BELOW_FLOOR.get(case, 25.0), (case, q)
+    assert q["p1_dihedral_deg"] >= 25.0, (case, q)
 
 
 def test_invalid_solid_fails_loudly():

@@ -182,6 +182,23 @@ def test_a_strip_narrower_than_the_spacing():
     assert np.all(f.spacing(P) <= 0.8 * 1.15)
 
 
+@pytest.mark.parametrize("height", [0.1, 0.01])
+def test_a_shoulder_a_thousandth_of_the_part_is_meshed_at_its_width(height):
+    """A 0.1 mm step on a 170 mm part (6e-4 of its diagonal, a turned shoulder) asks for
+    its own width; a 0.01 mm one (tolerance scale) for no less than the floor, diag / 2000."""
+    base = Part.makeBox(100, 100, 100)
+    step = Part.makeBox(100, 50, height, V(0, 0, 100))
+    shape = base.fuse(step).removeSplitter()
+    diag = shape.BoundBox.DiagonalLength
+    assert any(abs(f.Area - 100 * height) < 1e-6 for f in shape.Faces)
+    src = features.feature_sources(shape)
+    narrow = src.reason == sf.NARROW_FACE
+    floor = features.MIN_RELATIVE * diag
+    assert features.MIN_RELATIVE == 5e-4 and narrow.any()
+    assert src.h.min() >= floor * (1 - 1e-12)
+    assert src.h[narrow].min() == pytest.approx(max(height, floor), rel=0.02)
+
+
 # --------------------------------------------------------------------------- the combination
 
 def test_switched_off_it_restores_the_users_spacing():

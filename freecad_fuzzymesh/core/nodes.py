@@ -99,10 +99,15 @@ def _lib():
     g.restype = ctypes.c_int
     g.argtypes = [_D, ctypes.c_int64, ctypes.POINTER(ctypes.c_int32), ctypes.c_int64,
                   _D, ctypes.c_double, _I64,
-                  ctypes.c_int64, _I64, _D, ctypes.c_double,
+                  ctypes.c_int64, _I64, _D, ctypes.c_double, ctypes.POINTER(ctypes.c_int8),
                   _D, _D, ctypes.c_int64,
                   ctypes.c_double, ctypes.c_double, ctypes.c_double, ctypes.c_double,
                   _D, ctypes.c_int64, _I64, _I64, ctypes.c_int64]
+    c = lib.fm_cells_touched
+    c.restype = ctypes.c_int
+    c.argtypes = [_D, ctypes.c_int64, ctypes.POINTER(ctypes.c_int32), ctypes.c_int64, _D,
+                  ctypes.c_double, ctypes.c_double, _I64, ctypes.c_int64, ctypes.c_int64,
+                  ctypes.POINTER(ctypes.c_uint8), _I64, ctypes.c_int64]
     return lib
 
 
@@ -221,10 +226,44 @@ def _memory_error(what, nbytes, cap):
 # buckets
 # ----------------------------------------------------------------------------------------
 
-def _buckets(field, lo_bb, hi_bb, vol, hmin, hmax, margin, lattice, cap):
+def _outside_cells(V, T, lo, s, cells):
+    """Boolean mask of the cubes (integer *cells* of side *s* from *lo*) that no surface
+    triangle's bounding box reaches and whose centre is outside the surface: they hold no
+    node, and their spacing is never read (C kernel ``fm_cells_touched``, then one ray test
+    per free cube).  None when the triangles would cover too many cubes to look up cheaply
+    (large triangles against small cubes)."""
+    n = len(cells)
+    if not n:
+        return np.zeros(0, bool)
+    c = np.ascontiguousarray(cells, dtype=np.int64)
+    lo = np.ascontiguousarray(lo, dtype=np.float64)
+    touched = np.zeros(n, np.uint8)
+    work = ctypes.c_int64(0)
+    eps = 1e-9 * (float(np.abs(V).max()) + s)
+    st = _lib().fm_cells_touched(
+        native.ptr(V, ctypes.c_double), len(V), native.ptr(T, ctypes.c_int32), len(T),
+        native.ptr(lo, ctypes.c_double), float(s), eps, native.ptr(c, ctypes.c_int64), n,
+        8 * (n + len(T)), native.ptr(touched, ctypes.c_uint8), ctypes.byref(work),
+        native.memory_cap_bytes())
+    if st == native.FM_ERR_LIMIT:
+        return None
+    native.check(st, "cubes reached by the surface")
+    out = np.zeros(n, bool)
+    free = np.flatnonzero(touched == 0)
+    if len(free):
+        out[free] = ~inout.inside(V, T, lo + (cells[free] + 0.5) * s)
+    return out
+
+
+def _buckets(field, lo_bb, hi_bb, vol, hmin, hmax, margin, lattice, cap, V=None, T=None):
     """Root grid and octree of buckets with their spacing samples (see module docstring).
 
-    Returns (root_lo, S0, root_n, child, samples or None, h_const, est_nodes)."""
+    With the surface (V, T), cubes of the octree that lie wholly outside it are neither
+    sampled nor split (``_outside_cells``): they hold no node, and the kernel is told so
+    (``known_out``).
+
+    Returns (root_lo, S0, root_n, child, samples or None, h_const, est_nodes, known_out or
+    None)."""
     ext = hi_bb - lo_bb
     uniform = hmax <= hmin * (1.0 + 1e-12)
     # a spacing larger than half the box changes nothing: at most one node fits
@@ -246,19 +285,28 @@ def _buckets(field, lo_bb, hi_bb, vol, hmin, hmax, margin, lattice, cap):
     lo = 0.5 * (lo_bb + hi_bb) - 0.5 * n * S0
     if uniform:
         nt = int(np.prod(n))
-        return lo, S0, n, np.full(nt, -1, dtype=np.int64), None, hmin, DENSITY * vol / hmin ** 3
+        return (lo, S0, n, np.full(nt, -1, dtype=np.int64), None, hmin, DENSITY * vol / hmin ** 3,
+                None)
 
-    fill = vol / float(np.prod(np.maximum(ext, 1e-300)))
+    bbox_vol = float(np.prod(np.maximum(ext, 1e-300)))
+    fill = vol / bbox_vol
     cells = np.indices(n).reshape(3, -1).T.astype(np.int64)
     levels = []          # (split mask, samples) per level
     est_done = 0.0       # estimated nodes in the buckets found so far
+    out_part = 0.0       # the part of the bounding box in cubes found outside the surface
     for level in range(_MAX_DEPTH + 1):
         s = S0 / 2.0 ** level
         h = np.empty((len(cells), 27))
-        for k in range(0, len(cells), _CHUNK):
+        outside = _outside_cells(V, T, lo, s, cells) if V is not None else None
+        if outside is None:
+            outside = np.zeros(len(cells), bool)
+        h[outside] = hmin     # never read; small, so that no bound of the octree grows
+        todo = np.flatnonzero(~outside)
+        for k in range(0, len(todo), _CHUNK):
             # neighbouring cubes share their face and edge samples: each distinct lattice
             # point is evaluated once (about a third of the 27 per cube)
-            q = (2 * cells[k:k + _CHUNK, None, :] + _OFF27I[None, :, :]).reshape(-1, 3)
+            rows = todo[k:k + _CHUNK]
+            q = (2 * cells[rows, None, :] + _OFF27I[None, :, :]).reshape(-1, 3)
             q0 = q - q.min(axis=0)
             if q0.max() < (1 << 21):
                 key = (q0[:, 0] << 42) | (q0[:, 1] << 21) | q0[:, 2]
@@ -266,12 +314,12 @@ def _buckets(field, lo_bb, hi_bb, vol, hmin, hmax, margin, lattice, cap):
             else:
                 _, first, inv = np.unique(q0, axis=0, return_index=True, return_inverse=True)
             P = lo + q[first] * (0.5 * s)
-            h[k:k + _CHUNK] = _spacing(field, P, hcap)[inv.ravel()].reshape(-1, 27)
+            h[rows] = _spacing(field, P, hcap)[inv.ravel()].reshape(-1, 27)
         # split where the side is over BUCKET_SIDE spacings, but never a cube that lies
         # wholly outside the surface's bounding box (it holds no node)
         c_lo = lo + cells * s
         split = ((s > BUCKET_SIDE * h.min(axis=1)) & np.all(c_lo < hi_bb, axis=1)
-                 & np.all(c_lo + s > lo_bb, axis=1))
+                 & np.all(c_lo + s > lo_bb, axis=1) & ~outside)
         if level == _MAX_DEPTH:
             split[:] = False
         # estimated nodes per cube: its part of the bounding box, at the solid's fill ratio
@@ -279,25 +327,30 @@ def _buckets(field, lo_bb, hi_bb, vol, hmin, hmax, margin, lattice, cap):
                        axis=1)
         hm = h.mean(axis=1)
         dens = part * (fill * DENSITY) / (hm * hm * hm)
+        # the solid lies in the rest of the box: its fill ratio there is higher
+        out_part += float(part[outside].sum())
+        dens[outside] = 0.0
+        boost = bbox_vol / max(bbox_vol - out_part, 1e-12 * bbox_vol)
         est_done += float(dens[~split].sum())
-        est_all = est_done + float(dens[split].sum())
+        est_all = (est_done + float(dens[split].sum())) * boost
         nsplit = int(np.count_nonzero(split))
-        ncells = sum(len(sp) for sp, _ in levels) + len(h) + 8 * nsplit
+        ncells = sum(len(sp) for sp, _, _ in levels) + len(h) + 8 * nsplit
         need = ncells * _BYTES_PER_CELL + est_all * _BYTES_PER_NODE
         if need > cap:
             _memory_error("%.3g nodes in %.3g buckets" % (est_all, ncells), need, cap)
-        levels.append((split, h))
+        levels.append((split, h, outside))
         if not nsplit:
             break
         cells = ((2 * cells[split])[:, None, :] + _OFF8[None, :, :]).reshape(-1, 3)
-    sizes = [len(sp) for sp, _ in levels]
+    sizes = [len(sp) for sp, _, _ in levels]
     base = np.concatenate([[0], np.cumsum(sizes)])
     child = np.full(int(base[-1]), -1, dtype=np.int64)
-    for k, (split, _) in enumerate(levels):
+    for k, (split, _, _) in enumerate(levels):
         idx = np.flatnonzero(split)
         child[base[k] + idx] = base[k + 1] + 8 * np.arange(len(idx), dtype=np.int64)
-    samples = np.ascontiguousarray(np.concatenate([h for _, h in levels]))
-    return lo, S0, n, child, samples, 0.0, est_done
+    samples = np.ascontiguousarray(np.concatenate([h for _, h, _ in levels]))
+    known_out = np.ascontiguousarray(np.concatenate([o for _, _, o in levels]), dtype=np.int8)
+    return lo, S0, n, child, samples, 0.0, est_done * boost, known_out
 
 
 def fill_volume(surface_vertices, surface_triangles, field, fixed_points, fixed_spacing=None,
@@ -337,8 +390,8 @@ def fill_volume(surface_vertices, surface_triangles, field, fixed_points, fixed_
     F = np.ascontiguousarray(F)
     lo_bb, hi_bb = V.min(axis=0), V.max(axis=0)
     cap = native.memory_cap_bytes()
-    root_lo, S0, root_n, child, samples, h_const, est = _buckets(
-        field, lo_bb, hi_bb, vol, hmin, hmax, margin, lattice, cap)
+    root_lo, S0, root_n, child, samples, h_const, est, known_out = _buckets(
+        field, lo_bb, hi_bb, vol, hmin, hmax, margin, lattice, cap, V, T)
     if fixed_spacing is None:
         HF = _spacing(field, F, np.inf) if len(F) else np.zeros(0)
     else:
@@ -365,6 +418,7 @@ def fill_volume(surface_vertices, surface_triangles, field, fixed_points, fixed_
             native.ptr(V, ctypes.c_double), len(V), native.ptr(T, ctypes.c_int32), len(T),
             native.ptr(root_lo, ctypes.c_double), float(S0), native.ptr(root_n, ctypes.c_int64),
             len(child), native.ptr(child, ctypes.c_int64), samples_p, float(h_const),
+            None if known_out is None else native.ptr(known_out, ctypes.c_int8),
             native.ptr(F, ctypes.c_double), native.ptr(HF, ctypes.c_double), len(F),
             ratio, margin, lattice, jitter,
             native.ptr(out, ctypes.c_double), capacity, ctypes.byref(n_out),

@@ -142,3 +142,40 @@ def test_invalid_solid_fails_loudly():
     assert msg.startswith("solid 1:"), msg
     assert "not a valid solid" in msg and "InvalidCurveOnSurface" in msg, msg
     assert err.value.solid == 1 and err.value.face is not None, msg
+
+
+def test_outside_cubes_pruned_keep_every_inside_region():
+    """gmsh_part (from the corpus; its licence keeps it out of tests/data): graded octree
+    cubes found wholly outside the solid stay big next to layers of small boundary cubes.
+    The kernel's neighbour probes must not reach across those layers (a probe a quarter of
+    the big cube's side out joined an inside region to the outside and dropped 7 % of the
+    volume nodes): pruned or not, the volume nodes are the same."""
+    from test_geomeval import corpus_dir
+    from freecad_fuzzymesh import mesher
+    from freecad_fuzzymesh.core import nodes as core_nodes
+    path = corpus_dir()
+    assert path is not None, "no STEP corpus found: set FUZZYMESH_CORPUS"
+    solid = Part.read(os.path.join(path, "gmsh_part.step")).Solids[0]
+    calls = []
+    fill = core_nodes.fill_volume
+
+    def keep(*a, **k):
+        calls.append((a, dict(k)))
+        return fill(*a, **k)
+    mesher.core_nodes.fill_volume = keep
+    try:
+        fm.mesh_shape(solid, [fm.Uniform(spacing=solid.BoundBox.DiagonalLength / DIVISIONS)])
+    finally:
+        mesher.core_nodes.fill_volume = fill
+    (a, k), = calls
+    st, st_full = {}, {}
+    pruned = fill(*a, **dict(k, stats=st))
+    outside = core_nodes._outside_cells
+    core_nodes._outside_cells = lambda *x: None
+    try:
+        full = fill(*a, **dict(k, stats=st_full))
+    finally:
+        core_nodes._outside_cells = outside
+    assert st["buckets"] < st_full["buckets"]
+    assert len(full) > 500 and abs(len(pruned) - len(full)) <= 0.005 * len(full), (
+        len(pruned), len(full))

@@ -355,3 +355,34 @@ def test_spacing_rule_holds_exactly(graded):
     hf = f.spacing(fixed)
     P = nodes.fill_volume(V, T, f, fixed, hf)
     assert spacing_rule_violations(P, fixed, hf, f) == 0
+
+
+@pytest.mark.parametrize("case", ["sphere", "void"])
+def test_octree_without_the_outside_cubes_gives_the_same_nodes(case, monkeypatch):
+    """Cubes found wholly outside the surface (the corners of a sphere's box, a void in a
+    box) are neither sampled nor split; the nodes are the same as from the full octree
+    (an exact field), and every node is inside.  Graded from a point on the surface, big
+    outside cubes lie next to layers of small boundary ones, where a neighbour probe a
+    quarter of the big cube out would land beyond them."""
+    if case == "sphere":
+        V, T = sphere_surface(10.0, 40, 80)
+        f = LinearField([10.0, 0, 0], 0.3, 0.25, hmax=4.0)
+    else:
+        Vo, To = box_surface([0, 0, 0], [40, 40, 40], 4.0)
+        Vi, Ti = box_surface([8, 8, 8], [32, 32, 32], 4.0)
+        V, T = np.vstack([Vo, Vi]), np.vstack([To, Ti + len(Vo)])
+        f = LinearField([8.0, 20.0, 20.0], 0.3, 0.25, hmax=4.0)
+    found = []
+    outside = nodes._outside_cells
+
+    def counted(*a):
+        out = outside(*a)
+        found.append(0 if out is None else int(out.sum()))
+        return out
+    monkeypatch.setattr(nodes, "_outside_cells", counted)
+    P = nodes.fill_volume(V, T, f, np.zeros((0, 3)))
+    assert sum(found) > 0                              # some cubes were found outside
+    monkeypatch.setattr(nodes, "_outside_cells", lambda *a: None)
+    Q = nodes.fill_volume(V, T, f, np.zeros((0, 3)))
+    assert len(P) > 100 and np.array_equal(P, Q)
+    assert inout.inside(V, T, P, votes=3).all()

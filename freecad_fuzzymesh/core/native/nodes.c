@@ -621,6 +621,9 @@ static double interp27(const double *s, const double *t) {
  * root_lo[3], root_size, root_n[3]: the root grid; tree nodes 0 .. nroot-1 are the roots in
  *   order (i * n1 + j) * n2 + k.  child[ntree]: see above.
  * samples: 27 * ntree spacing samples (only those of leaves are read), or NULL and h_const > 0.
+ * known_out: ntree flags (may be NULL): leaves the caller found wholly outside the surface
+ *   (no triangle's bounding box reaches them, centre outside); they get no triangle list,
+ *   no candidates, and are outside (their samples are not read).
  * fixed (nf x 3), hfixed (nf): earlier nodes.
  * ratio: spacing rule; margin: no node closer than margin * h to the surface; lattice:
  *   candidates per local spacing along each axis; jitter: candidate displacement, as a fraction
@@ -632,6 +635,7 @@ static double interp27(const double *s, const double *t) {
 int fm_fill_volume(const double *verts, int64_t nv, const int32_t *tris, int64_t ntri,
                    const double *root_lo, double root_size, const int64_t *root_n,
                    int64_t ntree, const int64_t *child, const double *samples, double h_const,
+                   const int8_t *known_out,
                    const double *fixed, const double *hfixed, int64_t nf,
                    double ratio, double margin, double lattice, double jitter,
                    double *out, int64_t out_cap, int64_t *n_out, int64_t *stats,
@@ -799,6 +803,7 @@ int fm_fill_volume(const double *verts, int64_t nv, const int32_t *tris, int64_t
                                               margin * c.hhi[t]))
                                 continue;
                             if (child[t] < 0) {
+                                if (known_out && known_out[t]) continue;
                                 if (pass == 0) nstart[t]++;
                                 else nitems[nstart[t] + nfill[t]++] = tr;
                             } else {
@@ -828,6 +833,12 @@ int fm_fill_volume(const double *verts, int64_t nv, const int32_t *tris, int64_t
             if (verts[3 * i + d] > vhi[d]) vhi[d] = verts[3 * i + d];
         }
     for (int64_t t = 0; t < ntree; t++) { par[t] = t; comp_cls[t] = -1; }
+    /* a leaf's neighbours are found by probes just beyond the centre of each of its faces,
+     * a quarter of the smallest leaf's side out: farther, a big leaf's probe could land
+     * beyond a layer of small leaves (the boundary ones between an inside and an outside
+     * region) and join the two */
+    double sleaf = INFINITY;
+    for (int64_t t = 0; t < ntree; t++) if (child[t] < 0 && c.side[t] < sleaf) sleaf = c.side[t];
     for (int64_t t = 0; t < ntree; t++) {
         if (child[t] >= 0) continue;
         int apart = 0;   /* a bucket beyond the surface's bounding box holds no inside point */
@@ -835,12 +846,13 @@ int fm_fill_volume(const double *verts, int64_t nv, const int32_t *tris, int64_t
             if (c.lo[3 * t + d] >= vhi[d] || c.lo[3 * t + d] + c.side[t] <= vlo[d]) apart = 1;
         if (nstart[t + 1] > nstart[t]) { cls[t] = apart ? CLS_OUT : CLS_BND; continue; }
         cls[t] = -1;
+        if (known_out && known_out[t]) comp_cls[t] = CLS_OUT;
         const double *lo = c.lo + 3 * t;
         double s = c.side[t];
         for (int dir = 0; dir < 6; dir++) {
             int d = dir >> 1, up = dir & 1;
             double q[3] = { lo[0] + 0.5 * s, lo[1] + 0.5 * s, lo[2] + 0.5 * s };
-            q[d] = up ? lo[d] + s + 0.25 * s : lo[d] - 0.25 * s;
+            q[d] = up ? lo[d] + s + 0.25 * sleaf : lo[d] - 0.25 * sleaf;
             if (q[d] <= slo[d] || q[d] >= shi[d]) { comp_cls[t] = CLS_OUT; continue; }
             int64_t u = locate(&c, q);
             if (child[u] < 0 && nstart[u + 1] == nstart[u]) uf_union(par, t, u);
@@ -989,5 +1001,81 @@ cleanup:
     free(c.parent); free(c.filled);
     free(parent_seen); free(ustack); free(par); free(nstart); free(nitems); free(nfill);
     free(order); free(cls); free(comp_cls); free(nbl); free(nbd); free(tmeta); free(ri.start); free(ri.items);
+    return st;
+}
+
+/* ------------------------------------------------------------------------------------- */
+/* fm_cells_touched: which cubes of one octree level a triangle's bounding box reaches     */
+/* ------------------------------------------------------------------------------------- */
+
+typedef struct { int64_t key, idx; } CellKey;
+
+static int cellkey_cmp(const void *pa, const void *pb) {
+    const CellKey *a = pa, *b = pb;
+    return (a->key > b->key) - (a->key < b->key);
+}
+
+/* cells (n x 3 integer indices of cubes of side s from lo); out[i] = 1 where the bounding box
+ * of some triangle (grown by eps) reaches cube i, else 0.  *work receives the number of
+ * (triangle, cube) pairs visited; the scan stops with FM_ERR_LIMIT past max_work (the caller
+ * then does without).  Cube keys are sorted once; each triangle looks its box's cubes up. */
+int fm_cells_touched(const double *verts, int64_t nv, const int32_t *tris, int64_t ntri,
+                     const double *lo, double s, double eps, const int64_t *cells, int64_t n,
+                     int64_t max_work, uint8_t *out, int64_t *work, int64_t cap_bytes) {
+    if (!verts || !tris || !lo || !out || !work || (n && !cells) || nv < 0 || ntri < 0 ||
+        n < 0 || !(s > 0) || !isfinite(s) || !(eps >= 0))
+        return FM_ERR_ARG;
+    for (int64_t i = 0; i < 3 * ntri; i++) if (tris[i] < 0 || tris[i] >= nv) return FM_ERR_ARG;
+    *work = 0;
+    for (int64_t i = 0; i < n; i++) out[i] = 0;
+    if (n == 0) return FM_OK;
+    int64_t cmin[3], cmax[3];
+    for (int d = 0; d < 3; d++) { cmin[d] = INT64_MAX; cmax[d] = INT64_MIN; }
+    for (int64_t i = 0; i < n; i++)
+        for (int d = 0; d < 3; d++) {
+            if (cells[3 * i + d] < cmin[d]) cmin[d] = cells[3 * i + d];
+            if (cells[3 * i + d] > cmax[d]) cmax[d] = cells[3 * i + d];
+        }
+    int64_t dim[3];
+    for (int d = 0; d < 3; d++) {
+        dim[d] = cmax[d] - cmin[d] + 1;
+        if (dim[d] > (1 << 20)) return FM_ERR_ARG;
+    }
+    CellKey *ck = fm_alloc((size_t)n, sizeof(CellKey), cap_bytes > 0 ? (size_t)cap_bytes : 0);
+    if (!ck) return FM_ERR_LIMIT;
+    for (int64_t i = 0; i < n; i++) {
+        ck[i].key = ((cells[3 * i] - cmin[0]) * dim[1] + (cells[3 * i + 1] - cmin[1])) * dim[2] +
+                    (cells[3 * i + 2] - cmin[2]);
+        ck[i].idx = i;
+    }
+    qsort(ck, (size_t)n, sizeof(CellKey), cellkey_cmp);
+    int st = FM_OK;
+    for (int64_t t = 0; t < ntri && st == FM_OK; t++) {
+        int64_t i0[3], i1[3];
+        for (int d = 0; d < 3; d++) {
+            double a = verts[3 * tris[3 * t] + d], b = verts[3 * tris[3 * t + 1] + d],
+                   c = verts[3 * tris[3 * t + 2] + d];
+            double mn = fmin(a, fmin(b, c)) - eps, mx = fmax(a, fmax(b, c)) + eps;
+            double f0 = floor((mn - lo[d]) / s), f1 = floor((mx - lo[d]) / s);
+            /* the box's cubes clipped to the cubes' index range */
+            if (f1 < (double)cmin[d] || f0 > (double)cmax[d]) { i0[0] = 1; i1[0] = 0; break; }
+            i0[d] = f0 < (double)cmin[d] ? cmin[d] : (int64_t)f0;
+            i1[d] = f1 > (double)cmax[d] ? cmax[d] : (int64_t)f1;
+        }
+        if (i1[0] < i0[0]) continue;
+        for (int64_t x = i0[0]; x <= i1[0] && st == FM_OK; x++)
+            for (int64_t y = i0[1]; y <= i1[1] && st == FM_OK; y++)
+                for (int64_t z = i0[2]; z <= i1[2]; z++) {
+                    if (++*work > max_work) { st = FM_ERR_LIMIT; break; }
+                    int64_t key = ((x - cmin[0]) * dim[1] + (y - cmin[1])) * dim[2] + (z - cmin[2]);
+                    int64_t a = 0, b = n;            /* binary search in the sorted keys */
+                    while (a < b) {
+                        int64_t m = (a + b) >> 1;
+                        if (ck[m].key < key) a = m + 1; else b = m;
+                    }
+                    if (a < n && ck[a].key == key) out[ck[a].idx] = 1;
+                }
+    }
+    free(ck);
     return st;
 }

@@ -218,8 +218,7 @@ def split_slivers(st):
     """Stage: the slivers the optimiser leaves (worst dihedral angle under
     ``core.steiner.WORST_DIHEDRAL``, typically four boundary nodes in one plane across a thin
     wall) each get a new interior node where its Delaunay cavity allows (core.steiner); the
-    optimiser then runs again on the elements around the new nodes, so that they are smoothed
-    like the other volume nodes.
+    optimiser then runs again, so the new nodes are smoothed like the other volume nodes.
     Updates *st* (points, on, entity, elements, region) and ``st.stats["steiner_nodes"]``,
     ``st.stats["steiner_tried"]``."""
     from .core import optimize, steiner

@@ -107,7 +107,7 @@ def _lib():
     c.restype = ctypes.c_int
     c.argtypes = [_D, ctypes.c_int64, ctypes.POINTER(ctypes.c_int32), ctypes.c_int64, _D,
                   ctypes.c_double, ctypes.c_double, _I64, ctypes.c_int64, ctypes.c_int64,
-                  ctypes.POINTER(ctypes.c_uint8), _I64, ctypes.c_int64]
+                  ctypes.POINTER(ctypes.c_uint8), ctypes.c_int64]
     return lib
 
 
@@ -231,20 +231,18 @@ def _outside_cells(V, T, lo, s, cells):
     triangle's bounding box reaches and whose centre is outside the surface: they hold no
     node, and their spacing is never read (C kernel ``fm_cells_touched``, then one ray test
     per free cube).  None when the triangles would cover too many cubes to look up cheaply
-    (large triangles against small cubes)."""
+    (large triangles against small cubes), or the cubes span too far to key."""
     n = len(cells)
     if not n:
         return np.zeros(0, bool)
     c = np.ascontiguousarray(cells, dtype=np.int64)
     lo = np.ascontiguousarray(lo, dtype=np.float64)
     touched = np.zeros(n, np.uint8)
-    work = ctypes.c_int64(0)
     eps = 1e-9 * (float(np.abs(V).max()) + s)
     st = _lib().fm_cells_touched(
         native.ptr(V, ctypes.c_double), len(V), native.ptr(T, ctypes.c_int32), len(T),
         native.ptr(lo, ctypes.c_double), float(s), eps, native.ptr(c, ctypes.c_int64), n,
-        8 * (n + len(T)), native.ptr(touched, ctypes.c_uint8), ctypes.byref(work),
-        native.memory_cap_bytes())
+        8 * (n + len(T)), native.ptr(touched, ctypes.c_uint8), native.memory_cap_bytes())
     if st == native.FM_ERR_LIMIT:
         return None
     native.check(st, "cubes reached by the surface")

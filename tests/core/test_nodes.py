@@ -386,3 +386,16 @@ def test_octree_without_the_outside_cubes_gives_the_same_nodes(case, monkeypatch
     Q = nodes.fill_volume(V, T, f, np.zeros((0, 3)))
     assert len(P) > 100 and np.array_equal(P, Q)
     assert inout.inside(V, T, P, votes=3).all()
+
+
+def test_outside_cells_does_without_where_the_cubes_span_too_far():
+    """Cubes whose indices span more than 2^20 along an axis cannot be keyed: the lookup
+    answers None (no pruning), not an error; a near set of cubes is answered."""
+    V, T = box_surface([0, 0, 0], [4, 4, 4], 4.0)
+    lo = np.full(3, -3.0)                        # cubes of side 2: [-3, -1], [-1, 1], ...
+    far = np.array([[0, 0, 0], [2 ** 21, 0, 0]], np.int64)
+    assert nodes._outside_cells(V, T, lo, 2.0, far) is None
+    # outside and free, touched by the surface, inside and free, outside and free
+    near = np.array([[0, 0, 0], [1, 1, 1], [2, 2, 2], [5, 5, 5]], np.int64)
+    out = nodes._outside_cells(V, T, lo, 2.0, near)
+    assert out.tolist() == [True, False, False, True]

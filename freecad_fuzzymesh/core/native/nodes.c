@@ -1016,17 +1016,18 @@ static int cellkey_cmp(const void *pa, const void *pb) {
 }
 
 /* cells (n x 3 integer indices of cubes of side s from lo); out[i] = 1 where the bounding box
- * of some triangle (grown by eps) reaches cube i, else 0.  *work receives the number of
- * (triangle, cube) pairs visited; the scan stops with FM_ERR_LIMIT past max_work (the caller
- * then does without).  Cube keys are sorted once; each triangle looks its box's cubes up. */
+ * of some triangle (grown by eps) reaches cube i, else 0.  FM_ERR_LIMIT (the caller then does
+ * without) past max_work (triangle, cube) pairs visited, or when the cubes span more than
+ * 2^20 along an axis (their keys would not fit).  Cube keys are sorted once; each triangle
+ * looks its box's cubes up. */
 int fm_cells_touched(const double *verts, int64_t nv, const int32_t *tris, int64_t ntri,
                      const double *lo, double s, double eps, const int64_t *cells, int64_t n,
-                     int64_t max_work, uint8_t *out, int64_t *work, int64_t cap_bytes) {
-    if (!verts || !tris || !lo || !out || !work || (n && !cells) || nv < 0 || ntri < 0 ||
+                     int64_t max_work, uint8_t *out, int64_t cap_bytes) {
+    if (!verts || !tris || !lo || !out || (n && !cells) || nv < 0 || ntri < 0 ||
         n < 0 || !(s > 0) || !isfinite(s) || !(eps >= 0))
         return FM_ERR_ARG;
     for (int64_t i = 0; i < 3 * ntri; i++) if (tris[i] < 0 || tris[i] >= nv) return FM_ERR_ARG;
-    *work = 0;
+    int64_t work = 0;
     for (int64_t i = 0; i < n; i++) out[i] = 0;
     if (n == 0) return FM_OK;
     int64_t cmin[3], cmax[3];
@@ -1039,7 +1040,7 @@ int fm_cells_touched(const double *verts, int64_t nv, const int32_t *tris, int64
     int64_t dim[3];
     for (int d = 0; d < 3; d++) {
         dim[d] = cmax[d] - cmin[d] + 1;
-        if (dim[d] > (1 << 20)) return FM_ERR_ARG;
+        if (dim[d] > (1 << 20)) return FM_ERR_LIMIT;
     }
     CellKey *ck = fm_alloc((size_t)n, sizeof(CellKey), cap_bytes > 0 ? (size_t)cap_bytes : 0);
     if (!ck) return FM_ERR_LIMIT;
@@ -1066,7 +1067,7 @@ int fm_cells_touched(const double *verts, int64_t nv, const int32_t *tris, int64
         for (int64_t x = i0[0]; x <= i1[0] && st == FM_OK; x++)
             for (int64_t y = i0[1]; y <= i1[1] && st == FM_OK; y++)
                 for (int64_t z = i0[2]; z <= i1[2]; z++) {
-                    if (++*work > max_work) { st = FM_ERR_LIMIT; break; }
+                    if (++work > max_work) { st = FM_ERR_LIMIT; break; }
                     int64_t key = ((x - cmin[0]) * dim[1] + (y - cmin[1])) * dim[2] + (z - cmin[2]);
                     int64_t a = 0, b = n;            /* binary search in the sorted keys */
                     while (a < b) {

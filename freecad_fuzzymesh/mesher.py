@@ -428,7 +428,7 @@ def conform_solid(dom, st, solid_faces, rounds=24):
     live = _RecoveryTets()
     for _ in range(rounds):
         P = np.vstack([surf_P, vol_P])
-        tets = live.tetrahedra(surf_P, vol_P)
+        tets = live.tetrahedra(P, len(surf_P))
         miss = conform.missing_triangles(tets, S, len(P))
         if not miss.any():
             break
@@ -609,15 +609,16 @@ class _RecoveryTets:
     def reset(self):
         self.tri = None
 
-    def tetrahedra(self, surf_P, vol_P):
+    def tetrahedra(self, P, ns):
+        """The tetrahedra of the nodes P (the first *ns* of them the surface nodes)."""
         from .core import delaunay
-        ns, nv = len(surf_P), len(vol_P)
+        nv = len(P) - ns
         if self.tri is None or nv != self.nv or ns < self.ns:
-            self.tri = delaunay.Delaunay3D(np.vstack([surf_P, vol_P]))
+            self.tri = delaunay.Delaunay3D(P)
             self.ns0 = self.ns = ns
             self.nv = nv
         elif ns > self.ns:
-            self.tri.insert(surf_P[self.ns:])
+            self.tri.insert(P[self.ns:ns])
             self.ns = ns
         t = self.tri.tetrahedra()
         if ns > self.ns0:

@@ -231,16 +231,17 @@ def flip_to_match(points, tets, tris, tri_face, missing, return_flipped=False):
 def boundary_faces(tets, n_points=None):
     """Faces used by exactly one tetrahedron, oriented outward (counter-clockwise seen from
     outside), tetrahedron by tetrahedron in TET_FACES order."""
-    if n_points is None:
-        n_points = int(np.max(tets)) + 1 if len(tets) else 0
     nb = tet_neighbours(tets, n_points)
     return np.asarray(tets)[:, TET_FACES][nb < 0].astype(np.int32)
 
 
-def tet_neighbours(tets, n_points):
+def tet_neighbours(tets, n_points=None):
     """(M, 4) int64: the tetrahedron across each face of TET_FACES, -1 on the boundary
-    (C kernel ``graph.c``: faces bucketed by their smallest node, linear in M)."""
+    (C kernel ``graph.c``: faces bucketed by their smallest node, linear in M); *n_points*
+    defaults to the largest node index + 1."""
     t = _tets_i32(tets)
+    if n_points is None:
+        n_points = int(t.max()) + 1 if len(t) else 0
     nb = np.empty((len(t), 4), np.int64)
     native.check(_graph().fm_tet_adjacency(
         native.ptr(t, ctypes.c_int32), len(t), int(n_points),

@@ -178,7 +178,6 @@ class SourceField:
             raise InputError("the tolerance of the size field must be in [0, 0.5), got %r"
                              % (tolerance,))
         self._tree = None
-        self._ptrs = None
 
     def _build(self):
         if self._tree is None:
@@ -204,22 +203,20 @@ class SourceField:
             self.sources = Sources(s.points[p], s.h[p], s.radius[p], s.reason[p])
             self.order = p
             perm[:k] = np.arange(k)
-            self._tree = (lib, perm, box, hmin, span, kid, n.value)
+            # the arrays stay as built: their pointers are made once (a field is queried
+            # thousands of times per mesh, a few hundred points at a time)
+            s = self.sources
+            ptrs = [native.ptr(s.points, ctypes.c_double), native.ptr(s.radius, ctypes.c_double),
+                    native.ptr(s.h, ctypes.c_double), native.ptr(perm, ctypes.c_int64),
+                    native.ptr(box, ctypes.c_double), native.ptr(hmin, ctypes.c_double),
+                    native.ptr(span, ctypes.c_int64), native.ptr(kid, ctypes.c_int64), k, n.value]
+            self._tree = (lib, (perm, box, hmin, span, kid), ptrs)
         return self._tree
 
     def _args(self, scale, slope):
-        lib, perm, box, hmin, span, kid, n = self._build()
-        if getattr(self, "_ptrs", None) is None:
-            # the tree's arrays stay as built: their pointers are made once (a field is
-            # queried thousands of times per mesh, a few hundred points at a time)
-            s = self.sources
-            self._ptrs = [native.ptr(s.points, ctypes.c_double),
-                          native.ptr(s.radius, ctypes.c_double), native.ptr(s.h, ctypes.c_double),
-                          native.ptr(perm, ctypes.c_int64), native.ptr(box, ctypes.c_double),
-                          native.ptr(hmin, ctypes.c_double), native.ptr(span, ctypes.c_int64),
-                          native.ptr(kid, ctypes.c_int64), len(s), n]
+        lib, _, ptrs = self._build()
         g = self.slope if slope is None else float(slope)
-        return lib, self._ptrs + [float(scale), g]
+        return lib, ptrs + [float(scale), g]
 
     def spacing(self, points, scale=1.0, cap=None, slope=None, winner=False):
         """h_geo at (N, 3) points (+inf where no source reaches, or ``cap`` (N,) where no

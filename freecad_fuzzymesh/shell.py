@@ -153,6 +153,36 @@ def _centre_nodes(geo, elements, labels):
                np.asarray(labels, np.int32), np.array(uv, dtype=np.float64).reshape(-1, 2))
 
 
+def _unfold_split(geo, split, quads, tris, n0, ref):
+    """The split's new nodes inside the faces sit on the CAD face; where a face curves
+    strongly against the element split, the projected centre or mid-point can fold a child
+    quad (``_folded``; *ref*: the normals of the straight children).
+    Such nodes go back to their straight place (the chord's mid-point, the parent's
+    centroid), where a child is as convex as its parent, until no child folds; the
+    smoothing then moves them only where no element folds.  Returns how many moved."""
+    children = split["quads"]
+    straight = cq.split_points(geo.points[:n0], split, quads, tris)
+    free = geo.on == FACE
+    free[:n0] = False
+    moved = np.zeros(len(geo.points), bool)
+    while True:
+        bad = np.flatnonzero(_folded(geo.points, children, ref))
+        ids = np.unique(children[bad].ravel()) if len(bad) else np.zeros(0, np.int64)
+        ids = ids[free[ids] & ~moved[ids]]
+        if not len(ids):
+            return int(moved.sum())
+        geo.points[ids] = straight[ids]
+        moved[ids] = True
+
+
+def _folded(points, quads, ref):
+    """(Q,) bool: a corner reflex in the quad's own frame (its diagonals' normal, as the
+    solver's Jacobian sees it), or that normal against *ref* (the quad inside out)."""
+    own = cq.quad_normals(points, quads)
+    return ((cq.quad_scaled_jacobians(points, quads, own).min(axis=1) <= 0)
+            | (np.einsum("ij,ij->i", own, ref) <= 0))
+
+
 def _second_order(geo, elements, labels, segs):
     """Mid-side nodes (tria6: 01 12 20; quad8: 01 12 23 30) on the CAD edge or face."""
     k = elements.shape[1]
@@ -325,6 +355,8 @@ def _shell_pass(shape, dom, tri_field, order, quads, quad_dominant, all_quad, sm
             segs = _mid_nodes(geo, edges, lab, segs, n0)
             _centre_nodes(geo, qd, qlabels)
             _centre_nodes(geo, rest, rlabels)
+            ref = cq.quad_normals(cq.split_points(geo.points[:n0], sp, qd, rest), sp["quads"])
+            stats["split_nodes_straightened"] = _unfold_split(geo, sp, qd, rest, n0, ref)
             par_labels = np.concatenate([qlabels, rlabels])
             elements = sp["quads"].astype(np.int64)
             labels = par_labels[sp["parent"]]

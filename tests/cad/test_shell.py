@@ -202,6 +202,27 @@ def test_target_nodes_for_shells(name, quads, order):
     assert mesh.stats["target_nodes"] == target
 
 
+def test_all_quad_split_never_folds_on_a_curved_shell():
+    """The split's centre and mid-side nodes are projected onto the face; on the bellows'
+    folds a coarse pair's projected centre can fold a child quad (seen at some node
+    targets).  Such nodes go back to their straight place, so no quad of the all-quad mesh
+    has a reflex corner in its own frame (what the solver's Jacobian sees) at any target,
+    and the quad8 meshes built on them pass the Jacobian check."""
+    shape = bellows()
+    straightened = 0
+    for target in range(1200, 3201, 400):
+        mesh = fm.mesh_shape(shape, [fm.Uniform(4.0)], kind="shell", quads=True,
+                             target_nodes=target)
+        q = np.asarray(mesh.elements)
+        sj = Q.quad_scaled_jacobians(np.asarray(mesh.nodes), q)
+        assert sj.min() > 0, (target, sj.min())
+        straightened += mesh.stats["split_nodes_straightened"]
+    print("split nodes put back on their chords over the targets:", straightened)
+    mesh = fm.mesh_shape(shape, [fm.Uniform(4.0)], kind="shell", quads=True, order=2,
+                         target_nodes=3000)
+    assert mesh.element_type == "quad8"
+
+
 def test_bad_input_says_what_to_do():
     with pytest.raises(fm.InputError, match="Part.Face"):
         shell.shell_shape([Part.makeBox(1, 1, 1)])

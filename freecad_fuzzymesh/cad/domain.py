@@ -46,37 +46,39 @@ def local_min_spacing(field, bound_box):
 
 
 MAX_FACE_CANDIDATES = 4_000_000
-TILE_CANDIDATES = 40_000   # a face lattice larger than this is made of tiles, each with its step
-SPLIT_CANDIDATES = 1_024   # a tile with more candidates is cut in four where its bound is loose
+TILE_CANDIDATES = 4_000    # a face lattice larger than this is made of tiles, each with its step
+SPLIT_CANDIDATES = 256     # a tile with more candidates is cut where its bound is loose
 TILE_LOOSE = 0.5          # loose: the tile's lower bound under this x the largest spacing on it
 TILE_DEPTH = 10            # cuts of a tile at the most
+TILE_SIDE = 200           # lattice steps (at the face's smallest spacing) along a first tile
+SPACING_STRIDE = 3         # candidates: the field on every 3rd lattice point, interpolated between
+TILE_PAD = 0.125           # a tile's region: its sample points' box grown by this x its diagonal
 
 
 def _face_lattice(points, bnd, box, su, sv, hmin, field):
-    """(K, 2) face parameters inside the face, on a lattice of step LATTICE * h in the
-    surface metric, or None when that would be more than MAX_FACE_CANDIDATES (``points``
-    maps (K, 2) parameters to (K, 3) points of the surface).
+    """Candidate face parameters: (UV, lattice) with UV (K, 2) the points inside the face
+    of lattices of step LATTICE * h in the surface metric and *lattice* where they lie
+    (``_inside_lattice``), or None when that would be more than MAX_FACE_CANDIDATES
+    (``points`` maps (K, 2) parameters to (K, 3) points of the surface).
 
     A lattice at the face's smallest spacing everywhere costs area / h_min^2 candidates
     (a big face with one fine spot, a small hole or a narrow strip next to it, would be
-    fine all over): past TILE_CANDIDATES the (u, v) range is cut into tiles, and each tile
-    takes the step of the field's smallest spacing over its region in space (a lower bound
-    from ``field.min_spacing(lo, hi)``), never finer than ``hmin``.  A tile whose lattice
-    would still be large is cut in four while its lower bound is well under the largest
-    spacing sampled on it (the fine spot is in part of it): the candidates follow the field,
-    a few per node, however fine the face's finest spot."""
+    fine all over): past TILE_CANDIDATES the (u, v) range is cut into tiles about square in
+    the surface metric, and each tile takes the step of the field's smallest spacing over
+    its region in space (a lower bound from ``field.min_spacing(lo, hi)``), never finer
+    than ``hmin``.  A tile whose lattice would still be large is cut (in four, or in two
+    across its long side) while its lower bound is well under the largest spacing sampled
+    on it (the fine spot is in part of it): the candidates follow the field, a few per
+    node, however fine the face's finest spot."""
     u0, u1, v0, v1 = box
     step = LATTICE * hmin
     nu = max(2, int(math.ceil((u1 - u0) * su / step)))
     nv = max(2, int(math.ceil((v1 - v0) * sv / step)))
     if nu * nv <= TILE_CANDIDATES:
-        gu = u0 + (np.arange(nu) + 0.5) * (u1 - u0) / nu
-        gv = v0 + (np.arange(nv) + 0.5) * (v1 - v0) / nv
-        keep = bnd.inside(gu, gv)
-        return np.stack(np.meshgrid(gu, gv, indexing="ij"), axis=-1).reshape(-1, 2)[keep]
-    tiles = int(math.ceil(math.sqrt(nu * nv / float(TILE_CANDIDATES))))
-    tu = min(tiles, nu)
-    tv = min(tiles, nv)
+        return _inside_lattice(bnd, np.array([[u0, u1, v0, v1, nu, nv]], np.float64))
+    # first tiles about square in the surface metric, each side TILE_SIDE steps at hmin
+    tu = min(nu, max(1, int(math.ceil(nu / float(TILE_SIDE)))))
+    tv = min(nv, max(1, int(math.ceil(nv / float(TILE_SIDE)))))
     eu = np.linspace(u0, u1, tu + 1)
     ev = np.linspace(v0, v1, tv + 1)
     # tiles as rows (u_a, u_b, v_a, v_b)
@@ -87,19 +89,22 @@ def _face_lattice(points, bnd, box, su, sv, hmin, field):
     for depth in range(TILE_DEPTH + 1):
         if not len(T):
             break
-        # each tile's region in space: 3 x 3 surface points, grown by half its metric size
+        # each tile's region in space: 3 x 3 surface points, grown by TILE_PAD x its metric
+        # diagonal (a bulge of the surface between them; the field is Lipschitz, so a
+        # region missed by d costs at most slope x d of the bound)
         du, dv = T[:, 1] - T[:, 0], T[:, 3] - T[:, 2]
         gu = T[:, 0, None] + du[:, None] * f3
         gv = T[:, 2, None] + dv[:, None] * f3
         uv = np.stack(np.broadcast_arrays(gu[:, :, None], gv[:, None, :]), axis=-1)
         X = points(uv.reshape(-1, 2)).reshape(len(T), 9, 3)
         hs = field.spacing(X.reshape(-1, 3)).reshape(len(T), 9).max(axis=1)
-        pad = 0.5 * np.hypot(du * su, dv * sv)
+        mu_len, mv_len = du * su, dv * sv
+        pad = TILE_PAD * np.hypot(mu_len, mv_len)
         ht = np.maximum(hmin, min_spacing_over(field, X.min(axis=1) - pad[:, None],
                                                X.max(axis=1) + pad[:, None], hmin))
         st = LATTICE * ht
-        mu = np.maximum(1, np.ceil(du * su / st)).astype(np.int64)
-        mv = np.maximum(1, np.ceil(dv * sv / st)).astype(np.int64)
+        mu = np.maximum(1, np.ceil(mu_len / st)).astype(np.int64)
+        mv = np.maximum(1, np.ceil(mv_len / st)).astype(np.int64)
         split = (mu * mv > SPLIT_CANDIDATES) & (ht < TILE_LOOSE * hs)
         if depth == TILE_DEPTH:
             split[:] = False
@@ -108,14 +113,70 @@ def _face_lattice(points, bnd, box, su, sv, hmin, field):
         if total > MAX_FACE_CANDIDATES:
             return None
         out.append(np.column_stack([T[done], mu[done], mv[done]]))
+        # a split tile is cut across its long side only while it is more than twice as
+        # long as wide (in the metric), else in four: the tiles stay about square
         S = T[split]
-        um, vm = 0.5 * (S[:, 0] + S[:, 1]), 0.5 * (S[:, 2] + S[:, 3])
-        T = np.vstack([np.column_stack([S[:, 0], um, S[:, 2], vm]),
-                       np.column_stack([um, S[:, 1], S[:, 2], vm]),
-                       np.column_stack([S[:, 0], um, vm, S[:, 3]]),
-                       np.column_stack([um, S[:, 1], vm, S[:, 3]])])
-    UV, keep = bnd.inside_tiles(np.vstack(out))    # every tile's lattice tested in one pass
-    return UV[keep]
+        ls, ws = mu_len[split], mv_len[split]
+        cu = ls > 0.5 * ws          # cut across u
+        cv = ws > 0.5 * ls          # cut across v
+        um = np.where(cu, 0.5 * (S[:, 0] + S[:, 1]), S[:, 1])
+        vm = np.where(cv, 0.5 * (S[:, 2] + S[:, 3]), S[:, 3])
+        parts = [np.column_stack([S[:, 0], um, S[:, 2], vm]),
+                 np.column_stack([um, S[:, 1], S[:, 2], vm])[cu],
+                 np.column_stack([S[:, 0], um, vm, S[:, 3]])[cv],
+                 np.column_stack([um, S[:, 1], vm, S[:, 3]])[cu & cv]]
+        T = np.vstack(parts)
+    return _inside_lattice(bnd, np.vstack(out))
+
+
+def _inside_lattice(bnd, tiles):
+    """The lattice points of *tiles* inside the face (every tile tested in one pass), and
+    where they are: (UV, (tiles, tile, i, j))."""
+    UV, keep, (t, i, j) = bnd.inside_tiles(tiles, where=True)
+    return UV[keep], (tiles, t[keep], i[keep], j[keep])
+
+
+def _lattice_spacing(points, field, lattice, stride):
+    """The field at lattice points (``_face_lattice``'s second value), sampled on every
+    *stride*-th point of each tile's lattice along u and v (and its last) and interpolated
+    bilinearly in between: the field is Lipschitz and smooth at that scale, and the samples
+    cost a 1 / stride^2 part of the points'."""
+    tiles, t, i, j = lattice
+    mu = tiles[:, 4].astype(np.int64)
+    mv = tiles[:, 5].astype(np.int64)
+    # coarse nodes per tile along u: 0, stride, 2 stride, ..., and mu - 1
+    cu = (mu - 2) // stride + 2
+    cu[mu == 1] = 1
+    cv = (mv - 2) // stride + 2
+    cv[mv == 1] = 1
+    ncoarse = cu * cv
+    off = np.cumsum(ncoarse) - ncoarse
+    ct = np.repeat(np.arange(len(tiles)), ncoarse)
+    loc = np.arange(int(ncoarse.sum())) - off[ct]
+    a, b = loc // cv[ct], loc % cv[ct]
+    ia = np.minimum(a * stride, mu[ct] - 1)
+    jb = np.minimum(b * stride, mv[ct] - 1)
+    du = (tiles[:, 1] - tiles[:, 0]) / mu
+    dv = (tiles[:, 3] - tiles[:, 2]) / mv
+    cuv = np.column_stack([tiles[ct, 0] + (ia + 0.5) * du[ct], tiles[ct, 2] + (jb + 0.5) * dv[ct]])
+    hc = field.spacing(points(cuv))
+    # each point's coarse cell and its place in it
+    a0 = np.minimum(i // stride, np.maximum(cu[t] - 2, 0))
+    b0 = np.minimum(j // stride, np.maximum(cv[t] - 2, 0))
+    a1 = np.minimum(a0 + 1, cu[t] - 1)
+    b1 = np.minimum(b0 + 1, cv[t] - 1)
+    i0 = a0 * stride
+    i1 = np.minimum(a1 * stride, mu[t] - 1)
+    j0 = b0 * stride
+    j1 = np.minimum(b1 * stride, mv[t] - 1)
+    fu = np.where(i1 > i0, (i - i0) / np.maximum(i1 - i0, 1), 0.0)
+    fv = np.where(j1 > j0, (j - j0) / np.maximum(j1 - j0, 1), 0.0)
+    base = off[t]
+    h00 = hc[base + a0 * cv[t] + b0]
+    h01 = hc[base + a0 * cv[t] + b1]
+    h10 = hc[base + a1 * cv[t] + b0]
+    h11 = hc[base + a1 * cv[t] + b1]
+    return ((1 - fu) * ((1 - fv) * h00 + fv * h01) + fu * ((1 - fv) * h10 + fv * h11))
 
 
 class NodeSet:
@@ -355,15 +416,17 @@ class Domain:
         if len(gb):
             hmin = min(hmin, float(ns.h[gb].min()))
         hmin = max(hmin, fmin)
-        UV = _face_lattice(se.points, bnd, (u0, u1, v0, v1), su, sv, hmin, field)
-        if UV is None:
+        found = _face_lattice(se.points, bnd, (u0, u1, v0, v1), su, sv, hmin, field)
+        if found is None:
             raise InputError("%s would need more than %d surface candidates at spacing %g: use "
                              "a coarser spacing or a local pattern instead of a fine base spacing"
                              % (self.describe_face(fi), MAX_FACE_CANDIDATES, hmin))
+        UV, lattice = found
         if not len(UV):
             return
         P = se.points(UV)
-        H = field.spacing(P)
+        H = (_lattice_spacing(se.points, field, lattice, SPACING_STRIDE) if SPACING_STRIDE > 1
+             else field.spacing(P))
         acc = core_nodes.accept(P, H, ns.points[gb], ns.h[gb], ratio=ACCEPT_RATIO)
         ns.add(P[acc], FACE, fi, H[acc], uv=UV[acc])
 

@@ -239,11 +239,12 @@ class FaceBoundary:
         pair = ((rank % 2) == 0) & (r[nxt] == r) & (np.arange(total) != nxt)
         return r[pair], u[pair], u[nxt[pair]]
 
-    def inside_tiles(self, tiles):
+    def inside_tiles(self, tiles, where=False):
         """Which points of many lattices lie inside the wall loops, in one pass: *tiles* is
         (K, 6) rows (u_a, u_b, v_a, v_b, mu, mv), each the lattice of mu x mv cell centres of
         its (u, v) rectangle; returns (UV, mask) with UV the lattices' points, tile after
-        tile, each in ``meshgrid(gu, gv, indexing="ij")`` order, and mask (len(UV),) bool.
+        tile, each in ``meshgrid(gu, gv, indexing="ij")`` order, and mask (len(UV),) bool;
+        with *where* also (tile, i, j) of each point (its tile and lattice indices).
         The even-odd rule by scanlines, as ``inside``, on every lattice row at once."""
         tiles = np.asarray(tiles, dtype=np.float64).reshape(-1, 6)
         ua, ub, va, vb = tiles[:, 0], tiles[:, 1], tiles[:, 2], tiles[:, 3]
@@ -290,6 +291,8 @@ class FaceBoundary:
         mask = ins_rows[cellstart[row] + i]
         U = ua[pt_tile] + (i + 0.5) * du[pt_tile]
         Vp = va[pt_tile] + (j + 0.5) * dv[pt_tile]
+        if where:
+            return np.column_stack([U, Vp]), mask, (pt_tile, i, j)
         return np.column_stack([U, Vp]), mask
 
     def inside(self, gu, gv):

@@ -159,3 +159,39 @@ def test_many_lattices_in_one_pass_match_one_by_one():
             assert np.array_equal(mask, np.concatenate(ref_mask))
             trimmed += int((~mask).sum() > 0)
     assert trimmed >= 4         # the holes and the radial cut really cut lattices
+
+
+def test_candidate_spacing_interpolation_is_exact_for_a_linear_field():
+    """The face candidates' spacing comes from every third lattice point of each tile,
+    interpolated bilinearly (domain._lattice_spacing): on a plane, where (u, v) maps
+    linearly to space, a field linear in space is reproduced exactly at every candidate of
+    tiles of any size (1 x 1 to 29 x 29 points, the strides' remainders all met)."""
+    from freecad_fuzzymesh.cad import domain
+    face = Part.makePlane(30, 20, V(1, 2, 3), V(0.3, 0.4, 1)).Faces[0]
+    dom = Domain(face)
+    se = dom.surface(0)
+
+    class Linear:
+        def spacing(self, P):
+            return 2.0 + np.asarray(P) @ np.array([0.05, -0.02, 0.03])
+
+    rng = np.random.default_rng(5)
+    u0, u1, v0, v1 = face.ParameterRange
+    tiles = []
+    for mu in range(1, 30, 4):
+        for mv in (1, 2, 3, 4, 5, 7, 11, 29):
+            a, b = np.sort(rng.uniform(u0, u1, 2))
+            c, d = np.sort(rng.uniform(v0, v1, 2))
+            tiles.append((a, b, c, d, mu, mv))
+    tiles = np.array(tiles, np.float64)
+    n = (tiles[:, 4] * tiles[:, 5]).astype(np.int64)
+    t = np.repeat(np.arange(len(tiles)), n)
+    loc = np.arange(int(n.sum())) - np.repeat(np.cumsum(n) - n, n)
+    i, j = loc // tiles[t, 5].astype(np.int64), loc % tiles[t, 5].astype(np.int64)
+    du = (tiles[:, 1] - tiles[:, 0]) / tiles[:, 4]
+    dv = (tiles[:, 3] - tiles[:, 2]) / tiles[:, 5]
+    uv = np.column_stack([tiles[t, 0] + (i + 0.5) * du[t], tiles[t, 2] + (j + 0.5) * dv[t]])
+    exact = Linear().spacing(se.points(uv))
+    for stride in (1, 2, 3, 5):
+        got = domain._lattice_spacing(se.points, Linear(), (tiles, t, i, j), stride)
+        assert np.abs(got - exact).max() < 1e-9, stride

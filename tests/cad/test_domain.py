@@ -165,7 +165,8 @@ def test_candidate_spacing_interpolation_is_exact_for_a_linear_field():
     """The face candidates' spacing comes from every third lattice point of each tile,
     interpolated bilinearly (domain._lattice_spacing): on a plane, where (u, v) maps
     linearly to space, a field linear in space is reproduced exactly at every candidate of
-    tiles of any size (1 x 1 to 29 x 29 points, the strides' remainders all met)."""
+    tiles of any size (1 x 1 to 29 x 29 points, the strides' remainders all met), and any
+    field is interpolated between the samples on either side of each point."""
     from freecad_fuzzymesh.cad import domain
     face = Part.makePlane(30, 20, V(1, 2, 3), V(0.3, 0.4, 1)).Faces[0]
     dom = Domain(face)
@@ -195,3 +196,28 @@ def test_candidate_spacing_interpolation_is_exact_for_a_linear_field():
     for stride in (1, 2, 3, 5):
         got = domain._lattice_spacing(se.points, Linear(), (tiles, t, i, j), stride)
         assert np.abs(got - exact).max() < 1e-9, stride
+
+    class Wavy:             # far from linear on the scale of a coarse cell
+        def spacing(self, P):
+            P = np.asarray(P)
+            return 2.0 + np.sin(1.3 * P[:, 0]) * np.cos(0.9 * P[:, 1]) + 0.1 * P[:, 2]
+
+    def bracket(m, stride, x):          # the sample indices on either side of x
+        nodes = sorted(set(range(0, m, stride)) | {m - 1})
+        lo = max(n for n in nodes if n <= x)
+        hi = min((n for n in nodes if n > x), default=lo)
+        return lo, hi
+
+    wavy = Wavy()
+    for stride in (2, 3, 5):
+        got = domain._lattice_spacing(se.points, wavy, (tiles, t, i, j), stride)
+        for k in range(len(got)):
+            a, b, c, d, mu, mv = tiles[t[k]]
+            (i0, i1), (j0, j1) = bracket(int(mu), stride, i[k]), bracket(int(mv), stride, j[k])
+            fu = (i[k] - i0) / (i1 - i0) if i1 > i0 else 0.0
+            fv = (j[k] - j0) / (j1 - j0) if j1 > j0 else 0.0
+            corners = [(a + (ii + 0.5) * du[t[k]], c + (jj + 0.5) * dv[t[k]])
+                       for ii in (i0, i1) for jj in (j0, j1)]
+            h00, h01, h10, h11 = wavy.spacing(se.points(np.array(corners)))
+            ref = (1 - fu) * ((1 - fv) * h00 + fv * h01) + fu * ((1 - fv) * h10 + fv * h11)
+            assert abs(got[k] - ref) < 1e-9, (stride, k)

@@ -229,9 +229,14 @@ def split_slivers(st):
         return
     st.on = np.concatenate([st.on, np.full(added, VOLUME, np.int8)])
     st.entity = np.concatenate([st.entity, np.full(added, -1, np.int32)])
+    # the rest of the mesh was optimised already: only the elements around the new nodes
+    # (a vertex of an element of a new node) are worked on
+    n_old = len(st.points) - added
+    near = np.zeros(len(st.points), bool)
+    near[st.elements[(st.elements >= n_old).any(axis=1)].ravel()] = True
     st.points, st.elements, region = optimize.improve(
         st.points, st.elements, boundary_faces=st.surface, fixed_mask=st.fixed,
-        labels=st.region)
+        labels=st.region, focus_mask=near)
     st.region = np.asarray(region, np.int32)
 
 

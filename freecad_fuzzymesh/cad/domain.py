@@ -52,6 +52,7 @@ TILE_LOOSE = 0.5          # loose: the tile's lower bound under this x the large
 TILE_DEPTH = 10            # cuts of a tile at the most
 TILE_SIDE = 200           # lattice steps (at the face's smallest spacing) along a first tile
 SPACING_STRIDE = 3         # candidates: the field on every 3rd lattice point, interpolated between
+FACE_JITTER = 1e-3         # candidates moved by up to this x the lattice step (_lattice_noise)
 TILE_PAD = 0.125           # a tile's region: its sample points' box grown by this x its diagonal
 
 
@@ -134,6 +135,20 @@ def _inside_lattice(bnd, tiles):
     where they are: (UV, (tiles, tile, i, j))."""
     UV, keep, (t, i, j) = bnd.inside_tiles(tiles, where=True)
     return UV[keep], (tiles, t[keep], i[keep], j[keep])
+
+
+def _lattice_noise(UV, steps):
+    """(K, 2) numbers in [-1, 1], a hash of each point's lattice cell in (u, v): the same
+    for the same place of the same parametrisation (two faces of a plate alike)."""
+    cell = np.floor(UV / steps).astype(np.int64).view(np.uint64)
+    with np.errstate(over="ignore"):
+        h = cell[:, 0] * np.uint64(0x9E3779B97F4A7C15) ^ cell[:, 1] * np.uint64(0xC2B2AE3D27D4EB4F)
+        h ^= h >> np.uint64(29)
+        h *= np.uint64(0xBF58476D1CE4E5B9)
+        h ^= h >> np.uint64(32)
+    lo = (h & np.uint64(0xFFFF)).astype(np.float64)
+    hi = ((h >> np.uint64(16)) & np.uint64(0xFFFF)).astype(np.float64)
+    return np.column_stack([lo, hi]) / 32767.5 - 1.0
 
 
 def _lattice_spacing(points, field, lattice, stride):
@@ -424,6 +439,16 @@ class Domain:
         UV, lattice = found
         if not len(UV):
             return
+        if FACE_JITTER > 0:
+            # a lattice's nodes lie four by four on circles, and the volume triangulation's
+            # exact in-sphere test is its slowest where five points are cospherical; a
+            # thousandth of a step breaks that and changes no acceptance.  The offset is a
+            # hash of the place in (u, v), so that faces parametrised alike (two sides of a
+            # plate) keep their nodes opposite each other, as without it
+            tiles, t = lattice[0], lattice[1]
+            steps = np.column_stack([(tiles[t, 1] - tiles[t, 0]) / tiles[t, 4],
+                                     (tiles[t, 3] - tiles[t, 2]) / tiles[t, 5]])
+            UV = UV + FACE_JITTER * steps * _lattice_noise(UV, steps)
         P = se.points(UV)
         H = (_lattice_spacing(se.points, field, lattice, SPACING_STRIDE) if SPACING_STRIDE > 1
              else field.spacing(P))

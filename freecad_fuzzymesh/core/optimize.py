@@ -40,8 +40,8 @@ def _lib():
     P = ctypes.POINTER
     f.argtypes = [P(ctypes.c_double), ctypes.c_int64, P(ctypes.c_int32), P(ctypes.c_int64),
                   ctypes.c_int64, P(ctypes.c_int32), P(ctypes.c_int32), ctypes.c_int64,
-                  P(ctypes.c_int8), ctypes.c_double, ctypes.c_int32, ctypes.c_int32, P(ctypes.c_int64),
-                  ctypes.c_int64]
+                  P(ctypes.c_int8), P(ctypes.c_int8), ctypes.c_double, ctypes.c_int32,
+                  ctypes.c_int32, P(ctypes.c_int64), ctypes.c_int64]
     q = lib.fm_tet_qualities
     q.restype = ctypes.c_int
     q.argtypes = [P(ctypes.c_double), ctypes.c_int64, P(ctypes.c_int32), ctypes.c_int64,
@@ -69,7 +69,7 @@ def qualities(nodes, tets):
 
 def improve(nodes, tets, boundary_faces=None, fixed_mask=None, target_min_dihedral=18.0,
             max_passes=4, work_dihedral=33.0, labels=None, flips=True, smoothing=True,
-            stats=None):
+            stats=None, focus_mask=None):
     """Flip and smooth a tetrahedral mesh until its slivers are gone (see module doc).
 
     nodes          (N, 3) float64; not modified (a moved copy is returned)
@@ -90,6 +90,8 @@ def improve(nodes, tets, boundary_faces=None, fixed_mask=None, target_min_dihedr
     labels         optional (M,) int labels (regions); flips never mix two labels, and the
                    labels of the returned tetrahedra are returned as a third value
     flips, smoothing  switch either part off (tests, studies)
+    focus_mask     (N,) bool or None: only the elements with a node flagged are worked on
+                   (the run after a few new nodes: the rest was optimised already)
     stats          optional dict, filled with passes / edge_removals / flips23 / moves /
                    left (elements still under the work limit) / cpu_flips / cpu_smoothing /
                    cpu_adjacency (CPU seconds of the kernel's stages)
@@ -117,6 +119,11 @@ def improve(nodes, tets, boundary_faces=None, fixed_mask=None, target_min_dihedr
         fixed = np.ascontiguousarray(np.asarray(fixed_mask, dtype=bool).astype(np.int8))
         if fixed.shape != (len(x),):
             raise InputError("fixed_mask must have one entry per node")
+    foc = None
+    if focus_mask is not None:
+        foc = np.ascontiguousarray(np.asarray(focus_mask, dtype=bool).astype(np.int8))
+        if foc.shape != (len(x),):
+            raise InputError("focus_mask must have one entry per node")
     lab = None
     if labels is not None:
         lab = np.zeros(cap, dtype=np.int32)
@@ -130,7 +137,8 @@ def improve(nodes, tets, boundary_faces=None, fixed_mask=None, target_min_dihedr
         None if lab is None else native.ptr(lab, ctypes.c_int32),
         native.ptr(cons, ctypes.c_int32), len(cons),
         None if fixed is None else native.ptr(fixed, ctypes.c_int8),
-        limit, int(max_passes), int(bool(flips)) | 2 * int(bool(smoothing)),
+        None if foc is None else native.ptr(foc, ctypes.c_int8), limit, int(max_passes),
+        int(bool(flips)) | 2 * int(bool(smoothing)),
         native.ptr(st, ctypes.c_int64), native.memory_cap_bytes())
     if status == native.FM_ERR_ARG:
         raise InputError("improve: the mesh has a face shared by more than two tetrahedra or "

@@ -291,3 +291,28 @@ def test_kernels_under_asan_and_ubsan(tmp_path):
     assert res.returncode == 0, report
     assert "SANITIZED-RUN-OK" in res.stdout, report
     assert len(os.listdir(str(tmp_path / "build"))) >= 2
+
+
+def test_focus_limits_the_work_to_the_flagged_nodes():
+    """With a focus, only elements with a flagged node are worked on: no flag leaves the
+    mesh as it is, every flag works like no focus, and with one corner of the box flagged
+    only the nodes of its elements move and the elements away from them stay."""
+    x, t, _ = kuhn_box(6, 0.3, seed=4)
+    hull = hull_faces(t)
+    none = np.zeros(len(x), bool)
+    x0, t0 = optimize.improve(x, t, boundary_faces=hull, focus_mask=none)
+    assert np.array_equal(x0, x) and np.array_equal(np.sort(t0, axis=1), np.sort(t, axis=1))
+    xa, ta = optimize.improve(x, t, boundary_faces=hull, focus_mask=np.ones(len(x), bool))
+    xb, tb = optimize.improve(x, t, boundary_faces=hull)
+    assert np.array_equal(xa, xb) and np.array_equal(ta, tb)
+    corner = np.linalg.norm(x - x.min(axis=0), axis=1) < 0.3 * np.ptp(x, axis=0).max()
+    xc, tc = optimize.improve(x, t, boundary_faces=hull, focus_mask=corner)
+    worked = np.zeros(len(x), bool)                       # the nodes of focused elements
+    worked[t[corner[t].any(axis=1)].ravel()] = True
+    moved = np.linalg.norm(xc - x, axis=1) > 0
+    assert moved.any() and not moved[~worked].any()
+    far = ~worked[t].any(axis=1)                          # no node shared with those
+    kept = {tuple(sorted(e)) for e in tc.tolist()}
+    assert far.sum() > len(t) // 3
+    assert all(tuple(sorted(e)) in kept for e in t[far].tolist())
+    check_valid(xc, tc)

@@ -528,6 +528,13 @@ static int smooth_vertex(M *m, int32_t v) {
 
 /* ------------------------------------------------------------------ driver */
 typedef struct { double q; int32_t t; } QT;
+
+/* whether element t has a vertex in focus (every element without a focus) */
+static inline int in_focus(const M *m, const int8_t *focus, int64_t t) {
+    if (!focus) return 1;
+    const int32_t *v = m->tet + 4 * t;
+    return focus[v[0]] || focus[v[1]] || focus[v[2]] || focus[v[3]];
+}
 static int cmp_qt(const void *x, const void *y) {
     double a = ((const QT *)x)->q, b = ((const QT *)y)->q;
     return a < b ? -1 : a > b ? 1 : 0;
@@ -535,14 +542,15 @@ static int cmp_qt(const void *x, const void *y) {
 
 /* nodes (nn x 3, modified in place), tets (cap x 4, the first *nt used, rewritten and
  * compacted in place), labels (cap or NULL), cons (nf x 3 constrained faces),
- * fixed (nn, 1 = never move).  qlimit: elements under it are worked on.
+ * fixed (nn, 1 = never move).  focus (nn or NULL): only elements with a vertex flagged are
+ * worked on (a second run after a few new nodes).  qlimit: elements under it are worked on.
  * flags: bit 0 flips, bit 1 smoothing.
  * stats[0..6]: passes, edge removals, 2-3 flips, vertex moves, elements left under qlimit,
  * CPU microseconds in flips, in smoothing, in building the adjacency */
 int fm_improve(double *nodes, int64_t nn, int32_t *tets, int64_t *nt_io, int64_t cap_tets,
                int32_t *labels, const int32_t *cons, int64_t nf, const int8_t *fixed,
-               double qlimit, int32_t max_passes, int32_t flags, int64_t *stats,
-               int64_t cap_bytes) {
+               const int8_t *focus, double qlimit, int32_t max_passes, int32_t flags,
+               int64_t *stats, int64_t cap_bytes) {
     if (!nodes || !tets || !nt_io || (!cons && nf) || !stats || nn < 0 || nf < 0) return FM_ERR_ARG;
     int64_t nt = *nt_io;
     if (nt < 0 || cap_tets < nt || cap_tets >= INT32_MAX || nn >= INT32_MAX) return FM_ERR_ARG;
@@ -593,7 +601,9 @@ int fm_improve(double *nodes, int64_t nn, int32_t *tets, int64_t *nt_io, int64_t
         int64_t nb = 0;
         m.gen_pass = pass + 1;
         for (int64_t t = 0; t < m.nt; t++)
-            if (!m.dead[t] && m.q[t] < qlimit) { bad[nb].q = m.q[t]; bad[nb].t = (int32_t)t; nb++; }
+            if (!m.dead[t] && m.q[t] < qlimit && in_focus(&m, focus, t)) {
+                bad[nb].q = m.q[t]; bad[nb].t = (int32_t)t; nb++;
+            }
         if (nb == 0) break;
         qsort(bad, (size_t)nb, sizeof(QT), cmp_qt);
         int64_t before = m.n_edge + m.n_23 + m.n_move;
@@ -634,7 +644,7 @@ int fm_improve(double *nodes, int64_t nn, int32_t *tets, int64_t *nt_io, int64_t
         clock_t c1 = clock();
         /* smoothing of the vertices of elements still bad */
         for (int64_t t = 0; t < m.nt && (flags & 2); t++) {
-            if (m.dead[t] || m.q[t] >= qlimit) continue;
+            if (m.dead[t] || m.q[t] >= qlimit || !in_focus(&m, focus, t)) continue;
             for (int j = 0; j < 4; j++) {
                 if (m.dead[t]) break;
                 smooth_vertex(&m, m.tet[4 * t + j]);

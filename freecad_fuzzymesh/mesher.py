@@ -214,6 +214,9 @@ def smooth_and_optimize(st, smoothing):
     st.stats["optimize"] = {k: v for k, v in opt.items() if np.isscalar(v)}
 
 
+FOCUS_ELEMENTS = 100_000   # split_slivers: from this many elements the second run is focused
+
+
 def split_slivers(st):
     """Stage: the slivers the optimiser leaves (worst dihedral angle under
     ``core.steiner.WORST_DIHEDRAL``, typically four boundary nodes in one plane across a thin
@@ -229,15 +232,34 @@ def split_slivers(st):
         return
     st.on = np.concatenate([st.on, np.full(added, VOLUME, np.int8)])
     st.entity = np.concatenate([st.entity, np.full(added, -1, np.int32)])
-    # the rest of the mesh was optimised already: only the elements around the new nodes
-    # (a vertex of an element of a new node) are worked on
-    n_old = len(st.points) - added
-    near = np.zeros(len(st.points), bool)
-    near[st.elements[(st.elements >= n_old).any(axis=1)].ravel()] = True
-    st.points, st.elements, region = optimize.improve(
-        st.points, st.elements, boundary_faces=st.surface, fixed_mask=st.fixed,
-        labels=st.region, focus_mask=near)
-    st.region = np.asarray(region, np.int32)
+    # the rest of the mesh was optimised already.  In a large mesh only the elements
+    # around the new nodes (a vertex of an element of a new node) are worked on: a second
+    # full run would retry every element the first left under its limit, a second's work
+    # for a few new nodes; a smaller mesh gets the full run, whose further passes over the
+    # rest lift its low tail (gmsh_part's 1st percentile: 25.5 degrees with it, 23.5 without)
+    if len(st.elements) < FOCUS_ELEMENTS:
+        st.points, st.elements, region = optimize.improve(
+            st.points, st.elements, boundary_faces=st.surface, fixed_mask=st.fixed,
+            labels=st.region)
+        st.region = np.asarray(region, np.int32)
+        return
+    # the optimiser gets the elements round the new nodes and one more layer of elements
+    # (its border, whose nodes it holds still), and works on the first only
+    n = len(st.points)
+    near = np.zeros(n, bool)
+    near[st.elements[(st.elements >= n - added).any(axis=1)].ravel()] = True
+    work = near[st.elements].any(axis=1)
+    ring = np.zeros(n, bool)
+    ring[st.elements[work].ravel()] = True
+    sub = ring[st.elements].any(axis=1)
+    held = np.zeros(n, bool)
+    held[st.elements[sub].ravel()] = True
+    inside = held[st.surface].all(axis=1)      # the surface triangles it could reach
+    st.points, tets, region = optimize.improve(
+        st.points, st.elements[sub], boundary_faces=st.surface[inside], fixed_mask=st.fixed,
+        labels=st.region[sub], focus_mask=near)
+    st.elements = np.vstack([st.elements[~sub], tets]).astype(st.elements.dtype)
+    st.region = np.concatenate([st.region[~sub], region]).astype(np.int32)
 
 
 def remove_caps(dom, st):

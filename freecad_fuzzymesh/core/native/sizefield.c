@@ -126,6 +126,14 @@ int fm_sf_build(const double *c, const double *r, const double *h, int64_t k, do
         n += 2;
     }
     *n_nodes = n;
+    /* what a query relies on: spans within the sources, children after their parent */
+    for (int64_t q = 0; q < n; q++) {
+        if (span[2 * q] < 0 || span[2 * q + 1] > k || span[2 * q] > span[2 * q + 1])
+            return FM_ERR_INTERNAL;
+        if (kid[2 * q] >= n || kid[2 * q + 1] >= n ||
+            (kid[2 * q] >= 0 && (kid[2 * q] <= q || kid[2 * q + 1] <= q)))
+            return FM_ERR_INTERNAL;
+    }
     return FM_OK;
 }
 
@@ -222,22 +230,16 @@ static int query(const double *c, const double *r, const double *h, const int64_
     return FM_OK;
 }
 
+/* the arguments of a query: the tree arrays as fm_sf_build made them (their consistency is
+ * its work, done once: a field is queried thousands of times, a few hundred points at a
+ * time), a positive scale and a non-negative finite slope */
 static int check_tree(const double *c, const double *r, const double *h, const int64_t *perm,
                       const double *box, const double *hmin, const int64_t *span,
                       const int64_t *kid, int64_t k, int64_t n_nodes, double s, double g) {
     if (!c || !r || !h || !perm || !box || !hmin || !span || !kid || k < 0 || n_nodes < 0)
         return FM_ERR_ARG;
-    if ((k == 0) != (n_nodes == 0)) return FM_ERR_ARG;
+    if ((k == 0) != (n_nodes == 0) || n_nodes > fm_sf_node_capacity(k)) return FM_ERR_ARG;
     if (!(s > 0) || !isfinite(s) || !(g >= 0) || !isfinite(g)) return FM_ERR_ARG;
-    for (int64_t n = 0; n < n_nodes; n++) {
-        if (span[2 * n] < 0 || span[2 * n + 1] > k || span[2 * n] > span[2 * n + 1])
-            return FM_ERR_ARG;
-        if (kid[2 * n] >= n_nodes || kid[2 * n + 1] >= n_nodes ||
-            (kid[2 * n] >= 0 && (kid[2 * n] <= n || kid[2 * n + 1] <= n)))
-            return FM_ERR_ARG;
-    }
-    for (int64_t q = 0; q < k; q++)
-        if (perm[q] < 0 || perm[q] >= k) return FM_ERR_ARG;
     return FM_OK;
 }
 

@@ -98,7 +98,6 @@ def _face_lattice(points, bnd, box, su, sv, hmin, field):
         gv = T[:, 2, None] + dv[:, None] * f3
         uv = np.stack(np.broadcast_arrays(gu[:, :, None], gv[:, None, :]), axis=-1)
         X = points(uv.reshape(-1, 2)).reshape(len(T), 9, 3)
-        hs = field.spacing(X.reshape(-1, 3)).reshape(len(T), 9).max(axis=1)
         mu_len, mv_len = du * su, dv * sv
         pad = TILE_PAD * np.hypot(mu_len, mv_len)
         ht = np.maximum(hmin, min_spacing_over(field, X.min(axis=1) - pad[:, None],
@@ -106,7 +105,11 @@ def _face_lattice(points, bnd, box, su, sv, hmin, field):
         st = LATTICE * ht
         mu = np.maximum(1, np.ceil(mu_len / st)).astype(np.int64)
         mv = np.maximum(1, np.ceil(mv_len / st)).astype(np.int64)
-        split = (mu * mv > SPLIT_CANDIDATES) & (ht < TILE_LOOSE * hs)
+        # the largest spacing sampled on a tile, for the tiles large enough to be cut
+        split = mu * mv > SPLIT_CANDIDATES
+        big = np.flatnonzero(split)
+        hs = field.spacing(X[big].reshape(-1, 3)).reshape(len(big), 9).max(axis=1)
+        split[big] = ht[big] < TILE_LOOSE * hs
         if depth == TILE_DEPTH:
             split[:] = False
         done = ~split

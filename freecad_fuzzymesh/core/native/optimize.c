@@ -294,7 +294,12 @@ static int replace(M *m, const int32_t *old, int nold, int32_t (*nw)[4], int nne
 /* try removing edge (a, b) of tet t0; returns 1 if done, 0 if not, -1 on error.  With
  * dry != NULL nothing changes: *dry receives the worst quality the removal would leave
  * when that is an improvement. */
-static int try_edge_removal(M *m, int32_t t0, int32_t a, int32_t b, double qlimit, double *dry) {
+/* edge removal of ab around tetrahedron t0; with dry, only *dry = the worst element of the
+ * best triangulation of the ring, or nothing when it is not above floor (nor above the
+ * cavity's worst element): the search skips every partial triangulation already at or
+ * under floor, which cannot win */
+static int try_edge_removal(M *m, int32_t t0, int32_t a, int32_t b, double qlimit, double *dry,
+                            double floor) {
     int32_t T[MAXRING + 1], r[MAXRING + 2];
     const int32_t *t = m->tet + 4 * (int64_t)t0;
     int32_t lab = m->label ? m->label[t0] : 0;
@@ -332,6 +337,7 @@ static int try_edge_removal(M *m, int32_t t0, int32_t a, int32_t b, double qlimi
     int mr = n; /* ring size: vertices r[0..mr) and tets T[0..mr) */
     if (mr < 3) return 0;
     if (qold >= qlimit) return 0;
+    if (floor < qold + EPS_IMPROVE) floor = qold + EPS_IMPROVE;
     /* DP over the polygon */
     double best[MAXRING][MAXRING];
     int arg[MAXRING][MAXRING];
@@ -343,20 +349,20 @@ static int try_edge_removal(M *m, int32_t t0, int32_t a, int32_t b, double qlimi
             double bq = -2.0; int bk = -1;
             for (int k = i + 1; k < j; k++) {
                 double s = best[i][k] < best[k][j] ? best[i][k] : best[k][j];
-                if (s <= bq) continue;
+                if (s <= bq || s <= floor) continue;
                 const double *pi = m->xyz + 3 * (int64_t)r[i], *pk = m->xyz + 3 * (int64_t)r[k],
                              *pj = m->xyz + 3 * (int64_t)r[j];
-                double qa, qb;
-                if (W > 0) { qa = fm_tet_quality(pi, pk, pj, pa); qb = fm_tet_quality(pi, pj, pk, pb); }
-                else { qa = fm_tet_quality(pi, pj, pk, pa); qb = fm_tet_quality(pi, pk, pj, pb); }
+                double qa = W > 0 ? fm_tet_quality(pi, pk, pj, pa) : fm_tet_quality(pi, pj, pk, pa);
                 if (qa < s) s = qa;
+                if (s <= bq || s <= floor) continue;
+                double qb = W > 0 ? fm_tet_quality(pi, pj, pk, pb) : fm_tet_quality(pi, pk, pj, pb);
                 if (qb < s) s = qb;
                 if (s > bq) { bq = s; bk = k; }
             }
             best[i][j] = bq; arg[i][j] = bk;
         }
     }
-    if (!(best[0][mr - 1] > qold + EPS_IMPROVE)) return 0;
+    if (!(best[0][mr - 1] > floor)) return 0;
     if (dry) { *dry = best[0][mr - 1]; return 0; }
     /* rebuild the triangulation */
     int32_t nw[2 * MAXRING][4];
@@ -624,12 +630,12 @@ int fm_improve(double *nodes, int64_t nn, int32_t *tets, int64_t *nt_io, int64_t
                 double bq = -3; int be = -1;
                 for (int e = 0; e < 6; e++) {
                     double val = -3;
-                    int r = try_edge_removal(&m, t, tv[E[e][0]], tv[E[e][1]], qlimit, &val);
+                    int r = try_edge_removal(&m, t, tv[E[e][0]], tv[E[e][1]], qlimit, &val, bq);
                     if (r < 0) { status = FM_ERR_INTERNAL; goto done; }
                     if (val > bq) { bq = val; be = e; }
                 }
                 if (be >= 0) {
-                    int r = try_edge_removal(&m, t, tv[E[be][0]], tv[E[be][1]], qlimit, NULL);
+                    int r = try_edge_removal(&m, t, tv[E[be][0]], tv[E[be][1]], qlimit, NULL, -3.0);
                     if (r < 0) { status = FM_ERR_INTERNAL; goto done; }
                     done_flip = r;
                 }

@@ -53,7 +53,7 @@ TILE_DEPTH = 10            # cuts of a tile at the most
 TILE_SIDE = 200           # lattice steps (at the face's smallest spacing) along a first tile
 SPACING_STRIDE = 3         # candidates: the field on every 3rd lattice point, interpolated between
 FACE_JITTER = 1e-3         # candidates moved by up to this x the lattice step (_lattice_noise)
-TILE_PAD = 0.125           # a tile's region: its sample points' box grown by this x its diagonal
+TILE_PAD = 0.5             # a tile's region: its sample points' box grown by this x its diagonal
 
 
 def _face_lattice(points, bnd, box, su, sv, hmin, field):

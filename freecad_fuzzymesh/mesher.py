@@ -237,24 +237,22 @@ def split_slivers(st):
     # full run would retry every element the first left under its limit, a second's work
     # for a few new nodes; a smaller mesh gets the full run, whose further passes over the
     # rest lift its low tail (gmsh_part's 1st percentile: 25.5 degrees with it, 23.5 without)
-    if len(st.elements) < FOCUS_ELEMENTS:
-        st.points, st.elements, region = optimize.improve(
-            st.points, st.elements, boundary_faces=st.surface, fixed_mask=st.fixed,
-            labels=st.region)
-        st.region = np.asarray(region, np.int32)
-        return
-    # the optimiser gets the elements round the new nodes and one more layer of elements
-    # (its border, whose nodes it holds still), and works on the first only
     n = len(st.points)
-    near = np.zeros(n, bool)
-    near[st.elements[(st.elements >= n - added).any(axis=1)].ravel()] = True
-    work = near[st.elements].any(axis=1)
-    ring = np.zeros(n, bool)
-    ring[st.elements[work].ravel()] = True
-    sub = ring[st.elements].any(axis=1)
-    held = np.zeros(n, bool)
-    held[st.elements[sub].ravel()] = True
-    inside = held[st.surface].all(axis=1)      # the surface triangles it could reach
+
+    def nodes_of(rows):
+        mask = np.zeros(n, bool)
+        mask[st.elements[rows].ravel()] = True
+        return mask
+
+    if len(st.elements) < FOCUS_ELEMENTS:
+        near, sub = None, np.ones(len(st.elements), bool)
+        inside = np.ones(len(st.surface), bool)
+    else:
+        # the optimiser gets the elements round the new nodes and one more layer of
+        # elements (its border, whose nodes it holds still), and works on the first only
+        near = nodes_of((st.elements >= n - added).any(axis=1))
+        sub = nodes_of(near[st.elements].any(axis=1))[st.elements].any(axis=1)
+        inside = nodes_of(sub)[st.surface].all(axis=1)    # the surface triangles it reaches
     st.points, tets, region = optimize.improve(
         st.points, st.elements[sub], boundary_faces=st.surface[inside], fixed_mask=st.fixed,
         labels=st.region[sub], focus_mask=near)

@@ -153,15 +153,16 @@ def _centre_nodes(geo, elements, labels):
                np.asarray(labels, np.int32), np.array(uv, dtype=np.float64).reshape(-1, 2))
 
 
-def _unfold_split(geo, split, quads, tris, n0, ref):
+def _unfold_split(geo, split, quads, tris, n0):
     """The split's new nodes inside the faces sit on the CAD face; where a face curves
     strongly against the element split, the projected centre or mid-point can fold a child
-    quad (``_folded``; *ref*: the normals of the straight children).
+    quad (``_folded``, against the normals of the straight children).
     Such nodes go back to their straight place (the chord's mid-point, the parent's
     centroid), where a child is as convex as its parent, until no child folds; the
     smoothing then moves them only where no element folds.  Returns how many moved."""
     children = split["quads"]
     straight = cq.split_points(geo.points[:n0], split, quads, tris)
+    ref = cq.quad_normals(straight, children)
     free = geo.on == FACE
     free[:n0] = False
     moved = np.zeros(len(geo.points), bool)
@@ -355,8 +356,7 @@ def _shell_pass(shape, dom, tri_field, order, quads, quad_dominant, all_quad, sm
             segs = _mid_nodes(geo, edges, lab, segs, n0)
             _centre_nodes(geo, qd, qlabels)
             _centre_nodes(geo, rest, rlabels)
-            ref = cq.quad_normals(cq.split_points(geo.points[:n0], sp, qd, rest), sp["quads"])
-            stats["split_nodes_straightened"] = _unfold_split(geo, sp, qd, rest, n0, ref)
+            stats["split_nodes_straightened"] = _unfold_split(geo, sp, qd, rest, n0)
             par_labels = np.concatenate([qlabels, rlabels])
             elements = sp["quads"].astype(np.int64)
             labels = par_labels[sp["parent"]]

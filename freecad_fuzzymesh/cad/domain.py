@@ -140,6 +140,11 @@ def _inside_lattice(bnd, tiles):
     return UV[keep], (tiles, t[keep], i[keep], j[keep])
 
 
+def _tile_steps(tiles):
+    """The (u, v) steps of the lattices of *tiles* (rows u_a, u_b, v_a, v_b, mu, mv)."""
+    return (tiles[:, 1] - tiles[:, 0]) / tiles[:, 4], (tiles[:, 3] - tiles[:, 2]) / tiles[:, 5]
+
+
 def _lattice_noise(UV, steps):
     """(K, 2) numbers in [-1, 1], a hash of each point's lattice cell in (u, v): the same
     for the same place of the same parametrisation (two faces of a plate alike)."""
@@ -174,8 +179,7 @@ def _lattice_spacing(points, field, lattice, stride):
     a, b = loc // cv[ct], loc % cv[ct]
     ia = np.minimum(a * stride, mu[ct] - 1)
     jb = np.minimum(b * stride, mv[ct] - 1)
-    du = (tiles[:, 1] - tiles[:, 0]) / mu
-    dv = (tiles[:, 3] - tiles[:, 2]) / mv
+    du, dv = _tile_steps(tiles)
     cuv = np.column_stack([tiles[ct, 0] + (ia + 0.5) * du[ct], tiles[ct, 2] + (jb + 0.5) * dv[ct]])
     hc = field.spacing(points(cuv))
     # each point's coarse cell and its place in it
@@ -442,19 +446,15 @@ class Domain:
         UV, lattice = found
         if not len(UV):
             return
-        if FACE_JITTER > 0:
-            # a lattice's nodes lie four by four on circles, and the volume triangulation's
-            # exact in-sphere test is its slowest where five points are cospherical; a
-            # thousandth of a step breaks that and changes no acceptance.  The offset is a
-            # hash of the place in (u, v), so that faces parametrised alike (two sides of a
-            # plate) keep their nodes opposite each other, as without it
-            tiles, t = lattice[0], lattice[1]
-            steps = np.column_stack([(tiles[t, 1] - tiles[t, 0]) / tiles[t, 4],
-                                     (tiles[t, 3] - tiles[t, 2]) / tiles[t, 5]])
-            UV = UV + FACE_JITTER * steps * _lattice_noise(UV, steps)
+        # a lattice's nodes lie four by four on circles, and the volume triangulation's
+        # exact in-sphere test is its slowest where five points are cospherical; a
+        # thousandth of a step breaks that and changes no acceptance.  The offset is a hash
+        # of the place in (u, v), so that faces parametrised alike (two sides of a plate)
+        # keep their nodes opposite each other, as without it
+        steps = np.column_stack(_tile_steps(lattice[0]))[lattice[1]]
+        UV = UV + FACE_JITTER * steps * _lattice_noise(UV, steps)
         P = se.points(UV)
-        H = (_lattice_spacing(se.points, field, lattice, SPACING_STRIDE) if SPACING_STRIDE > 1
-             else field.spacing(P))
+        H = _lattice_spacing(se.points, field, lattice, SPACING_STRIDE)
         acc = core_nodes.accept(P, H, ns.points[gb], ns.h[gb], ratio=ACCEPT_RATIO)
         ns.add(P[acc], FACE, fi, H[acc], uv=UV[acc])
 

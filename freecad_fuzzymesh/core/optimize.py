@@ -67,6 +67,16 @@ def qualities(nodes, tets):
     return out
 
 
+def _node_flags(mask, n, name):
+    """(n,) int8 of a per-node bool mask for the kernel, or None for None."""
+    if mask is None:
+        return None
+    out = np.ascontiguousarray(np.asarray(mask, dtype=bool).astype(np.int8))
+    if out.shape != (n,):
+        raise InputError("%s must have one entry per node" % name)
+    return out
+
+
 def improve(nodes, tets, boundary_faces=None, fixed_mask=None, target_min_dihedral=18.0,
             max_passes=4, work_dihedral=33.0, labels=None, flips=True, smoothing=True,
             stats=None, focus_mask=None):
@@ -114,16 +124,8 @@ def improve(nodes, tets, boundary_faces=None, fixed_mask=None, target_min_dihedr
         cons = native.as_i32(boundary_faces)[:, :3].copy()
     if len(cons) and (cons.min() < 0 or cons.max() >= len(x)):
         raise InputError("boundary_faces refer to nodes that do not exist")
-    fixed = None
-    if fixed_mask is not None:
-        fixed = np.ascontiguousarray(np.asarray(fixed_mask, dtype=bool).astype(np.int8))
-        if fixed.shape != (len(x),):
-            raise InputError("fixed_mask must have one entry per node")
-    foc = None
-    if focus_mask is not None:
-        foc = np.ascontiguousarray(np.asarray(focus_mask, dtype=bool).astype(np.int8))
-        if foc.shape != (len(x),):
-            raise InputError("focus_mask must have one entry per node")
+    fixed = _node_flags(fixed_mask, len(x), "fixed_mask")
+    foc = _node_flags(focus_mask, len(x), "focus_mask")
     lab = None
     if labels is not None:
         lab = np.zeros(cap, dtype=np.int32)

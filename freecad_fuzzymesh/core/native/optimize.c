@@ -293,11 +293,8 @@ static int replace(M *m, const int32_t *old, int nold, int32_t (*nw)[4], int nne
 /* ------------------------------------------------------------------ edge removal */
 /* try removing edge (a, b) of tet t0; returns 1 if done, 0 if not, -1 on error.  With
  * dry != NULL nothing changes: *dry receives the worst quality the removal would leave
- * when that is an improvement. */
-/* edge removal of ab around tetrahedron t0; with dry, only *dry = the worst element of the
- * best triangulation of the ring, or nothing when it is not above floor (nor above the
- * cavity's worst element): the search skips every partial triangulation already at or
- * under floor, which cannot win */
+ * when that is above floor and above the cavity's worst element (an improvement); the
+ * search skips every partial triangulation already at or under floor, which cannot win. */
 static int try_edge_removal(M *m, int32_t t0, int32_t a, int32_t b, double qlimit, double *dry,
                             double floor) {
     int32_t T[MAXRING + 1], r[MAXRING + 2];

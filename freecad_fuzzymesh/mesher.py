@@ -454,7 +454,8 @@ def conform_solid(dom, st, solid_faces, rounds=24):
     for _ in range(rounds):
         P = np.vstack([surf_P, vol_P])
         tets = live.tetrahedra(P, len(surf_P))
-        miss = conform.missing_triangles(tets, S, len(P))
+        present, tet_on_surface = conform.faces_present(tets, S, len(P), per_tet=True)
+        miss = ~present
         if not miss.any():
             break
         S, nflip, flipped = conform.flip_to_match(P, tets, S, S_face, miss,
@@ -462,6 +463,7 @@ def conform_solid(dom, st, solid_faces, rounds=24):
         flips += nflip
         if nflip:
             miss = miss & ~flipped       # a flipped pair is two faces of the tetrahedra
+            tet_on_surface = None        # of the surface before the flips
             if not miss.any():
                 break
         Tm = P[S[miss]]
@@ -515,7 +517,10 @@ def conform_solid(dom, st, solid_faces, rounds=24):
     outer = _outer_faces(solid_faces, len(dom.faces))
     S_outer = S[outer[S_face]]
     inside = lambda X: inout.inside(P, S_outer, X)  # noqa: E731  (S is watertight: one ray)
-    keep, nb = conform.classify(P, tets, S, inside, neighbours=True)
+    if tet_on_surface is None:
+        tet_on_surface = conform.faces_present(tets, S, len(P), per_tet=True)[1]
+    keep, nb = conform.classify(P, tets, S, inside, neighbours=True,
+                                known=(live.neighbours, tet_on_surface))
     # the outer surface triangles, oriented outward as boundary faces of the kept tetrahedra
     bf = conform.kept_boundary(tets, keep, nb)
     tets = tets[keep]
@@ -626,7 +631,9 @@ class _RecoveryTets:
     round before instead of triangulating every node again; a round that removes volume
     nodes starts over (``reset``).  The triangulation holds the nodes in the order it got
     them, [first surface nodes, volume nodes, added surface nodes]: its tetrahedra are
-    renumbered to the caller's order."""
+    renumbered to the caller's order.  ``neighbours``: the (M, 4) elements across the
+    TET_FACES faces of the last tetrahedra returned, -1 on the hull (the kernel's own
+    adjacency, as ``conform.tet_neighbours`` would find it)."""
 
     def __init__(self):
         self.tri = None
@@ -645,14 +652,13 @@ class _RecoveryTets:
         elif ns > self.ns:
             self.tri.insert(P[self.ns:ns])
             self.ns = ns
-        t = self.tri.tetrahedra()
+        t, self.neighbours = self.tri.smesh_cells()
         if ns > self.ns0:
             n0 = self.ns0
             remap = np.concatenate([np.arange(n0), ns + np.arange(nv),
                                     n0 + np.arange(ns - n0)]).astype(np.int32)
             t = remap[t]
-        # the kernel orients det[b-a, c-a, d-a] > 0; SMESH stores the opposite orientation
-        return np.ascontiguousarray(t[:, [0, 2, 1, 3]], dtype=np.int32)
+        return t
 
 
 def make_second_order(dom, points, tets, bfaces, bface_ids, on, entity, stats=None):

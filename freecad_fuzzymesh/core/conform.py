@@ -267,23 +267,28 @@ def flood_components(nb, blocked):
     return int(count.value), label
 
 
-def components(tets, tris, n_points=None):
+def components(tets, tris, n_points=None, known=None):
     """Connected components of tetrahedra joined across faces that are not in *tris*:
-    (count, label per tetrahedron, neighbours (M, 4), blocked (M, 4))."""
-    if n_points is None:
-        n_points = int(np.max(tets)) + 1 if len(tets) else 0
-    nb = tet_neighbours(tets, n_points)
-    blocked = faces_present(tets, tris, n_points, per_tet=True)[1]
+    (count, label per tetrahedron, neighbours (M, 4), blocked (M, 4)).  *known*: the
+    (neighbours, blocked) pair where the caller has it already (a Delaunay kernel's own
+    adjacency, the per-element mask of ``faces_present``)."""
+    if known is not None:
+        nb, blocked = known
+    else:
+        if n_points is None:
+            n_points = int(np.max(tets)) + 1 if len(tets) else 0
+        nb = tet_neighbours(tets, n_points)
+        blocked = faces_present(tets, tris, n_points, per_tet=True)[1]
     ncomp, label = flood_components(nb, blocked)
     return ncomp, label, nb, blocked
 
 
-def classify(points, tets, tris, inside_fn, neighbours=False):
+def classify(points, tets, tris, inside_fn, neighbours=False, known=None):
     """Boolean mask of the tetrahedra inside the surface *tris* (see module docstring);
     with ``neighbours`` also the (M, 4) neighbours of all the tetrahedra (for
-    :func:`kept_boundary`)."""
+    :func:`kept_boundary`); *known* as for :func:`components`."""
     from .quality import tet_volumes
-    ncomp, label, nb, blocked = components(tets, tris, len(points))
+    ncomp, label, nb, blocked = components(tets, tris, len(points), known)
     hull_open = ((nb < 0) & ~blocked).any(axis=1)
     outside = np.zeros(ncomp, bool)
     outside[np.unique(label[hull_open])] = True

@@ -175,6 +175,18 @@ class Delaunay3D(_Triangulation):
         """(M, 4) int32, each positively oriented: det[b-a, c-a, d-a] > 0."""
         return self._cells(False)[0]
 
+    def smesh_cells(self):
+        """The tetrahedra in SMESH's orientation, (a, c, b, d) of each (a, b, c, d) above,
+        (M, 4) int32, and the (M, 4) int64 elements across their ``topology.TET_FACES``
+        faces, -1 on the hull (what ``conform.tet_neighbours`` finds, from the kernel's
+        own adjacency)."""
+        t, nb = self._cells(True)
+        # TET_FACES face k of (a, c, b, d) is the kernel's face opposite vertex _FACE_OF[k]
+        return (np.ascontiguousarray(t[:, [0, 2, 1, 3]]),
+                np.ascontiguousarray(nb[:, self._FACE_OF], dtype=np.int64))
+
+    _FACE_OF = [3, 1, 0, 2]
+
 
 class Delaunay2D(_Triangulation):
     """A live 2-D Delaunay triangulation: ``Delaunay2D(points)``, then ``insert(points)``."""

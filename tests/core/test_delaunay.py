@@ -153,6 +153,21 @@ def test_lattice_tets_fill_cubes():
     assert (vol6 > 0).all() and vol6.sum() == 6 * 39 ** 3
 
 
+@pytest.mark.parametrize("pts", [uniform3(20_000), lattice3(12)], ids=["uniform", "lattice"])
+def test_smesh_cells_neighbours_are_the_face_adjacency(pts):
+    """smesh_cells: SMESH-oriented tetrahedra (negative kernel volume) and, across each
+    TET_FACES face, the element that shares that face (the same array the face-matching
+    kernel conform.tet_neighbours builds), after points inserted in two batches."""
+    from freecad_fuzzymesh.core import conform, quality
+    tri = delaunay.Delaunay3D(pts[: len(pts) // 2])
+    tri.insert(pts[len(pts) // 2:])
+    tets, nb = tri.smesh_cells()
+    assert len(tets) and (quality.tet_volumes(pts, tets) > 0).all()
+    ref = conform.tet_neighbours(tets, len(pts))
+    assert nb.dtype == np.int64 and np.array_equal(nb, ref)
+    assert (nb < 0).sum() > 0      # the hull: faces with no element across
+
+
 # ---- against scipy in general position (the triangulation is unique there) -----------------
 
 @pytest.mark.parametrize("dim", [2, 3])

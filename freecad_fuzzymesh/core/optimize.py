@@ -78,7 +78,7 @@ def _node_flags(mask, n, name):
 
 
 def improve(nodes, tets, boundary_faces=None, fixed_mask=None, target_min_dihedral=18.0,
-            max_passes=4, work_dihedral=33.0, labels=None, flips=True, smoothing=True,
+            max_passes=4, work_dihedral=30.0, labels=None, flips=True, smoothing=True,
             stats=None, focus_mask=None):
     """Flip and smooth a tetrahedral mesh until its slivers are gone (see module doc).
 
@@ -93,8 +93,9 @@ def improve(nodes, tets, boundary_faces=None, fixed_mask=None, target_min_dihedr
                    never set under it
     work_dihedral  elements whose worst dihedral angle (or 180 - the largest) is under this
                    are worked on: it sets how far the low tail is pushed (the 1st percentile
-                   ends a little above it) and the cost (33 degrees: about a second of CPU for
-                   400 000 tetrahedra)
+                   ends about there) and the cost.  Over the corpus solids at diag / 25: 30
+                   degrees gives 1st percentiles of median 30.2 (5th percentile 28.8) in
+                   7.3 s of the smoothing stage; 33 degrees 31.0 (28.9) in 9.9 s
     max_passes     passes over the elements under the limit; a pass that changes nothing
                    ends the run
     labels         optional (M,) int labels (regions); flips never mix two labels, and the

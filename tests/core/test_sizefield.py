@@ -222,3 +222,44 @@ def test_merged_keeps_sources_that_are_apart():
     rng = np.random.default_rng(6)
     src = sf.Sources(rng.uniform(0, 1000, (50, 3)), rng.uniform(0.5, 1.0, 50))
     assert src.merged() is src
+
+
+def lattice_lines(rng, n_lines, per_line, lo, hi, step):
+    """Points as the mesher asks for them: runs of consecutive points along lines."""
+    start = rng.uniform(lo, hi, (n_lines, 3))
+    axis = np.eye(3)[rng.integers(0, 3, n_lines)] * step[:, None]
+    return (start[:, None, :] + np.arange(per_line)[None, :, None] * axis[:, None, :]).reshape(-1, 3)
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+@pytest.mark.parametrize("tol", [0.0, 0.02])
+def test_values_and_winners_against_brute_force_on_coherent_and_spread_points(seed, tol):
+    # the evaluation may share work between consecutive points (blocks, a neighbour's
+    # search); every point must still get its own answer: clusters of fine sources beside
+    # large balls, runs of points along lines and scattered ones, caps mixed with NaN
+    rng = np.random.default_rng(seed)
+    k = 4000
+    centres = np.vstack([rng.normal(30, 3, (k // 2, 3)), rng.uniform(0, 100, (k - k // 2, 3))])
+    src = sf.Sources(centres, np.exp(rng.uniform(np.log(0.05), np.log(8.0), k)),
+                     rng.uniform(0, 6.0, k) * (rng.random(k) < 0.3))
+    field = sf.SourceField(src, ratio=1.5, tolerance=tol)
+    P = np.vstack([lattice_lines(rng, 100, 40, -10, 110, rng.uniform(0.05, 2.0, 100)),
+                   rng.uniform(-20, 120, (1500, 3)), rng.normal(30, 4, (1000, 3))])
+    cap = rng.uniform(0.5, 30, len(P))
+    cap[rng.random(len(P)) < 0.3] = np.nan
+    for scale, slope, c in ((1.0, None, None), (0.7, 0.25, cap), (2.0, 1.0, cap)):
+        g = field.slope if slope is None else slope
+        exact = sf.brute_force(P, src, g, scale)
+        capped = exact if c is None else np.fmin(exact, c)
+        h, who = field.spacing(P, scale=scale, cap=c, slope=slope, winner=True)
+        s = field.sources                       # the winner indexes the field's own order
+        assert np.all(h >= capped - 1e-12)
+        assert np.all(h <= capped / (1 - tol) + 1e-12)
+        if c is not None:
+            assert np.all(~(h > c))                          # never above a cap
+        won = who >= 0
+        d = np.linalg.norm(P[won] - s.points[who[won]], axis=1)
+        v = scale * s.h[who[won]] + g * np.maximum(d - s.radius[who[won]], 0.0)
+        assert np.allclose(h[won], v, rtol=0, atol=1e-12)    # the winner gives the value
+        stayed = np.inf if c is None else np.where(np.isnan(c), np.inf, c)
+        assert np.all(h[~won] == np.broadcast_to(stayed, h.shape)[~won])

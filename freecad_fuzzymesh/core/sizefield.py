@@ -11,8 +11,10 @@ graded like every spacing field of the project (a Lipschitz bound of slope g = r
 
 (``s``: the node-count scale factor of the field it belongs to).  It is exact, not
 sampled: a bounding-volume tree over the balls answers each point by branch and bound
-(about 2-5 million points a second for 10 000 sources on one core, ``bench/bench_density.py
---sources``), and ``box_min`` bounds the field from below over boxes.
+(about 2-5 million points a second for 10 000 synthetic sources on one core,
+``bench/bench_sizefield.py``; on the corpus parts' own queries 0.4-2.7 million: 16 000-60 000
+sources, balls of radius up to 90 times the smallest spacing beside it), and ``box_min``
+bounds the field from below over boxes.
 
 :class:`FeatureSizeCore` is the numeric pattern of ``patterns.FeatureSize``: a *bound* in
 the fuzzy superposition (see ``core.density``): it never coarsens the spacing the user's

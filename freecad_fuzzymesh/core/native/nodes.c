@@ -218,6 +218,19 @@ static int grow_nodes(Ctx *c, int64_t want) {
     return FM_OK;
 }
 
+/* room for twice the entries of *buf (at least 1024), within the budget */
+static int grow_i64(Ctx *c, int64_t **buf, int64_t *cap) {
+    int64_t ncap = *cap < 1024 ? 1024 : 2 * *cap;
+    size_t add = (size_t)(ncap - *cap) * sizeof(int64_t);
+    if (c->cap && (add > c->cap || c->used > c->cap - add)) return FM_ERR_LIMIT;
+    int64_t *nb = realloc(*buf, (size_t)ncap * sizeof(int64_t));
+    if (!nb) return FM_ERR_NOMEM;
+    *buf = nb;
+    c->used += add;
+    *cap = ncap;
+    return FM_OK;
+}
+
 static int64_t root_of(const Ctx *c, const double *p) {
     int64_t ijk[3];
     for (int d = 0; d < 3; d++) {
@@ -679,7 +692,8 @@ int fm_fill_volume(const double *verts, int64_t nv, const int32_t *tris, int64_t
     for (int d = 0; d < 3; d++) { c.rlo[d] = root_lo[d]; c.rn[d] = root_n[d]; }
     int st = FM_OK;
     int64_t *parent_seen = NULL, *ustack = NULL, *par = NULL, *nstart = NULL, *nitems = NULL,
-            *nfill = NULL, *order = NULL;
+            *nfill = NULL, *order = NULL, *hits = NULL;
+    int32_t *tcount = NULL;
     int8_t *cls = NULL, *comp_cls = NULL;
     int64_t *nbl = NULL, nbcap = 0;   /* neighbour list of the bucket being filled */
     double *nbd = NULL;
@@ -774,48 +788,64 @@ int fm_fill_volume(const double *verts, int64_t nv, const int32_t *tris, int64_t
     }
     double Dg = 0;
     for (int64_t t = 0; t < nroot; t++) if (margin * c.hhi[t] > Dg) Dg = margin * c.hhi[t];
-    for (int pass = 0; pass < 2; pass++) {
-        if (pass == 1) {
-            int64_t total = 0;
-            for (int64_t t = 0; t < ntree; t++) { int64_t n = nstart[t]; nstart[t] = total; total += n; }
-            nstart[ntree] = total;
-            nitems = budget_alloc(&c, (size_t)total, sizeof(int64_t));
-            nfill = budget_alloc(&c, (size_t)ntree, sizeof(int64_t));
-            if (!nitems || !nfill) { st = FM_ERR_NOMEM; goto cleanup; }
+    /* one descent per triangle: the leaves it reaches, in triangle order (hits, with the
+     * count per triangle), then bucketed by leaf, each leaf's list in triangle order */
+    int64_t nhits = 0, hits_cap = 0;
+    tcount = budget_alloc(&c, (size_t)ntri, sizeof(int32_t));
+    if (!tcount) { st = FM_ERR_NOMEM; goto cleanup; }
+    for (int64_t tr = 0; tr < ntri; tr++) {
+        const double *m = tmeta + 11 * tr;
+        int64_t i0[3], i1[3], n0 = nhits;
+        for (int d = 0; d < 3; d++) {
+            /* roots overlapping the triangle's bounding box grown by the largest margin */
+            double a = floor((m[d] - Dg - c.rlo[d]) / c.S0), b = floor((m[3 + d] + Dg - c.rlo[d]) / c.S0);
+            i0[d] = a < 0 ? 0 : a >= (double)c.rn[d] ? c.rn[d] - 1 : (int64_t)a;
+            i1[d] = b < 0 ? 0 : b >= (double)c.rn[d] ? c.rn[d] - 1 : (int64_t)b;
         }
-        for (int64_t tr = 0; tr < ntri; tr++) {
-            const double *m = tmeta + 11 * tr;
-            int64_t i0[3], i1[3];
-            for (int d = 0; d < 3; d++) {
-                /* roots overlapping the triangle's bounding box grown by the largest margin */
-                double a = floor((m[d] - Dg - c.rlo[d]) / c.S0), b = floor((m[3 + d] + Dg - c.rlo[d]) / c.S0);
-                i0[d] = a < 0 ? 0 : a >= (double)c.rn[d] ? c.rn[d] - 1 : (int64_t)a;
-                i1[d] = b < 0 ? 0 : b >= (double)c.rn[d] ? c.rn[d] - 1 : (int64_t)b;
-            }
-            for (int64_t a = i0[0]; a <= i1[0]; a++)
-                for (int64_t b = i0[1]; b <= i1[1]; b++)
-                    for (int64_t e = i0[2]; e <= i1[2]; e++) {
-                        int64_t sp = 0;
-                        ustack[sp++] = (a * c.rn[1] + b) * c.rn[2] + e;
-                        while (sp > 0) {
-                            int64_t t = ustack[--sp];
-                            if (!tri_near_box(m, m + 3, m + 6, m[9], m[10], c.lo + 3 * t, c.side[t],
-                                              margin * c.hhi[t]))
-                                continue;
-                            if (child[t] < 0) {
-                                if (known_out && known_out[t]) continue;
-                                if (pass == 0) nstart[t]++;
-                                else nitems[nstart[t] + nfill[t]++] = tr;
-                            } else {
-                                if (sp + 8 > stack_cap) { st = FM_ERR_INTERNAL; goto cleanup; }
-                                for (int j = 7; j >= 0; j--) ustack[sp++] = child[t] + j;
-                            }
+        for (int64_t a = i0[0]; a <= i1[0]; a++)
+            for (int64_t b = i0[1]; b <= i1[1]; b++)
+                for (int64_t e = i0[2]; e <= i1[2]; e++) {
+                    int64_t sp = 0;
+                    ustack[sp++] = (a * c.rn[1] + b) * c.rn[2] + e;
+                    while (sp > 0) {
+                        int64_t t = ustack[--sp];
+                        if (!tri_near_box(m, m + 3, m + 6, m[9], m[10], c.lo + 3 * t, c.side[t],
+                                          margin * c.hhi[t]))
+                            continue;
+                        if (child[t] < 0) {
+                            if (known_out && known_out[t]) continue;
+                            if (nhits == hits_cap && (st = grow_i64(&c, &hits, &hits_cap)) != FM_OK)
+                                goto cleanup;
+                            hits[nhits++] = t;
+                            nstart[t]++;
+                        } else {
+                            if (sp + 8 > stack_cap) { st = FM_ERR_INTERNAL; goto cleanup; }
+                            for (int j = 7; j >= 0; j--) ustack[sp++] = child[t] + j;
                         }
                     }
-        }
+                }
+        if (nhits - n0 > INT32_MAX) { st = FM_ERR_LIMIT; goto cleanup; }
+        tcount[tr] = (int32_t)(nhits - n0);
+    }
+    {
+        int64_t total = 0;
+        for (int64_t t = 0; t < ntree; t++) { int64_t n = nstart[t]; nstart[t] = total; total += n; }
+        nstart[ntree] = total;
+        nitems = budget_alloc(&c, (size_t)total, sizeof(int64_t));
+        nfill = budget_alloc(&c, (size_t)ntree, sizeof(int64_t));
+        if (!nitems || !nfill) { st = FM_ERR_NOMEM; goto cleanup; }
+        int64_t k = 0;
+        for (int64_t tr = 0; tr < ntri; tr++)
+            for (int32_t j = 0; j < tcount[tr]; j++) {
+                int64_t t = hits[k++];
+                nitems[nstart[t] + nfill[t]++] = tr;
+            }
     }
     free(nfill); nfill = NULL;
-    c.used -= (size_t)ntree * sizeof(int64_t);
+    free(hits); hits = NULL;
+    free(tcount); tcount = NULL;
+    c.used -= (size_t)ntree * sizeof(int64_t) + (size_t)hits_cap * sizeof(int64_t) +
+              (size_t)ntri * sizeof(int32_t);
 
     /* ---- classes: boundary, then regions of the others (union-find over face neighbours) ---- */
     cls = budget_alloc(&c, (size_t)ntree, sizeof(int8_t));
@@ -1000,6 +1030,7 @@ cleanup:
     free(c.lo); free(c.side); free(c.hhi); free(c.head); free(c.P); free(c.nxt);
     free(c.parent); free(c.filled);
     free(parent_seen); free(ustack); free(par); free(nstart); free(nitems); free(nfill);
+    free(hits); free(tcount);
     free(order); free(cls); free(comp_cls); free(nbl); free(nbd); free(tmeta); free(ri.start); free(ri.items);
     return st;
 }

@@ -87,6 +87,12 @@ _OFF27 = np.array([(a, b, c) for a in range(3) for b in range(3) for c in range(
                   dtype=np.float64) * 0.5
 _OFF27I = (2 * _OFF27).astype(np.int64)     # the same offsets in half-cell units
 _OFF8 = np.array([((j >> 2) & 1, (j >> 1) & 1, j & 1) for j in range(8)], dtype=np.int64)
+# a child cube's samples at even offsets (its corners, edge midpoints... 8 of its 27) are
+# samples of its parent: _EVEN27 their indices, _FROM_PARENT[j] the parent's indices for
+# child j (offset _OFF8[j] + the even offset halved)
+_EVEN27 = np.flatnonzero((_OFF27I % 2 == 0).all(axis=1))
+_FROM_PARENT = np.array([[int(((o + _OFF27I[m] // 2) * [9, 3, 1]).sum()) for m in _EVEN27]
+                         for o in _OFF8], dtype=np.int64)
 
 
 def _lib():
@@ -292,19 +298,25 @@ def _buckets(field, lo_bb, hi_bb, vol, hmin, hmax, margin, lattice, cap, V=None,
     levels = []          # (split mask, samples) per level
     est_done = 0.0       # estimated nodes in the buckets found so far
     out_part = 0.0       # the part of the bounding box in cubes found outside the surface
+    inherited = None     # the samples a level's cubes have from their parents (NaN: none)
     for level in range(_MAX_DEPTH + 1):
         s = S0 / 2.0 ** level
-        h = np.empty((len(cells), 27))
+        h = np.full((len(cells), 27), np.nan) if inherited is None else inherited
         outside = _outside_cells(V, T, lo, s, cells) if V is not None else None
         if outside is None:
             outside = np.zeros(len(cells), bool)
         h[outside] = hmin     # never read; small, so that no bound of the octree grows
         todo = np.flatnonzero(~outside)
         for k in range(0, len(todo), _CHUNK):
-            # neighbouring cubes share their face and edge samples: each distinct lattice
-            # point is evaluated once (about a third of the 27 per cube)
+            # neighbouring cubes share their face and edge samples, and a cube has 8 of its
+            # parent's: each distinct lattice point still unknown is evaluated once (about
+            # a quarter of the 27 per cube)
             rows = todo[k:k + _CHUNK]
-            q = (2 * cells[rows, None, :] + _OFF27I[None, :, :]).reshape(-1, 3)
+            sub = h[rows]
+            need = np.isnan(sub)
+            if not need.any():
+                continue
+            q = (2 * cells[rows, None, :] + _OFF27I[None, :, :]).reshape(-1, 3)[need.ravel()]
             q0 = q - q.min(axis=0)
             if q0.max() < (1 << 21):
                 key = (q0[:, 0] << 42) | (q0[:, 1] << 21) | q0[:, 2]
@@ -312,7 +324,8 @@ def _buckets(field, lo_bb, hi_bb, vol, hmin, hmax, margin, lattice, cap, V=None,
             else:
                 _, first, inv = np.unique(q0, axis=0, return_index=True, return_inverse=True)
             P = lo + q[first] * (0.5 * s)
-            h[rows] = _spacing(field, P, hcap)[inv.ravel()].reshape(-1, 27)
+            sub[need] = _spacing(field, P, hcap)[inv.ravel()]
+            h[rows] = sub
         # split where the side is over BUCKET_SIDE spacings, but never a cube that lies
         # wholly outside the surface's bounding box (it holds no node)
         c_lo = lo + cells * s
@@ -340,6 +353,9 @@ def _buckets(field, lo_bb, hi_bb, vol, hmin, hmax, margin, lattice, cap, V=None,
         if not nsplit:
             break
         cells = ((2 * cells[split])[:, None, :] + _OFF8[None, :, :]).reshape(-1, 3)
+        inherited = np.full((nsplit, 8, 27), np.nan)
+        inherited[:, :, _EVEN27] = h[split][:, _FROM_PARENT]
+        inherited = inherited.reshape(-1, 27)
     sizes = [len(sp) for sp, _, _ in levels]
     base = np.concatenate([[0], np.cumsum(sizes)])
     child = np.full(int(base[-1]), -1, dtype=np.int64)

@@ -388,6 +388,33 @@ def test_octree_without_the_outside_cubes_gives_the_same_nodes(case, monkeypatch
     assert inout.inside(V, T, P, votes=3).all()
 
 
+def test_octree_samples_are_the_field_at_each_cubes_lattice():
+    """Every cube of the graded octree holds the field at its 27 lattice points (corners,
+    edge and face midpoints, centre), whether sampled at its level or taken from its
+    parent's samples: the cubes rebuilt from the returned tree, compared point by point."""
+    V, T = sphere_surface(10.0, 40, 80)
+    f = LinearField([10.0, 0, 0], 0.3, 0.25, hmax=4.0)
+    lo_bb, hi_bb = V.min(axis=0), V.max(axis=0)
+    vol = 4.0 / 3.0 * np.pi * 1000.0
+    lo, S0, n, child, samples, _, _, known_out = nodes._buckets(
+        f, lo_bb, hi_bb, vol, f.min_spacing(), f.max_spacing(), nodes.MARGIN, nodes.LATTICE,
+        1 << 34, V, T)
+    corner = np.zeros((len(child), 3))
+    side = np.zeros(len(child))
+    corner[:int(np.prod(n))] = lo + np.indices(n).reshape(3, -1).T * S0
+    side[:int(np.prod(n))] = S0
+    for t in range(len(child)):           # children come after their parent
+        if child[t] >= 0:
+            k = child[t] + np.arange(8)
+            side[k] = 0.5 * side[t]
+            corner[k] = corner[t] + nodes._OFF8 * side[k][:, None]
+    assert (child >= 0).sum() > 20 and side.min() < S0 / 8     # a few levels deep
+    live = np.flatnonzero(known_out == 0)
+    P = corner[live][:, None, :] + nodes._OFF27[None, :, :] * side[live][:, None, None]
+    ref = f.spacing(P.reshape(-1, 3)).reshape(-1, 27)
+    np.testing.assert_allclose(samples[live], ref, rtol=1e-12)
+
+
 def test_outside_cells_does_without_where_the_cubes_span_too_far():
     """Cubes whose indices span more than 2^20 along an axis cannot be keyed: the lookup
     answers None (no pruning), not an error; a near set of cubes is answered."""

@@ -20,7 +20,9 @@ is printed where it is under 10 degrees: a mesh cannot have a dihedral angle lar
 the geometry's own there.  So is the smallest corner of a face (two edges of one face
 meeting at a vertex, ``corner``): a cusp of a face, such as a step of a face that runs out
 to nothing at a vertex, where elements next to it are as thin as the step; it is named, not
-counted as the geometry's limit.
+counted as the geometry's limit.  Where a corner is under 1 degree (a cusp), the row also
+gives the 1st percentile of the elements farther than h from the cusp's vertex, and how
+many are within.
 
 With Gmsh importable from the benchmark-only environment (``--benchpy``), each solid is
 also meshed by Gmsh HXT (Mesh.Algorithm3D = 10), one thread, optimiser on, at mesh size
@@ -131,9 +133,14 @@ def smallest_wedge(solid, samples=5):
     return best
 
 
-def smallest_corner(solid):
+CUSP_DEG = 1.0     # a face corner under this is a cusp
+
+
+def smallest_corner(solid, cusps=None):
     """Smallest angle (degrees) between two edges of one face of *solid* where they meet at
-    a vertex (a cusp of the face where it is near 0), from the edges' tangents there."""
+    a vertex (a cusp of the face where it is near 0), from the edges' tangents there.  With
+    a list *cusps*, the points of the vertices where a corner is under ``CUSP_DEG`` are
+    appended to it."""
     best = 180.0
     for face in solid.Faces:
         ends, seen = {}, set()
@@ -150,11 +157,34 @@ def smallest_corner(solid):
                     continue
                 if t.Length > 0:
                     ends.setdefault(vx.hashCode(), []).append(t)
-        for ts in ends.values():
+        for key, ts in ends.items():
             for i in range(len(ts)):
                 for j in range(i + 1, len(ts)):
-                    best = min(best, math.degrees(ts[i].getAngle(ts[j])))
+                    a = math.degrees(ts[i].getAngle(ts[j]))
+                    best = min(best, a)
+                    if a < CUSP_DEG and cusps is not None:
+                        cusps.append(key)
+    if cusps is not None:
+        pts = {v.hashCode(): tuple(v.Point) for v in solid.Vertexes}
+        cusps[:] = [pts[k] for k in dict.fromkeys(cusps) if k in pts]
     return best
+
+
+def p1_away(nodes, tets, points, radius):
+    """(1st-percentile worst dihedral angle of the elements whose centroid is farther than
+    *radius* from every one of *points*, how many are nearer), or None without points."""
+    from freecad_fuzzymesh.core import quality
+    if not points:
+        return None
+    c = nodes[tets[:, :4]].mean(axis=1)
+    P = np.asarray(points, dtype=np.float64)
+    near = np.zeros(len(c), bool)
+    for p in P:
+        near |= np.linalg.norm(c - p, axis=1) <= radius
+    if near.all():
+        return None
+    dmin = quality.tet_dihedral_angles(nodes, tets[~near]).min(axis=1)
+    return float(np.percentile(dmin, 1)), int(near.sum())
 
 
 # ------------------------------------------------------------------ our worker (FreeCAD)
@@ -209,7 +239,8 @@ def ours_worker(args):
         use_tess = abs(cad_vol - tess_vol) > 2e-3 * abs(tess_vol)
         ref_vol = tess_vol if use_tess else cad_vol
         wedge = smallest_wedge(solid)
-        corner = smallest_corner(solid)
+        cusps = []
+        corner = smallest_corner(solid, cusps)
         brep = os.path.join(WORK, "%s_solid%d.brep" % (base, si + 1))
         solid.exportBrep(brep)
         for div, order in settings:
@@ -244,6 +275,9 @@ def ours_worker(args):
                        min_dih=q.get("min_dihedral_deg", 0.0), p1_dih=q.get("p1_dihedral_deg", 0.0),
                        nodes=len(m.nodes), elements=len(tets),
                        stages={"t_" + k: round(v, 3) for k, v in stage_times(st).items()})
+            away = p1_away(m.nodes, tets, cusps, h)
+            if away is not None:
+                row["p1_away_cusp"], row["near_cusp"] = away
             if order == 2:
                 j = quality.tet10_jacobian_ratios(m.nodes, m.elements)
                 row["tet10_nonpositive"] = int((j.min(axis=1) <= 0).sum())
@@ -363,6 +397,9 @@ def fmt_row(r):
         s += " wedge=%.1f" % r["wedge_deg"]
     if r.get("corner_deg", 180) < 10:
         s += " corner=%.2f" % r["corner_deg"]
+    if "p1_away_cusp" in r:
+        s += " (p1=%.1f beyond h of the cusp, %d elements within)" % (r["p1_away_cusp"],
+                                                                     r["near_cusp"])
     g = r.get("gmsh")
     if g:
         if g.get("ok"):
@@ -384,11 +421,14 @@ def summary(rows, setting):
     cusp = [r for r in good if r["min_dih"] < 5.0 and r not in dih5_or_cad
             and r.get("corner_deg", 180) < 1.0]
     p125 = [r for r in good if r["p1_dih"] >= 25.0]
+    p1cusp = [r for r in good if r["p1_dih"] < 25.0 and r.get("corner_deg", 180) < CUSP_DEG]
     line = ("setting %-4s: %d solids, %d meshed, %d conforming+closed+valid, vol<=1%%: %d, "
             "min dih>=5: %d (or the CAD's wedge: %d; under 5 with a face corner under 1 "
-            "degree: %d), p1>=25: %d, elements %d, time %.1f s"
+            "degree: %d), p1>=25: %d (under 25 with a face corner under 1 degree: %d), "
+            "elements %d, time %.1f s"
             % (setting, n, len(ok), len(good), len(vol1), len(dih5), len(dih5_or_cad), len(cusp),
-               len(p125), sum(r["elements"] for r in ok), sum(r["time"] for r in ok)))
+               len(p125), len(p1cusp), sum(r["elements"] for r in ok),
+               sum(r["time"] for r in ok)))
     both = [r for r in ok if r.get("gmsh", {}).get("ok")]
     if both:
         ours_t = sum(r["time"] for r in both)

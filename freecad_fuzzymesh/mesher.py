@@ -206,11 +206,12 @@ def smooth_and_optimize(st, smoothing):
     if smoothing:
         st.points = smooth.smooth_tets(st.points, st.elements, fixed_mask=fixed_mask,
                                        iterations=smoothing, boundary_faces=st.boundary)
-    opt = {}
+    opt, topo = {}, {}
     st.points, st.elements, region = optimize.improve(
         st.points, st.elements, boundary_faces=st.surface, fixed_mask=fixed_mask, labels=st.region,
-        stats=opt)
+        stats=opt, topology=topo)
     st.region = np.asarray(region, np.int32)
+    st.topology = topo
     st.stats["optimize"] = {k: v for k, v in opt.items() if np.isscalar(v)}
 
 
@@ -226,7 +227,9 @@ def split_slivers(st):
     ``st.stats["steiner_tried"]``."""
     from .core import optimize, steiner
     st.points, st.elements, region, added = steiner.split_slivers(
-        st.points, st.elements, st.surface, labels=st.region, stats=st.stats)
+        st.points, st.elements, st.surface, labels=st.region, stats=st.stats,
+        topology=st.topology)
+    st.topology = None
     st.region = np.asarray(region, np.int32)
     if not added:
         return

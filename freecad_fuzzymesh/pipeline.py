@@ -66,6 +66,9 @@ class MeshState:
                surface_face (T,) the CAD face of each of its triangles
     node_groups, element_groups  dict name -> int32 indices
     stats      dict of counts and timings (the run's)
+    topology   the optimiser's neighbours and qualities of ``elements``
+               (``core.optimize.improve``'s ``topology``) for the stage after it; None
+               when not known
     """
 
     def __init__(self, points, on, entity, stats=None):
@@ -81,6 +84,7 @@ class MeshState:
         self.node_groups = {}
         self.element_groups = {}
         self.stats = {} if stats is None else stats
+        self.topology = None
 
     @classmethod
     def of_nodes(cls, ns, volume=None, stats=None):

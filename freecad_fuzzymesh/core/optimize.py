@@ -41,7 +41,8 @@ def _lib():
     f.argtypes = [P(ctypes.c_double), ctypes.c_int64, P(ctypes.c_int32), P(ctypes.c_int64),
                   ctypes.c_int64, P(ctypes.c_int32), P(ctypes.c_int32), ctypes.c_int64,
                   P(ctypes.c_int8), P(ctypes.c_int8), ctypes.c_double, ctypes.c_int32,
-                  ctypes.c_int32, P(ctypes.c_int64), ctypes.c_int64]
+                  ctypes.c_int32, P(ctypes.c_int64), P(ctypes.c_int32), P(ctypes.c_double),
+                  ctypes.c_int64]
     q = lib.fm_tet_qualities
     q.restype = ctypes.c_int
     q.argtypes = [P(ctypes.c_double), ctypes.c_int64, P(ctypes.c_int32), ctypes.c_int64,
@@ -79,7 +80,7 @@ def _node_flags(mask, n, name):
 
 def improve(nodes, tets, boundary_faces=None, fixed_mask=None, target_min_dihedral=18.0,
             max_passes=4, work_dihedral=30.0, labels=None, flips=True, smoothing=True,
-            stats=None, focus_mask=None):
+            stats=None, focus_mask=None, topology=None):
     """Flip and smooth a tetrahedral mesh until its slivers are gone (see module doc).
 
     nodes          (N, 3) float64; not modified (a moved copy is returned)
@@ -106,6 +107,10 @@ def improve(nodes, tets, boundary_faces=None, fixed_mask=None, target_min_dihedr
     stats          optional dict, filled with passes / edge_removals / flips23 / moves /
                    left (elements still under the work limit) / cpu_flips / cpu_smoothing /
                    cpu_adjacency (CPU seconds of the kernel's stages)
+    topology       optional dict, filled with the kernel's view of the returned mesh, for a
+                   caller that works on it next (``core.steiner``): "neighbours" (M, 4)
+                   int32, the element across the face opposite each vertex (-1: none);
+                   "quality" (M,), as :func:`qualities`
 
     Returns (nodes, tets) or (nodes, tets, labels).
     """
@@ -134,6 +139,9 @@ def improve(nodes, tets, boundary_faces=None, fixed_mask=None, target_min_dihedr
     limit = quality_limit(max(float(work_dihedral), float(target_min_dihedral)))
     nt_io = ctypes.c_int64(nt)
     st = np.zeros(8, dtype=np.int64)
+    want = topology is not None
+    nei = np.empty((cap, 4), np.int32) if want else None
+    qo = np.empty(cap) if want else None
     status = _lib().fm_improve(
         native.ptr(x, ctypes.c_double), len(x), native.ptr(t, ctypes.c_int32),
         ctypes.byref(nt_io), cap,
@@ -142,7 +150,9 @@ def improve(nodes, tets, boundary_faces=None, fixed_mask=None, target_min_dihedr
         None if fixed is None else native.ptr(fixed, ctypes.c_int8),
         None if foc is None else native.ptr(foc, ctypes.c_int8), limit, int(max_passes),
         int(bool(flips)) | 2 * int(bool(smoothing)),
-        native.ptr(st, ctypes.c_int64), native.memory_cap_bytes())
+        native.ptr(st, ctypes.c_int64),
+        None if nei is None else native.ptr(nei, ctypes.c_int32),
+        None if qo is None else native.ptr(qo, ctypes.c_double), native.memory_cap_bytes())
     if status == native.FM_ERR_ARG:
         raise InputError("improve: the mesh has a face shared by more than two tetrahedra or "
                          "non-finite coordinates; it must be a manifold tetrahedral mesh")
@@ -152,6 +162,9 @@ def improve(nodes, tets, boundary_faces=None, fixed_mask=None, target_min_dihedr
                      moves=int(st[3]), left=int(st[4]), cpu_flips=st[5] * 1e-6,
                      cpu_smoothing=st[6] * 1e-6, cpu_adjacency=st[7] * 1e-6)
     out = t[:nt_io.value].copy()
+    if want:
+        m = nt_io.value
+        topology.update(neighbours=nei[:m].copy(), quality=qo[:m].copy())
     if lab is not None:
         return x, out, lab[:nt_io.value].copy()
     return x, out

@@ -20,6 +20,7 @@ import math
 import numpy as np
 
 from .topology import TET_FACES
+from ..errors import InputError
 
 _APEX = [int(np.setdiff1d(np.arange(4), f)[0]) for f in TET_FACES]   # the vertex off each face
 
@@ -29,13 +30,13 @@ MAX_GROWTH = 12         # rounds of adding the element behind a face the new nod
 ROUNDS = 3              # rebuild the neighbours and try the elements left near earlier insertions
 
 
-def worst_angles(nodes, tets):
+def worst_angles(nodes, tets, quality=None):
     """Per element, the smaller of its smallest dihedral angle and 180 - its largest, in
     degrees (0 for a flat or inverted element): the arcsine of its smallest dihedral sine,
     sin = 3 V |e| / (2 A1 A2) at the edge e between faces of areas A1 and A2 (C kernel
-    ``optimize.c``, the optimiser's own quality)."""
+    ``optimize.c``, the optimiser's own quality; *quality*: those values, already known)."""
     from .optimize import SIN_REGULAR, qualities
-    q = qualities(nodes, tets)
+    q = qualities(nodes, tets) if quality is None else quality
     return np.degrees(np.arcsin(np.clip(q * SIN_REGULAR, 0.0, 1.0)))
 
 
@@ -69,9 +70,13 @@ class _Adjacency:
     """The neighbour across each face of the round's elements (-1: none, or one that an
     insertion of this round has removed) and whether that face must stay."""
 
-    def __init__(self, tets, boundary_faces, n_points, dead):
+    def __init__(self, tets, boundary_faces, n_points, dead, known=None):
         from .conform import faces_present, tet_neighbours
-        self.nb = tet_neighbours(tets, n_points)
+        if known is not None:
+            # the optimiser's array is per vertex (the face opposite it): TET_FACES order
+            self.nb = np.asarray(known["neighbours"])[:, _APEX]
+        else:
+            self.nb = tet_neighbours(tets, n_points)
         self.blocked = faces_present(tets, boundary_faces, n_points, per_tet=True)[1]
         self.dead = dead
 
@@ -143,12 +148,16 @@ def _signed6_face(P, tet, apex, p):
     return -((uy * vz - uz * vy) * wx + (uz * vx - ux * vz) * wy + (ux * vy - uy * vx) * wz)
 
 
-def split_slivers(nodes, tets, boundary_faces, labels=None, worst=WORST_DIHEDRAL, stats=None):
+def split_slivers(nodes, tets, boundary_faces, labels=None, worst=WORST_DIHEDRAL, stats=None,
+                  topology=None):
     """Insert one interior node in each element whose worst dihedral angle is under *worst*
     degrees where its Delaunay cavity allows it (see the module doc).
 
     nodes (N, 3), tets (M, 4) SMESH-oriented, boundary_faces (F, 3) faces that stay, labels
-    optional (M,) region per element (a cavity never crosses two).  Returns
+    optional (M,) region per element (a cavity never crosses two).  *topology*: the
+    ``topology`` dict of ``optimize.improve`` for exactly these nodes and tets (its
+    neighbours and qualities are then not found again).
+    Returns
     (nodes, tets, labels, added): the nodes with the new ones appended (N + added rows),
     the elements, the labels (None if none were given) and the number of new nodes.
     """
@@ -157,14 +166,18 @@ def split_slivers(nodes, tets, boundary_faces, labels=None, worst=WORST_DIHEDRAL
     L = None if labels is None else np.asarray(labels).copy()
     S = np.asarray(boundary_faces, np.int64).reshape(-1, 3)
     added = tried = 0
-    w = worst_angles(P, T)
+    known = topology
+    if known is not None and not (len(known["neighbours"]) == len(T) == len(known["quality"])):
+        raise InputError("split_slivers: the topology given is not that of the elements")
+    w = worst_angles(P, T, None if known is None else known["quality"])
     for _ in range(ROUNDS):
         bad = np.where(w < worst)[0]
         if not len(bad):
             break
         bad = bad[np.argsort(w[bad])][:MAX_ELEMENTS]
         dead = np.zeros(len(T), bool)
-        adj = _Adjacency(T, S, len(P), dead)
+        adj = _Adjacency(T, S, len(P), dead, known)
+        known = None                   # later rounds: the elements have changed
         touched = set()
         new_tets, new_lab, new_pts = [], [], []
         busy = 0

@@ -316,3 +316,27 @@ def test_focus_limits_the_work_to_the_flagged_nodes():
     assert far.sum() > len(t) // 3
     assert all(tuple(sorted(e)) in kept for e in t[far].tolist())
     check_valid(xc, tc)
+
+
+@pytest.mark.parametrize("labels", [False, True])
+def test_topology_out_is_the_returned_mesh_s(labels):
+    # after flips and moves, the kernel's neighbours and qualities of the
+    # compacted elements are those found from scratch on the returned mesh
+    from freecad_fuzzymesh.core.conform import tet_neighbours
+    from freecad_fuzzymesh.core.steiner import _APEX
+    n = 5
+    x, t, _ = kuhn_box(n, 0.3, seed=7)
+    hull = hull_faces(t)
+    lab = (x[t].mean(axis=1)[:, 0] > n / 2).astype(np.int32) if labels else None
+    # inner faces constrained as well (never flipped)
+    f = faces_of(t)
+    key, inv, cnt = np.unique(f, axis=0, return_inverse=True, return_counts=True)
+    inner = key[cnt == 2][::40]
+    cons = np.vstack([hull, inner]).astype(np.int32)
+    st_, topo = {}, {}
+    out = optimize.improve(x, t, cons, labels=lab, work_dihedral=40, stats=st_, topology=topo)
+    x2, t2 = out[0], out[1]
+    assert st_["flips23"] + st_["edge_removals"] > 0     # the elements changed
+    assert topo["neighbours"].shape == (len(t2), 4)
+    np.testing.assert_array_equal(topo["neighbours"][:, _APEX], tet_neighbours(t2, len(x2)))
+    np.testing.assert_allclose(topo["quality"], optimize.qualities(x2, t2), rtol=0, atol=1e-12)

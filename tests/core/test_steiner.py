@@ -89,3 +89,30 @@ def test_cavity_predicates_match_their_linear_algebra():
         assert abs(steiner._signed6_face(P, t, i % 4, p) - ref) <= 1e-12 * max(1.0, abs(ref))
     flat = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [1, 1, 0]], float)
     assert steiner._in_sphere(flat, t, np.array([0.5, 0.5, 3.0]))
+
+
+def test_the_optimiser_s_topology_gives_the_same_result():
+    # the neighbours and qualities handed on by optimize.improve stand
+    # for the ones split_slivers would find itself: the same new nodes and elements
+    from freecad_fuzzymesh.core import optimize
+    x, t = bipyramid()
+    hull = hull_faces(t.astype(np.int32))
+    topo = {}
+    # (with flips the optimiser would remove the flat element itself: here it only
+    # hands the mesh on)
+    x1, t1 = optimize.improve(x, t.astype(np.int32), hull, flips=False, smoothing=False,
+                              topology=topo)
+    assert steiner.worst_angles(x1, t1).min() < 1e-6
+    a = steiner.split_slivers(x1, t1, hull, topology=topo)
+    b = steiner.split_slivers(x1, t1, hull)
+    assert a[3] == b[3] == 1
+    np.testing.assert_array_equal(a[0], b[0])
+    np.testing.assert_array_equal(a[1], b[1])
+    # a topology of other elements is refused, not used
+    bad = {k: v[:-1] for k, v in topo.items()}
+    try:
+        steiner.split_slivers(x1, t1, hull, topology=bad)
+    except Exception as exc:
+        assert "topology" in str(exc)
+    else:
+        raise AssertionError("a mismatched topology was accepted")

@@ -549,11 +549,13 @@ static int cmp_qt(const void *x, const void *y) {
  * worked on (a second run after a few new nodes).  qlimit: elements under it are worked on.
  * flags: bit 0 flips, bit 1 smoothing.
  * stats[0..6]: passes, edge removals, 2-3 flips, vertex moves, elements left under qlimit,
- * CPU microseconds in flips, in smoothing, in building the adjacency */
+ * CPU microseconds in flips, in smoothing, in building the adjacency.  nei_out (cap x 4 or
+ * NULL): the returned elements' neighbours across the face opposite each vertex (-1: none);
+ * q_out (cap or NULL): their qualities */
 int fm_improve(double *nodes, int64_t nn, int32_t *tets, int64_t *nt_io, int64_t cap_tets,
                int32_t *labels, const int32_t *cons, int64_t nf, const int8_t *fixed,
                const int8_t *focus, double qlimit, int32_t max_passes, int32_t flags,
-               int64_t *stats, int64_t cap_bytes) {
+               int64_t *stats, int32_t *nei_out, double *q_out, int64_t cap_bytes) {
     if (!nodes || !tets || !nt_io || (!cons && nf) || !stats || nn < 0 || nf < 0) return FM_ERR_ARG;
     int64_t nt = *nt_io;
     if (nt < 0 || cap_tets < nt || cap_tets >= INT32_MAX || nn >= INT32_MAX) return FM_ERR_ARG;
@@ -659,16 +661,26 @@ int fm_improve(double *nodes, int64_t nn, int32_t *tets, int64_t *nt_io, int64_t
         if (m.n_edge + m.n_23 + m.n_move == before) { pass++; break; }
     }
     stats[0] = pass;
-    /* compact */
+    /* compact; the free list is done with and holds each live tet's new index */
     int64_t w = 0, left = 0;
+    int32_t *to = m.freel;
+    for (int64_t t = 0; t < m.nt; t++) to[t] = m.dead[t] ? -1 : (int32_t)w++;
     for (int64_t t = 0; t < m.nt; t++) {
         if (m.dead[t]) continue;
+        int64_t u = to[t];
         if (m.q[t] < qlimit) left++;
-        if (w != t) {
-            memcpy(tets + 4 * w, tets + 4 * t, 4 * sizeof(int32_t));
-            if (labels) labels[w] = labels[t];
+        if (u != t) {
+            memcpy(tets + 4 * u, tets + 4 * t, 4 * sizeof(int32_t));
+            if (labels) labels[u] = labels[t];
         }
-        w++;
+        /* what a caller working on the result next needs (core.steiner): the neighbour
+         * across the face opposite each vertex (-1: none), the quality */
+        if (nei_out)
+            for (int i = 0; i < 4; i++) {
+                int32_t o = m.nei[4 * t + i];
+                nei_out[4 * u + i] = o < 0 ? -1 : to[o];
+            }
+        if (q_out) q_out[u] = m.q[t];
     }
     *nt_io = w;
     stats[1] = m.n_edge; stats[2] = m.n_23; stats[3] = m.n_move; stats[4] = left;

@@ -31,7 +31,7 @@ import numpy as np
 
 from . import nodebudget
 from .core import inout, nodes as core_nodes
-from .core.topology import EDGE, FACE, TET_EDGES, VERTEX, VOLUME, unique_edges
+from .core.topology import EDGE, FACE, TET_EDGES, TET_FACES, VERTEX, VOLUME, unique_edges
 from .errors import GeometryError, InputError, MeshingError
 from .fem.femmesh import Mesh
 from .pipeline import (MAX_NODES_DEFAULT, MeshState, Run, bind_patterns,  # noqa: F401
@@ -207,9 +207,10 @@ def smooth_and_optimize(st, smoothing):
         st.points = smooth.smooth_tets(st.points, st.elements, fixed_mask=fixed_mask,
                                        iterations=smoothing, boundary_faces=st.boundary)
     opt, topo = {}, {}
+    known = st.topology.get("neighbours") if st.topology else None
     st.points, st.elements, region = optimize.improve(
         st.points, st.elements, boundary_faces=st.surface, fixed_mask=fixed_mask, labels=st.region,
-        stats=opt, topology=topo)
+        stats=opt, topology=topo, neighbours=known)
     st.region = np.asarray(region, np.int32)
     st.topology = topo
     st.stats["optimize"] = {k: v for k, v in opt.items() if np.isscalar(v)}
@@ -526,6 +527,11 @@ def conform_solid(dom, st, solid_faces, rounds=24):
                                 known=(live.neighbours, tet_on_surface))
     # the outer surface triangles, oriented outward as boundary faces of the kept tetrahedra
     bf = conform.kept_boundary(tets, keep, nb)
+    # the kept elements' neighbours, for the optimiser (-1 across the surface), per vertex
+    # (the face opposite it) as its kernel holds them
+    new_index = np.cumsum(keep) - 1
+    nbk = nb[keep]
+    nbk = np.where((nbk >= 0) & keep[np.maximum(nbk, 0)], new_index[np.maximum(nbk, 0)], -1)
     tets = tets[keep]
     if not len(tets):
         raise MeshingError("no tetrahedron is inside the surface mesh (a bug): please report "
@@ -554,6 +560,11 @@ def conform_solid(dom, st, solid_faces, rounds=24):
     st.points, st.on, st.entity = P, on, entity
     st.elements, st.boundary, st.boundary_face_ids, st.region = tets, bf, ids, region
     st.surface, st.surface_face = S, S_face
+    st.topology = {"neighbours": nbk[:, _OPPOSITE].astype(np.int32)}
+
+
+# the TET_FACES face opposite each vertex of a tetrahedron
+_OPPOSITE = [int(np.flatnonzero([v not in f for f in TET_FACES])[0]) for v in range(4)]
 
 
 def _split_nodes(dom, P, on, entity, S, S_face, done):

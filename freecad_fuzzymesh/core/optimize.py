@@ -41,8 +41,8 @@ def _lib():
     f.argtypes = [P(ctypes.c_double), ctypes.c_int64, P(ctypes.c_int32), P(ctypes.c_int64),
                   ctypes.c_int64, P(ctypes.c_int32), P(ctypes.c_int32), ctypes.c_int64,
                   P(ctypes.c_int8), P(ctypes.c_int8), ctypes.c_double, ctypes.c_int32,
-                  ctypes.c_int32, P(ctypes.c_int64), P(ctypes.c_int32), P(ctypes.c_double),
-                  ctypes.c_int64]
+                  ctypes.c_int32, P(ctypes.c_int64), P(ctypes.c_int32), P(ctypes.c_int32),
+                  P(ctypes.c_double), ctypes.c_int64]
     q = lib.fm_tet_qualities
     q.restype = ctypes.c_int
     q.argtypes = [P(ctypes.c_double), ctypes.c_int64, P(ctypes.c_int32), ctypes.c_int64,
@@ -80,7 +80,7 @@ def _node_flags(mask, n, name):
 
 def improve(nodes, tets, boundary_faces=None, fixed_mask=None, target_min_dihedral=18.0,
             max_passes=4, work_dihedral=30.0, labels=None, flips=True, smoothing=True,
-            stats=None, focus_mask=None, topology=None):
+            stats=None, focus_mask=None, topology=None, neighbours=None):
     """Flip and smooth a tetrahedral mesh until its slivers are gone (see module doc).
 
     nodes          (N, 3) float64; not modified (a moved copy is returned)
@@ -111,6 +111,8 @@ def improve(nodes, tets, boundary_faces=None, fixed_mask=None, target_min_dihedr
                    caller that works on it next (``core.steiner``): "neighbours" (M, 4)
                    int32, the element across the face opposite each vertex (-1: none);
                    "quality" (M,), as :func:`qualities`
+    neighbours     optional (M, 4) int32 of *tets*, in that form (a classification has them):
+                   checked, not found again; InputError when they are not the tets'
 
     Returns (nodes, tets) or (nodes, tets, labels).
     """
@@ -139,6 +141,11 @@ def improve(nodes, tets, boundary_faces=None, fixed_mask=None, target_min_dihedr
     limit = quality_limit(max(float(work_dihedral), float(target_min_dihedral)))
     nt_io = ctypes.c_int64(nt)
     st = np.zeros(8, dtype=np.int64)
+    nin = None
+    if neighbours is not None:
+        nin = native.as_i32(neighbours)
+        if nin.shape != (nt, 4):
+            raise InputError("improve: neighbours must be an (M, 4) array of the tets")
     want = topology is not None
     nei = np.empty((cap, 4), np.int32) if want else None
     qo = np.empty(cap) if want else None
@@ -151,8 +158,12 @@ def improve(nodes, tets, boundary_faces=None, fixed_mask=None, target_min_dihedr
         None if foc is None else native.ptr(foc, ctypes.c_int8), limit, int(max_passes),
         int(bool(flips)) | 2 * int(bool(smoothing)),
         native.ptr(st, ctypes.c_int64),
+        None if nin is None else native.ptr(nin, ctypes.c_int32),
         None if nei is None else native.ptr(nei, ctypes.c_int32),
         None if qo is None else native.ptr(qo, ctypes.c_double), native.memory_cap_bytes())
+    if status == native.FM_ERR_ARG and nin is not None:
+        raise InputError("improve: the neighbours given are not those of the tets (each must "
+                         "hold the face and name the element back), or non-finite coordinates")
     if status == native.FM_ERR_ARG:
         raise InputError("improve: the mesh has a face shared by more than two tetrahedra or "
                          "non-finite coordinates; it must be a manifold tetrahedral mesh")

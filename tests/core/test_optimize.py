@@ -9,6 +9,7 @@ from hypothesis import given, settings, strategies as st
 from freecad_fuzzymesh.core import optimize, quality as q
 from freecad_fuzzymesh.core.mesh import TET_FACES
 from freecad_fuzzymesh.core.smooth import hull_faces
+from freecad_fuzzymesh.errors import InputError
 
 
 def orient(x, t):
@@ -340,3 +341,34 @@ def test_topology_out_is_the_returned_mesh_s(labels):
     assert topo["neighbours"].shape == (len(t2), 4)
     np.testing.assert_array_equal(topo["neighbours"][:, _APEX], tet_neighbours(t2, len(x2)))
     np.testing.assert_allclose(topo["quality"], optimize.qualities(x2, t2), rtol=0, atol=1e-12)
+
+
+def test_neighbours_given_give_the_same_result_and_wrong_ones_are_refused():
+    # the classification's neighbours stand for the kernel's own: the same mesh comes out;
+    # neighbours that are not the tets' (a swapped pair, one pointing to itself, one-sided)
+    # are an InputError, not a corrupt mesh or a crash
+    from freecad_fuzzymesh.core.conform import tet_neighbours
+    from freecad_fuzzymesh.core.steiner import _APEX
+    x, t, _ = kuhn_box(4, 0.3, seed=11)
+    hull = hull_faces(t)
+    nb = tet_neighbours(t, len(x))                  # TET_FACES order
+    per_vertex = np.empty_like(nb)
+    per_vertex[:, _APEX] = nb
+    a = optimize.improve(x, t, hull, work_dihedral=40)
+    b = optimize.improve(x, t, hull, work_dihedral=40, neighbours=per_vertex)
+    np.testing.assert_array_equal(a[0], b[0])
+    np.testing.assert_array_equal(a[1], b[1])
+    inner = np.argwhere(per_vertex >= 0)
+    r, c = inner[0]
+    bad = []
+    w = per_vertex.copy(); w[r, [c, (c + 1) % 4]] = w[r, [(c + 1) % 4, c]]; bad.append(w)
+    w = per_vertex.copy(); w[r, c] = r; bad.append(w)
+    w = per_vertex.copy(); w[r, c] = -1; bad.append(w)
+    w = per_vertex.copy(); w[r, c] = len(t); bad.append(w)
+    for w in bad:
+        if np.array_equal(w, per_vertex):
+            continue
+        with pytest.raises(InputError, match="neighbours"):
+            optimize.improve(x, t, hull, neighbours=w)
+    with pytest.raises(InputError, match="neighbours"):
+        optimize.improve(x, t, hull, neighbours=per_vertex[:-1])

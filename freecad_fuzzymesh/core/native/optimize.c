@@ -211,6 +211,31 @@ static int build_adjacency(M *m, size_t cap) {
     return status;
 }
 
+/* The caller's neighbours (the face opposite vertex i of t is shared with nei[4t + i], -1:
+ * none), checked: each neighbour holds the face and names t back across it.  FM_ERR_ARG
+ * when they are not those of the tets. */
+static int take_adjacency(M *m, const int32_t *nei) {
+    for (int64_t t = 0; t < m->nt; t++) {
+        const int32_t *tv = m->tet + 4 * t;
+        for (int i = 0; i < 4; i++) {
+            int32_t o = nei[4 * t + i];
+            m->nei[4 * t + i] = o;
+            if (o < 0) { if (o != -1) return FM_ERR_ARG; continue; }
+            if (o >= m->nt || o == t) return FM_ERR_ARG;
+            const int32_t *ov = m->tet + 4 * (int64_t)o;
+            int shared = 0, back = -1;
+            for (int k = 0; k < 4; k++) {
+                if (slot_of(tv, ov[k]) >= 0 && ov[k] != tv[i]) shared++;
+                else back = k;
+            }
+            if (shared != 3 || back < 0 || nei[4 * (int64_t)o + back] != t) return FM_ERR_ARG;
+        }
+    }
+    for (int64_t v = 0; v < m->nn; v++) m->vtet[v] = -1;
+    for (int64_t t = 0; t < 4 * m->nt; t++) m->vtet[m->tet[t]] = (int32_t)(t >> 2);
+    return FM_OK;
+}
+
 /* Replace the tets old[0..nold) by nw[0..nnew) (each 4 vertices, SMESH-oriented).
  * Returns 0 when there is no room (nothing changed), 1 on success, -1 on inconsistency. */
 static int replace(M *m, const int32_t *old, int nold, int32_t (*nw)[4], int nnew, int32_t label) {
@@ -549,13 +574,15 @@ static int cmp_qt(const void *x, const void *y) {
  * worked on (a second run after a few new nodes).  qlimit: elements under it are worked on.
  * flags: bit 0 flips, bit 1 smoothing.
  * stats[0..6]: passes, edge removals, 2-3 flips, vertex moves, elements left under qlimit,
- * CPU microseconds in flips, in smoothing, in building the adjacency.  nei_out (cap x 4 or
- * NULL): the returned elements' neighbours across the face opposite each vertex (-1: none);
- * q_out (cap or NULL): their qualities */
+ * CPU microseconds in flips, in smoothing, in building the adjacency.  nei_in (nt x 4 or
+ * NULL): the input elements' neighbours across the face opposite each vertex (-1: none),
+ * checked, instead of finding them; nei_out (cap x 4 or NULL): the returned elements'
+ * neighbours; q_out (cap or NULL): their qualities */
 int fm_improve(double *nodes, int64_t nn, int32_t *tets, int64_t *nt_io, int64_t cap_tets,
                int32_t *labels, const int32_t *cons, int64_t nf, const int8_t *fixed,
                const int8_t *focus, double qlimit, int32_t max_passes, int32_t flags,
-               int64_t *stats, int32_t *nei_out, double *q_out, int64_t cap_bytes) {
+               int64_t *stats, const int32_t *nei_in, int32_t *nei_out, double *q_out,
+               int64_t cap_bytes) {
     if (!nodes || !tets || !nt_io || (!cons && nf) || !stats || nn < 0 || nf < 0) return FM_ERR_ARG;
     int64_t nt = *nt_io;
     if (nt < 0 || cap_tets < nt || cap_tets >= INT32_MAX || nn >= INT32_MAX) return FM_ERR_ARG;
@@ -592,7 +619,7 @@ int fm_improve(double *nodes, int64_t nn, int32_t *tets, int64_t *nt_io, int64_t
      * lifts the worst element of their cavity is taken */
     for (int64_t t = 0; t < nt; t++) m.q[t] = fm_tet_quality_idx(nodes, tets + 4 * t);
     clock_t ca = clock();
-    status = build_adjacency(&m, cap);
+    status = nei_in ? take_adjacency(&m, nei_in) : build_adjacency(&m, cap);
     if (status != FM_OK) goto done;
     stats[7] = (int64_t)((double)(clock() - ca) * 1e6 / CLOCKS_PER_SEC);
     /* vertices on the hull stay where they are even if the caller did not list its faces */

@@ -552,6 +552,16 @@ static inline int cell_infinite3(const fm_del3 *h, int32_t t) { return h->c[8 * 
 
 /* in-circle test of p against triangle a, b, c when p lies in their plane */
 static int incircle3d(fm_del3 *h, const double *a, const double *b, const double *c, const double *p) {
+    int k0 = fm_common_axis(a, b, c, p);
+    if (k0 >= 0) {
+        /* the plane is x_k0 = const: the 2-D test in the other two coordinates, for the
+         * triangle's orientation there */
+        int i = (k0 + 1) % 3, j = (k0 + 2) % 3;
+        double a2[2] = { a[i], a[j] }, b2[2] = { b[i], b[j] }, c2[2] = { c[i], c[j] };
+        double p2[2] = { p[i], p[j] };
+        int o = fm_orient2d(a2, b2, c2);
+        return o * fm_incircle(a2, b2, c2, p2);
+    }
     double u[3], v[3], nrm[3], L = 0;
     for (int k = 0; k < 3; k++) { u[k] = b[k] - a[k]; v[k] = c[k] - a[k]; }
     nrm[0] = fabs(u[1] * v[2] - u[2] * v[1]);

@@ -217,6 +217,16 @@ static int fm_orient3d_exact(const double *a, const double *b, const double *c, 
     return fm_ex_sign(fm_ex_det3(r, n, h), h);
 }
 
+/* the axis along which the four points have exactly the same coordinate (they lie in one
+ * axis-aligned plane, so their orientation is exactly 0), or -1: the common case of the
+ * exact path (nodes on the planar faces of a part), answered without expansions */
+static inline int fm_common_axis(const double *a, const double *b, const double *c,
+                                 const double *d) {
+    for (int k = 0; k < 3; k++)
+        if (a[k] == b[k] && a[k] == c[k] && a[k] == d[k]) return k;
+    return -1;
+}
+
 static inline int fm_orient3d(const double *a, const double *b, const double *c, const double *d) {
     double ux = b[0] - a[0], uy = b[1] - a[1], uz = b[2] - a[2];
     double vx = c[0] - a[0], vy = c[1] - a[1], vz = c[2] - a[2];
@@ -228,6 +238,7 @@ static inline int fm_orient3d(const double *a, const double *b, const double *c,
     double bound = FM_K_O3D * perm;
     if (det > bound) return 1;
     if (-det > bound) return -1;
+    if (fm_common_axis(a, b, c, d) >= 0) return 0;
     return fm_orient3d_exact(a, b, c, d);
 }
 

@@ -365,6 +365,11 @@ def test_neighbours_given_give_the_same_result_and_wrong_ones_are_refused():
     w = per_vertex.copy(); w[r, c] = r; bad.append(w)
     w = per_vertex.copy(); w[r, c] = -1; bad.append(w)
     w = per_vertex.copy(); w[r, c] = len(t); bad.append(w)
+    # an element given twice, each copy naming the other across every face
+    x3 = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1]], float)
+    t3 = orient(x3, [[0, 1, 2, 3], [0, 1, 2, 3]])
+    with pytest.raises(InputError, match="neighbours"):
+        optimize.improve(x3, t3, None, neighbours=np.array([[1] * 4, [0] * 4], np.int32))
     for w in bad:
         if np.array_equal(w, per_vertex):
             continue

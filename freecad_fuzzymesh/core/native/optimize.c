@@ -212,8 +212,8 @@ static int build_adjacency(M *m, size_t cap) {
 }
 
 /* The caller's neighbours (the face opposite vertex i of t is shared with nei[4t + i], -1:
- * none), checked: each neighbour holds the face and names t back across it.  FM_ERR_ARG
- * when they are not those of the tets. */
+ * none), checked: each neighbour holds the face and names t back across it, and no two
+ * faces of t have the same one.  FM_ERR_ARG when they are not those of the tets. */
 static int take_adjacency(M *m, const int32_t *nei) {
     for (int64_t t = 0; t < m->nt; t++) {
         const int32_t *tv = m->tet + 4 * t;
@@ -229,6 +229,8 @@ static int take_adjacency(M *m, const int32_t *nei) {
                 else back = k;
             }
             if (shared != 3 || back < 0 || nei[4 * (int64_t)o + back] != t) return FM_ERR_ARG;
+            for (int k = 0; k < i; k++)      /* one neighbour a face (no duplicated element) */
+                if (nei[4 * t + k] == o) return FM_ERR_ARG;
         }
     }
     for (int64_t v = 0; v < m->nn; v++) m->vtet[v] = -1;

@@ -419,7 +419,7 @@ def summary(rows, setting):
     dih5 = [r for r in good if r["min_dih"] >= 5.0]
     dih5_or_cad = [r for r in good if r["min_dih"] >= 5.0 or r["min_dih"] >= 0.9 * r["wedge_deg"]]
     cusp = [r for r in good if r["min_dih"] < 5.0 and r not in dih5_or_cad
-            and r.get("corner_deg", 180) < 1.0]
+            and r.get("corner_deg", 180) < CUSP_DEG]
     p125 = [r for r in good if r["p1_dih"] >= 25.0]
     p1cusp = [r for r in good if r["p1_dih"] < 25.0 and r.get("corner_deg", 180) < CUSP_DEG]
     line = ("setting %-4s: %d solids, %d meshed, %d conforming+closed+valid, vol<=1%%: %d, "

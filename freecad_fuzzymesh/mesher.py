@@ -31,7 +31,7 @@ import numpy as np
 
 from . import nodebudget
 from .core import inout, nodes as core_nodes
-from .core.topology import EDGE, FACE, TET_EDGES, TET_FACES, VERTEX, VOLUME, unique_edges
+from .core.topology import EDGE, FACE, TET_EDGES, TET_VERTEX_FACE, VERTEX, VOLUME, unique_edges
 from .errors import GeometryError, InputError, MeshingError
 from .fem.femmesh import Mesh
 from .pipeline import (MAX_NODES_DEFAULT, MeshState, Run, bind_patterns,  # noqa: F401
@@ -560,11 +560,7 @@ def conform_solid(dom, st, solid_faces, rounds=24):
     st.points, st.on, st.entity = P, on, entity
     st.elements, st.boundary, st.boundary_face_ids, st.region = tets, bf, ids, region
     st.surface, st.surface_face = S, S_face
-    st.topology = {"neighbours": nbk[:, _OPPOSITE].astype(np.int32)}
-
-
-# the TET_FACES face opposite each vertex of a tetrahedron
-_OPPOSITE = [int(np.flatnonzero([v not in f for f in TET_FACES])[0]) for v in range(4)]
+    st.topology = {"neighbours": nbk[:, TET_VERTEX_FACE].astype(np.int32)}
 
 
 def _split_nodes(dom, P, on, entity, S, S_face, done):

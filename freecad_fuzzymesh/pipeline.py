@@ -66,9 +66,10 @@ class MeshState:
                surface_face (T,) the CAD face of each of its triangles
     node_groups, element_groups  dict name -> int32 indices
     stats      dict of counts and timings (the run's)
-    topology   the optimiser's neighbours and qualities of ``elements``
-               (``core.optimize.improve``'s ``topology``) for the stage after it; None
-               when not known
+    topology   what a stage knows of ``elements`` for the next one: "neighbours" (M, 4),
+               the element across the face opposite each vertex (the classification's,
+               then the optimiser's), and after the optimiser "quality" (its
+               ``topology``); None when not known
     """
 
     def __init__(self, points, on, entity, stats=None):

@@ -31,6 +31,7 @@ import weakref
 import numpy as np
 
 from . import native
+from .topology import TET_FACE_APEX
 from ..errors import InputError
 
 __all__ = ["delaunay_3d", "delaunay_2d", "Delaunay3D", "Delaunay2D"]
@@ -185,7 +186,8 @@ class Delaunay3D(_Triangulation):
         return (np.ascontiguousarray(t[:, [0, 2, 1, 3]]),
                 np.ascontiguousarray(nb[:, self._FACE_OF], dtype=np.int64))
 
-    _FACE_OF = [3, 1, 0, 2]
+    # (SMESH vertex j is the kernel's vertex [0, 2, 1, 3][j])
+    _FACE_OF = [[0, 2, 1, 3][a] for a in TET_FACE_APEX]
 
 
 class Delaunay2D(_Triangulation):

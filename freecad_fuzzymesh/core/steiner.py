@@ -12,17 +12,16 @@ positive and the worst is better than the worst it replaces.  The optimiser then
 the new nodes like any other interior node.
 
 The work is per bad element (a handful on a mesh of a million), in Python over the
-elements' face neighbours and boundary flags (``conform.tet_neighbours`` and
-``conform.faces_present``, built in C once a round), not in the optimiser's kernel.
+elements' face neighbours and boundary flags (``conform.faces_present`` and, but in the
+first round where the optimiser hands its own on, ``conform.tet_neighbours``: built in C
+once a round), not in the optimiser's kernel.
 """
 import math
 
 import numpy as np
 
-from .topology import TET_FACES
+from .topology import TET_FACE_APEX as _APEX, TET_FACES
 from ..errors import InputError
-
-_APEX = [int(np.setdiff1d(np.arange(4), f)[0]) for f in TET_FACES]   # the vertex off each face
 
 WORST_DIHEDRAL = 10.0   # elements whose worst dihedral angle is under this are worked on
 MAX_ELEMENTS = 2000     # at most this many per call (the optimiser has done the bulk)

@@ -18,6 +18,10 @@ LINEAR = {"tetra10": "tetra4", "tria6": "tria3", "quad8": "quad4"}
 TET_EDGES = np.array([[0, 1], [1, 2], [0, 2], [0, 3], [1, 3], [2, 3]])
 # faces of an SMESH-oriented tetra, each listed counter-clockwise seen from outside
 TET_FACES = np.array([[0, 1, 2], [0, 3, 1], [1, 3, 2], [0, 2, 3]])
+# the vertex off each TET_FACES face, and the TET_FACES face opposite each vertex (per-face
+# and per-vertex neighbour arrays convert with them: per_vertex[:, TET_FACE_APEX] = per_face)
+TET_FACE_APEX = [int(np.setdiff1d(np.arange(4), f)[0]) for f in TET_FACES]
+TET_VERTEX_FACE = [TET_FACE_APEX.index(v) for v in range(4)]
 TRIA_EDGES = np.array([[0, 1], [1, 2], [2, 0]])
 QUAD_EDGES = np.array([[0, 1], [1, 2], [2, 3], [3, 0]])
 

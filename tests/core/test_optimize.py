@@ -324,7 +324,7 @@ def test_topology_out_is_the_returned_mesh_s(labels):
     # after flips and moves, the kernel's neighbours and qualities of the
     # compacted elements are those found from scratch on the returned mesh
     from freecad_fuzzymesh.core.conform import tet_neighbours
-    from freecad_fuzzymesh.core.steiner import _APEX
+    from freecad_fuzzymesh.core.topology import TET_FACE_APEX as _APEX
     n = 5
     x, t, _ = kuhn_box(n, 0.3, seed=7)
     hull = hull_faces(t)
@@ -348,7 +348,7 @@ def test_neighbours_given_give_the_same_result_and_wrong_ones_are_refused():
     # neighbours that are not the tets' (a swapped pair, one pointing to itself, one-sided)
     # are an InputError, not a corrupt mesh or a crash
     from freecad_fuzzymesh.core.conform import tet_neighbours
-    from freecad_fuzzymesh.core.steiner import _APEX
+    from freecad_fuzzymesh.core.topology import TET_FACE_APEX as _APEX
     x, t, _ = kuhn_box(4, 0.3, seed=11)
     hull = hull_faces(t)
     nb = tet_neighbours(t, len(x))                  # TET_FACES order

@@ -121,6 +121,12 @@ static int new_gen(M *m) {
     return m->gen;
 }
 
+/* vtet: a tet holding each vertex (-1: none) */
+static void vertex_tets(M *m) {
+    for (int64_t v = 0; v < m->nn; v++) m->vtet[v] = -1;
+    for (int64_t t = 0; t < 4 * m->nt; t++) m->vtet[m->tet[t]] = (int32_t)(t >> 2);
+}
+
 /* Neighbours by sorting the faces on a 63-bit key (three 21-bit sorted vertex ids) with an
  * LSD radix sort; equal neighbours in the sorted order are the two sides of one face. */
 static int build_adjacency_sorted(M *m, size_t cap) {
@@ -163,8 +169,7 @@ static int build_adjacency_sorted(M *m, size_t cap) {
         } else if (e - k > 2) { status = FM_ERR_ARG; goto out; } /* non-manifold */
         k = e;
     }
-    for (int64_t v = 0; v < m->nn; v++) m->vtet[v] = -1;
-    for (int64_t t = 0; t < 4 * m->nt; t++) m->vtet[m->tet[t]] = (int32_t)(t >> 2);
+    vertex_tets(m);
 out:
     free(key); free(key2); free(id); free(id2); free(cnt);
     return status;
@@ -233,8 +238,7 @@ static int take_adjacency(M *m, const int32_t *nei) {
                 if (nei[4 * t + k] == o) return FM_ERR_ARG;
         }
     }
-    for (int64_t v = 0; v < m->nn; v++) m->vtet[v] = -1;
-    for (int64_t t = 0; t < 4 * m->nt; t++) m->vtet[m->tet[t]] = (int32_t)(t >> 2);
+    vertex_tets(m);
     return FM_OK;
 }
 

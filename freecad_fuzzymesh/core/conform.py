@@ -309,9 +309,12 @@ def kept_boundary(tets, keep, nb):
     *tets*: a kept element's face is on the boundary where no element, or one not kept, is
     across it."""
     keep = np.asarray(keep, bool)
-    nk = nb[keep]
+    kept = np.flatnonzero(keep)
+    nk = nb[kept]
     out = (nk < 0) | ~keep[np.maximum(nk, 0)]
-    return np.asarray(tets)[keep][:, TET_FACES][out].astype(np.int32)
+    # only the boundary faces are gathered (row-major: element by element, in face order)
+    row, face = np.nonzero(out)
+    return np.asarray(tets)[kept[row][:, None], TET_FACES[face]].astype(np.int32)
 
 
 def sample_per_component(label, ncomp, wanted, per=64):

@@ -62,7 +62,12 @@ def tet_volumes(nodes, tets):
     """Signed volumes, positive for SMESH-oriented tetrahedra (see core.mesh)."""
     p = nodes[tets[:, :4]]
     a, b, c = p[:, 1] - p[:, 0], p[:, 2] - p[:, 0], p[:, 3] - p[:, 0]
-    return -np.einsum("ij,ij->i", np.cross(a, b), c) / 6.0
+    # a x b by components (np.cross's own arithmetic, without its copies)
+    n = np.empty_like(a)
+    np.subtract(a[:, 1] * b[:, 2], a[:, 2] * b[:, 1], out=n[:, 0])
+    np.subtract(a[:, 2] * b[:, 0], a[:, 0] * b[:, 2], out=n[:, 1])
+    np.subtract(a[:, 0] * b[:, 1], a[:, 1] * b[:, 0], out=n[:, 2])
+    return -np.einsum("ij,ij->i", n, c) / 6.0
 
 
 def surface_areas(nodes, elems):

@@ -168,6 +168,16 @@ def test_faces_present_matches_face_keys():
     ref_t = np.isin(conform.face_keys(faces, m), conform.face_keys(tris, m)).reshape(-1, 4)
     assert ref_t.sum() >= 400 and np.array_equal(per_tet, ref_t)
     assert conform.faces_present(tets, np.zeros((0, 3), np.int32), len(pts)).shape == (0,)
+    # triangles on the low nodes only (the mesher's surface nodes come first): the faces
+    # with a node past theirs are skipped, and the answer stays the one of the keys
+    low = faces[(faces < 700).all(axis=1)]
+    assert len(low) > 50
+    tris_low = np.vstack([low[:, ::-1], rng.integers(0, 700, (200, 3))])
+    ref_low = np.isin(conform.face_keys(faces, m), conform.face_keys(tris_low, m)).reshape(-1, 4)
+    got_low, per_tet_low = conform.faces_present(tets, tris_low, len(pts), per_tet=True)
+    assert got_low[:len(low)].all() and np.array_equal(per_tet_low, ref_low)
+    assert np.array_equal(got_low, np.isin(conform.face_keys(tris_low, m),
+                                           conform.face_keys(faces, m)))
     from freecad_fuzzymesh.errors import NativeError
     with pytest.raises(NativeError, match="invalid arguments"):
         conform.faces_present(tets, [[0, 1, len(pts)]], len(pts))

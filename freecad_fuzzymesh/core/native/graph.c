@@ -142,7 +142,8 @@ int fm_tet_adjacency(const int32_t *tets, int64_t m, int64_t npts, const int32_t
  * other way round: tet_found[4*t + f] = 1 where face f of tetrahedron t is one of the
  * triangles.  The triangles are bucketed by their smallest node (a counting sort), and each
  * tetrahedron face looks in the bucket of its own smallest node: linear in m + nt, every
- * copy of a repeated triangle found.  Memory: 16 bytes a triangle and 8 a node, counted
+ * copy of a repeated triangle found; a face with a node past the triangles' largest is
+ * skipped without a look.  Memory: 16 bytes a triangle and 8 a node, counted
  * against cap bytes. */
 int fm_faces_present(const int32_t *tets, int64_t m, int64_t npts, const int32_t *faces,
                      const int32_t *tris, int64_t nt, int64_t cap, uint8_t *found,
@@ -158,8 +159,11 @@ int fm_faces_present(const int32_t *tets, int64_t m, int64_t npts, const int32_t
     if (nt == 0 || m == 0) return FM_OK;
     for (int64_t i = 0; i < 4 * m; i++)
         if (tets[i] < 0 || tets[i] >= npts) return FM_ERR_ARG;
-    for (int64_t i = 0; i < 3 * nt; i++)
+    int32_t tmax = 0;     /* the largest node of a triangle: a face with a larger one is none */
+    for (int64_t i = 0; i < 3 * nt; i++) {
         if (tris[i] < 0 || tris[i] >= npts) return FM_ERR_ARG;
+        if (tris[i] > tmax) tmax = tris[i];
+    }
     size_t ucap = cap > 0 ? (size_t)cap : 0;
     int64_t *start = fm_alloc((size_t)npts + 1, sizeof(int64_t), ucap);
     face_key *tk = start ? fm_alloc((size_t)nt, sizeof(face_key), ucap) : NULL;
@@ -181,9 +185,13 @@ int fm_faces_present(const int32_t *tets, int64_t m, int64_t npts, const int32_t
     /* start[v] is now the end of bucket v: bucket v is start[v-1] .. start[v] */
     for (int64_t t = 0; t < m; t++) {
         const int32_t *q = tets + 4 * t;
+        /* a tetrahedron with two nodes past every triangle's has no face among them (the
+         * mesher's volume nodes come after its surface nodes: most tetrahedra) */
+        if ((q[0] > tmax) + (q[1] > tmax) + (q[2] > tmax) + (q[3] > tmax) >= 2) continue;
         for (int f = 0; f < 4; f++) {
             int32_t a = q[faces[3 * f]], b = q[faces[3 * f + 1]], c = q[faces[3 * f + 2]];
             sort3(&a, &b, &c);
+            if (c > tmax) continue;
             int64_t lo = a > 0 ? start[a - 1] : 0, hi = start[a];
             if (lo == hi) continue;
             int64_t key = (int64_t)b * npts + c;

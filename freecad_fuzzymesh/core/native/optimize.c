@@ -348,7 +348,8 @@ static int try_edge_removal(M *m, int32_t t0, int32_t a, int32_t b, double qlimi
         if (sl < 0) return -1;
         int32_t nxt = m->nei[4 * (int64_t)cur + sl];
         if (nxt < 0) return 0;
-        if (faceset_has(&m->cons, a, b, r[n])) return 0;
+        if (m->frozen[a] && m->frozen[b] && m->frozen[r[n]] &&
+            faceset_has(&m->cons, a, b, r[n])) return 0;
         if (m->label && m->label[nxt] != lab) return 0;
         if (nxt == t0) break;
         if (n >= MAXRING) return 0;
@@ -424,7 +425,8 @@ static int try_flip23(M *m, int32_t t1, int i, double qlimit) {
     const int32_t *a1 = m->tet + 4 * (int64_t)t1, *a2 = m->tet + 4 * (int64_t)t2;
     int32_t f[3], c = 0;
     for (int k = 0; k < 4; k++) if (k != i) f[c++] = a1[k];
-    if (faceset_has(&m->cons, f[0], f[1], f[2])) return 0;
+    if (m->frozen[f[0]] && m->frozen[f[1]] && m->frozen[f[2]] &&
+        faceset_has(&m->cons, f[0], f[1], f[2])) return 0;
     if (m->label && m->label[t1] != m->label[t2]) return 0;
     double qold = m->q[t1] < m->q[t2] ? m->q[t1] : m->q[t2];
     if (qold >= qlimit) return 0;

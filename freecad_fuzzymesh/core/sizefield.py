@@ -10,11 +10,13 @@ graded like every spacing field of the project (a Lipschitz bound of slope g = r
     h_geo(x) = min_i  s * h_i + g * max(0, |x - c_i| - r_i)
 
 (``s``: the node-count scale factor of the field it belongs to).  It is exact, not
-sampled: a bounding-volume tree over the balls answers each point by branch and bound
-(about 2-5 million points a second for 10 000 synthetic sources on one core,
-``bench/bench_sizefield.py``; on the corpus parts' own queries 0.4-2.7 million: 16 000-60 000
-sources, balls of radius up to 90 times the smallest spacing beside it), and ``box_min``
-bounds the field from below over boxes.
+sampled: a bounding-volume tree over the balls answers each point by branch and bound,
+each node bounded twice (by the box of its balls and by the box of their centres, see
+``sizefield.c``): about 1-2.5 million points a second for 10 000 synthetic sources on one
+core in lattice order (``bench/bench_sizefield.py``); on the corpus parts' own queries
+0.5-2.5 million (``elmer_shaft``'s 877 347 queries to 61 502 sources in 1.4-1.7 s, 2.1-2.7 s
+with the ball boxes alone; ``trimesh_base_interface``'s 728 626 to 21 035 in 0.30-0.32 s,
+0.25-0.27 s before); and ``box_min`` bounds the field from below over boxes.
 
 :class:`FeatureSizeCore` is the numeric pattern of ``patterns.FeatureSize``: a *bound* in
 the fuzzy superposition (see ``core.density``): it never coarsens the spacing the user's
@@ -47,9 +49,10 @@ def _lib():
     lib.fm_sf_node_capacity.argtypes = [ctypes.c_int64]
     b = lib.fm_sf_build
     b.restype = ctypes.c_int
-    b.argtypes = [_D, _D, _D, ctypes.c_int64, ctypes.c_double, _I64, _D, _D, _I64, _I64, ctypes.c_int64, _I64]
-    tree = [_D, _D, _D, _I64, _D, _D, _I64, _I64, ctypes.c_int64, ctypes.c_int64,
-            ctypes.c_double, ctypes.c_double]
+    b.argtypes = [_D, _D, _D, ctypes.c_int64, ctypes.c_double, _I64, _D, _D, _D, _D, _I64, _I64,
+                  ctypes.c_int64, _I64]
+    tree = [_D, _D, _D, _I64, _D, _D, _D, _D, ctypes.c_double, _I64, _I64, ctypes.c_int64,
+            ctypes.c_int64, ctypes.c_double, ctypes.c_double]
     e = lib.fm_sf_eval
     e.restype = ctypes.c_int
     e.argtypes = tree + [_D, ctypes.c_int64, _D, ctypes.c_double, _D, _I64]
@@ -190,6 +193,8 @@ class SourceField:
             perm = np.empty(max(k, 1), np.int64)
             box = np.empty((cap, 6))
             hmin = np.empty(cap)
+            cbox = np.empty((cap, 6))
+            amin = np.empty(cap)
             span = np.empty((cap, 2), np.int64)
             kid = np.empty((cap, 2), np.int64)
             n = ctypes.c_int64(0)
@@ -197,7 +202,8 @@ class SourceField:
                                  native.ptr(s.radius, ctypes.c_double),
                                  native.ptr(s.h, ctypes.c_double), k, self.slope,
                                  native.ptr(perm, ctypes.c_int64), native.ptr(box, ctypes.c_double),
-                                 native.ptr(hmin, ctypes.c_double), native.ptr(span, ctypes.c_int64),
+                                 native.ptr(hmin, ctypes.c_double), native.ptr(cbox, ctypes.c_double),
+                                 native.ptr(amin, ctypes.c_double), native.ptr(span, ctypes.c_int64),
                                  native.ptr(kid, ctypes.c_int64), cap, ctypes.byref(n))
             native.check(st, "size-source tree")
             # the sources in tree order: a leaf's sources are then contiguous in memory
@@ -211,8 +217,10 @@ class SourceField:
             ptrs = [native.ptr(s.points, ctypes.c_double), native.ptr(s.radius, ctypes.c_double),
                     native.ptr(s.h, ctypes.c_double), native.ptr(perm, ctypes.c_int64),
                     native.ptr(box, ctypes.c_double), native.ptr(hmin, ctypes.c_double),
-                    native.ptr(span, ctypes.c_int64), native.ptr(kid, ctypes.c_int64), k, n.value]
-            self._tree = (lib, (perm, box, hmin, span, kid), ptrs)
+                    native.ptr(cbox, ctypes.c_double), native.ptr(amin, ctypes.c_double),
+                    self.slope, native.ptr(span, ctypes.c_int64), native.ptr(kid, ctypes.c_int64),
+                    k, n.value]
+            self._tree = (lib, (perm, box, hmin, cbox, amin, span, kid), ptrs)
         return self._tree
 
     def _args(self, scale, slope):

@@ -263,3 +263,33 @@ def test_values_and_winners_against_brute_force_on_coherent_and_spread_points(se
         assert np.allclose(h[won], v, rtol=0, atol=1e-12)    # the winner gives the value
         stayed = np.inf if c is None else np.where(np.isnan(c), np.inf, c)
         assert np.all(h[~won] == np.broadcast_to(stayed, h.shape)[~won])
+
+
+def test_exact_where_large_coarse_balls_share_the_tree_with_fine_points():
+    """The second bound of a node (its centres' box, the smallest h - g r): fine points on
+    a plane beside large balls of coarse spacing (a thick wall's sources by a fillet's), at
+    the build's slope, a shallower and a steeper one, and scales that keep or drop it."""
+    rng = np.random.default_rng(11)
+    fine = np.column_stack([rng.uniform(0, 40, 3000), rng.uniform(0, 40, 3000), np.zeros(3000)])
+    big = rng.uniform(0, 40, (400, 3))
+    src = sf.Sources(np.vstack([fine, big]),
+                     np.concatenate([rng.uniform(0.1, 0.4, 3000), rng.uniform(2.0, 4.0, 400)]),
+                     np.concatenate([np.zeros(3000), rng.uniform(3.0, 8.0, 400)]))
+    field = sf.SourceField(src, ratio=1.5)
+    P = np.vstack([rng.uniform(-5, 45, (3000, 3)),
+                   np.stack(np.meshgrid(*[np.linspace(0, 40, 15)] * 3, indexing="ij"),
+                            axis=-1).reshape(-1, 3)])
+    for scale, slope in ((1.0, None), (1.0, 0.2), (1.0, 0.9), (0.5, None), (2.0, 0.9)):
+        g = 0.5 if slope is None else slope
+        exact = sf.brute_force(P, src, g, scale)
+        assert np.allclose(field.spacing(P, scale=scale, slope=slope), exact, rtol=0,
+                           atol=1e-12)
+        lo = P[:200] - 1.0
+        assert (field.box_min(lo, P[:200] + 1.0, scale=scale, slope=slope)
+                <= exact[:200] + 1e-12).all()
+    # with the mesher's tolerance: within it, never above the cap
+    tol = sf.SourceField(src, ratio=1.5, tolerance=0.02)
+    exact = sf.brute_force(P, src, 0.5)
+    got = tol.spacing(P, cap=np.full(len(P), 3.0))
+    assert (got <= np.minimum(exact / 0.98, 3.0) + 1e-12).all()
+    assert (got >= np.minimum(exact, 3.0) - 1e-12).all()

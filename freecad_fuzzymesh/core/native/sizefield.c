@@ -16,7 +16,15 @@
  * neighbouring queries usually share their winner), then visits the nodes nearest first and
  * skips every node whose lower bound  s * hmin + g * dist(x, box)  is not below the best.
  * A ball lies in its node's box, so dist(x, box) <= max(0, |x - c| - r) and the bound
- * holds: the answer is exact (as the brute-force minimum), in any query order.
+ * holds: the answer is exact (as the brute-force minimum), in any query order.  A node
+ * also has a second bound,  s * amin + g * dist(x, centres)  with amin the smallest
+ * h_i - gb r_i of its sources and "centres" the box of their centres (each source is at
+ * least s h_i - g r_i + g |x - c_i|, and s h_i - g r_i >= s (h_i - gb r_i) while the query's
+ * slope g is at most s gb, gb the slope of the build): where large balls of coarse sources
+ * share a node with fine points (a thick wall's sources beside a fillet's) the ball box
+ * reaches far and the first bound says little; the second one does not see the radii.
+ * Over the corpus it halves the nodes a query visits on parts with tens of thousands of
+ * sources (86 to 36 a point on elmer_shaft).
  *
  * fm_sf_box_min gives the smallest value over an axis-aligned box of queries, the same
  * way with box-to-box distances (a lower bound of the field in a region, exact up to the
@@ -30,8 +38,9 @@
 #define LEAF 8
 #define STACK 192
 
-/* node layout: box[6*n] = lo xyz, hi xyz; hmin[n]; span[2*n] = first, end (into perm);
- * kid[2*n] = children (-1 for a leaf) */
+/* node layout: box[6*n] = lo xyz, hi xyz of the balls; hmin[n]; cbox[6*n] the box of the
+ * centres; amin[n] = min h_i - g r_i (g: the build's slope); span[2*n] = first, end (into
+ * perm); kid[2*n] = children (-1 for a leaf) */
 
 /* the split key of source i: a coordinate, or (axis 3) its spacing in length units of the
  * slope, h_i / g, so that a node holds sources alike in place and in spacing */
@@ -73,9 +82,10 @@ int64_t fm_sf_node_capacity(int64_t k) {
 }
 
 int fm_sf_build(const double *c, const double *r, const double *h, int64_t k, double g,
-                int64_t *perm, double *box, double *hmin, int64_t *span, int64_t *kid,
-                int64_t cap_nodes, int64_t *n_nodes) {
-    if (!c || !r || !h || !perm || !box || !hmin || !span || !kid || !n_nodes || k < 0)
+                int64_t *perm, double *box, double *hmin, double *cbox, double *amin,
+                int64_t *span, int64_t *kid, int64_t cap_nodes, int64_t *n_nodes) {
+    if (!c || !r || !h || !perm || !box || !hmin || !cbox || !amin || !span || !kid ||
+        !n_nodes || k < 0)
         return FM_ERR_ARG;
     if (cap_nodes < fm_sf_node_capacity(k) || !(g > 0) || !isfinite(g)) return FM_ERR_ARG;
     double ig = 1.0 / g;
@@ -94,9 +104,10 @@ int fm_sf_build(const double *c, const double *r, const double *h, int64_t k, do
         int64_t lo = span[2 * node], hi = span[2 * node + 1];
         double b[6] = { INFINITY, INFINITY, INFINITY, -INFINITY, -INFINITY, -INFINITY };
         double cl[3] = { INFINITY, INFINITY, INFINITY }, ch[3] = { -INFINITY, -INFINITY, -INFINITY };
-        double hm = INFINITY, hx = -INFINITY;
+        double hm = INFINITY, hx = -INFINITY, am = INFINITY;
         for (int64_t q = lo; q < hi; q++) {
             int64_t i = perm[q];
+            if (h[i] - g * r[i] < am) am = h[i] - g * r[i];
             for (int a = 0; a < 3; a++) {
                 double x = c[3 * i + a];
                 if (x - r[i] < b[a]) b[a] = x - r[i];
@@ -108,7 +119,9 @@ int fm_sf_build(const double *c, const double *r, const double *h, int64_t k, do
             if (h[i] > hx) hx = h[i];
         }
         for (int a = 0; a < 6; a++) box[6 * node + a] = b[a];
+        for (int a = 0; a < 3; a++) { cbox[6 * node + a] = cl[a]; cbox[6 * node + 3 + a] = ch[a]; }
         hmin[node] = hm;
+        amin[node] = am;
         kid[2 * node] = kid[2 * node + 1] = -1;
         if (hi - lo <= LEAF) continue;
         if (n + 2 > cap_nodes) return FM_ERR_INTERNAL;
@@ -176,13 +189,18 @@ static inline double source_value(const double *c, const double *r, const double
  * Distances are compared squared against the reach a bound leaves, so a square root is
  * taken only for what is kept. */
 static int query(const double *c, const double *r, const double *h, const int64_t *perm,
-                 const double *box, const double *hmin, const int64_t *span,
+                 const double *box, const double *hmin, const double *cbox,
+                 const double *amin, double gb, const int64_t *span,
                  const int64_t *kid, const double *ql, const double *qh, double s, double g,
                  double keep, double *best, int64_t *who) {
     int64_t stack[STACK];
     double bound[STACK];
     int top = 0;
     double ig = g > 0.0 ? 1.0 / g : INFINITY;
+    /* the second bound of a node, from the box of its centres: each source is at least
+     * s h_i - g r_i + g dist(x, centres), and s h_i - g r_i >= s (h_i - gb r_i) >= s amin
+     * while g <= s gb (gb: the slope the tree was built with) */
+    int cone = g > 0.0 && g <= s * gb;
     stack[top] = 0;
     bound[top] = s * hmin[0] + g * sqrt(box_dist2(ql, qh, box));
     top++;
@@ -212,11 +230,25 @@ static int query(const double *c, const double *r, const double *h, const int64_
         double t0 = (lim - s * hmin[k0]) * ig, t1 = (lim - s * hmin[k1]) * ig;
         if (t0 > 0.0) {
             double d2 = box_dist2(ql, qh, box + 6 * k0);
-            if (d2 < t0 * t0) b0 = s * hmin[k0] + g * sqrt(d2);
+            if (d2 < t0 * t0) {
+                b0 = s * hmin[k0] + g * sqrt(d2);
+                if (cone) {
+                    double u = (lim - s * amin[k0]) * ig, e2 = box_dist2(ql, qh, cbox + 6 * k0);
+                    if (u <= 0.0 || e2 >= u * u) b0 = INFINITY;
+                    else { double b = s * amin[k0] + g * sqrt(e2); if (b > b0) b0 = b; }
+                }
+            }
         }
         if (t1 > 0.0) {
             double d2 = box_dist2(ql, qh, box + 6 * k1);
-            if (d2 < t1 * t1) b1 = s * hmin[k1] + g * sqrt(d2);
+            if (d2 < t1 * t1) {
+                b1 = s * hmin[k1] + g * sqrt(d2);
+                if (cone) {
+                    double u = (lim - s * amin[k1]) * ig, e2 = box_dist2(ql, qh, cbox + 6 * k1);
+                    if (u <= 0.0 || e2 >= u * u) b1 = INFINITY;
+                    else { double b = s * amin[k1] + g * sqrt(e2); if (b > b1) b1 = b; }
+                }
+            }
         }
         /* the nearer child goes on top, so it is visited first */
         if (b0 <= b1) {
@@ -234,7 +266,8 @@ static int query(const double *c, const double *r, const double *h, const int64_
  * its work, done once: a field is queried thousands of times, a few hundred points at a
  * time), a positive scale and a non-negative finite slope */
 static int check_tree(const double *c, const double *r, const double *h, const int64_t *perm,
-                      const double *box, const double *hmin, const int64_t *span,
+                      const double *box, const double *hmin, const double *cbox,
+                 const double *amin, double gb, const int64_t *span,
                       const int64_t *kid, int64_t k, int64_t n_nodes, double s, double g) {
     if (!c || !r || !h || !perm || !box || !hmin || !span || !kid || k < 0 || n_nodes < 0)
         return FM_ERR_ARG;
@@ -255,11 +288,12 @@ static int check_tree(const double *c, const double *r, const double *h, const i
  * one, each starting from the previous point's winner. */
 #define BLOCK 32
 int fm_sf_eval(const double *c, const double *r, const double *h, const int64_t *perm,
-               const double *box, const double *hmin, const int64_t *span,
+               const double *box, const double *hmin, const double *cbox,
+                 const double *amin, double gb, const int64_t *span,
                const int64_t *kid, int64_t k, int64_t n_nodes, double s, double g,
                const double *P, int64_t np, const double *cap, double eps, double *out,
                int64_t *who) {
-    int st = check_tree(c, r, h, perm, box, hmin, span, kid, k, n_nodes, s, g);
+    int st = check_tree(c, r, h, perm, box, hmin, cbox, amin, gb, span, kid, k, n_nodes, s, g);
     if (st != FM_OK) return st;
     if ((!P && np) || !out || np < 0 || !(eps >= 0.0 && eps < 0.5)) return FM_ERR_ARG;
     double keep = 1.0 - eps;
@@ -286,7 +320,7 @@ int fm_sf_eval(const double *c, const double *r, const double *h, const int64_t 
         if (cap && b1 - b0 > 1 && capmax > -INFINITY && isfinite(capmax)) {
             double L = capmax;
             int64_t w = -1;
-            st = query(c, r, h, perm, box, hmin, span, kid, lo, hi, s, g, 1.0, &L, &w);
+            st = query(c, r, h, perm, box, hmin, cbox, amin, gb, span, kid, lo, hi, s, g, 1.0, &L, &w);
             if (st != FM_OK) return st;
             for (int64_t j = b0; j < b1; j++)
                 if (!done[j - b0] && out[j] <= L) done[j - b0] = 1;
@@ -300,7 +334,7 @@ int fm_sf_eval(const double *c, const double *r, const double *h, const int64_t 
                 double v = source_value(c, r, h, last, x, x, s, g);
                 if (v < best) { best = v; w = last; }
             }
-            st = query(c, r, h, perm, box, hmin, span, kid, x, x, s, g, keep, &best, &w);
+            st = query(c, r, h, perm, box, hmin, cbox, amin, gb, span, kid, x, x, s, g, keep, &best, &w);
             if (st != FM_OK) return st;
             if (w >= 0) last = w;
             out[j] = best;
@@ -313,10 +347,11 @@ int fm_sf_eval(const double *c, const double *r, const double *h, const int64_t 
 /* out[j] = the smallest value of h over the box [lo_j, hi_j] (boxes as (nb, 6) rows of
  * lo xyz, hi xyz); +inf without sources */
 int fm_sf_box_min(const double *c, const double *r, const double *h, const int64_t *perm,
-                  const double *box, const double *hmin, const int64_t *span,
+                  const double *box, const double *hmin, const double *cbox,
+                 const double *amin, double gb, const int64_t *span,
                   const int64_t *kid, int64_t k, int64_t n_nodes, double s, double g,
                   const double *boxes, int64_t nb, double *out) {
-    int st = check_tree(c, r, h, perm, box, hmin, span, kid, k, n_nodes, s, g);
+    int st = check_tree(c, r, h, perm, box, hmin, cbox, amin, gb, span, kid, k, n_nodes, s, g);
     if (st != FM_OK) return st;
     if ((!boxes && nb) || !out || nb < 0) return FM_ERR_ARG;
     for (int64_t j = 0; j < nb; j++) {
@@ -324,7 +359,7 @@ int fm_sf_box_min(const double *c, const double *r, const double *h, const int64
         double best = INFINITY;
         int64_t w = -1;
         if (k > 0) {
-            st = query(c, r, h, perm, box, hmin, span, kid, q, q + 3, s, g, 1.0, &best, &w);
+            st = query(c, r, h, perm, box, hmin, cbox, amin, gb, span, kid, q, q + 3, s, g, 1.0, &best, &w);
             if (st != FM_OK) return st;
         }
         out[j] = best;

@@ -183,6 +183,28 @@ static inline double source_value(const double *c, const double *r, const double
     return s * h[i] + (d > 0.0 ? g * d : 0.0);
 }
 
+/* the lower bound of node k at the query box [ql, qh], or +inf where it is not below lim:
+ * the ball box's (s hmin + g dist), then, with cone, the centres' box's (s amin + g dist);
+ * squared distances are compared with the reach lim leaves first */
+static inline double child_bound(const double *box, const double *hmin, const double *cbox,
+                                 const double *amin, int cone, int64_t k, const double *ql,
+                                 const double *qh, double s, double g, double ig, double lim) {
+    double t = (lim - s * hmin[k]) * ig;
+    if (!(t > 0.0)) return INFINITY;
+    double d2 = box_dist2(ql, qh, box + 6 * k);
+    if (d2 >= t * t) return INFINITY;
+    double b = s * hmin[k] + g * sqrt(d2);
+    if (cone) {
+        double u = (lim - s * amin[k]) * ig;
+        if (!(u > 0.0)) return INFINITY;
+        double e2 = box_dist2(ql, qh, cbox + 6 * k);
+        if (e2 >= u * u) return INFINITY;
+        double c = s * amin[k] + g * sqrt(e2);
+        if (c > b) b = c;
+    }
+    return b;
+}
+
 /* best value at the query box, starting from *best (and index *who); 0 or FM_ERR_INTERNAL.
  * A node is skipped once its lower bound reaches keep * best (keep = 1 - eps): the answer
  * is then at most best / keep, i.e. within a relative eps / (1 - eps) of the minimum.
@@ -226,30 +248,8 @@ static int query(const double *c, const double *r, const double *h, const int64_
         int64_t k1 = kid[2 * node + 1];
         if (top + 2 > STACK) return FM_ERR_INTERNAL;
         double lim = keep * *best;
-        double b0 = INFINITY, b1 = INFINITY;
-        double t0 = (lim - s * hmin[k0]) * ig, t1 = (lim - s * hmin[k1]) * ig;
-        if (t0 > 0.0) {
-            double d2 = box_dist2(ql, qh, box + 6 * k0);
-            if (d2 < t0 * t0) {
-                b0 = s * hmin[k0] + g * sqrt(d2);
-                if (cone) {
-                    double u = (lim - s * amin[k0]) * ig, e2 = box_dist2(ql, qh, cbox + 6 * k0);
-                    if (u <= 0.0 || e2 >= u * u) b0 = INFINITY;
-                    else { double b = s * amin[k0] + g * sqrt(e2); if (b > b0) b0 = b; }
-                }
-            }
-        }
-        if (t1 > 0.0) {
-            double d2 = box_dist2(ql, qh, box + 6 * k1);
-            if (d2 < t1 * t1) {
-                b1 = s * hmin[k1] + g * sqrt(d2);
-                if (cone) {
-                    double u = (lim - s * amin[k1]) * ig, e2 = box_dist2(ql, qh, cbox + 6 * k1);
-                    if (u <= 0.0 || e2 >= u * u) b1 = INFINITY;
-                    else { double b = s * amin[k1] + g * sqrt(e2); if (b > b1) b1 = b; }
-                }
-            }
-        }
+        double b0 = child_bound(box, hmin, cbox, amin, cone, k0, ql, qh, s, g, ig, lim);
+        double b1 = child_bound(box, hmin, cbox, amin, cone, k1, ql, qh, s, g, ig, lim);
         /* the nearer child goes on top, so it is visited first */
         if (b0 <= b1) {
             if (b1 < lim) { stack[top] = k1; bound[top] = b1; top++; }

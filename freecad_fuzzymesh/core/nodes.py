@@ -106,7 +106,7 @@ def _lib():
     g.argtypes = [_D, ctypes.c_int64, ctypes.POINTER(ctypes.c_int32), ctypes.c_int64,
                   _D, ctypes.c_double, _I64,
                   ctypes.c_int64, _I64, _D, ctypes.c_double, ctypes.POINTER(ctypes.c_int8),
-                  _D, _D, ctypes.c_int64,
+                  ctypes.c_void_p, _D, _D, ctypes.c_int64,
                   ctypes.c_double, ctypes.c_double, ctypes.c_double, ctypes.c_double,
                   _D, ctypes.c_int64, _I64, _I64, ctypes.c_int64]
     c = lib.fm_cells_touched
@@ -173,17 +173,18 @@ def _surface(vertices, triangles):
     ext = V.max(0) - V.min(0)
     if not np.all(ext > 1e-12 * max(float(ext.max()), 1e-300)):
         raise InputError("the boundary triangulation is flat: it encloses no volume")
-    return V, T, _volume(V, T)
+    return V, T
 
 
-def _volume(V, T, n=16):
+def _volume(V, inside, n=16):
     """Enclosed volume, whatever the triangles' orientation: the inside fraction of a
-    stratified n^3 sample of the bounding box, by ray parity (only used for estimates)."""
+    stratified n^3 sample of the bounding box, by ray parity (*inside*, an
+    ``inout.InsideTest`` of the surface; only used for estimates)."""
     lo, hi = V.min(0), V.max(0)
     g = (np.indices((n, n, n)).reshape(3, -1).T + 0.5) / n
     g += np.random.default_rng(7).uniform(-0.4, 0.4, g.shape) / n
     P = lo + g * (hi - lo)
-    frac = float(np.count_nonzero(inout.inside(V, T, P))) / len(P)
+    frac = float(np.count_nonzero(inside(P))) / len(P)
     return max(frac, 0.5 / len(P)) * float(np.prod(hi - lo))
 
 
@@ -232,11 +233,11 @@ def _memory_error(what, nbytes, cap):
 # buckets
 # ----------------------------------------------------------------------------------------
 
-def _outside_cells(V, T, lo, s, cells):
+def _outside_cells(V, T, lo, s, cells, inside=None):
     """Boolean mask of the cubes (integer *cells* of side *s* from *lo*) that no surface
     triangle's bounding box reaches and whose centre is outside the surface: they hold no
     node, and their spacing is never read (C kernel ``fm_cells_touched``, then one ray test
-    per free cube).  None when the triangles would cover too many cubes to look up cheaply
+    per free cube, by *inside* (an ``inout.InsideTest`` of V, T) or ``inout.inside``).  None when the triangles would cover too many cubes to look up cheaply
     (large triangles against small cubes), or the cubes span too far to key."""
     n = len(cells)
     if not n:
@@ -255,16 +256,18 @@ def _outside_cells(V, T, lo, s, cells):
     out = np.zeros(n, bool)
     free = np.flatnonzero(touched == 0)
     if len(free):
-        out[free] = ~inout.inside(V, T, lo + (cells[free] + 0.5) * s)
+        P = lo + (cells[free] + 0.5) * s
+        out[free] = ~(inout.inside(V, T, P) if inside is None else inside(P))
     return out
 
 
-def _buckets(field, lo_bb, hi_bb, vol, hmin, hmax, margin, lattice, cap, V=None, T=None):
+def _buckets(field, lo_bb, hi_bb, vol, hmin, hmax, margin, lattice, cap, V=None, T=None,
+             inside=None):
     """Root grid and octree of buckets with their spacing samples (see module docstring).
 
     With the surface (V, T), cubes of the octree that lie wholly outside it are neither
-    sampled nor split (``_outside_cells``): they hold no node, and the kernel is told so
-    (``known_out``).
+    sampled nor split (``_outside_cells``, asking *inside* if given): they hold no node, and
+    the kernel is told so (``known_out``).
 
     Returns (root_lo, S0, root_n, child, samples or None, h_const, est_nodes, known_out or
     None)."""
@@ -302,7 +305,7 @@ def _buckets(field, lo_bb, hi_bb, vol, hmin, hmax, margin, lattice, cap, V=None,
     for level in range(_MAX_DEPTH + 1):
         s = S0 / 2.0 ** level
         h = np.full((len(cells), 27), np.nan) if inherited is None else inherited
-        outside = _outside_cells(V, T, lo, s, cells) if V is not None else None
+        outside = _outside_cells(V, T, lo, s, cells, inside) if V is not None else None
         if outside is None:
             outside = np.zeros(len(cells), bool)
         h[outside] = hmin     # never read; small, so that no bound of the octree grows
@@ -386,7 +389,7 @@ def fill_volume(surface_vertices, surface_triangles, field, fixed_points, fixed_
     Raises InputError on bad input and MemoryLimitError, before allocating, when the estimated
     node count  DENSITY * integral dV / h^3  does not fit the memory cap.
     """
-    V, T, vol = _surface(surface_vertices, surface_triangles)
+    V, T = _surface(surface_vertices, surface_triangles)
     ratio = _number(ratio, "ratio", 1e-3, 10.0)
     margin = _number(margin, "margin", 0.0, 10.0)
     lattice = _number(lattice, "lattice", 1.0, 16.0)
@@ -402,10 +405,6 @@ def fill_volume(surface_vertices, surface_triangles, field, fixed_points, fixed_
     if not np.all(np.isfinite(F)):
         raise InputError("fixed_points has non-finite coordinates (NaN or infinity)")
     F = np.ascontiguousarray(F)
-    lo_bb, hi_bb = V.min(axis=0), V.max(axis=0)
-    cap = native.memory_cap_bytes()
-    root_lo, S0, root_n, child, samples, h_const, est, known_out = _buckets(
-        field, lo_bb, hi_bb, vol, hmin, hmax, margin, lattice, cap, V, T)
     if fixed_spacing is None:
         HF = _spacing(field, F, np.inf) if len(F) else np.zeros(0)
     else:
@@ -418,29 +417,37 @@ def fill_volume(surface_vertices, surface_triangles, field, fixed_points, fixed_
     if len(HF) and not (np.all(np.isfinite(HF)) and np.all(HF > 0)):
         raise InputError("fixed_spacing must be positive lengths")
     HF = np.ascontiguousarray(HF, dtype=np.float64)
-
-    lib = _lib()
-    root_lo = np.ascontiguousarray(root_lo, dtype=np.float64)
-    root_n = np.ascontiguousarray(root_n, dtype=np.int64)
-    samples_p = native.ptr(samples, ctypes.c_double) if samples is not None else None
-    st4 = np.zeros(4, dtype=np.int64)
-    n_out = ctypes.c_int64(0)
-    capacity = int(1.3 * est * (RATIO / ratio) ** 3) + 1024
-    for _ in range(2):
-        out = np.empty((capacity, 3), dtype=np.float64)
-        st = lib.fm_fill_volume(
-            native.ptr(V, ctypes.c_double), len(V), native.ptr(T, ctypes.c_int32), len(T),
-            native.ptr(root_lo, ctypes.c_double), float(S0), native.ptr(root_n, ctypes.c_int64),
-            len(child), native.ptr(child, ctypes.c_int64), samples_p, float(h_const),
-            None if known_out is None else native.ptr(known_out, ctypes.c_int8),
-            native.ptr(F, ctypes.c_double), native.ptr(HF, ctypes.c_double), len(F),
-            ratio, margin, lattice, jitter,
-            native.ptr(out, ctypes.c_double), capacity, ctypes.byref(n_out),
-            native.ptr(st4, ctypes.c_int64), cap)
-        native.check(st, "volume node generation")
-        if n_out.value <= capacity:
-            break
-        capacity = n_out.value
+    # one index of the surface's triangles for every IN/OUT question of the fill: the volume
+    # estimate, the octree's outside cubes at each level, the kernel's candidates
+    with inout.InsideTest(V, T) as test:
+        V, T = test.vertices, test.triangles     # the arrays the index points into
+        lo_bb, hi_bb = V.min(axis=0), V.max(axis=0)
+        cap = native.memory_cap_bytes()
+        root_lo, S0, root_n, child, samples, h_const, est, known_out = _buckets(
+            field, lo_bb, hi_bb, _volume(V, test), hmin, hmax, margin, lattice, cap, V, T, test)
+        lib = _lib()
+        root_lo = np.ascontiguousarray(root_lo, dtype=np.float64)
+        root_n = np.ascontiguousarray(root_n, dtype=np.int64)
+        samples_p = native.ptr(samples, ctypes.c_double) if samples is not None else None
+        st4 = np.zeros(4, dtype=np.int64)
+        n_out = ctypes.c_int64(0)
+        capacity = int(1.3 * est * (RATIO / ratio) ** 3) + 1024
+        for _ in range(2):
+            out = np.empty((capacity, 3), dtype=np.float64)
+            st = lib.fm_fill_volume(
+                native.ptr(V, ctypes.c_double), len(V), native.ptr(T, ctypes.c_int32), len(T),
+                native.ptr(root_lo, ctypes.c_double), float(S0), native.ptr(root_n, ctypes.c_int64),
+                len(child), native.ptr(child, ctypes.c_int64), samples_p, float(h_const),
+                None if known_out is None else native.ptr(known_out, ctypes.c_int8),
+                test.handle(0),
+                native.ptr(F, ctypes.c_double), native.ptr(HF, ctypes.c_double), len(F),
+                ratio, margin, lattice, jitter,
+                native.ptr(out, ctypes.c_double), capacity, ctypes.byref(n_out),
+                native.ptr(st4, ctypes.c_int64), cap)
+            native.check(st, "volume node generation")
+            if n_out.value <= capacity:
+                break
+            capacity = n_out.value
     if stats is not None:
         stats.update(buckets=len(child), buckets_inside=int(st4[0]), buckets_outside=int(st4[1]),
                      buckets_boundary=int(st4[2]), candidates=int(st4[3]), estimate=est)

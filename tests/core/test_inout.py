@@ -64,3 +64,27 @@ def test_bad_triangulation_is_an_error():
     from freecad_fuzzymesh.errors import FuzzyMeshError
     with pytest.raises(FuzzyMeshError):
         inout.inside(CUBE_V, CUBE_T + 10, np.zeros((1, 3)))
+
+
+def test_one_index_answers_every_question_as_a_fresh_one():
+    """An InsideTest asked many times (as the volume fill asks at each octree level) gives
+    what a test built for each question gives, on every axis and with three votes; once
+    closed it refuses to answer rather than read freed memory."""
+    rng = np.random.default_rng(5)
+    with inout.InsideTest(CUBE_V, CUBE_T, votes=3) as test3:
+        tests = [inout.InsideTest(CUBE_V, CUBE_T, axis=a) for a in range(3)]
+        for _ in range(5):
+            P = rng.uniform(-0.5, 1.5, (3000, 3))
+            exact = np.all((P > 0) & (P < 1), axis=1)
+            for a, t in enumerate(tests):
+                assert np.array_equal(t(P), exact), a
+            assert np.array_equal(test3(P), exact)
+        assert test3.handle(0) and test3.handle(2) and tests[1].handle(0) is None
+    for t in tests:
+        t.close()
+    from freecad_fuzzymesh.errors import FuzzyMeshError
+    with pytest.raises(FuzzyMeshError, match="closed"):
+        test3(np.zeros((1, 3)))
+    # the non-finite point is outside, as in a one-off test
+    assert inout.inside(CUBE_V, CUBE_T, [[np.nan, 0.5, 0.5], [0.5, 0.5, 0.5]]).tolist() == \
+        [False, True]

@@ -497,88 +497,6 @@ static int tri_near_box(const double *tlo, const double *thi, const double *n, d
     return 1;
 }
 
-/* ---- IN/OUT by ray parity along +x (the rule of fm_ray.h, as in inout.c) ---- */
-
-
-typedef struct {
-    double ulo, vlo, du, dv, uhi, vhi;
-    int64_t g;
-    int64_t *start, *items;
-} RayIndex;
-
-
-static int ray_build(Ctx *c, RayIndex *ri, const double *V, int64_t nv, const int32_t *T, int64_t nt) {
-    ri->ulo = INFINITY; ri->uhi = -INFINITY; ri->vlo = INFINITY; ri->vhi = -INFINITY;
-    for (int64_t i = 0; i < nv; i++) {
-        double u = V[3 * i + 1], v = V[3 * i + 2];
-        if (u < ri->ulo) ri->ulo = u;
-        if (u > ri->uhi) ri->uhi = u;
-        if (v < ri->vlo) ri->vlo = v;
-        if (v > ri->vhi) ri->vhi = v;
-    }
-    int64_t g = (int64_t)ceil(sqrt((double)nt));
-    if (g < 1) g = 1;
-    if (g > 2048) g = 2048;
-    ri->g = g;
-    ri->du = (ri->uhi - ri->ulo) / g; ri->dv = (ri->vhi - ri->vlo) / g;
-    if (!(ri->du > 0)) ri->du = 1.0;
-    if (!(ri->dv > 0)) ri->dv = 1.0;
-    int64_t ncell = g * g;
-    ri->start = budget_alloc(c, (size_t)ncell + 1, sizeof(int64_t));
-    if (!ri->start) return FM_ERR_NOMEM;
-    int64_t *fill = NULL;
-    for (int pass = 0; pass < 2; pass++) {
-        if (pass == 1) {
-            int64_t total = 0;
-            for (int64_t k = 0; k < ncell; k++) { int64_t n = ri->start[k]; ri->start[k] = total; total += n; }
-            ri->start[ncell] = total;
-            ri->items = budget_alloc(c, (size_t)total, sizeof(int64_t));
-            fill = budget_alloc(c, (size_t)ncell, sizeof(int64_t));
-            if (!ri->items || !fill) { free(fill); return FM_ERR_NOMEM; }
-        }
-        for (int64_t t = 0; t < nt; t++) {
-            const double *A, *B, *C;
-            tri_pts(V, T, t, &A, &B, &C);
-            double u0 = fmin(A[1], fmin(B[1], C[1])), u1 = fmax(A[1], fmax(B[1], C[1]));
-            double v0 = fmin(A[2], fmin(B[2], C[2])), v1 = fmax(A[2], fmax(B[2], C[2]));
-            int64_t a0 = (int64_t)floor((u0 - ri->ulo) / ri->du), a1 = (int64_t)floor((u1 - ri->ulo) / ri->du);
-            int64_t b0 = (int64_t)floor((v0 - ri->vlo) / ri->dv), b1 = (int64_t)floor((v1 - ri->vlo) / ri->dv);
-            if (a0 < 0) a0 = 0;
-            if (b0 < 0) b0 = 0;
-            if (a1 >= g) a1 = g - 1;
-            if (b1 >= g) b1 = g - 1;
-            for (int64_t a = a0; a <= a1; a++)
-                for (int64_t b = b0; b <= b1; b++) {
-                    int64_t k = a * g + b;
-                    if (pass == 0) ri->start[k]++;
-                    else ri->items[ri->start[k] + fill[k]++] = t;
-                }
-        }
-    }
-    c->used -= (size_t)ncell * sizeof(int64_t);
-    free(fill);
-    return FM_OK;
-}
-
-static int ray_inside(const RayIndex *ri, const double *V, const int32_t *T, const double *q) {
-    P2 p = { q[1], q[2] };
-    if (p.u < ri->ulo || p.u > ri->uhi || p.v < ri->vlo || p.v > ri->vhi) return 0;
-    int64_t a = (int64_t)floor((p.u - ri->ulo) / ri->du), b = (int64_t)floor((p.v - ri->vlo) / ri->dv);
-    if (a >= ri->g) a = ri->g - 1;
-    if (b >= ri->g) b = ri->g - 1;
-    if (a < 0) a = 0;
-    if (b < 0) b = 0;
-    int64_t k = a * ri->g + b;
-    int crossings = 0;
-    for (int64_t j = ri->start[k]; j < ri->start[k + 1]; j++) {
-        const double *A, *B, *C;
-        tri_pts(V, T, ri->items[j], &A, &B, &C);
-        P2 a2 = { A[1], A[2] }, b2 = { B[1], B[2] }, c2 = { C[1], C[2] };
-        crossings += fm_ray_crosses(a2, b2, c2, p, A[0], B[0], C[0], q[0]);
-    }
-    return crossings & 1;
-}
-
 /* ---- union-find ---- */
 
 static int64_t uf_find(int64_t *par, int64_t x) {
@@ -637,6 +555,8 @@ static double interp27(const double *s, const double *t) {
  * known_out: ntree flags (may be NULL): leaves the caller found wholly outside the surface
  *   (no triangle's bounding box reaches them, centre outside); they get no triangle list,
  *   no candidates, and are outside (their samples are not read).
+ * ray: an index of these verts and tris for rays along +x (inout.c's fm_inout_open), or
+ *   NULL: one is built here.
  * fixed (nf x 3), hfixed (nf): earlier nodes.
  * ratio: spacing rule; margin: no node closer than margin * h to the surface; lattice:
  *   candidates per local spacing along each axis; jitter: candidate displacement, as a fraction
@@ -648,7 +568,7 @@ static double interp27(const double *s, const double *t) {
 int fm_fill_volume(const double *verts, int64_t nv, const int32_t *tris, int64_t ntri,
                    const double *root_lo, double root_size, const int64_t *root_n,
                    int64_t ntree, const int64_t *child, const double *samples, double h_const,
-                   const int8_t *known_out,
+                   const int8_t *known_out, const void *ray,
                    const double *fixed, const double *hfixed, int64_t nf,
                    double ratio, double margin, double lattice, double jitter,
                    double *out, int64_t out_cap, int64_t *n_out, int64_t *stats,
@@ -662,6 +582,10 @@ int fm_fill_volume(const double *verts, int64_t nv, const int32_t *tris, int64_t
         !(root_size > 0) || !isfinite(root_size))
         return FM_ERR_ARG;
     if (!samples && !(h_const > 0 && isfinite(h_const))) return FM_ERR_ARG;
+    if (ray) {
+        const FmRayIndex *r = ray;
+        if (r->V != verts || r->T != tris || r->nt != ntri || r->axis != 0) return FM_ERR_ARG;
+    }
     *n_out = 0;
     for (int d = 0; d < 3; d++) if (root_n[d] < 1 || !isfinite(root_lo[d])) return FM_ERR_ARG;
     int64_t nroot = root_n[0];
@@ -697,8 +621,9 @@ int fm_fill_volume(const double *verts, int64_t nv, const int32_t *tris, int64_t
     int8_t *cls = NULL, *comp_cls = NULL;
     int64_t *nbl = NULL, nbcap = 0;   /* neighbour list of the bucket being filled */
     double *nbd = NULL;
-    RayIndex ri;
-    memset(&ri, 0, sizeof ri);
+    FmRayIndex own_ri;            /* the caller's index (ray), or one built here */
+    memset(&own_ri, 0, sizeof own_ri);
+    const FmRayIndex *ri = ray;
     double *tmeta = NULL;
 
     c.lo = budget_alloc(&c, (size_t)ntree * 3, sizeof(double));
@@ -852,8 +777,13 @@ int fm_fill_volume(const double *verts, int64_t nv, const int32_t *tris, int64_t
     par = budget_alloc(&c, (size_t)ntree, sizeof(int64_t));
     comp_cls = budget_alloc(&c, (size_t)ntree, sizeof(int8_t));
     if (!cls || !par || !comp_cls) { st = FM_ERR_NOMEM; goto cleanup; }
-    st = ray_build(&c, &ri, verts, nv, tris, ntri);
-    if (st != FM_OK) goto cleanup;
+    if (!ri) {
+        size_t room = c.cap ? (c.used < c.cap ? c.cap - c.used : 1) : 0;
+        st = fm_ray_index_build(&own_ri, verts, nv, tris, ntri, 0, room);
+        if (st != FM_OK) goto cleanup;
+        c.used += own_ri.bytes;
+        ri = &own_ri;
+    }
     double slo[3], shi[3];
     for (int d = 0; d < 3; d++) { slo[d] = c.rlo[d]; shi[d] = c.rlo[d] + c.rn[d] * c.S0; }
     double vlo[3] = { INFINITY, INFINITY, INFINITY }, vhi[3] = { -INFINITY, -INFINITY, -INFINITY };
@@ -899,7 +829,7 @@ int fm_fill_volume(const double *verts, int64_t nv, const int32_t *tris, int64_t
         if (comp_cls[r] < 0) {
             double q[3] = { c.lo[3 * r] + 0.5 * c.side[r], c.lo[3 * r + 1] + 0.5 * c.side[r],
                             c.lo[3 * r + 2] + 0.5 * c.side[r] };
-            comp_cls[r] = ray_inside(&ri, verts, tris, q) ? CLS_IN : CLS_OUT;
+            comp_cls[r] = fm_ray_index_inside(ri, q) ? CLS_IN : CLS_OUT;
         }
         cls[t] = comp_cls[r];
     }
@@ -1011,7 +941,7 @@ int fm_fill_volume(const double *verts, int64_t nv, const int32_t *tris, int64_t
                                 if (d2 < mg2 || d2 == 0) bad = 1;
                             }
                             if (bad) continue;
-                            if (!ray_inside(&ri, verts, tris, p)) continue;
+                            if (!fm_ray_index_inside(ri, p)) continue;
                         }
                         st = add_node(&c, t, p, h);
                         if (st != FM_OK) goto cleanup;
@@ -1031,7 +961,7 @@ cleanup:
     free(c.parent); free(c.filled);
     free(parent_seen); free(ustack); free(par); free(nstart); free(nitems); free(nfill);
     free(hits); free(tcount);
-    free(order); free(cls); free(comp_cls); free(nbl); free(nbd); free(tmeta); free(ri.start); free(ri.items);
+    free(order); free(cls); free(comp_cls); free(nbl); free(nbd); free(tmeta); fm_ray_index_free(&own_ri);
     return st;
 }
 

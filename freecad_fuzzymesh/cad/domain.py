@@ -182,23 +182,9 @@ def _lattice_spacing(points, field, lattice, stride):
     du, dv = _tile_steps(tiles)
     cuv = np.column_stack([tiles[ct, 0] + (ia + 0.5) * du[ct], tiles[ct, 2] + (jb + 0.5) * dv[ct]])
     hc = field.spacing(points(cuv))
-    # each point's coarse cell and its place in it
-    a0 = np.minimum(i // stride, np.maximum(cu[t] - 2, 0))
-    b0 = np.minimum(j // stride, np.maximum(cv[t] - 2, 0))
-    a1 = np.minimum(a0 + 1, cu[t] - 1)
-    b1 = np.minimum(b0 + 1, cv[t] - 1)
-    i0 = a0 * stride
-    i1 = np.minimum(a1 * stride, mu[t] - 1)
-    j0 = b0 * stride
-    j1 = np.minimum(b1 * stride, mv[t] - 1)
-    fu = np.where(i1 > i0, (i - i0) / np.maximum(i1 - i0, 1), 0.0)
-    fv = np.where(j1 > j0, (j - j0) / np.maximum(j1 - j0, 1), 0.0)
-    base = off[t]
-    h00 = hc[base + a0 * cv[t] + b0]
-    h01 = hc[base + a0 * cv[t] + b1]
-    h10 = hc[base + a1 * cv[t] + b0]
-    h11 = hc[base + a1 * cv[t] + b1]
-    return ((1 - fu) * ((1 - fv) * h00 + fv * h01) + fu * ((1 - fv) * h10 + fv * h11))
+    # each point's coarse cell and its place in it, bilinear there (in C: a pass over the
+    # points, which are many)
+    return core_nodes.tile_interp(t, i, j, mu, mv, cu, cv, off, stride, hc)
 
 
 class NodeSet:

@@ -109,6 +109,10 @@ def _lib():
                   ctypes.c_void_p, _D, _D, ctypes.c_int64,
                   ctypes.c_double, ctypes.c_double, ctypes.c_double, ctypes.c_double,
                   _D, ctypes.c_int64, _I64, _I64, ctypes.c_int64]
+    ti = lib.fm_tile_interp
+    ti.restype = ctypes.c_int
+    ti.argtypes = [_I64, _I64, _I64, ctypes.c_int64] + [_I64] * 5 + [ctypes.c_int64,
+                   ctypes.c_int64, _D, ctypes.c_int64, _D]
     c = lib.fm_cells_touched
     c.restype = ctypes.c_int
     c.argtypes = [_D, ctypes.c_int64, ctypes.POINTER(ctypes.c_int32), ctypes.c_int64, _D,
@@ -132,6 +136,23 @@ def accept(candidates, h, fixed=None, hfixed=None, ratio=0.85):
                           float(ratio), native.ptr(out, ctypes.c_int8), native.memory_cap_bytes())
     native.check(st, "node acceptance")
     return out.astype(bool)
+
+
+def tile_interp(t, i, j, mu, mv, cu, cv, off, stride, hc):
+    """The field at lattice points (i, j) of tiles t, interpolated bilinearly from its
+    samples hc on each tile's coarse nodes (every *stride*-th lattice index along u and v,
+    and the last; tile k has mu[k] x mv[k] lattice points, cu[k] x cv[k] coarse nodes, row
+    after row from hc[off[k]]).  C kernel ``fm_tile_interp``; used by the face lattices of
+    ``cad.domain``."""
+    ar = [np.ascontiguousarray(a, dtype=np.int64) for a in (t, i, j, mu, mv, cu, cv, off)]
+    h = np.ascontiguousarray(hc, dtype=np.float64)
+    out = np.empty(len(ar[0]))
+    st = _lib().fm_tile_interp(*[native.ptr(a, ctypes.c_int64) for a in ar[:3]], len(ar[0]),
+                               *[native.ptr(a, ctypes.c_int64) for a in ar[3:]], len(ar[3]),
+                               int(stride), native.ptr(h, ctypes.c_double), len(h),
+                               native.ptr(out, ctypes.c_double))
+    native.check(st, "spacing at the face candidates")
+    return out
 
 
 # ----------------------------------------------------------------------------------------

@@ -426,3 +426,37 @@ def test_outside_cells_does_without_where_the_cubes_span_too_far():
     near = np.array([[0, 0, 0], [1, 1, 1], [2, 2, 2], [5, 5, 5]], np.int64)
     out = nodes._outside_cells(V, T, lo, 2.0, near)
     assert out.tolist() == [True, False, False, True]
+
+
+def test_tile_interp_is_bilinear_between_every_strideth_lattice_point():
+    """The spacing at face candidates from samples on each tile's coarse nodes (every
+    stride-th lattice index and the last): a field linear in the lattice indices comes back
+    exactly at every lattice point, a sampled point gives its sample, and a point outside
+    its tile is refused."""
+    rng = np.random.default_rng(11)
+    stride = 3
+    mu = rng.integers(1, 12, 20)
+    mv = rng.integers(1, 12, 20)
+    cu = np.where(mu == 1, 1, (mu - 2) // stride + 2)
+    cv = np.where(mv == 1, 1, (mv - 2) // stride + 2)
+    off = np.cumsum(cu * cv) - cu * cv
+    coef = rng.uniform(0.5, 2.0, (20, 3))
+
+    def lin(k, i, j):
+        return coef[k, 0] + coef[k, 1] * i + coef[k, 2] * j
+
+    hc = np.empty(int((cu * cv).sum()))
+    for k in range(20):
+        a = np.minimum(np.arange(cu[k]) * stride, mu[k] - 1)
+        b = np.minimum(np.arange(cv[k]) * stride, mv[k] - 1)
+        hc[off[k]:off[k] + cu[k] * cv[k]] = lin(k, a[:, None], b[None, :]).ravel()
+    t = np.repeat(np.arange(20), mu * mv)
+    i = np.concatenate([np.repeat(np.arange(m), n) for m, n in zip(mu, mv)])
+    j = np.concatenate([np.tile(np.arange(n), m) for m, n in zip(mu, mv)])
+    got = nodes.tile_interp(t, i, j, mu, mv, cu, cv, off, stride, hc)
+    np.testing.assert_allclose(got, lin(t, i, j), rtol=1e-13)
+    on = (i % stride == 0) & (j % stride == 0)
+    assert np.array_equal(got[on], lin(t, i, j)[on])        # the samples themselves, exactly
+    from freecad_fuzzymesh.errors import FuzzyMeshError
+    with pytest.raises(FuzzyMeshError):
+        nodes.tile_interp([0], [mu[0]], [0], mu, mv, cu, cv, off, stride, hc)

@@ -1,10 +1,12 @@
 /* SPDX-License-Identifier: LGPL-2.1-or-later */
 /* Bucketing node generation (paper, section 3.3).
  *
- * Two entry points:
+ * Entry points:
  *
  *   fm_accept       criterion (b) alone: greedy acceptance of caller-given candidates in the
  *                   given order on a uniform bucket grid (used for face nodes).
+ *   fm_tile_interp  the spacing at face candidates from its samples on every stride-th point
+ *                   of their lattice tiles.
  *   fm_fill_volume  the whole volume fill: buckets classified inside / outside / boundary
  *                   once, lattice candidates generated bucket by bucket, criterion (a) node by
  *                   node only in boundary buckets, criterion (b) against the nodes of the
@@ -130,6 +132,49 @@ int fm_accept(const double *fixed, const double *hf, int64_t nf,
         }
     }
     free(g.head); free(g.next); free(pts);
+    return FM_OK;
+}
+
+/* ------------------------------------------------------------------------------------- */
+/* fm_tile_interp: a field sampled on every stride-th lattice point of tiles, in between    */
+/* ------------------------------------------------------------------------------------- */
+/*
+ * Face candidates lie on tiles of (u, v) lattices, tile k with mu[k] x mv[k] points.  The
+ * field is known on each tile's coarse nodes: lattice indices 0, stride, 2 stride, ... and
+ * the last one along each direction, cu[k] x cv[k] of them, row-major from hc[off[k]].
+ * out[p] is the bilinear interpolation at lattice point (i[p], j[p]) of tile t[p] in its
+ * coarse cell (the arithmetic of cad.domain's former numpy version, step for step).
+ */
+int fm_tile_interp(const int64_t *t, const int64_t *i, const int64_t *j, int64_t n,
+                   const int64_t *mu, const int64_t *mv, const int64_t *cu, const int64_t *cv,
+                   const int64_t *off, int64_t ntiles, int64_t stride, const double *hc,
+                   int64_t nc, double *out) {
+    if ((n && (!t || !i || !j || !out)) || n < 0 || ntiles < 0 || nc < 0 || stride < 1 ||
+        (ntiles && (!mu || !mv || !cu || !cv || !off)) || (nc && !hc))
+        return FM_ERR_ARG;
+    for (int64_t k = 0; k < ntiles; k++)
+        if (mu[k] < 1 || mv[k] < 1 || cu[k] < 1 || cv[k] < 1 || off[k] < 0 ||
+            off[k] > nc - cu[k] * cv[k])
+            return FM_ERR_ARG;
+    for (int64_t p = 0; p < n; p++) {
+        int64_t k = t[p], ii = i[p], jj = j[p];
+        if (k < 0 || k >= ntiles || ii < 0 || ii >= mu[k] || jj < 0 || jj >= mv[k]) return FM_ERR_ARG;
+        int64_t a0 = ii / stride, b0 = jj / stride;
+        int64_t amax = cu[k] - 2 > 0 ? cu[k] - 2 : 0, bmax = cv[k] - 2 > 0 ? cv[k] - 2 : 0;
+        if (a0 > amax) a0 = amax;
+        if (b0 > bmax) b0 = bmax;
+        int64_t a1 = a0 + 1 < cu[k] - 1 ? a0 + 1 : cu[k] - 1;
+        int64_t b1 = b0 + 1 < cv[k] - 1 ? b0 + 1 : cv[k] - 1;
+        int64_t i0 = a0 * stride, j0 = b0 * stride;
+        int64_t i1 = a1 * stride < mu[k] - 1 ? a1 * stride : mu[k] - 1;
+        int64_t j1 = b1 * stride < mv[k] - 1 ? b1 * stride : mv[k] - 1;
+        double fu = i1 > i0 ? (double)(ii - i0) / (double)(i1 - i0) : 0.0;
+        double fv = j1 > j0 ? (double)(jj - j0) / (double)(j1 - j0) : 0.0;
+        const double *h = hc + off[k];
+        double h00 = h[a0 * cv[k] + b0], h01 = h[a0 * cv[k] + b1];
+        double h10 = h[a1 * cv[k] + b0], h11 = h[a1 * cv[k] + b1];
+        out[p] = (1 - fu) * ((1 - fv) * h00 + fv * h01) + fu * ((1 - fv) * h10 + fv * h11);
+    }
     return FM_OK;
 }
 

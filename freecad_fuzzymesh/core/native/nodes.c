@@ -1014,18 +1014,19 @@ cleanup:
 /* fm_cells_touched: which cubes of one octree level a triangle's bounding box reaches     */
 /* ------------------------------------------------------------------------------------- */
 
+/* open addressing: the cubes' keys in a table of a power of two slots, at most half full */
 typedef struct { int64_t key, idx; } CellKey;
 
-static int cellkey_cmp(const void *pa, const void *pb) {
-    const CellKey *a = pa, *b = pb;
-    return (a->key > b->key) - (a->key < b->key);
+static inline uint64_t cell_hash(int64_t key) {
+    uint64_t x = (uint64_t)key * 0x9E3779B97F4A7C15ULL;
+    return x ^ (x >> 29);
 }
 
 /* cells (n x 3 integer indices of cubes of side s from lo); out[i] = 1 where the bounding box
  * of some triangle (grown by eps) reaches cube i, else 0.  FM_ERR_LIMIT (the caller then does
  * without) past max_work (triangle, cube) pairs visited, or when the cubes span more than
- * 2^20 along an axis (their keys would not fit).  Cube keys are sorted once; each triangle
- * looks its box's cubes up. */
+ * 2^20 along an axis (their keys would not fit).  Cube keys go into a hash table once; each
+ * triangle looks its box's cubes up. */
 int fm_cells_touched(const double *verts, int64_t nv, const int32_t *tris, int64_t ntri,
                      const double *lo, double s, double eps, const int64_t *cells, int64_t n,
                      int64_t max_work, uint8_t *out, int64_t cap_bytes) {
@@ -1048,14 +1049,21 @@ int fm_cells_touched(const double *verts, int64_t nv, const int32_t *tris, int64
         dim[d] = cmax[d] - cmin[d] + 1;
         if (dim[d] > (1 << 20)) return FM_ERR_LIMIT;
     }
-    CellKey *ck = fm_alloc((size_t)n, sizeof(CellKey), cap_bytes > 0 ? (size_t)cap_bytes : 0);
+    size_t slots = 16;
+    while (slots < 2 * (size_t)n) slots <<= 1;
+    CellKey *ck = fm_alloc(slots, sizeof(CellKey), cap_bytes > 0 ? (size_t)cap_bytes : 0);
     if (!ck) return FM_ERR_LIMIT;
+    const uint64_t mask = slots - 1;
+    for (size_t q = 0; q < slots; q++) ck[q].key = -1;
     for (int64_t i = 0; i < n; i++) {
-        ck[i].key = ((cells[3 * i] - cmin[0]) * dim[1] + (cells[3 * i + 1] - cmin[1])) * dim[2] +
-                    (cells[3 * i + 2] - cmin[2]);
-        ck[i].idx = i;
+        int64_t key = ((cells[3 * i] - cmin[0]) * dim[1] + (cells[3 * i + 1] - cmin[1])) * dim[2] +
+                      (cells[3 * i + 2] - cmin[2]);
+        uint64_t q = cell_hash(key) & mask;
+        while (ck[q].key != -1 && ck[q].key != key) q = (q + 1) & mask;
+        if (ck[q].key == key) { out[i] = 2; continue; }    /* a cube given twice: see below */
+        ck[q].key = key;
+        ck[q].idx = i;
     }
-    qsort(ck, (size_t)n, sizeof(CellKey), cellkey_cmp);
     int st = FM_OK;
     for (int64_t t = 0; t < ntri && st == FM_OK; t++) {
         int64_t i0[3], i1[3];
@@ -1075,13 +1083,19 @@ int fm_cells_touched(const double *verts, int64_t nv, const int32_t *tris, int64
                 for (int64_t z = i0[2]; z <= i1[2]; z++) {
                     if (++work > max_work) { st = FM_ERR_LIMIT; break; }
                     int64_t key = ((x - cmin[0]) * dim[1] + (y - cmin[1])) * dim[2] + (z - cmin[2]);
-                    int64_t a = 0, b = n;            /* binary search in the sorted keys */
-                    while (a < b) {
-                        int64_t m = (a + b) >> 1;
-                        if (ck[m].key < key) a = m + 1; else b = m;
-                    }
-                    if (a < n && ck[a].key == key) out[ck[a].idx] = 1;
+                    uint64_t q = cell_hash(key) & mask;
+                    while (ck[q].key != -1 && ck[q].key != key) q = (q + 1) & mask;
+                    if (ck[q].key == key) out[ck[q].idx] = 1;
                 }
+    }
+    /* a cube given twice answers as its first copy */
+    for (int64_t i = 0; i < n && st == FM_OK; i++) {
+        if (out[i] != 2) continue;
+        int64_t key = ((cells[3 * i] - cmin[0]) * dim[1] + (cells[3 * i + 1] - cmin[1])) * dim[2] +
+                      (cells[3 * i + 2] - cmin[2]);
+        uint64_t q = cell_hash(key) & mask;
+        while (ck[q].key != key) q = (q + 1) & mask;
+        out[i] = out[ck[q].idx];
     }
     free(ck);
     return st;

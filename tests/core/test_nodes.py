@@ -460,3 +460,14 @@ def test_tile_interp_is_bilinear_between_every_strideth_lattice_point():
     from freecad_fuzzymesh.errors import FuzzyMeshError
     with pytest.raises(FuzzyMeshError):
         nodes.tile_interp([0], [mu[0]], [0], mu, mv, cu, cv, off, stride, hc)
+
+
+def test_outside_cells_answers_a_cube_given_twice_as_its_first_copy():
+    """The cube lookup is a hash table: a cube listed twice gets the same answer both times
+    (touched by the surface, or free and outside), beside cubes listed once."""
+    V, T = box_surface([0, 0, 0], [4, 4, 4], 4.0)
+    lo = np.full(3, -3.0)
+    cells = np.array([[1, 1, 1], [0, 0, 0], [1, 1, 1], [5, 5, 5], [0, 0, 0], [2, 2, 2]],
+                     np.int64)
+    out = nodes._outside_cells(V, T, lo, 2.0, cells)
+    assert out.tolist() == [False, True, False, True, True, False]

@@ -1017,9 +1017,17 @@ cleanup:
 /* open addressing: the cubes' keys in a table of a power of two slots, at most half full */
 typedef struct { int64_t key, idx; } CellKey;
 
-static inline uint64_t cell_hash(int64_t key) {
+/* the slot of key: where it is, or the empty slot where it goes */
+static inline uint64_t cell_slot(const CellKey *ck, uint64_t mask, int64_t key) {
     uint64_t x = (uint64_t)key * 0x9E3779B97F4A7C15ULL;
-    return x ^ (x >> 29);
+    uint64_t q = (x ^ (x >> 29)) & mask;
+    while (ck[q].key != -1 && ck[q].key != key) q = (q + 1) & mask;
+    return q;
+}
+
+static inline int64_t cube_key(int64_t x, int64_t y, int64_t z, const int64_t *cmin,
+                               const int64_t *dim) {
+    return ((x - cmin[0]) * dim[1] + (y - cmin[1])) * dim[2] + (z - cmin[2]);
 }
 
 /* cells (n x 3 integer indices of cubes of side s from lo); out[i] = 1 where the bounding box
@@ -1056,10 +1064,8 @@ int fm_cells_touched(const double *verts, int64_t nv, const int32_t *tris, int64
     const uint64_t mask = slots - 1;
     for (size_t q = 0; q < slots; q++) ck[q].key = -1;
     for (int64_t i = 0; i < n; i++) {
-        int64_t key = ((cells[3 * i] - cmin[0]) * dim[1] + (cells[3 * i + 1] - cmin[1])) * dim[2] +
-                      (cells[3 * i + 2] - cmin[2]);
-        uint64_t q = cell_hash(key) & mask;
-        while (ck[q].key != -1 && ck[q].key != key) q = (q + 1) & mask;
+        int64_t key = cube_key(cells[3 * i], cells[3 * i + 1], cells[3 * i + 2], cmin, dim);
+        uint64_t q = cell_slot(ck, mask, key);
         if (ck[q].key == key) { out[i] = 2; continue; }    /* a cube given twice: see below */
         ck[q].key = key;
         ck[q].idx = i;
@@ -1082,20 +1088,16 @@ int fm_cells_touched(const double *verts, int64_t nv, const int32_t *tris, int64
             for (int64_t y = i0[1]; y <= i1[1] && st == FM_OK; y++)
                 for (int64_t z = i0[2]; z <= i1[2]; z++) {
                     if (++work > max_work) { st = FM_ERR_LIMIT; break; }
-                    int64_t key = ((x - cmin[0]) * dim[1] + (y - cmin[1])) * dim[2] + (z - cmin[2]);
-                    uint64_t q = cell_hash(key) & mask;
-                    while (ck[q].key != -1 && ck[q].key != key) q = (q + 1) & mask;
+                    int64_t key = cube_key(x, y, z, cmin, dim);
+                    uint64_t q = cell_slot(ck, mask, key);
                     if (ck[q].key == key) out[ck[q].idx] = 1;
                 }
     }
     /* a cube given twice answers as its first copy */
     for (int64_t i = 0; i < n && st == FM_OK; i++) {
         if (out[i] != 2) continue;
-        int64_t key = ((cells[3 * i] - cmin[0]) * dim[1] + (cells[3 * i + 1] - cmin[1])) * dim[2] +
-                      (cells[3 * i + 2] - cmin[2]);
-        uint64_t q = cell_hash(key) & mask;
-        while (ck[q].key != key) q = (q + 1) & mask;
-        out[i] = out[ck[q].idx];
+        int64_t key = cube_key(cells[3 * i], cells[3 * i + 1], cells[3 * i + 2], cmin, dim);
+        out[i] = out[ck[cell_slot(ck, mask, key)].idx];
     }
     free(ck);
     return st;

@@ -5,6 +5,7 @@
                                            [--gmsh-factor F] [--benchpy /work/benchenv/bin/python]
                                            [--no-gmsh] [--json out.json] [--timeout 900]
                                            [--feature-size on|off|key=value,...]
+                                           [--same-as earlier.json]
 
 DIR defaults to $FUZZYMESH_CORPUS, else ../shared/corpus/step beside the repository.  A
 setting "N" meshes each solid at spacing h = diag / N (diag: the solid's bounding-box
@@ -31,12 +32,19 @@ counts match: FuzzyMesh's spacing is node spacing, Gmsh's size is edge length). 
 time is that of generate(2) + generate(3), ours that of ``mesh_shape`` (both without the
 file reading).  Every mesh is scored by ``core.quality.tet_summary``.
 
+Each row carries a digest of its mesh (md5 of the node coordinates and the elements, as
+float64 and int32 bytes).  ``--same-as earlier.json`` (a ``--json`` file of another run,
+another commit) says after the summary on how many solids the two runs made the same mesh,
+and names the others: a change meant to leave the meshes as they were is checked by that
+line, and its timings then compare like with like.
+
 Each STEP file is meshed in its own process (a time-out or a crash is a row, not the end of
 the run); the summary line per setting counts solids, conforming and closed ones, volume
 within 1 %, min dihedral >= 5 and 1st percentile >= 25 degrees, and the time ratio to Gmsh
 (total and median per solid).
 """
 import argparse
+import hashlib
 import json
 import math
 import os
@@ -203,6 +211,35 @@ def boundary_of(tets):
     return f[cnt[inv.ravel()] == 1]
 
 
+def mesh_digest(nodes, elements):
+    """md5 of a mesh's node coordinates (float64) and elements (int32), in their order."""
+    h = hashlib.md5(np.ascontiguousarray(nodes, dtype=np.float64).tobytes())
+    h.update(np.ascontiguousarray(elements, dtype=np.int32).tobytes())
+    return h.hexdigest()
+
+
+def same_meshes(rows, earlier):
+    """The line of --same-as: on how many solids (and settings) both runs have a mesh with
+    the same digest, and which differ or are missing from either."""
+    def key(r):
+        return (r["file"], r["solid"], r["setting"])
+    old = {key(r): r.get("digest") for r in earlier}
+    same, differ = 0, []
+    for r in rows:
+        d = r.get("digest")
+        if d is None and old.get(key(r)) is None:
+            continue              # no mesh in either run (an error row in both)
+        if d is not None and d == old.get(key(r)):
+            same += 1
+        else:
+            differ.append("%s s%d %s" % key(r))
+    line = "same meshes as the earlier run: %d of %d" % (same, same + len(differ))
+    if differ:
+        line += "; different or missing: " + ", ".join(differ[:20]) + (
+            " and %d more" % (len(differ) - 20) if len(differ) > 20 else "")
+    return line
+
+
 def feature_size(fm, spec):
     """The mesh_shape feature_size argument of --feature-size: on, off, or key=value,..."""
     if spec in (None, "", "on"):
@@ -261,6 +298,7 @@ def ours_worker(args):
                 continue
             row["time"] = time.perf_counter() - t0
             tets = m.corner_elements()
+            row["digest"] = mesh_digest(m.nodes, m.elements)
             q = quality.tet_summary(m.nodes, tets)
             bnd = boundary_of(tets)
             st = m.stats
@@ -458,6 +496,8 @@ def main():
     ap.add_argument("--timeout", type=int, default=1800)
     ap.add_argument("--feature-size", help="the geometry's pattern: on (default), off, or "
                     "FeatureSize arguments as key=value,... (e.g. per_radian=2,layers=3)")
+    ap.add_argument("--same-as", help="a --json file of an earlier run: say on which solids "
+                    "the meshes are the same")
     ap.add_argument("--ours-worker")
     ap.add_argument("--gmsh-worker")
     ap.add_argument("--size", type=float)
@@ -496,6 +536,9 @@ def main():
     print()
     for s in args.settings.split(","):
         print(summary(rows, s))
+    if args.same_as:
+        with open(args.same_as) as fh:
+            print(same_meshes(rows, json.load(fh)["rows"]))
     if args.json:
         with open(args.json, "w") as fh:
             json.dump({"commit": git_describe(), "processor": processor(), "rows": rows}, fh,

@@ -136,8 +136,8 @@ def _face_lattice(points, bnd, box, su, sv, hmin, field):
 def _inside_lattice(bnd, tiles):
     """The lattice points of *tiles* inside the face (every tile tested in one pass), and
     where they are: (UV, (tiles, tile, i, j))."""
-    UV, keep, (t, i, j) = bnd.inside_tiles(tiles, where=True)
-    return UV[keep], (tiles, t[keep], i[keep], j[keep])
+    UV, (t, i, j) = bnd.inside_tiles(tiles)
+    return UV, (tiles, t, i, j)
 
 
 def _tile_steps(tiles):

@@ -239,61 +239,25 @@ class FaceBoundary:
         pair = ((rank % 2) == 0) & (r[nxt] == r) & (np.arange(total) != nxt)
         return r[pair], u[pair], u[nxt[pair]]
 
-    def inside_tiles(self, tiles, where=False):
-        """Which points of many lattices lie inside the wall loops, in one pass: *tiles* is
+    def inside_tiles(self, tiles):
+        """The points of many lattices that lie inside the wall loops, in one pass: *tiles* is
         (K, 6) rows (u_a, u_b, v_a, v_b, mu, mv), each the lattice of mu x mv cell centres of
-        its (u, v) rectangle; returns (UV, mask) with UV the lattices' points, tile after
-        tile, each in ``meshgrid(gu, gv, indexing="ij")`` order, and mask (len(UV),) bool;
-        with *where* also (tile, i, j) of each point (its tile and lattice indices).
-        The even-odd rule by scanlines, as ``inside``, on every lattice row at once."""
-        tiles = np.asarray(tiles, dtype=np.float64).reshape(-1, 6)
-        ua, ub, va, vb = tiles[:, 0], tiles[:, 1], tiles[:, 2], tiles[:, 3]
-        mu = tiles[:, 4].astype(np.int64)
+        its (u, v) rectangle; returns (UV, (tile, i, j)): the inside points, tile after tile,
+        each in ``meshgrid(gu, gv, indexing="ij")`` order, with their tile and lattice
+        indices.  The even-odd rule by scanlines, as ``inside``, on every lattice row at once
+        (the crossings here, the rows' cells in C: ``core.nodes.tile_inside``)."""
+        from ..core import nodes as core_nodes
+        tiles = np.ascontiguousarray(np.asarray(tiles, dtype=np.float64).reshape(-1, 6))
+        va, vb = tiles[:, 2], tiles[:, 3]
         mv = tiles[:, 5].astype(np.int64)
-        du, dv = (ub - ua) / mu, (vb - va) / mv
-        # rows: (tile, j) with v = va + (j + 0.5) dv
-        nrow = int(mv.sum())
-        row0 = np.cumsum(mv) - mv                      # each tile's first row
+        dv = (vb - va) / mv
+        # rows: (tile, j) with v = va + (j + 0.5) dv, tile after tile
+        row0 = np.cumsum(mv) - mv
         row_tile = np.repeat(np.arange(len(tiles)), mv)
-        row_j = np.arange(nrow) - row0[row_tile]
+        row_j = np.arange(int(mv.sum())) - row0[row_tile]
         V = va[row_tile] + (row_j + 0.5) * dv[row_tile]
-        # each row's cells: mu + 1 marks (a crossing at column i flips columns i..)
-        width = mu[row_tile] + 1
-        rowoff = np.cumsum(width) - width
-        mark = np.zeros(int(width.sum()) + 1, np.int64)
         r, u0, u1 = self._crossings(V)
-        if len(r):
-            tt = row_tile[r]
-
-            def below(u):       # how many cell centres ua + (i + 0.5) du lie under u
-                return np.clip(np.ceil((u - ua[tt]) / du[tt] - 0.5), 0, mu[tt]).astype(np.int64)
-            c0 = rowoff[r] + below(u0)
-            c1 = rowoff[r] + below(u1)
-            mark += np.bincount(c0, minlength=len(mark))
-            mark -= np.bincount(c1, minlength=len(mark))
-        run = np.cumsum(mark[:-1])
-        # the running count within each row: subtract what the rows before left
-        base = np.concatenate([[0], run])[rowoff]
-        within = run - np.repeat(base, width)
-        # the row's first mu cells, laid out row by row (row = (tile, j), columns i)
-        keep_cell = np.ones(len(run), bool)
-        keep_cell[rowoff + width - 1] = False
-        ins_rows = within[keep_cell] > 0                   # per row, its mu columns
-        # per tile, ij order: index (i, j) -> i * mv + j; rows hold (j, i) -> reorder
-        npt = mu * mv
-        toff = np.cumsum(npt) - npt
-        pt_tile = np.repeat(np.arange(len(tiles)), npt)
-        loc = np.arange(int(npt.sum())) - toff[pt_tile]
-        i = loc // mv[pt_tile]
-        j = loc % mv[pt_tile]
-        row = row0[pt_tile] + j                                # the row (tile, j)
-        cellstart = np.cumsum(mu[row_tile]) - mu[row_tile]     # its first column in ins_rows
-        mask = ins_rows[cellstart[row] + i]
-        U = ua[pt_tile] + (i + 0.5) * du[pt_tile]
-        Vp = va[pt_tile] + (j + 0.5) * dv[pt_tile]
-        if where:
-            return np.column_stack([U, Vp]), mask, (pt_tile, i, j)
-        return np.column_stack([U, Vp]), mask
+        return core_nodes.tile_inside(tiles, r, u0, u1)
 
     def inside(self, gu, gv):
         """(len(gu) * len(gv),) bool, in ``meshgrid(gu, gv, indexing="ij")`` order: which

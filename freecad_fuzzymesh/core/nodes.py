@@ -95,8 +95,15 @@ _FROM_PARENT = np.array([[int(((o + _OFF27I[m] // 2) * [9, 3, 1]).sum()) for m i
                          for o in _OFF8], dtype=np.int64)
 
 
+_BOUND = {}     # id of a loaded library -> the library, its argument types set
+
+
 def _lib():
+    """The nodes kernel with its functions' argument types, set once per loaded library
+    (the face sampling calls it a few times a face)."""
     lib = native.load("nodes")
+    if _BOUND.get(id(lib)) is lib:
+        return lib
     f = lib.fm_accept
     f.restype = ctypes.c_int
     f.argtypes = [_D, _D, ctypes.c_int64, _D, _D, ctypes.c_int64, ctypes.c_double,
@@ -109,6 +116,10 @@ def _lib():
                   ctypes.c_void_p, _D, _D, ctypes.c_int64,
                   ctypes.c_double, ctypes.c_double, ctypes.c_double, ctypes.c_double,
                   _D, ctypes.c_int64, _I64, _I64, ctypes.c_int64]
+    tin = lib.fm_tile_inside
+    tin.restype = ctypes.c_int
+    tin.argtypes = [_D, ctypes.c_int64, _I64, _D, _D, ctypes.c_int64, ctypes.c_int64, _D,
+                    _I64, _I64, _I64, _I64, ctypes.c_int64]
     ti = lib.fm_tile_interp
     ti.restype = ctypes.c_int
     ti.argtypes = [_I64, _I64, _I64, ctypes.c_int64] + [_I64] * 5 + [ctypes.c_int64,
@@ -118,6 +129,7 @@ def _lib():
     c.argtypes = [_D, ctypes.c_int64, ctypes.POINTER(ctypes.c_int32), ctypes.c_int64, _D,
                   ctypes.c_double, ctypes.c_double, _I64, ctypes.c_int64, ctypes.c_int64,
                   ctypes.POINTER(ctypes.c_uint8), ctypes.c_int64]
+    _BOUND[id(lib)] = lib
     return lib
 
 
@@ -136,6 +148,36 @@ def accept(candidates, h, fixed=None, hfixed=None, ratio=0.85):
                           float(ratio), native.ptr(out, ctypes.c_int8), native.memory_cap_bytes())
     native.check(st, "node acceptance")
     return out.astype(bool)
+
+
+def tile_inside(tiles, rows, u_in, u_out):
+    """The cell centres of lattice tiles that lie inside a face's boundary loops: *tiles*
+    (K, 6) rows (u_a, u_b, v_a, v_b, mu, mv); the loops cross lattice row r (the rows are the
+    tiles' j, tile after tile) in pairs, inside from u_in to u_out, given sorted by row.
+    Returns (UV (n, 2), (tile, i, j)), tile after tile, i then j.  C kernel
+    ``fm_tile_inside``; used by ``cad.faceboundary``."""
+    T = np.ascontiguousarray(tiles, dtype=np.float64).reshape(-1, 6)
+    r = np.ascontiguousarray(rows, dtype=np.int64)
+    a = np.ascontiguousarray(u_in, dtype=np.float64)
+    b = np.ascontiguousarray(u_out, dtype=np.float64)
+    lib = _lib()
+    n = ctypes.c_int64(0)
+    cap = 0
+    for _ in range(2):
+        uv = np.empty((cap, 2))
+        idx = np.empty((3, cap), np.int64)
+        st = lib.fm_tile_inside(native.ptr(T, ctypes.c_double), len(T),
+                                native.ptr(r, ctypes.c_int64), native.ptr(a, ctypes.c_double),
+                                native.ptr(b, ctypes.c_double), len(r), cap,
+                                native.ptr(uv, ctypes.c_double), native.ptr(idx[0], ctypes.c_int64),
+                                native.ptr(idx[1], ctypes.c_int64),
+                                native.ptr(idx[2], ctypes.c_int64), ctypes.byref(n),
+                                native.memory_cap_bytes())
+        native.check(st, "face lattice points inside the boundary")
+        if n.value <= cap:
+            break
+        cap = n.value
+    return uv, (idx[0], idx[1], idx[2])
 
 
 def tile_interp(t, i, j, mu, mv, cu, cv, off, stride, hc):

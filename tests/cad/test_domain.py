@@ -130,8 +130,8 @@ def test_face_candidates_follow_a_small_fine_spot():
 
 def test_many_lattices_in_one_pass_match_one_by_one():
     """FaceBoundary.inside_tiles (every tile of a face's lattice in one scanline pass) gives
-    the points and the inside mask of FaceBoundary.inside on each lattice alone, on trimmed
-    faces, a periodic one among them."""
+    the inside points of FaceBoundary.inside on each lattice alone, in the same order and
+    with their tile and lattice indices, on trimmed faces, a periodic one among them."""
     from freecad_fuzzymesh.cad.faceboundary import boundaries
     body = Part.makeCylinder(10, 40).cut(Part.makeCylinder(3, 30, V(-15, 0, 20), V(1, 0, 0)))
     plate = Part.makeBox(100, 40, 10).cut(Part.makeCylinder(5, 10, V(50, 20, 0)))
@@ -148,15 +148,20 @@ def test_many_lattices_in_one_pass_match_one_by_one():
                 a, b = np.sort(rng.uniform(u0, u1, 2))
                 c, d = np.sort(rng.uniform(v0, v1, 2))
                 tiles.append((a, b, c, d, rng.integers(1, 30), rng.integers(1, 30)))
-            UV, mask = bnd.inside_tiles(tiles)
-            ref_uv, ref_mask = [], []
-            for a, b, c, d, mu, mv in tiles:
+            UV, (t, i, j) = bnd.inside_tiles(tiles)
+            ref_uv, ref_mask, ref_tij = [], [], []
+            for k, (a, b, c, d, mu, mv) in enumerate(tiles):
                 gu = a + (np.arange(mu) + 0.5) * (b - a) / mu
                 gv = c + (np.arange(mv) + 0.5) * (d - c) / mv
                 ref_mask.append(bnd.inside(gu, gv))
                 ref_uv.append(np.stack(np.meshgrid(gu, gv, indexing="ij"), -1).reshape(-1, 2))
-            assert np.abs(UV - np.vstack(ref_uv)).max() < 1e-12
-            assert np.array_equal(mask, np.concatenate(ref_mask))
+                ii, jj = np.meshgrid(np.arange(mu), np.arange(mv), indexing="ij")
+                ref_tij.append(np.column_stack([np.full(mu * mv, k), ii.ravel(), jj.ravel()]))
+            mask = np.concatenate(ref_mask)
+            assert len(UV) == mask.sum()
+            if len(UV):
+                assert np.abs(UV - np.vstack(ref_uv)[mask]).max() < 1e-12
+                assert np.array_equal(np.column_stack([t, i, j]), np.vstack(ref_tij)[mask])
             trimmed += int((~mask).sum() > 0)
     assert trimmed >= 4         # the holes and the radial cut really cut lattices
 

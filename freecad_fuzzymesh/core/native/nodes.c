@@ -5,6 +5,8 @@
  *
  *   fm_accept       criterion (b) alone: greedy acceptance of caller-given candidates in the
  *                   given order on a uniform bucket grid (used for face nodes).
+ *   fm_tile_inside  the face candidates: the points of lattice tiles inside the face's
+ *                   boundary loops, from the loops' crossings of each lattice row.
  *   fm_tile_interp  the spacing at face candidates from its samples on every stride-th point
  *                   of their lattice tiles.
  *   fm_fill_volume  the whole volume fill: buckets classified inside / outside / boundary
@@ -175,6 +177,75 @@ int fm_tile_interp(const int64_t *t, const int64_t *i, const int64_t *j, int64_t
         double h10 = h[a1 * cv[k] + b0], h11 = h[a1 * cv[k] + b1];
         out[p] = (1 - fu) * ((1 - fv) * h00 + fv * h01) + fu * ((1 - fv) * h10 + fv * h11);
     }
+    return FM_OK;
+}
+
+/* ------------------------------------------------------------------------------------- */
+/* fm_tile_inside: the lattice points of tiles that lie inside a face's boundary loops     */
+/* ------------------------------------------------------------------------------------- */
+/*
+ * tiles (ntiles x 6): u_a, u_b, v_a, v_b, mu, mv: the mu x mv cell centres of the (u, v)
+ * rectangle, u = u_a + (i + 0.5) du, v = v_a + (j + 0.5) dv with du = (u_b - u_a) / mu and
+ * dv likewise.  Rows are the (tile, j) in order, tile after tile; the wall crossings of row
+ * r come as npair pairs (pr[q], u0[q], u1[q]) sorted by row, inside between u0 and u1 (the
+ * even-odd rule, paired by the caller).  The inside points are written tile after tile,
+ * each tile in (i, j) order with j fastest: uv (2 each), pt (tile), pi, pj; at most cap of
+ * them, *n_out the count (call again with room for all when it is larger than cap).
+ */
+int fm_tile_inside(const double *tiles, int64_t ntiles, const int64_t *pr, const double *u0,
+                   const double *u1, int64_t npair, int64_t cap, double *uv, int64_t *pt,
+                   int64_t *pi, int64_t *pj, int64_t *n_out, int64_t cap_bytes) {
+    if (!n_out || ntiles < 0 || npair < 0 || cap < 0 || (ntiles && !tiles) ||
+        (npair && (!pr || !u0 || !u1)) || (cap && (!uv || !pt || !pi || !pj)))
+        return FM_ERR_ARG;
+    *n_out = 0;
+    int64_t nrow = 0, big = 0;
+    for (int64_t k = 0; k < ntiles; k++) {
+        double m = tiles[6 * k + 4], n = tiles[6 * k + 5];
+        if (!(m >= 1 && n >= 1 && m <= 1e9 && n <= 1e9)) return FM_ERR_ARG;
+        for (int d = 0; d < 4; d++) if (!isfinite(tiles[6 * k + d])) return FM_ERR_ARG;
+        int64_t mu = (int64_t)m, mv = (int64_t)n;
+        nrow += mv;
+        if (mu * mv > big) big = mu * mv;
+        if ((mu + 1) * mv > big) big = (mu + 1) * mv;
+    }
+    for (int64_t q = 0; q < npair; q++)
+        if (pr[q] < 0 || pr[q] >= nrow || (q && pr[q] < pr[q - 1])) return FM_ERR_ARG;
+    size_t capb = cap_bytes > 0 ? (size_t)cap_bytes : 0;
+    int32_t *run = fm_alloc((size_t)big, sizeof(int32_t), capb);   /* per tile: (mu + 1) x mv */
+    if (!run) return FM_ERR_NOMEM;
+    int64_t row = 0, q = 0, n = 0;
+    for (int64_t k = 0; k < ntiles; k++) {
+        const double *tk = tiles + 6 * k;
+        int64_t mu = (int64_t)tk[4], mv = (int64_t)tk[5];
+        double du = (tk[1] - tk[0]) / (double)mu, dv = (tk[3] - tk[2]) / (double)mv;
+        memset(run, 0, (size_t)((mu + 1) * mv) * sizeof(int32_t));
+        /* per row j: +1 at the first cell centre past u0, -1 at the first past u1 */
+        for (int64_t j = 0; j < mv; j++, row++) {
+            int32_t *rj = run + j * (mu + 1);
+            for (; q < npair && pr[q] == row; q++) {
+                for (int e = 0; e < 2; e++) {
+                    double c = ceil(((e ? u1[q] : u0[q]) - tk[0]) / du - 0.5);
+                    if (!(c >= 0)) c = 0;
+                    if (c > (double)mu) c = (double)mu;
+                    rj[(int64_t)c] += e ? -1 : 1;
+                }
+            }
+            for (int64_t i = 1; i < mu; i++) rj[i] += rj[i - 1];
+        }
+        for (int64_t i = 0; i < mu; i++)
+            for (int64_t j = 0; j < mv; j++) {
+                if (run[j * (mu + 1) + i] <= 0) continue;
+                if (n < cap) {
+                    uv[2 * n] = tk[0] + ((double)i + 0.5) * du;
+                    uv[2 * n + 1] = tk[2] + ((double)j + 0.5) * dv;
+                    pt[n] = k; pi[n] = i; pj[n] = j;
+                }
+                n++;
+            }
+    }
+    free(run);
+    *n_out = n;
     return FM_OK;
 }
 

@@ -245,19 +245,11 @@ class FaceBoundary:
         its (u, v) rectangle; returns (UV, (tile, i, j)): the inside points, tile after tile,
         each in ``meshgrid(gu, gv, indexing="ij")`` order, with their tile and lattice
         indices.  The even-odd rule by scanlines, as ``inside``, on every lattice row at once
-        (the crossings here, the rows' cells in C: ``core.nodes.tile_inside``)."""
+        (in C: ``core.nodes.tile_inside``)."""
         from ..core import nodes as core_nodes
-        tiles = np.ascontiguousarray(np.asarray(tiles, dtype=np.float64).reshape(-1, 6))
-        va, vb = tiles[:, 2], tiles[:, 3]
-        mv = tiles[:, 5].astype(np.int64)
-        dv = (vb - va) / mv
-        # rows: (tile, j) with v = va + (j + 0.5) dv, tile after tile
-        row0 = np.cumsum(mv) - mv
-        row_tile = np.repeat(np.arange(len(tiles)), mv)
-        row_j = np.arange(int(mv.sum())) - row0[row_tile]
-        V = va[row_tile] + (row_j + 0.5) * dv[row_tile]
-        r, u0, u1 = self._crossings(V)
-        return core_nodes.tile_inside(tiles, r, u0, u1)
+        S = self.segments[self.walls]
+        walls = np.hstack([self.uv[S[:, 0]], self.uv[S[:, 1]]])
+        return core_nodes.tile_inside(tiles, walls)
 
     def inside(self, gu, gv):
         """(len(gu) * len(gv),) bool, in ``meshgrid(gu, gv, indexing="ij")`` order: which

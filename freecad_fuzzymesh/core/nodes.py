@@ -118,7 +118,7 @@ def _lib():
                   _D, ctypes.c_int64, _I64, _I64, ctypes.c_int64]
     tin = lib.fm_tile_inside
     tin.restype = ctypes.c_int
-    tin.argtypes = [_D, ctypes.c_int64, _I64, _D, _D, ctypes.c_int64, ctypes.c_int64, _D,
+    tin.argtypes = [_D, ctypes.c_int64, _D, ctypes.c_int64, ctypes.c_int64, _D,
                     _I64, _I64, _I64, _I64, ctypes.c_int64]
     ti = lib.fm_tile_interp
     ti.restype = ctypes.c_int
@@ -150,16 +150,14 @@ def accept(candidates, h, fixed=None, hfixed=None, ratio=0.85):
     return out.astype(bool)
 
 
-def tile_inside(tiles, rows, u_in, u_out):
+def tile_inside(tiles, walls):
     """The cell centres of lattice tiles that lie inside a face's boundary loops: *tiles*
-    (K, 6) rows (u_a, u_b, v_a, v_b, mu, mv); the loops cross lattice row r (the rows are the
-    tiles' j, tile after tile) in pairs, inside from u_in to u_out, given sorted by row.
-    Returns (UV (n, 2), (tile, i, j)), tile after tile, i then j.  C kernel
-    ``fm_tile_inside``; used by ``cad.faceboundary``."""
+    (K, 6) rows (u_a, u_b, v_a, v_b, mu, mv); *walls* (W, 4) the loops' segments (a_u, a_v,
+    b_u, b_v) in the (u, v) plane.  Each lattice row is a scanline, inside between pairs of
+    crossings along u (the even-odd rule).  Returns (UV (n, 2), (tile, i, j)), tile after
+    tile, i then j.  C kernel ``fm_tile_inside``; used by ``cad.faceboundary``."""
     T = np.ascontiguousarray(tiles, dtype=np.float64).reshape(-1, 6)
-    r = np.ascontiguousarray(rows, dtype=np.int64)
-    a = np.ascontiguousarray(u_in, dtype=np.float64)
-    b = np.ascontiguousarray(u_out, dtype=np.float64)
+    W = np.ascontiguousarray(walls, dtype=np.float64).reshape(-1, 4)
     lib = _lib()
     n = ctypes.c_int64(0)
     cap = 0
@@ -167,8 +165,7 @@ def tile_inside(tiles, rows, u_in, u_out):
         uv = np.empty((cap, 2))
         idx = np.empty((3, cap), np.int64)
         st = lib.fm_tile_inside(native.ptr(T, ctypes.c_double), len(T),
-                                native.ptr(r, ctypes.c_int64), native.ptr(a, ctypes.c_double),
-                                native.ptr(b, ctypes.c_double), len(r), cap,
+                                native.ptr(W, ctypes.c_double), len(W), cap,
                                 native.ptr(uv, ctypes.c_double), native.ptr(idx[0], ctypes.c_int64),
                                 native.ptr(idx[1], ctypes.c_int64),
                                 native.ptr(idx[2], ctypes.c_int64), ctypes.byref(n),

@@ -6,7 +6,7 @@
  *   fm_accept       criterion (b) alone: greedy acceptance of caller-given candidates in the
  *                   given order on a uniform bucket grid (used for face nodes).
  *   fm_tile_inside  the face candidates: the points of lattice tiles inside the face's
- *                   boundary loops, from the loops' crossings of each lattice row.
+ *                   boundary loops (each lattice row a scanline, the even-odd rule).
  *   fm_tile_interp  the spacing at face candidates from its samples on every stride-th point
  *                   of their lattice tiles.
  *   fm_fill_volume  the whole volume fill: buckets classified inside / outside / boundary
@@ -186,17 +186,42 @@ int fm_tile_interp(const int64_t *t, const int64_t *i, const int64_t *j, int64_t
 /*
  * tiles (ntiles x 6): u_a, u_b, v_a, v_b, mu, mv: the mu x mv cell centres of the (u, v)
  * rectangle, u = u_a + (i + 0.5) du, v = v_a + (j + 0.5) dv with du = (u_b - u_a) / mu and
- * dv likewise.  Rows are the (tile, j) in order, tile after tile; the wall crossings of row
- * r come as npair pairs (pr[q], u0[q], u1[q]) sorted by row, inside between u0 and u1 (the
- * even-odd rule, paired by the caller).  The inside points are written tile after tile,
- * each tile in (i, j) order with j fastest: uv (2 each), pt (tile), pi, pj; at most cap of
- * them, *n_out the count (call again with room for all when it is larger than cap).
+ * dv likewise.  Each lattice row (a tile's j) is a scanline: the wall segments (nw x 4:
+ * a_u, a_v, b_u, b_v) with v_lo <= v < v_hi cross it, the crossings sorted along u pair up
+ * (the even-odd rule) and the cell centres between a pair are inside.  The inside points are
+ * written tile after tile, each tile in (i, j) order with j fastest: uv (2 each), pt (tile),
+ * pi, pj; at most cap of them, *n_out the count (call again with room for all when it is
+ * larger than cap).
  */
-int fm_tile_inside(const double *tiles, int64_t ntiles, const int64_t *pr, const double *u0,
-                   const double *u1, int64_t npair, int64_t cap, double *uv, int64_t *pt,
-                   int64_t *pi, int64_t *pj, int64_t *n_out, int64_t cap_bytes) {
-    if (!n_out || ntiles < 0 || npair < 0 || cap < 0 || (ntiles && !tiles) ||
-        (npair && (!pr || !u0 || !u1)) || (cap && (!uv || !pt || !pi || !pj)))
+typedef struct { double v; int64_t row; } RowKey;
+
+static int rowkey_cmp(const void *pa, const void *pb) {
+    const RowKey *a = pa, *b = pb;
+    if (a->v < b->v) return -1;
+    if (a->v > b->v) return 1;
+    return (a->row > b->row) - (a->row < b->row);
+}
+
+static int dbl_cmp(const void *pa, const void *pb) {
+    double a = *(const double *)pa, b = *(const double *)pb;
+    return (a > b) - (a < b);
+}
+
+/* first index of the sorted keys whose v is >= x */
+static int64_t first_at_least(const RowKey *k, int64_t n, double x) {
+    int64_t lo = 0, hi = n;
+    while (lo < hi) {
+        int64_t m = (lo + hi) >> 1;
+        if (k[m].v < x) lo = m + 1; else hi = m;
+    }
+    return lo;
+}
+
+int fm_tile_inside(const double *tiles, int64_t ntiles, const double *walls, int64_t nw,
+                   int64_t cap, double *uv, int64_t *pt, int64_t *pi, int64_t *pj,
+                   int64_t *n_out, int64_t cap_bytes) {
+    if (!n_out || ntiles < 0 || nw < 0 || cap < 0 || (ntiles && !tiles) || (nw && !walls) ||
+        (cap && (!uv || !pt || !pi || !pj)))
         return FM_ERR_ARG;
     *n_out = 0;
     int64_t nrow = 0, big = 0;
@@ -206,31 +231,70 @@ int fm_tile_inside(const double *tiles, int64_t ntiles, const int64_t *pr, const
         for (int d = 0; d < 4; d++) if (!isfinite(tiles[6 * k + d])) return FM_ERR_ARG;
         int64_t mu = (int64_t)m, mv = (int64_t)n;
         nrow += mv;
-        if (mu * mv > big) big = mu * mv;
         if ((mu + 1) * mv > big) big = (mu + 1) * mv;
     }
-    for (int64_t q = 0; q < npair; q++)
-        if (pr[q] < 0 || pr[q] >= nrow || (q && pr[q] < pr[q - 1])) return FM_ERR_ARG;
+    for (int64_t w = 0; w < 4 * nw; w++) if (!isfinite(walls[w])) return FM_ERR_ARG;
     size_t capb = cap_bytes > 0 ? (size_t)cap_bytes : 0;
+    int st = FM_OK;
+    RowKey *keys = fm_alloc((size_t)nrow, sizeof(RowKey), capb);
+    int64_t *cstart = fm_alloc((size_t)nrow + 1, sizeof(int64_t), capb);
     int32_t *run = fm_alloc((size_t)big, sizeof(int32_t), capb);   /* per tile: (mu + 1) x mv */
-    if (!run) return FM_ERR_NOMEM;
-    int64_t row = 0, q = 0, n = 0;
+    double *cu = NULL;
+    int64_t *fill = NULL;
+    if (!keys || !cstart || !run) { st = FM_ERR_NOMEM; goto done; }
+    /* the rows' v, sorted (ties by row) */
+    {
+        int64_t row = 0;
+        for (int64_t k = 0; k < ntiles; k++) {
+            const double *tk = tiles + 6 * k;
+            int64_t mv = (int64_t)tk[5];
+            double dv = (tk[3] - tk[2]) / (double)mv;
+            for (int64_t j = 0; j < mv; j++, row++) {
+                keys[row].v = tk[2] + ((double)j + 0.5) * dv;
+                keys[row].row = row;
+            }
+        }
+        qsort(keys, (size_t)nrow, sizeof(RowKey), rowkey_cmp);
+    }
+    /* the crossings of each row (CSR by row): count, then fill */
+    for (int pass = 0; pass < 2; pass++) {
+        for (int64_t w = 0; w < nw; w++) {
+            const double *sw = walls + 4 * w;
+            double vlo = sw[1] < sw[3] ? sw[1] : sw[3], vhi = sw[1] < sw[3] ? sw[3] : sw[1];
+            int64_t j0 = first_at_least(keys, nrow, vlo), j1 = first_at_least(keys, nrow, vhi);
+            for (int64_t q = j0; q < j1; q++) {
+                int64_t r = keys[q].row;
+                if (pass == 0) { cstart[r + 1]++; continue; }
+                double t = (keys[q].v - sw[1]) / (sw[3] - sw[1]);
+                cu[cstart[r] + fill[r]++] = sw[0] + t * (sw[2] - sw[0]);
+            }
+        }
+        if (pass == 0) {
+            for (int64_t r = 0; r < nrow; r++) cstart[r + 1] += cstart[r];
+            cu = fm_alloc((size_t)(cstart[nrow] > 0 ? cstart[nrow] : 1), sizeof(double), capb);
+            fill = fm_alloc((size_t)nrow, sizeof(int64_t), capb);
+            if (!cu || !fill) { st = FM_ERR_NOMEM; goto done; }
+        }
+    }
+    int64_t row = 0, n = 0;
     for (int64_t k = 0; k < ntiles; k++) {
         const double *tk = tiles + 6 * k;
         int64_t mu = (int64_t)tk[4], mv = (int64_t)tk[5];
         double du = (tk[1] - tk[0]) / (double)mu, dv = (tk[3] - tk[2]) / (double)mv;
         memset(run, 0, (size_t)((mu + 1) * mv) * sizeof(int32_t));
-        /* per row j: +1 at the first cell centre past u0, -1 at the first past u1 */
+        /* per row j: +1 at the first cell centre past a pair's start, -1 past its end */
         for (int64_t j = 0; j < mv; j++, row++) {
             int32_t *rj = run + j * (mu + 1);
-            for (; q < npair && pr[q] == row; q++) {
+            double *c = cu + cstart[row];
+            int64_t nc = cstart[row + 1] - cstart[row];
+            if (nc > 1) qsort(c, (size_t)nc, sizeof(double), dbl_cmp);
+            for (int64_t q = 0; q + 1 < nc; q += 2)
                 for (int e = 0; e < 2; e++) {
-                    double c = ceil(((e ? u1[q] : u0[q]) - tk[0]) / du - 0.5);
-                    if (!(c >= 0)) c = 0;
-                    if (c > (double)mu) c = (double)mu;
-                    rj[(int64_t)c] += e ? -1 : 1;
+                    double x = ceil((c[q + e] - tk[0]) / du - 0.5);
+                    if (!(x >= 0)) x = 0;
+                    if (x > (double)mu) x = (double)mu;
+                    rj[(int64_t)x] += e ? -1 : 1;
                 }
-            }
             for (int64_t i = 1; i < mu; i++) rj[i] += rj[i - 1];
         }
         for (int64_t i = 0; i < mu; i++)
@@ -244,9 +308,10 @@ int fm_tile_inside(const double *tiles, int64_t ntiles, const int64_t *pr, const
                 n++;
             }
     }
-    free(run);
     *n_out = n;
-    return FM_OK;
+done:
+    free(keys); free(cstart); free(run); free(cu); free(fill);
+    return st;
 }
 
 /* ------------------------------------------------------------------------------------- */

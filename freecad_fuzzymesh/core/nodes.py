@@ -158,23 +158,20 @@ def tile_inside(tiles, walls):
     tile, i then j.  C kernel ``fm_tile_inside``; used by ``cad.faceboundary``."""
     T = np.ascontiguousarray(tiles, dtype=np.float64).reshape(-1, 6)
     W = np.ascontiguousarray(walls, dtype=np.float64).reshape(-1, 4)
-    lib = _lib()
+    # room for every lattice point: one pass of the kernel (the caller bounds the count)
+    cap = int((T[:, 4].astype(np.int64) * T[:, 5].astype(np.int64)).sum()) if len(T) else 0
+    uv = np.empty((cap, 2))
+    idx = np.empty((3, cap), np.int64)
     n = ctypes.c_int64(0)
-    cap = 0
-    for _ in range(2):
-        uv = np.empty((cap, 2))
-        idx = np.empty((3, cap), np.int64)
-        st = lib.fm_tile_inside(native.ptr(T, ctypes.c_double), len(T),
-                                native.ptr(W, ctypes.c_double), len(W), cap,
-                                native.ptr(uv, ctypes.c_double), native.ptr(idx[0], ctypes.c_int64),
-                                native.ptr(idx[1], ctypes.c_int64),
-                                native.ptr(idx[2], ctypes.c_int64), ctypes.byref(n),
-                                native.memory_cap_bytes())
-        native.check(st, "face lattice points inside the boundary")
-        if n.value <= cap:
-            break
-        cap = n.value
-    return uv, (idx[0], idx[1], idx[2])
+    st = _lib().fm_tile_inside(native.ptr(T, ctypes.c_double), len(T),
+                               native.ptr(W, ctypes.c_double), len(W), cap,
+                               native.ptr(uv, ctypes.c_double), native.ptr(idx[0], ctypes.c_int64),
+                               native.ptr(idx[1], ctypes.c_int64),
+                               native.ptr(idx[2], ctypes.c_int64), ctypes.byref(n),
+                               native.memory_cap_bytes())
+    native.check(st, "face lattice points inside the boundary")
+    k = n.value
+    return uv[:k], (idx[0, :k], idx[1, :k], idx[2, :k])
 
 
 def tile_interp(t, i, j, mu, mv, cu, cv, off, stride, hc):
@@ -297,8 +294,9 @@ def _outside_cells(V, T, lo, s, cells, inside=None):
     """Boolean mask of the cubes (integer *cells* of side *s* from *lo*) that no surface
     triangle's bounding box reaches and whose centre is outside the surface: they hold no
     node, and their spacing is never read (C kernel ``fm_cells_touched``, then one ray test
-    per free cube, by *inside* (an ``inout.InsideTest`` of V, T) or ``inout.inside``).  None when the triangles would cover too many cubes to look up cheaply
-    (large triangles against small cubes), or the cubes span too far to key."""
+    per free cube, by *inside* (an ``inout.InsideTest`` of V, T) or ``inout.inside``).  None
+    when the triangles would cover too many cubes to look up cheaply (large triangles
+    against small cubes), or the cubes span too far to key."""
     n = len(cells)
     if not n:
         return np.zeros(0, bool)

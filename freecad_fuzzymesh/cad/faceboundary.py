@@ -19,9 +19,9 @@ and *segments* joining consecutive local points along each edge:
   OCC calls closed on a face that does not span the period (a periodic surface cut along
   its seam line) bounds the face once, by the p-curve that lies in the face's range.
 
-The wall segments close loops in (u, v), so ``inside(gu, gv)`` can classify a whole lattice
-of parameters by scanlines (even-odd crossings per lattice row), with no call to FreeCAD
-per point.
+The wall segments close loops in (u, v), so ``inside_tiles`` can classify whole lattices
+of parameters by scanlines (even-odd crossings per lattice row, in C), with no call to
+FreeCAD per point.
 """
 import math
 
@@ -196,77 +196,17 @@ class FaceBoundary:
         uv = np.asarray(uv, dtype=np.float64).reshape(-1, 2)
         return np.column_stack([(uv[:, 0] - u0) * self.su, (uv[:, 1] - v0) * self.sv])
 
-    def _walls_by_v(self):
-        """The wall segments' ends a, b and their v-spans, sorted by the span's low end
-        (cached: the boundary does not change once built)."""
-        if getattr(self, "_walls_v", None) is None:
-            S = self.segments[self.walls]
-            a, b = self.uv[S[:, 0]], self.uv[S[:, 1]]
-            vlo = np.minimum(a[:, 1], b[:, 1])
-            vhi = np.maximum(a[:, 1], b[:, 1])
-            order = np.argsort(vlo, kind="stable")
-            self._walls_v = (a[order], b[order], vlo[order], vhi[order])
-        return self._walls_v
-
-    def _crossings(self, V):
-        """The wall crossings of the scanlines v = V[r] (V in any order), paired by the
-        even-odd rule: (r, u_in, u_out) with the row of each pair and the u where the inside
-        starts and ends along it."""
-        a, b, vlo, vhi = self._walls_by_v()
-        empty = np.zeros(0, np.int64), np.zeros(0), np.zeros(0)
-        if not len(a) or not len(V):
-            return empty
-        order = np.argsort(V, kind="stable")
-        Vs = V[order]
-        j0 = np.searchsorted(Vs, vlo, side="left")
-        j1 = np.searchsorted(Vs, vhi, side="left")      # rows with vlo <= V < vhi
-        cnt = np.maximum(j1 - j0, 0)
-        total = int(cnt.sum())
-        if not total:
-            return empty
-        seg = np.repeat(np.arange(len(a)), cnt)
-        start = np.repeat(np.cumsum(cnt) - cnt, cnt)
-        r = order[np.repeat(j0, cnt) + (np.arange(total) - start)]
-        av, bv = a[seg], b[seg]
-        t = (V[r] - av[:, 1]) / (bv[:, 1] - av[:, 1])
-        u = av[:, 0] + t * (bv[:, 0] - av[:, 0])
-        o = np.lexsort((u, r))
-        r, u = r[o], u[o]
-        # crossings per row come in pairs; between a pair the row is inside
-        first = np.r_[True, r[1:] != r[:-1]]
-        rank = np.arange(total) - np.maximum.accumulate(np.where(first, np.arange(total), 0))
-        nxt = np.r_[np.arange(1, total), total - 1]
-        pair = ((rank % 2) == 0) & (r[nxt] == r) & (np.arange(total) != nxt)
-        return r[pair], u[pair], u[nxt[pair]]
-
     def inside_tiles(self, tiles):
         """The points of many lattices that lie inside the wall loops, in one pass: *tiles* is
         (K, 6) rows (u_a, u_b, v_a, v_b, mu, mv), each the lattice of mu x mv cell centres of
         its (u, v) rectangle; returns (UV, (tile, i, j)): the inside points, tile after tile,
         each in ``meshgrid(gu, gv, indexing="ij")`` order, with their tile and lattice
-        indices.  The even-odd rule by scanlines, as ``inside``, on every lattice row at once
-        (in C: ``core.nodes.tile_inside``)."""
+        indices.  The even-odd rule by scanlines on every lattice row at once (in C:
+        ``core.nodes.tile_inside``)."""
         from ..core import nodes as core_nodes
         S = self.segments[self.walls]
         walls = np.hstack([self.uv[S[:, 0]], self.uv[S[:, 1]]])
         return core_nodes.tile_inside(tiles, walls)
-
-    def inside(self, gu, gv):
-        """(len(gu) * len(gv),) bool, in ``meshgrid(gu, gv, indexing="ij")`` order: which
-        lattice parameters lie inside the wall loops (even-odd rule by scanlines on the
-        rows v = gv[j]; gu and gv increasing)."""
-        gu = np.asarray(gu, dtype=np.float64)
-        gv = np.asarray(gv, dtype=np.float64)
-        nu, nv = len(gu), len(gv)
-        if not nu or not nv:
-            return np.zeros(nu * nv, bool)
-        mark = np.zeros((nv, nu + 1), np.int32)
-        j, u0, u1 = self._crossings(gv)
-        if len(j):
-            np.add.at(mark, (j, np.searchsorted(gu, u0, side="left")), 1)
-            np.add.at(mark, (j, np.searchsorted(gu, u1, side="left")), -1)
-        inside = np.cumsum(mark[:, :nu], axis=1) > 0          # (nv, nu)
-        return inside.T.ravel()
 
 
 def boundaries(dom, ns, fi):

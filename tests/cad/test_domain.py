@@ -24,10 +24,36 @@ def test_closed_form_points_match_freecad():
             assert np.abs(surface_points(face, UV) - ref).max() < 1e-9
 
 
+def _inside_mask(bnd, tile):
+    """FaceBoundary.inside_tiles on one tile as a mask over its whole lattice (i, j order)."""
+    mu, mv = int(tile[4]), int(tile[5])
+    _, (_, i, j) = bnd.inside_tiles([tile])
+    mask = np.zeros(mu * mv, bool)
+    mask[i * mv + j] = True
+    return mask
+
+
+def _scanline_reference(bnd, gu, gv):
+    """The even-odd rule row by row, written plainly: the crossings of each row v = gv[k]
+    with the wall segments whose v-span holds it (low end in, high end out), sorted along
+    u and paired; (len(gu) * len(gv),) bool in meshgrid "ij" order."""
+    S = bnd.segments[bnd.walls]
+    a, b = bnd.uv[S[:, 0]], bnd.uv[S[:, 1]]
+    vlo, vhi = np.minimum(a[:, 1], b[:, 1]), np.maximum(a[:, 1], b[:, 1])
+    inside = np.zeros((len(gu), len(gv)), bool)
+    for k, v in enumerate(gv):
+        w = (vlo <= v) & (v < vhi)
+        t = (v - a[w, 1]) / (b[w, 1] - a[w, 1])
+        u = np.sort(a[w, 0] + t * (b[w, 0] - a[w, 0]))
+        for m in range(0, len(u) - 1, 2):
+            inside[(gu > u[m]) & (gu < u[m + 1]), k] = True
+    return inside.ravel()
+
+
 def _scanline_against_exact(shape, face_index, h, nu, nv):
-    """FaceBoundary.inside on a lattice of the face against FreeCAD's exact test, away from
-    the band that the chords of the boundary nodes cut off (the mesher's face nodes keep
-    0.85 h from the boundary nodes, so only points farther than h/2 matter)."""
+    """FaceBoundary.inside_tiles on a lattice of the face against FreeCAD's exact test,
+    away from the band that the chords of the boundary nodes cut off (the mesher's face
+    nodes keep 0.85 h from the boundary nodes, so only points farther than h/2 matter)."""
     from scipy.spatial import cKDTree
     from freecad_fuzzymesh.cad.faceboundary import boundaries
     dom = Domain(shape)
@@ -38,7 +64,7 @@ def _scanline_against_exact(shape, face_index, h, nu, nv):
     gu = u0 + (np.arange(nu) + 0.5) * (u1 - u0) / nu
     gv = v0 + (np.arange(nv) + 0.5) * (v1 - v0) / nv
     UV = np.stack(np.meshgrid(gu, gv, indexing="ij"), axis=-1).reshape(-1, 2)
-    got = bnd.inside(gu, gv)
+    got = _inside_mask(bnd, (u0, u1, v0, v1, nu, nv))
     exact = np.array([face.isPartOfDomain(float(a), float(b)) for a, b in UV])
     far = cKDTree(ns.points[np.unique(bnd.gid)]).query(surface_points(face, UV))[0] > 0.5 * h
     return got, exact, far
@@ -129,9 +155,10 @@ def test_face_candidates_follow_a_small_fine_spot():
 
 
 def test_many_lattices_in_one_pass_match_one_by_one():
-    """FaceBoundary.inside_tiles (every tile of a face's lattice in one scanline pass) gives
-    the inside points of FaceBoundary.inside on each lattice alone, in the same order and
-    with their tile and lattice indices, on trimmed faces, a periodic one among them."""
+    """FaceBoundary.inside_tiles (every tile of a face's lattice in one scanline pass, in C)
+    gives the inside points of a plain row-by-row even-odd rule on each lattice alone, in
+    the same order and with their tile and lattice indices, on trimmed faces, a periodic
+    one among them."""
     from freecad_fuzzymesh.cad.faceboundary import boundaries
     body = Part.makeCylinder(10, 40).cut(Part.makeCylinder(3, 30, V(-15, 0, 20), V(1, 0, 0)))
     plate = Part.makeBox(100, 40, 10).cut(Part.makeCylinder(5, 10, V(50, 20, 0)))
@@ -153,7 +180,7 @@ def test_many_lattices_in_one_pass_match_one_by_one():
             for k, (a, b, c, d, mu, mv) in enumerate(tiles):
                 gu = a + (np.arange(mu) + 0.5) * (b - a) / mu
                 gv = c + (np.arange(mv) + 0.5) * (d - c) / mv
-                ref_mask.append(bnd.inside(gu, gv))
+                ref_mask.append(_scanline_reference(bnd, gu, gv))
                 ref_uv.append(np.stack(np.meshgrid(gu, gv, indexing="ij"), -1).reshape(-1, 2))
                 ii, jj = np.meshgrid(np.arange(mu), np.arange(mv), indexing="ij")
                 ref_tij.append(np.column_stack([np.full(mu * mv, k), ii.ravel(), jj.ravel()]))

@@ -119,6 +119,7 @@ class BackgroundMesh:
         self.outcome = None
         self.run = None
         self.dialog = None
+        self._polling = False
         self.timer = QtCore.QTimer()
         self.timer.setInterval(100)
         self.timer.timeout.connect(self.poll)
@@ -161,6 +162,18 @@ class BackgroundMesh:
         return self.run is not None and self.outcome is None
 
     def poll(self):
+        # a modal progress dialog's setValue processes events, so the timer can call poll
+        # again from inside it: that inner call would finish the run and close the dialog
+        # under the outer one, and the outer one would then apply the run a second time
+        if self._polling:
+            return
+        self._polling = True
+        try:
+            self._poll()
+        finally:
+            self._polling = False
+
+    def _poll(self):
         run = self.run
         if self.outcome is not None:
             return

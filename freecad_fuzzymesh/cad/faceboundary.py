@@ -149,6 +149,9 @@ class FaceBoundary:
             key_pts.append((x, li))
             return li
 
+        times = {}
+        for ei, _, _ in occ:
+            times[ei] = times.get(ei, 0) + 1
         for ei, e, seam in occ:
             ids, pars = ordered_edge_nodes(dom, ns, ei)
             versions = [e, e.reversed()] if seam else [e]
@@ -179,14 +182,28 @@ class FaceBoundary:
                     self.poles.add(int(ids[0]))
                 else:
                     uvs = _snap_iso(into_range(surface, pcurve_uv(face, ev, pars, surface)), su, sv, span)
-                    li = [local(int(g), uv, merge) for g, uv in zip(ids, uvs)]
-                new = [(li[m], li[m + 1]) for m in range(len(li) - 1) if li[m] != li[m + 1]]
-                segs.extend(new)
-                walls.extend([wall] * len(new))
-                seg_edge.extend([ei] * len(new))
+                    if len(ids) > 2 and times[ei] == 1 and not seam:
+                        # an edge that bounds the face once: its inner nodes are on no
+                        # other edge, so each is a new local point, in order; only its end
+                        # vertices may be shared (or meet within the merging distance)
+                        first = local(int(ids[0]), uvs[0], merge)
+                        base = len(loc_uv)
+                        loc_uv.extend(uvs[1:-1])
+                        loc_gid.extend(ids[1:-1].tolist())
+                        li = np.r_[first, np.arange(base, len(loc_uv)),
+                                   local(int(ids[-1]), uvs[-1], merge)]
+                    else:
+                        li = [local(int(g), uv, merge) for g, uv in zip(ids, uvs)]
+                li = np.asarray(li, dtype=np.int64)
+                keep = li[:-1] != li[1:]
+                segs.append(np.column_stack([li[:-1][keep], li[1:][keep]]))
+                n_new = int(keep.sum())
+                walls.extend([wall] * n_new)
+                seg_edge.extend([ei] * n_new)
         self.uv = np.array(loc_uv, dtype=np.float64).reshape(-1, 2)
         self.gid = np.array(loc_gid, dtype=np.int64)
-        self.segments = np.array(segs, dtype=np.int64).reshape(-1, 2)
+        self.segments = (np.concatenate(segs).astype(np.int64) if segs
+                         else np.zeros((0, 2), np.int64))
         self.walls = np.array(walls, dtype=bool)
         self.seg_edge = np.array(seg_edge, dtype=np.int64)
 

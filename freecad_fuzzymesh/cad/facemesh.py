@@ -75,6 +75,12 @@ class SegmentCrossing(MeshingError):
         self.edges = set(int(e) for e in edges)
 
 
+def _pair_keys(E):
+    """One int64 per node pair (a, b) of an (n, 2) array of node ids: a * 2^31 + b."""
+    E = np.asarray(E, dtype=np.int64).reshape(-1, 2)
+    return (E[:, 0] << 31) + E[:, 1]
+
+
 def _min_angles(P, a, b, c):
     """Smallest 3-D angle (radians) of each triangle (a, b, c), 0 for degenerate ones."""
     pa, pb, pc = P[a], P[b], P[c]
@@ -120,7 +126,9 @@ class FaceMesher:
         ns = self.ns
         bnd = self.boundary(fi)
         planar = type(face.Surface).__name__ == "Plane"
-        fixed = {(min(a, b), max(a, b)) for a, b in bnd.gid[bnd.segments].tolist()}
+        # the boundary segments as sorted node pairs, keyed (no Python per segment)
+        fixed = np.sort(bnd.gid[bnd.segments].reshape(-1, 2), axis=1)
+        fixed_keys = np.unique(_pair_keys(fixed))
         for _ in range(CHORD_ROUNDS):
             interior = np.nonzero((ns.on == FACE) & (ns.entity == fi))[0]
             T, gid = self._triangulate_face(face, bnd, interior)
@@ -128,10 +136,11 @@ class FaceMesher:
             ok = (G[:, 0] != G[:, 1]) & (G[:, 1] != G[:, 2]) & (G[:, 2] != G[:, 0])
             G = G[ok]
             if bnd.poles and self.improve:
-                G = self._improve_poles(G, bnd.poles, fixed, set(bnd.gid.tolist()))
+                G = self._improve_poles(G, bnd.poles, set(map(tuple, fixed.tolist())),
+                                        set(bnd.gid.tolist()))
             if planar:
                 break
-            new_uv, new_p, new_h = self._chord_nodes(face, bnd, G, fixed)
+            new_uv, new_p, new_h = self._chord_nodes(face, bnd, G, fixed_keys)
             if not len(new_uv):
                 break
             ns.add(new_p, FACE, fi, new_h, uv=new_uv)
@@ -139,7 +148,7 @@ class FaceMesher:
             G = G[:, [0, 2, 1]]
         return G.astype(np.int32)
 
-    def _chord_nodes(self, face, bnd, G, fixed):
+    def _chord_nodes(self, face, bnd, G, fixed_keys):
         """New face nodes where an edge between two boundary nodes cuts through the solid.
 
         An edge of the face's triangles that joins two boundary nodes without being a
@@ -148,18 +157,18 @@ class FaceMesher:
         far inside the surface and can coincide with a chord of the neighbouring face.
         Where the chord's mid-point lies more than CHORD_DEVIATION times its length from
         the surface point of its (u, v) mid-point, that surface point becomes a node (the
-        geometry overrules the spacing there)."""
+        geometry overrules the spacing there).  *fixed_keys*: the sorted ``_pair_keys`` of
+        the face's boundary segments."""
         empty = np.zeros((0, 2)), np.zeros((0, 3)), np.zeros(0)
         if not len(G):
             return empty
         on_bnd = np.zeros(len(self.ns.points), bool)
         on_bnd[bnd.gid] = True
         E = np.sort(np.concatenate([G[:, [0, 1]], G[:, [1, 2]], G[:, [2, 0]]]), axis=1)
-        E = np.unique(E[on_bnd[E].all(axis=1)], axis=0)
-        E = [e for e in E.tolist() if tuple(e) not in fixed]
-        if not E:
+        E = np.unique(E[on_bnd[E].all(axis=1)], axis=0).astype(np.int64)
+        E = E[~np.isin(_pair_keys(E), fixed_keys)]
+        if not len(E):
             return empty
-        E = np.array(E, dtype=np.int64)
         P = self.ns.points
         mid = 0.5 * (P[E[:, 0]] + P[E[:, 1]])
         L = np.linalg.norm(P[E[:, 0]] - P[E[:, 1]], axis=1)
@@ -167,7 +176,8 @@ class FaceMesher:
         # pole node has several) that lie closest in the scaled plane; a projection of the
         # 3-D mid-point would be ill-posed (near a cylinder's axis, say)
         copies = {}
-        for li, g in enumerate(bnd.gid.tolist()):
+        ends = np.flatnonzero(np.isin(bnd.gid, E))     # the local copies of the chords' ends
+        for li, g in zip(ends.tolist(), bnd.gid[ends].tolist()):
             copies.setdefault(g, []).append(li)
         xy = bnd.scaled(bnd.uv)
         uv = np.empty((len(E), 2))

@@ -12,11 +12,13 @@ size sources (``core.sizefield.Sources``: balls with a wanted spacing and a reas
 reason            measure and wanted spacing
 ================  ==========================================================================
 face curvature    the largest principal curvature k of each face: analytic for planes,
-                  cylinders, spheres, cones and tori (from the radii at each sample), the
-                  angle between neighbouring facets of the face's triangulation over their
-                  distance for B-spline and other free-form faces (the triangulation is
-                  refined by angle, so a small fillet-like region of a B-spline face is
-                  sampled as finely as a fillet).  With R = 1 / k:
+                  cylinders, spheres, cones and tori (from the radii at each sample); for
+                  B-spline and other free-form faces, per facet of the face's
+                  triangulation, the largest of the surface's values at the projections of
+                  its centroid and vertices (the angle between neighbouring facets over
+                  their distance where the surface has no bulk evaluator; the
+                  triangulation is refined by angle, so a small fillet-like region of a
+                  B-spline face is sampled as finely as a fillet).  With R = 1 / k:
                   h = min(R / per_radian, sqrt(8 delta R)): an element edge turns by at
                   most 1 / per_radian rad, and its sagitta h^2 / (8 R) is at most delta =
                   deviation * V / A (V / A the solid's volume per boundary area: half the
@@ -228,7 +230,40 @@ def _face_curvature(face, cen, tri_local, V, normals):
             return abs(math.cos(float(surf.SemiAngle))) / rho
         R, r = float(surf.MajorRadius), float(surf.MinorRadius)
         return np.maximum(1.0 / r, np.abs(rho - R) / (r * rho))
-    return _discrete_curvature(tri_local, cen, normals, V)
+    kap = _surface_curvature(face, cen, tri_local, V)
+    return _discrete_curvature(tri_local, cen, normals, V) if kap is None else kap
+
+
+def _surface_curvature(face, cen, tris, V):
+    """Largest principal curvature of each facet of a free-form face from its surface: the
+    largest of the values at the projections of its centroid and of its three vertices
+    (a ridge between two centroids is seen at the vertices).  None where the face has no
+    bulk evaluator, or where a value is not finite (the facets' angles decide then).
+
+    The angles between neighbouring facets (``_discrete_curvature``) overestimate the
+    curvature of needle-shaped facets many times over: the normal of a needle is set by
+    its short side and tilts with the sagitta of its long sides, whatever its width.
+    Such facets fan out from the poles of a B-spline sphere or ellipsoid, where they asked
+    for 20 times the curvature the surface has."""
+    from .geomeval import SurfaceEval
+    try:
+        ev = SurfaceEval.of_face(face)
+    except (TypeError, ValueError, RuntimeError):
+        return None
+    if not ev.exact or not len(cen):
+        return None
+    used = np.unique(tris)
+    P = np.vstack([cen, V[used]])
+    with np.errstate(all="ignore"):
+        try:
+            k = ev.max_curvature(ev.parameters(P))
+        except (FloatingPointError, ValueError, np.linalg.LinAlgError):
+            return None
+    if not np.all(np.isfinite(k)):
+        return None
+    at_vertex = np.zeros(len(V))
+    at_vertex[used] = k[len(cen):]
+    return np.maximum(k[:len(cen)], at_vertex[tris].max(axis=1))
 
 
 ANALYTIC = ("Plane", "Cylinder", "Sphere", "Cone", "Toroid")

@@ -144,6 +144,25 @@ def test_a_bspline_face_with_a_small_bump_is_fine_on_the_bump_only():
     assert "wall thickness" not in m.stats["feature_reasons"]
 
 
+def test_a_bspline_ellipsoid_asks_for_the_curvature_it_has():
+    """Semi-axes 30, 15, 10: the largest principal curvature is 30 / 10^2 = 0.3 (at the
+    ends of the long axis).  The triangulation's facets fan out from the poles as needles,
+    whose angles alone read up to 20 times that; the sources must not."""
+    m = FreeCAD.Matrix()
+    m.scale(3, 1.5, 1)
+    shape = Part.makeSphere(10).transformGeometry(m).Solids[0]
+    st = {}
+    src = features.feature_sources(shape, thickness=False, gaps=False, stats=st)
+    curved = src.select(src.reason == sf.FACE_CURVATURE)
+    assert len(curved)
+    finest = features.curvature_spacing(np.array([0.3]), features.PER_RADIAN,
+                                        st["deviation"])[0]
+    print("finest face-curvature source %.3f, the curvature 0.3 asks for %.3f"
+          % (curved.h.min(), finest))
+    assert curved.h.min() >= 0.95 * finest
+    assert curved.h.min() <= 1.3 * finest   # the ends of the long axis are found
+
+
 # --------------------------------------------------------------------------- short edges, strips
 
 def test_an_edge_shorter_than_the_spacing_gets_its_length_near_it():

@@ -19,6 +19,8 @@ from ..core import nodes as core_nodes
 from ..core.density import min_spacing_over
 
 from ..core.topology import VERTEX, EDGE, FACE, VOLUME  # noqa: F401  (the classification)
+
+CONTINUITY_ONLY = {"BOPAlgo GeomAbs_C0", "BOPAlgo_GeomAbs_C0"}   # validity_report: no fault
 ACCEPT_RATIO = 0.85   # a candidate is kept when no node is closer than ACCEPT_RATIO * h
 LATTICE = 0.35        # face lattice step as a fraction of the local spacing
 TURN_PER_SEGMENT = 0.5 * math.pi   # largest turn of an edge's tangent along one segment
@@ -468,13 +470,18 @@ class Domain:
         """What OpenCASCADE's own check of the shape (``Shape.check(True)``, the BOP
         argument analyser of Part > Check geometry) finds wrong with it, as one line, or None
         where it finds nothing.  Asked for only when a stage failed: it explains a failure,
-        it never decides a path."""
+        it never decides a path.  ``GeomAbs_C0`` is left out: it says that a surface or a
+        curve is only C0-continuous (a rational B-spline sphere, many STEP exports), which
+        the boolean operations mind and a valid solid may be."""
         try:
             self.shape.check(True)
         except ValueError as err:
-            found = sorted({ln.split(":", 1)[1].strip() for ln in str(err).splitlines()
-                            if ln.startswith("Error in") and ":" in ln})
-            return ", ".join(found) or str(err).strip()
+            lines = [ln for ln in str(err).splitlines() if ln.startswith("Error in")]
+            found = {ln.split(":", 1)[1].strip() for ln in lines if ":" in ln}
+            if lines and len(found) == len(found & CONTINUITY_ONLY) and \
+                    all(":" in ln for ln in lines):
+                return None
+            return ", ".join(sorted(found - CONTINUITY_ONLY)) or str(err).strip()
         return None
 
     def describe_face(self, fi):

@@ -253,3 +253,23 @@ def test_candidate_spacing_interpolation_is_exact_for_a_linear_field():
             h00, h01, h10, h11 = wavy.spacing(se.points(np.array(corners)))
             ref = (1 - fu) * ((1 - fv) * h00 + fv * h01) + fu * ((1 - fv) * h10 + fv * h11)
             assert abs(got[k] - ref) < 1e-9, (stride, k)
+
+
+def test_a_c0_surface_is_no_fault_of_the_solid():
+    """A sphere scaled into an ellipsoid is one rational B-spline face, C0 in v: Part's BOP
+    check lists 'BOPAlgo GeomAbs_C0' for it, which the boolean operations mind and a valid
+    solid may have; a failure on it must not call the solid invalid.  A real fault (a face
+    cut out of the box leaves an open shell, which Part's check names) still is one."""
+    m = FreeCAD.Matrix()
+    m.scale(3, 1.5, 1)
+    ell = Part.makeSphere(10).transformGeometry(m).Solids[0]
+    try:
+        ell.check(True)
+        raised = ""
+    except ValueError as err:
+        raised = str(err)
+    assert "GeomAbs_C0" in raised           # FreeCAD's check does flag it
+    assert Domain(ell).validity_report() is None
+    box = Part.makeBox(10, 10, 10)
+    broken = Part.Solid(Part.Shell(box.Faces[:5]))
+    assert Domain(broken).validity_report()

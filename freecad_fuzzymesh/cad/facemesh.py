@@ -97,6 +97,85 @@ def _min_angles(P, a, b, c):
     return out
 
 
+FLIP3D_EXCESS = np.radians(20.0)   # _flip_in_3d: opposite angles over 180 + this
+FLIP3D_GAIN = np.radians(2.0)      # _flip_in_3d: the smallest angle must grow by this
+FLIP3D_PASSES = 4
+
+
+def _flip_in_3d(G, P, fixed_keys, on_boundary, passes=FLIP3D_PASSES):
+    """Flips that the (u, v) plane forbids and the surface asks for (step 6).
+
+    The kernel's quality flips keep both triangles counter-clockwise in the scaled (u, v)
+    plane.  Where that plane is far from isometric (near a pole of a rational B-spline
+    sphere, the scale of u falls to a fraction of its mean) an edge can keep two 3-D
+    angles near 140 degrees facing it -- far from Delaunay on the surface, and the volume
+    mesh's Delaunay then has the other diagonal, a surface triangle that no boundary
+    recovery brings back.  Such an edge (opposite 3-D angles summing to more than
+    180 + FLIP3D_EXCESS degrees) is flipped where the smallest angle of the pair grows,
+    both new triangles face the way the old pair did, the edge is no boundary segment
+    (*fixed_keys*), and the new one joins no two boundary nodes (*on_boundary*, a mask of
+    node ids: it would be a chord across the face) nor exists already.  Vectorised
+    detection; the loop runs over the few edges found.  G (T, 3) node ids, its
+    orientation kept; returns the new G."""
+    G = np.array(G, dtype=np.int64).reshape(-1, 3)
+    for _ in range(passes):
+        if len(G) < 2:
+            return G
+        a = G.ravel()
+        b = G[:, [1, 2, 0]].ravel()
+        c = G[:, [2, 0, 1]].ravel()
+        tri = np.repeat(np.arange(len(G)), 3)
+        key = _pair_keys(np.column_stack([np.minimum(a, b), np.maximum(a, b)]))
+        order = np.argsort(key, kind="stable")
+        ks = key[order]
+        same = np.flatnonzero(ks[1:] == ks[:-1])
+        if not len(same):
+            return G
+        h1, h2 = order[same], order[same + 1]
+        # the angle at each half-edge's opposite corner
+        def opposite(h):
+            u, v = P[a[h]] - P[c[h]], P[b[h]] - P[c[h]]
+            cos = np.einsum("ij,ij->i", u, v) / np.maximum(
+                np.linalg.norm(u, axis=1) * np.linalg.norm(v, axis=1), 1e-300)
+            return np.arccos(np.clip(cos, -1.0, 1.0))
+        excess = opposite(h1) + opposite(h2) - np.pi
+        cand = np.flatnonzero((excess > FLIP3D_EXCESS) & (a[h1] == b[h2]) & (b[h1] == a[h2]))
+        cand = cand[~np.isin(ks[same[cand]], fixed_keys)]
+        if not len(cand):
+            return G
+        existing = set(ks.tolist())
+        done = set()
+        flipped = False
+        for k in cand[np.argsort(-excess[cand])].tolist():
+            i, j = int(tri[h1[k]]), int(tri[h2[k]])
+            if i in done or j in done:
+                continue
+            x, y = int(a[h1[k]]), int(b[h1[k]])        # G[i] holds x -> y, G[j] y -> x
+            c1, c2 = int(c[h1[k]]), int(c[h2[k]])
+            if c1 == c2 or (on_boundary[c1] and on_boundary[c2]):
+                continue
+            new_key = (min(c1, c2) << 31) + max(c1, c2)
+            if new_key in existing:
+                continue
+            n1, n2 = [x, c2, c1], [c2, y, c1]
+            old = np.array([G[i], G[j]])
+            new = np.array([n1, n2])
+            nold = np.cross(P[old[:, 1]] - P[old[:, 0]], P[old[:, 2]] - P[old[:, 0]]).sum(axis=0)
+            nnew = np.cross(P[new[:, 1]] - P[new[:, 0]], P[new[:, 2]] - P[new[:, 0]])
+            if not (nnew @ nold > 0).all():
+                continue
+            if _min_angles(P, new[:, 0], new[:, 1], new[:, 2]).min() < \
+                    _min_angles(P, old[:, 0], old[:, 1], old[:, 2]).min() + FLIP3D_GAIN:
+                continue
+            G[i], G[j] = n1, n2
+            existing.add(new_key)
+            done.update((i, j))
+            flipped = True
+        if not flipped:
+            return G
+    return G
+
+
 class FaceMesher:
     """Triangles of the faces of a :class:`~freecad_fuzzymesh.cad.domain.Domain`."""
 
@@ -138,6 +217,10 @@ class FaceMesher:
             if bnd.poles and self.improve:
                 G = self._improve_poles(G, bnd.poles, set(map(tuple, fixed.tolist())),
                                         set(bnd.gid.tolist()))
+            if self.improve and not planar and type(face.Surface).__name__ != "Cylinder":
+                on_bnd = np.zeros(len(ns.points), bool)
+                on_bnd[bnd.gid] = True
+                G = _flip_in_3d(G, ns.points, fixed_keys, on_bnd)
             if planar:
                 break
             new_uv, new_p, new_h = self._chord_nodes(face, bnd, G, fixed_keys)

@@ -3,8 +3,8 @@
 
 Faces split along their periodic direction (two half cylinders, two half cones meeting at
 the apex), a periodic face cut along its seam line, strips narrower than the spacing, edges
-shorter than it, sphere and cone poles, a torus and a B-spline face with a poor
-parametrisation (edges that meet only within a STEP file's tolerance come from the corpus
+shorter than it, sphere and cone poles, a torus, a B-spline face with a poor
+parametrisation and a B-spline ellipsoid (poles, seam, C0 surface) (edges that meet only within a STEP file's tolerance come from the corpus
 test, tests/cad/test_corpus.py).  Every mesh must have
 a boundary that is exactly its surface mesh (closed, manifold), no inverted element, and
 the volume of the solid within the chordal error its spacing allows.
@@ -66,6 +66,14 @@ def torus():
     return Part.makeTorus(30, 8)
 
 
+def ellipsoid():
+    """A sphere scaled to semi-axes 30, 15, 10: one rational B-spline face, C0 in v, a seam
+    and two poles, where the scale of u falls far below its mean."""
+    m = FreeCAD.Matrix()
+    m.scale(3, 1.5, 1)
+    return Part.makeSphere(10).transformGeometry(m).Solids[0]
+
+
 def poor_bspline():
     """An extrusion of a B-spline through clustered points: its u runs very unevenly."""
     xs = np.concatenate([np.linspace(0, 1, 12), np.linspace(1.5, 60, 5)])
@@ -88,6 +96,8 @@ CASES = [
     ("sphere", sphere, 4.0, 0.05),
     ("torus", torus, 4.0, 0.05),
     ("poor_bspline", poor_bspline, 3.0, 0.02),
+    ("ellipsoid", ellipsoid, 4.2, 0.02),
+    ("ellipsoid_fine", ellipsoid, 2.1, 0.02),
 ]
 
 

@@ -38,7 +38,9 @@ For every face:
    spacings), the surface point there becomes a node and the face is triangulated again.
 5. Local points are mapped back to node ids; triangles that collapse (two corners on a
    pole) are dropped; the triangles round a pole are rebuilt in the pole's tangent plane
-   where they fold, and flipped where the 3-D angles ask for it; triangles are oriented
+   where they fold, and flipped where the 3-D angles ask for it; edges that face two
+   very obtuse 3-D angles are flipped where (u, v) forbade it and the surface allows it
+   (``_flip_in_3d``); triangles are oriented
    along the face's outward normal (counter-clockwise in (u, v) is along S_u x S_v;
    reversed faces turn round).
 
@@ -103,7 +105,7 @@ FLIP3D_PASSES = 4
 
 
 def _flip_in_3d(G, P, fixed_keys, on_boundary, passes=FLIP3D_PASSES):
-    """Flips that the (u, v) plane forbids and the surface asks for (step 6).
+    """Flips that the (u, v) plane forbids and the surface asks for (step 5).
 
     The kernel's quality flips keep both triangles counter-clockwise in the scaled (u, v)
     plane.  Where that plane is far from isometric (near a pole of a rational B-spline

@@ -102,6 +102,48 @@ def into_range(surface, uv):
     return uv
 
 
+def _cone_development(face):
+    """The cone of *face* rolled out flat, as a map (n, 2) (u, v) -> (n, 2) plane points,
+    or None (not a cone, or a cone with its apex on the face).
+
+    FreeCAD's cone is S(u, v) = C + (R + v sin a)(cos u X + sin u Y) + v cos a Z: v is the
+    length along a generator, so a point lies rho = |v + R / sin a| from the apex, and the
+    circle of that radius rolls out to an arc of rho |sin a| per radian of u.  Polar
+    coordinates (rho, u |sin a|) are then an isometry of the cone onto the plane: Delaunay
+    there is Delaunay on the surface.  The metric-scaled (u, v) is not, where the radius
+    changes along the face: a cone from radius 15 to 0.3 is 50 times narrower in u at its
+    small end than the mean, and the triangles made there fold in 3-D.  The map keeps the
+    orientation of (u, v) (counter-clockwise stays along S_u x S_v)."""
+    import math
+    try:
+        surf = face.Surface
+    except (TypeError, RuntimeError):
+        return None
+    if type(surf).__name__ != "Cone" or any(e.Degenerated for e in face.Edges):
+        return None
+    sa = math.sin(float(surf.SemiAngle))
+    if abs(sa) < 1e-9:
+        return None
+    u0, u1, v0, v1 = face.ParameterRange
+    c = float(surf.Radius) / sa
+    if not (v0 + c) * (v1 + c) > 0:
+        return None                      # the apex lies within the face's range
+    sign = 1.0 if v0 + c > 0 else -1.0
+    k = abs(sa)
+
+    def plane(uv, flip=1.0):
+        rho = sign * (uv[:, 1] + c)
+        th = (uv[:, 0] - u0) * k
+        return np.column_stack([rho * np.cos(th), flip * rho * np.sin(th)])
+
+    um, vm = 0.5 * (u0 + u1), 0.5 * (v0 + v1)
+    du, dv = 1e-3 * max(u1 - u0, 1e-12), 1e-3 * max(v1 - v0, 1e-12)
+    q = plane(np.array([[um, vm], [um + du, vm], [um, vm + dv]]))
+    e1, e2 = q[1] - q[0], q[2] - q[0]
+    flip = 1.0 if e1[0] * e2[1] - e1[1] * e2[0] > 0 else -1.0
+    return lambda uv: plane(uv, flip)
+
+
 class FaceBoundary:
     """Local boundary points and segments of face *fi* (see the module docstring).
 
@@ -122,6 +164,7 @@ class FaceBoundary:
         u0, u1, v0, v1 = self.range = face.ParameterRange
         self.span = span = max((u1 - u0) * su, (v1 - v0) * sv, 1e-300)
         self.tol = tol = 1e-7 * span
+        self.developed = _cone_development(face)
         loc_uv, loc_gid, segs, walls, seg_edge = [], [], [], [], []
         self.poles = set()
         self.sides = {}       # edge index -> how many times the edge bounds the face (1, 2)
@@ -208,9 +251,12 @@ class FaceBoundary:
         self.seg_edge = np.array(seg_edge, dtype=np.int64)
 
     def scaled(self, uv):
-        """(u, v) -> the scaled plane the face is triangulated in."""
+        """(u, v) -> the plane the face is triangulated in: u and v scaled by the face's
+        metric, or, on a cone without its apex, the cone rolled out flat (an isometry)."""
         u0, _, v0, _ = self.range
         uv = np.asarray(uv, dtype=np.float64).reshape(-1, 2)
+        if self.developed is not None:
+            return self.developed(uv)
         return np.column_stack([(uv[:, 0] - u0) * self.su, (uv[:, 1] - v0) * self.sv])
 
     def inside_tiles(self, tiles):

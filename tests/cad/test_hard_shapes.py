@@ -4,7 +4,8 @@
 Faces split along their periodic direction (two half cylinders, two half cones meeting at
 the apex), a periodic face cut along its seam line, strips narrower than the spacing, edges
 shorter than it, sphere and cone poles, a torus, a B-spline face with a poor
-parametrisation and a B-spline ellipsoid (poles, seam, C0 surface) (edges that meet only within a STEP file's tolerance come from the corpus
+parametrisation, a B-spline ellipsoid (poles, seam, C0 surface) and cones that taper to a
+small or needle-thin end (edges that meet only within a STEP file's tolerance come from the corpus
 test, tests/cad/test_corpus.py).  Every mesh must have
 a boundary that is exactly its surface mesh (closed, manifold), no inverted element, and
 the volume of the solid within the chordal error its spacing allows.
@@ -74,6 +75,17 @@ def ellipsoid():
     return Part.makeSphere(10).transformGeometry(m).Solids[0]
 
 
+def tapered_pin():
+    """A cone from radius 15 down to 0.3 over 40: 50 times narrower in u at its small end
+    than on average (the scaled (u, v) plane folds there; the rolled-out cone does not)."""
+    return Part.makeCone(15, 0.3, 40)
+
+
+def needle_cone():
+    """A cone whose top is a disc of radius 0.01, two thousandths of the spacing."""
+    return Part.makeCone(15, 0.01, 40)
+
+
 def poor_bspline():
     """An extrusion of a B-spline through clustered points: its u runs very unevenly."""
     xs = np.concatenate([np.linspace(0, 1, 12), np.linspace(1.5, 60, 5)])
@@ -98,6 +110,8 @@ CASES = [
     ("poor_bspline", poor_bspline, 3.0, 0.02),
     ("ellipsoid", ellipsoid, 4.2, 0.02),
     ("ellipsoid_fine", ellipsoid, 2.1, 0.02),
+    ("tapered_pin", tapered_pin, 1.7, 0.02),
+    ("needle_cone", needle_cone, 2.3, 0.02),
 ]
 
 

@@ -75,6 +75,7 @@ DEFLECTION = 2e-3          # linear deflection of the sampling triangulation, ti
 ANGULAR = 0.35             # its angular deflection (rad)
 FACING = math.cos(math.radians(45.0))   # a ray's hit counts when the face is turned within 45 deg
 ARTEFACT_DEFLECTIONS = 4   # hits on a touching face nearer than this many deflections: artefacts
+CORNER_CURVATURE = 4.0     # a facet corner's curvature counts up to this x its centroid's
 MAX_SAMPLES = 400_000      # sample cells, at most
 MAX_LEVELS = 12            # quarterings of a cell, at most
 
@@ -234,11 +235,33 @@ def _face_curvature(face, cen, tri_local, V, normals):
     return _discrete_curvature(tri_local, cen, normals, V) if kap is None else kap
 
 
+def _cell_sizes(A, B, C, want, floor, most=MAX_SAMPLES):
+    """The first cells' sizes: *want* per facet, never under *floor*, and all grown by one
+    factor where the facets would otherwise make more than *most* cells (a curvature with
+    no bound at a singular point, or a floor far below the facets, must not ask for
+    billions of them)."""
+    s = np.maximum(want, floor)
+    lab = np.linalg.norm(B - A, axis=1)
+    lbc = np.linalg.norm(C - B, axis=1)
+    lca = np.linalg.norm(A - C, axis=1)
+    L = np.maximum(np.maximum(lab, lbc), lca)
+    area = 0.5 * np.linalg.norm(np.cross(B - A, C - A), axis=1)
+    H = 2.0 * area / np.maximum(L, 1e-300)
+    # rows of height s, each at most ceil(L / s) cells wide
+    est = float(np.sum((H / s + 1.0) * (L / s + 1.0)))
+    if est > most:
+        s = s * math.sqrt(est / most)
+    return s
+
+
 def _surface_curvature(face, cen, tris, V):
     """Largest principal curvature of each facet of a free-form face from its surface: the
-    largest of the values at the projections of its centroid and of its three vertices
-    (a ridge between two centroids is seen at the vertices).  None where the face has no
-    bulk evaluator, or where a value is not finite (the facets' angles decide then).
+    largest of the values at the projections of its centroid and of its three corners (a
+    ridge between two centroids is seen at the corners), a corner's value taken at most
+    CORNER_CURVATURE times the centroid's (a corner may be a singular point, the tip of a
+    profile revolved about an axis it meets, where the curvature has no bound).  None
+    where the face has no bulk evaluator, or where a value is not finite (the facets'
+    angles decide then).
 
     The angles between neighbouring facets (``_discrete_curvature``) overestimate the
     curvature of needle-shaped facets many times over: the normal of a needle is set by
@@ -252,6 +275,7 @@ def _surface_curvature(face, cen, tris, V):
         return None
     if not ev.exact or not len(cen):
         return None
+    n = len(cen)
     used = np.unique(tris)
     P = np.vstack([cen, V[used]])
     with np.errstate(all="ignore"):
@@ -259,11 +283,12 @@ def _surface_curvature(face, cen, tris, V):
             k = ev.max_curvature(ev.parameters(P))
         except (FloatingPointError, ValueError, np.linalg.LinAlgError):
             return None
-    if not np.all(np.isfinite(k)):
+    kc = k[:n]
+    if not np.all(np.isfinite(kc)):
         return None
-    at_vertex = np.zeros(len(V))
-    at_vertex[used] = k[len(cen):]
-    return np.maximum(k[:len(cen)], at_vertex[tris].max(axis=1))
+    at_corner = np.zeros(len(V))
+    at_corner[used] = np.where(np.isfinite(k[n:]), k[n:], 0.0)
+    return np.maximum(kc, np.minimum(at_corner[tris].max(axis=1), CORNER_CURVATURE * kc))
 
 
 ANALYTIC = ("Plane", "Cylinder", "Sphere", "Cone", "Toroid")
@@ -759,7 +784,7 @@ def _facet_sources(shape, V, T, fid, layers, curv, gap_layers, floor, curvature,
     near_t = ARTEFACT_DEFLECTIONS * DEFLECTION * diag
     # the samples: cells of the facets, no larger than the facet's curvature asks for
     # (nor diag / 16), quartered while larger than what the rays find
-    cells = _Cells(A0, B0, C0, np.minimum(hc, diag / 16.0))
+    cells = _Cells(A0, B0, C0, _cell_sizes(A0, B0, C0, np.minimum(hc, diag / 16.0), floor))
     rays = 0
     total = len(cells)
     for level in range(MAX_LEVELS + 1):

@@ -163,6 +163,36 @@ def test_a_bspline_ellipsoid_asks_for_the_curvature_it_has():
     assert curved.h.min() <= 1.3 * finest   # the ends of the long axis are found
 
 
+def revolved_tip():
+    """A B-spline profile revolved about the axis it meets at both ends, at an angle: two
+    conical tips, where the surface's curvature has no bound."""
+    pts = [V(0, 0, 0), V(6, 0, 5), V(4, 0, 12), V(0, 0, 18)]
+    c = Part.BSplineCurve()
+    c.interpolate(pts)
+    w = Part.Wire([c.toShape(), Part.makeLine(pts[-1], pts[0])])
+    return Part.Face(w).revolve(V(0, 0, 0), V(0, 0, 1), 360).Solids[0]
+
+
+def test_an_unbounded_curvature_asks_for_a_bounded_number_of_samples():
+    st = {}
+    src = features.feature_sources(revolved_tip(), stats=st)
+    print("samples %d, sources %d, finest %.4g" % (st["samples"], len(src), src.h.min()))
+    assert st["samples"] <= features.MAX_SAMPLES
+    assert len(src) and np.all(np.isfinite(src.h)) and src.h.min() > 0
+
+
+def test_cell_sizes_never_ask_for_more_cells_than_the_cap():
+    rng = np.random.default_rng(3)
+    A = rng.uniform(0, 10, (500, 3))
+    B, C = A + rng.uniform(-1, 1, (500, 3)), A + rng.uniform(-1, 1, (500, 3))
+    want = np.full(500, 1e-9)
+    s = features._cell_sizes(A, B, C, want, floor=1e-12, most=10_000)
+    cells = features._Cells(A, B, C, s)
+    assert len(cells) <= 2 * 10_000
+    loose = features._cell_sizes(A, B, C, np.full(500, 0.5), floor=0.1, most=10 ** 9)
+    assert np.allclose(loose, 0.5)          # under the cap: the sizes asked for
+
+
 # --------------------------------------------------------------------------- short edges, strips
 
 def test_an_edge_shorter_than_the_spacing_gets_its_length_near_it():

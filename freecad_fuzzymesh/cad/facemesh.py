@@ -12,7 +12,9 @@ For every face:
 2. Interior points: the face nodes of the NodeSet, with the (u, v) they were sampled at.
 3. The constrained triangulation in the C kernel (core.cdt), in (u, v) scaled by the
    surface metric (u by sqrt(E), v by sqrt(G), E and G of the first fundamental form
-   averaged over the face): Delaunay; every boundary segment made an edge by flips
+   averaged over the face; a cone without its apex is rolled out flat instead, an
+   isometry, ``faceboundary._cone_development``): Delaunay; every boundary segment made an
+   edge by flips
    (Sloan's method, the paper's ref. 13), which in two dimensions needs no new point, so
    the edge nodes stay those the neighbouring faces see::
 

@@ -435,8 +435,10 @@ def conform_solid(dom, st, solid_faces, rounds=24):
     history = []
     n_surface = ns_surf
 
-    def failure(why, miss):
-        fcount = np.bincount(S_face[miss], minlength=len(dom.faces))
+    def failure(why, faces):
+        """The MeshingError of a failed recovery; *faces*: the CAD face of each missing
+        surface triangle."""
+        fcount = np.bincount(faces, minlength=len(dom.faces))
         worst = [int(f) for f in np.argsort(-fcount)[:3] if fcount[f]]
         solid = _solid_of_face(solid_faces, worst[0]) if worst else None
         where = ", ".join(dom.describe_face(f) for f in worst) or "no face"
@@ -470,6 +472,8 @@ def conform_solid(dom, st, solid_faces, rounds=24):
             tet_on_surface = None        # of the surface before the flips
             if not miss.any():
                 break
+        # the faces of the triangles missing now (the splits below renumber S)
+        miss_faces = S_face[miss]
         Tm = P[S[miss]]
         area = 0.5 * float(np.linalg.norm(np.cross(Tm[:, 1] - Tm[:, 0], Tm[:, 2] - Tm[:, 0]),
                                           axis=1).sum())
@@ -484,7 +488,7 @@ def conform_solid(dom, st, solid_faces, rounds=24):
             raise failure("the boundary recovery diverged (%s surface triangles missing in "
                           "the last rounds, %s mm^2)" % (
                               ", ".join(str(n) for n, _ in history[-4:]),
-                              ", ".join("%.3g" % a for _, a in history[-4:])), miss)
+                              ", ".join("%.3g" % a for _, a in history[-4:])), S_face[miss])
         movable = np.zeros(len(P), bool)
         movable[ns_surf:] = True
         enc, blocked = conform.encroaching(P, S[miss], movable, per_triangle=True)
@@ -504,7 +508,7 @@ def conform_solid(dom, st, solid_faces, rounds=24):
         S_new, S_face_new, done = conform.split_edges(S, S_face, edges, n0=len(surf_P))
         if not len(done):
             raise failure("%d surface triangles are missing from the tetrahedra and none of "
-                          "their edges can be split" % miss.sum(), miss)
+                          "their edges can be split" % miss.sum(), S_face[miss])
         S, S_face = S_new, S_face_new
         new_P, new_k, new_e = _split_nodes(dom, surf_P, surf_k, surf_e, S, S_face, done)
         surf_P = np.vstack([surf_P, new_P])
@@ -514,7 +518,7 @@ def conform_solid(dom, st, solid_faces, rounds=24):
         splits += len(done)
     else:
         raise failure("%d surface triangles are still missing from the tetrahedra after %d "
-                      "rounds of boundary recovery" % (miss.sum(), rounds), miss)
+                      "rounds of boundary recovery" % (len(miss_faces), rounds), miss_faces)
     stats["recovery_splits"] = splits
     stats["recovery_flips"] = flips
     stats["recovery_removed_volume_nodes"] = removed

@@ -89,3 +89,18 @@ def test_surface_mesh_that_is_not_closed_names_the_face_and_edge():
         mesher.check_closed_surface(dom, ns, np.vstack([S, S[:1]]),
                                     np.concatenate([S_face, S_face[:1]]), 1)
     assert "3 triangles" in str(err.value) and "share one mesh edge" in str(err.value)
+
+
+@pytest.mark.parametrize("div", [12, 25])
+def test_a_cone_apex_meshes_or_fails_with_a_meshing_error(div):
+    """A cone standing on its apex: the boundary recovery there may run out of rounds; then
+    the error names the face (it once failed on its own message: the missing triangles'
+    mask was of the surface before the last round's splits, an IndexError)."""
+    cone = Part.makeCone(0, 15, 40)
+    try:
+        mesh = fm.mesh_shape(cone, [fm.Uniform(spacing=cone.BoundBox.DiagonalLength / div)])
+    except fm.MeshingError as exc:
+        assert "face 1 (Cone" in str(exc), str(exc)
+        return
+    assert mesh.stats["conforming"]
+    assert mesh.quality()["inverted"] == 0

@@ -112,27 +112,30 @@ def _cone_development(face):
     coordinates (rho, u |sin a|) are then an isometry of the cone onto the plane: Delaunay
     there is Delaunay on the surface.  The metric-scaled (u, v) is not, where the radius
     changes along the face: a cone from radius 15 to 0.3 is 50 times narrower in u at its
-    small end than the mean, and the triangles made there fold in 3-D.  The map keeps the
-    orientation of (u, v) (counter-clockwise stays along S_u x S_v)."""
+    small end than the mean, and the triangles made there fold in 3-D.  The apex, where
+    the face reaches it (a degenerated edge), is the one point rho = 0: its copies in
+    (u, v) all map there (``FaceMesher`` triangulates them as one point).  The map keeps
+    the orientation of (u, v) (counter-clockwise stays along S_u x S_v)."""
     import math
     try:
         surf = face.Surface
     except (TypeError, RuntimeError):
         return None
-    if type(surf).__name__ != "Cone" or any(e.Degenerated for e in face.Edges):
+    if type(surf).__name__ != "Cone":
         return None
     sa = math.sin(float(surf.SemiAngle))
     if abs(sa) < 1e-9:
         return None
     u0, u1, v0, v1 = face.ParameterRange
     c = float(surf.Radius) / sa
-    if not (v0 + c) * (v1 + c) > 0:
-        return None                      # the apex lies within the face's range
-    sign = 1.0 if v0 + c > 0 else -1.0
+    a, b = v0 + c, v1 + c
+    if a * b < -1e-12 * max(a * a, b * b):
+        return None                      # the apex lies inside the face's range
+    sign = 1.0 if (a if abs(a) >= abs(b) else b) > 0 else -1.0
     k = abs(sa)
 
     def plane(uv, flip=1.0):
-        rho = sign * (uv[:, 1] + c)
+        rho = np.maximum(sign * (uv[:, 1] + c), 0.0)
         th = (uv[:, 0] - u0) * k
         return np.column_stack([rho * np.cos(th), flip * rho * np.sin(th)])
 

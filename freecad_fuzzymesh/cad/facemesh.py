@@ -85,6 +85,25 @@ def _pair_keys(E):
     return (E[:, 0] << 31) + E[:, 1]
 
 
+def _one_apex(xy, gid, segs, walls, nb, poles):
+    """The plane points of a face with its pole's copies made one point (the first copy):
+    (xy, gid, segments, walls, boundary count), segments between two copies dropped."""
+    copies = np.flatnonzero(np.isin(gid[:nb], list(poles)))
+    if len(copies) < 2:
+        return xy, gid, segs, walls, nb
+    keep = np.ones(len(gid), bool)
+    to = np.arange(len(gid))
+    for p in set(gid[copies].tolist()):
+        same = copies[gid[copies] == p]
+        to[same] = same[0]
+        keep[same[1:]] = False
+    new_index = np.cumsum(keep) - 1
+    S = new_index[to[np.asarray(segs, dtype=np.int64).reshape(-1, 2)]]
+    live = S[:, 0] != S[:, 1]
+    W = np.asarray(walls, dtype=bool)[live] if walls is not None else None
+    return xy[keep], gid[keep], S[live], W, int(keep[:nb].sum())
+
+
 def _min_angles(P, a, b, c):
     """Smallest 3-D angle (radians) of each triangle (a, b, c), 0 for degenerate ones."""
     pa, pb, pc = P[a], P[b], P[c]
@@ -218,16 +237,20 @@ class FaceMesher:
             G = gid[T]
             ok = (G[:, 0] != G[:, 1]) & (G[:, 1] != G[:, 2]) & (G[:, 2] != G[:, 0])
             G = G[ok]
-            if bnd.poles and self.improve:
+            isometric = planar or type(face.Surface).__name__ == "Cylinder" or \
+                bnd.developed is not None
+            if bnd.poles and self.improve and bnd.developed is None:
                 G = self._improve_poles(G, bnd.poles, set(map(tuple, fixed.tolist())),
                                         set(bnd.gid.tolist()))
-            if self.improve and not planar and type(face.Surface).__name__ != "Cylinder":
+            if self.improve and not isometric:
                 on_bnd = np.zeros(len(ns.points), bool)
                 on_bnd[bnd.gid] = True
                 G = _flip_in_3d(G, ns.points, fixed_keys, on_bnd)
             if planar:
                 break
             new_uv, new_p, new_h = self._chord_nodes(face, bnd, G, fixed_keys)
+            if not len(new_uv) and bnd.poles:
+                new_uv, new_p, new_h = self._pole_rings(bnd, G)
             if not len(new_uv):
                 break
             ns.add(new_p, FACE, fi, new_h, uv=new_uv)
@@ -290,6 +313,53 @@ class FaceMesher:
         keep = np.array(keep, dtype=np.int64)
         return uv[keep].reshape(-1, 2), S[keep].reshape(-1, 3), L[keep]
 
+    POLE_RING = 3     # _pole_rings: nodes put round a pole whose triangles fold onto it
+
+    def _pole_rings(self, bnd, G):
+        """New face nodes round a pole whose triangles do not go round it: fewer than three
+        nodes about the pole, or one triangle twice (the two sides of a seam each joining
+        the pole to the same two nodes: the first ring round a cone's apex, where the
+        spacing stops at its floor and the circle shrinks on).  POLE_RING nodes at the
+        parameter distance of the pole's nearest neighbour, spread along the pole's segment
+        in (u, v), none within a fifth of that neighbour's distance of a node of the face."""
+        empty = np.zeros((0, 2)), np.zeros((0, 3)), np.zeros(0)
+        P = self.ns.points
+        on_face = set(bnd.gid.tolist())
+        mine = np.union1d(np.flatnonzero((self.ns.on == FACE) & (self.ns.entity == bnd.fi)),
+                          bnd.gid)
+        out_uv, out_h = [], []
+        for pole in sorted(bnd.poles):
+            fan = G[(G == pole).any(axis=1)]
+            if not len(fan) or ((fan == pole).sum(axis=1) != 1).any():
+                continue
+            ring = np.unique(fan[fan != pole])
+            twice = len(np.unique(np.sort(fan, axis=1), axis=0)) < len(fan)
+            if len(ring) >= 3 and not twice:
+                continue
+            seg = bnd.uv[bnd.gid == pole]
+            if len(seg) < 2:
+                continue
+            along = int(np.argmax(seg.max(axis=0) - seg.min(axis=0)))   # the pole's segment
+            radial = 1 - along
+            c0 = float(np.median(seg[:, radial]))
+            dist = np.linalg.norm(P[ring] - P[pole], axis=1)
+            near = int(ring[np.argmin(dist)])
+            cand = bnd.uv[bnd.gid == near] if near in on_face else self.ns.uv[[near]]
+            r = float(cand[np.argmin(np.abs(cand[:, radial] - c0)), radial])
+            lo, hi = float(seg[:, along].min()), float(seg[:, along].max())
+            uv = np.empty((self.POLE_RING, 2))
+            uv[:, along] = lo + (np.arange(self.POLE_RING) + 0.5) / self.POLE_RING * (hi - lo)
+            uv[:, radial] = r
+            X = self.dom.surface(bnd.fi).points(uv)
+            d = np.linalg.norm(X[:, None, :] - P[mine][None, :, :], axis=2).min(axis=1)
+            ok = d > 0.2 * float(dist.min())
+            out_uv.append(uv[ok])
+            out_h.append(np.full(int(ok.sum()), float(dist.min())))
+        if not sum(len(u) for u in out_uv):
+            return empty
+        uv = np.vstack(out_uv)
+        return uv, self.dom.surface(bnd.fi).points(uv), np.concatenate(out_h)
+
     def _triangulate_face(self, face, bnd, interior):
         """Steps 3-6 of the module docstring in the C kernel (core.cdt): (triangles of local
         points, node id of each local point)."""
@@ -302,10 +372,18 @@ class FaceMesher:
             raise MeshingError("the face has fewer than 3 nodes: use a smaller spacing")
         # on planes and cylinders the scaled (u, v) is an isometry: Delaunay there is
         # Delaunay on the surface already
-        improve = self.improve and type(face.Surface).__name__ not in ("Plane", "Cylinder")
+        # on planes, cylinders and rolled-out cones the plane is an isometry: Delaunay there
+        # is Delaunay on the surface already (and 3-D flips would thin a cone's apex fan
+        # to two triangles, the same one twice across the seam)
+        improve = self.improve and type(face.Surface).__name__ not in ("Plane", "Cylinder") \
+            and bnd.developed is None
         nb = len(bnd.gid)
+        xy, segs, walls = bnd.scaled(uv), bnd.segments, bnd.walls
+        if bnd.developed is not None and bnd.poles:
+            # a rolled-out cone: the copies of its apex are one point, the sector's corner
+            xy, gid, segs, walls, nb = _one_apex(xy, gid, segs, walls, nb, bnd.poles)
         try:
-            tris, _ = cdt.triangulate(bnd.scaled(uv), bnd.segments, walls=bnd.walls,
+            tris, _ = cdt.triangulate(xy, segs, walls=walls,
                                       xyz=ns.points[gid] if improve else None,
                                       improve=improve, no_chords=nb)
         except cdt.CDTInputError as exc:

@@ -4,8 +4,8 @@
 Faces split along their periodic direction (two half cylinders, two half cones meeting at
 the apex), a periodic face cut along its seam line, strips narrower than the spacing, edges
 shorter than it, sphere and cone poles, a torus, a B-spline face with a poor
-parametrisation, a B-spline ellipsoid (poles, seam, C0 surface) and cones that taper to a
-small or needle-thin end (edges that meet only within a STEP file's tolerance come from the corpus
+parametrisation, a B-spline ellipsoid (poles, seam, C0 surface) cones that taper to a
+small or needle-thin end, and cones with their apex (made by Part and by a revolution) (edges that meet only within a STEP file's tolerance come from the corpus
 test, tests/cad/test_corpus.py).  Every mesh must have
 a boundary that is exactly its surface mesh (closed, manifold), no inverted element, and
 the volume of the solid within the chordal error its spacing allows.
@@ -86,6 +86,18 @@ def needle_cone():
     return Part.makeCone(15, 0.01, 40)
 
 
+def cone_on_apex():
+    """A full cone standing on its apex: the apex a degenerated edge of the cone face."""
+    return Part.makeCone(0, 15, 40)
+
+
+def revolved_cone():
+    """A triangle revolved about one of its sides: a cone face made by the revolution, its
+    apex at the parameter origin (radius 0 at v = 0), and a disc."""
+    tri = Part.makePolygon([V(0, 0, 0), V(10, 0, 20), V(0, 0, 20), V(0, 0, 0)])
+    return Part.Face(tri).revolve(V(0, 0, 0), V(0, 0, 1), 360).Solids[0]
+
+
 def poor_bspline():
     """An extrusion of a B-spline through clustered points: its u runs very unevenly."""
     xs = np.concatenate([np.linspace(0, 1, 12), np.linspace(1.5, 60, 5)])
@@ -112,6 +124,9 @@ CASES = [
     ("ellipsoid_fine", ellipsoid, 2.1, 0.02),
     ("tapered_pin", tapered_pin, 1.7, 0.02),
     ("needle_cone", needle_cone, 2.3, 0.02),
+    ("cone_on_apex", cone_on_apex, 4.7, 0.03),
+    ("cone_on_apex_fine", cone_on_apex, 0.78, 0.02),
+    ("revolved_cone", revolved_cone, 0.69, 0.02),
 ]
 
 

@@ -87,10 +87,11 @@ def _pair_keys(E):
 
 def _one_apex(xy, gid, segs, walls, nb, poles):
     """The plane points of a face with its pole's copies made one point (the first copy):
-    (xy, gid, segments, walls, boundary count), segments between two copies dropped."""
+    (xy, gid, segments, walls, boundary count, the index of each kept segment among
+    *segs*), segments between two copies dropped."""
     copies = np.flatnonzero(np.isin(gid[:nb], list(poles)))
     if len(copies) < 2:
-        return xy, gid, segs, walls, nb
+        return xy, gid, segs, walls, nb, np.arange(len(segs))
     keep = np.ones(len(gid), bool)
     to = np.arange(len(gid))
     for p in set(gid[copies].tolist()):
@@ -101,7 +102,7 @@ def _one_apex(xy, gid, segs, walls, nb, poles):
     S = new_index[to[np.asarray(segs, dtype=np.int64).reshape(-1, 2)]]
     live = S[:, 0] != S[:, 1]
     W = np.asarray(walls, dtype=bool)[live] if walls is not None else None
-    return xy[keep], gid[keep], S[live], W, int(keep[:nb].sum())
+    return xy[keep], gid[keep], S[live], W, int(keep[:nb].sum()), np.flatnonzero(live)
 
 
 def _min_angles(P, a, b, c):
@@ -370,8 +371,6 @@ class FaceMesher:
         gid = np.concatenate([bnd.gid, interior.astype(np.int64)])
         if len(uv) < 3:
             raise MeshingError("the face has fewer than 3 nodes: use a smaller spacing")
-        # on planes and cylinders the scaled (u, v) is an isometry: Delaunay there is
-        # Delaunay on the surface already
         # on planes, cylinders and rolled-out cones the plane is an isometry: Delaunay there
         # is Delaunay on the surface already (and 3-D flips would thin a cone's apex fan
         # to two triangles, the same one twice across the seam)
@@ -379,9 +378,11 @@ class FaceMesher:
             and bnd.developed is None
         nb = len(bnd.gid)
         xy, segs, walls = bnd.scaled(uv), bnd.segments, bnd.walls
+        seg_index = np.arange(len(segs))     # the face's segment of each one triangulated
         if bnd.developed is not None and bnd.poles:
             # a rolled-out cone: the copies of its apex are one point, the sector's corner
-            xy, gid, segs, walls, nb = _one_apex(xy, gid, segs, walls, nb, bnd.poles)
+            xy, gid, segs, walls, nb, seg_index = _one_apex(xy, gid, segs, walls, nb,
+                                                            bnd.poles)
         try:
             tris, _ = cdt.triangulate(xy, segs, walls=walls,
                                       xyz=ns.points[gid] if improve else None,
@@ -391,7 +392,7 @@ class FaceMesher:
                 raise SegmentCrossing(
                     "boundary segments of the face cross in its parameter space (%s): use a "
                     "smaller spacing near this face" % exc,
-                    bnd.seg_edge[list(exc.segments)]) from None
+                    bnd.seg_edge[seg_index[list(exc.segments)]]) from None
             if exc.kind == "duplicate":
                 raise MeshingError("two of the face's nodes coincide in its parameter space "
                                    "(%s): the face's edges come closer than its tolerance; "

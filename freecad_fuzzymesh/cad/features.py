@@ -121,9 +121,10 @@ class _Cells:
     f y / H <= x <= L - (L - f) y / H.  It is cut into rows of height at most s and each
     row into cells of width at most s; ``refine`` quarters cells.  So a long thin facet (a
     cylinder's strip) becomes a row of cells along it, never a pile of thinner slivers,
-    and the cell count is about area / s^2."""
+    and the cell count is about area / s^2; with *most*, the sizes grow by one factor where
+    the count would exceed it."""
 
-    def __init__(self, A, B, C, s):
+    def __init__(self, A, B, C, s, most=None):
         lab = ((B - A) ** 2).sum(1)
         lbc = ((C - B) ** 2).sum(1)
         lca = ((A - C) ** 2).sum(1)
@@ -144,6 +145,13 @@ class _Cells:
         self.o, self.e1, self.e2, self.L, self.f, self.H = A2, e1, e2, L, f, H
         t = np.flatnonzero(ok)
         s = np.broadcast_to(np.asarray(s, dtype=np.float64), (len(A),))[t]
+        if most is not None:
+            # rows of height s, each at most ceil(L / s) cells wide: past *most* cells in
+            # all, every size grows by one factor (a curvature without bound at a singular
+            # point, or a floor far below the facets, must not ask for billions of them)
+            est = float(np.sum((H[t] / s + 1.0) * (L[t] / s + 1.0)))
+            if est > most:
+                s = s * math.sqrt(est / most)
         ny = np.maximum(1, np.ceil(H[t] / s)).astype(np.int64)
         rows = np.repeat(t, ny)
         j = np.arange(len(rows)) - np.repeat(np.cumsum(ny) - ny, ny)
@@ -233,25 +241,6 @@ def _face_curvature(face, cen, tri_local, V, normals):
         return np.maximum(1.0 / r, np.abs(rho - R) / (r * rho))
     kap = _surface_curvature(face, cen, tri_local, V)
     return _discrete_curvature(tri_local, cen, normals, V) if kap is None else kap
-
-
-def _cell_sizes(A, B, C, want, floor, most=MAX_SAMPLES):
-    """The first cells' sizes: *want* per facet, never under *floor*, and all grown by one
-    factor where the facets would otherwise make more than *most* cells (a curvature with
-    no bound at a singular point, or a floor far below the facets, must not ask for
-    billions of them)."""
-    s = np.maximum(want, floor)
-    lab = np.linalg.norm(B - A, axis=1)
-    lbc = np.linalg.norm(C - B, axis=1)
-    lca = np.linalg.norm(A - C, axis=1)
-    L = np.maximum(np.maximum(lab, lbc), lca)
-    area = 0.5 * np.linalg.norm(np.cross(B - A, C - A), axis=1)
-    H = 2.0 * area / np.maximum(L, 1e-300)
-    # rows of height s, each at most ceil(L / s) cells wide
-    est = float(np.sum((H / s + 1.0) * (L / s + 1.0)))
-    if est > most:
-        s = s * math.sqrt(est / most)
-    return s
 
 
 def _surface_curvature(face, cen, tris, V):
@@ -784,7 +773,7 @@ def _facet_sources(shape, V, T, fid, layers, curv, gap_layers, floor, curvature,
     near_t = ARTEFACT_DEFLECTIONS * DEFLECTION * diag
     # the samples: cells of the facets, no larger than the facet's curvature asks for
     # (nor diag / 16), quartered while larger than what the rays find
-    cells = _Cells(A0, B0, C0, _cell_sizes(A0, B0, C0, np.minimum(hc, diag / 16.0), floor))
+    cells = _Cells(A0, B0, C0, np.maximum(np.minimum(hc, diag / 16.0), floor), most=MAX_SAMPLES)
     rays = 0
     total = len(cells)
     for level in range(MAX_LEVELS + 1):

@@ -181,16 +181,16 @@ def test_an_unbounded_curvature_asks_for_a_bounded_number_of_samples():
     assert len(src) and np.all(np.isfinite(src.h)) and src.h.min() > 0
 
 
-def test_cell_sizes_never_ask_for_more_cells_than_the_cap():
+def test_sample_cells_never_exceed_their_cap():
     rng = np.random.default_rng(3)
     A = rng.uniform(0, 10, (500, 3))
     B, C = A + rng.uniform(-1, 1, (500, 3)), A + rng.uniform(-1, 1, (500, 3))
-    want = np.full(500, 1e-9)
-    s = features._cell_sizes(A, B, C, want, floor=1e-12, most=10_000)
-    cells = features._Cells(A, B, C, s)
+    cells = features._Cells(A, B, C, np.full(500, 1e-9), most=10_000)
     assert len(cells) <= 2 * 10_000
-    loose = features._cell_sizes(A, B, C, np.full(500, 0.5), floor=0.1, most=10 ** 9)
-    assert np.allclose(loose, 0.5)          # under the cap: the sizes asked for
+    # under the cap: the sizes asked for
+    loose = features._Cells(A, B, C, np.full(500, 0.5), most=10 ** 9)
+    plain = features._Cells(A, B, C, np.full(500, 0.5))
+    assert len(loose) == len(plain) and np.array_equal(loose.size(), plain.size())
 
 
 # --------------------------------------------------------------------------- short edges, strips

@@ -116,7 +116,6 @@ def _cone_development(face):
     the face reaches it (a degenerated edge), is the one point rho = 0: its copies in
     (u, v) all map there (``FaceMesher`` triangulates them as one point).  The map keeps
     the orientation of (u, v) (counter-clockwise stays along S_u x S_v)."""
-    import math
     try:
         surf = face.Surface
     except (TypeError, RuntimeError):
@@ -168,6 +167,9 @@ class FaceBoundary:
         self.span = span = max((u1 - u0) * su, (v1 - v0) * sv, 1e-300)
         self.tol = tol = 1e-7 * span
         self.developed = _cone_development(face)
+        # planes, cylinders and rolled-out cones: the triangulation plane is an isometry
+        self.isometric = self.developed is not None or \
+            type(face.Surface).__name__ in ("Plane", "Cylinder")
         loc_uv, loc_gid, segs, walls, seg_edge = [], [], [], [], []
         self.poles = set()
         self.sides = {}       # edge index -> how many times the edge bounds the face (1, 2)

@@ -53,6 +53,7 @@ shape's faces close a volume, which is what the solid pipeline needs as its boun
 import numpy as np
 
 from ..core import cdt
+from ..core.quality import triangle_angles
 from ..core.topology import FACE
 from ..errors import InputError, MeshingError
 from .faceboundary import boundaries, ordered_edge_nodes
@@ -156,18 +157,15 @@ def _flip_in_3d(G, P, fixed_keys, on_boundary, passes=FLIP3D_PASSES):
         if not len(same):
             return G
         h1, h2 = order[same], order[same + 1]
-        # the angle at each half-edge's opposite corner
-        def opposite(h):
-            u, v = P[a[h]] - P[c[h]], P[b[h]] - P[c[h]]
-            cos = np.einsum("ij,ij->i", u, v) / np.maximum(
-                np.linalg.norm(u, axis=1) * np.linalg.norm(v, axis=1), 1e-300)
-            return np.arccos(np.clip(cos, -1.0, 1.0))
-        excess = opposite(h1) + opposite(h2) - np.pi
+        # the angle at each half-edge's opposite corner (half-edge 3 t + k faces corner
+        # k + 2 of triangle t)
+        ang = np.radians(triangle_angles(P, G))[:, [2, 0, 1]].ravel()
+        excess = ang[h1] + ang[h2] - np.pi
         cand = np.flatnonzero((excess > FLIP3D_EXCESS) & (a[h1] == b[h2]) & (b[h1] == a[h2]))
         cand = cand[~np.isin(ks[same[cand]], fixed_keys)]
         if not len(cand):
             return G
-        existing = set(ks.tolist())
+        added = set()           # the edges this pass made (ks: the ones it began with)
         done = set()
         flipped = False
         for k in cand[np.argsort(-excess[cand])].tolist():
@@ -179,7 +177,8 @@ def _flip_in_3d(G, P, fixed_keys, on_boundary, passes=FLIP3D_PASSES):
             if c1 == c2 or (on_boundary[c1] and on_boundary[c2]):
                 continue
             new_key = (min(c1, c2) << 31) + max(c1, c2)
-            if new_key in existing:
+            at = int(np.searchsorted(ks, new_key))
+            if new_key in added or (at < len(ks) and ks[at] == new_key):
                 continue
             n1, n2 = [x, c2, c1], [c2, y, c1]
             old = np.array([G[i], G[j]])
@@ -192,7 +191,7 @@ def _flip_in_3d(G, P, fixed_keys, on_boundary, passes=FLIP3D_PASSES):
                     _min_angles(P, old[:, 0], old[:, 1], old[:, 2]).min() + FLIP3D_GAIN:
                 continue
             G[i], G[j] = n1, n2
-            existing.add(new_key)
+            added.add(new_key)
             done.update((i, j))
             flipped = True
         if not flipped:
@@ -232,24 +231,22 @@ class FaceMesher:
         # the boundary segments as sorted node pairs, keyed (no Python per segment)
         fixed = np.sort(bnd.gid[bnd.segments].reshape(-1, 2), axis=1)
         fixed_keys = np.unique(_pair_keys(fixed))
+        fixed_pairs = set(map(tuple, fixed.tolist())) if bnd.poles else None   # poles only
         for _ in range(CHORD_ROUNDS):
             interior = np.nonzero((ns.on == FACE) & (ns.entity == fi))[0]
             T, gid = self._triangulate_face(face, bnd, interior)
             G = gid[T]
             ok = (G[:, 0] != G[:, 1]) & (G[:, 1] != G[:, 2]) & (G[:, 2] != G[:, 0])
             G = G[ok]
-            isometric = planar or type(face.Surface).__name__ == "Cylinder" or \
-                bnd.developed is not None
             if bnd.poles and self.improve and bnd.developed is None:
-                G = self._improve_poles(G, bnd.poles, set(map(tuple, fixed.tolist())),
-                                        set(bnd.gid.tolist()))
-            if self.improve and not isometric:
-                on_bnd = np.zeros(len(ns.points), bool)
-                on_bnd[bnd.gid] = True
-                G = _flip_in_3d(G, ns.points, fixed_keys, on_bnd)
+                G = self._improve_poles(G, bnd.poles, fixed_pairs, set(bnd.gid.tolist()))
             if planar:
                 break
-            new_uv, new_p, new_h = self._chord_nodes(face, bnd, G, fixed_keys)
+            on_bnd = np.zeros(len(ns.points), bool)
+            on_bnd[bnd.gid] = True
+            if self.improve and not bnd.isometric:
+                G = _flip_in_3d(G, ns.points, fixed_keys, on_bnd)
+            new_uv, new_p, new_h = self._chord_nodes(bnd, G, fixed_keys, on_bnd)
             if not len(new_uv) and bnd.poles:
                 new_uv, new_p, new_h = self._pole_rings(bnd, G)
             if not len(new_uv):
@@ -259,7 +256,7 @@ class FaceMesher:
             G = G[:, [0, 2, 1]]
         return G.astype(np.int32)
 
-    def _chord_nodes(self, face, bnd, G, fixed_keys):
+    def _chord_nodes(self, bnd, G, fixed_keys, on_bnd):
         """New face nodes where an edge between two boundary nodes cuts through the solid.
 
         An edge of the face's triangles that joins two boundary nodes without being a
@@ -269,12 +266,10 @@ class FaceMesher:
         Where the chord's mid-point lies more than CHORD_DEVIATION times its length from
         the surface point of its (u, v) mid-point, that surface point becomes a node (the
         geometry overrules the spacing there).  *fixed_keys*: the sorted ``_pair_keys`` of
-        the face's boundary segments."""
+        the face's boundary segments; *on_bnd*: the mask of the face's boundary nodes."""
         empty = np.zeros((0, 2)), np.zeros((0, 3)), np.zeros(0)
         if not len(G):
             return empty
-        on_bnd = np.zeros(len(self.ns.points), bool)
-        on_bnd[bnd.gid] = True
         E = np.sort(np.concatenate([G[:, [0, 1]], G[:, [1, 2]], G[:, [2, 0]]]), axis=1)
         E = np.unique(E[on_bnd[E].all(axis=1)], axis=0).astype(np.int64)
         E = E[~np.isin(_pair_keys(E), fixed_keys)]
@@ -374,8 +369,7 @@ class FaceMesher:
         # on planes, cylinders and rolled-out cones the plane is an isometry: Delaunay there
         # is Delaunay on the surface already (and 3-D flips would thin a cone's apex fan
         # to two triangles, the same one twice across the seam)
-        improve = self.improve and type(face.Surface).__name__ not in ("Plane", "Cylinder") \
-            and bnd.developed is None
+        improve = self.improve and not bnd.isometric
         nb = len(bnd.gid)
         xy, segs, walls = bnd.scaled(uv), bnd.segments, bnd.walls
         seg_index = np.arange(len(segs))     # the face's segment of each one triangulated

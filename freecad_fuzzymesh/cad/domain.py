@@ -478,10 +478,12 @@ class Domain:
         except ValueError as err:
             lines = [ln for ln in str(err).splitlines() if ln.startswith("Error in")]
             found = {ln.split(":", 1)[1].strip() for ln in lines if ":" in ln}
-            if lines and len(found) == len(found & CONTINUITY_ONLY) and \
-                    all(":" in ln for ln in lines):
-                return None
-            return ", ".join(sorted(found - CONTINUITY_ONLY)) or str(err).strip()
+            faults = found - CONTINUITY_ONLY
+            if faults:
+                return ", ".join(sorted(faults))
+            if lines and all(":" in ln for ln in lines):
+                return None                      # C0 continuity alone
+            return str(err).strip()
         return None
 
     def describe_face(self, fi):
